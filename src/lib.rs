@@ -1,0 +1,20 @@
+//! rescue-sim: plan and simulate autonomous rescue robots.
+//!
+//! The crate reproduces and extends *Intelligent Rescue Robots: Implementation of MDP and
+//! Collision Avoidance for Multi Robots*: grid MDPs solved by value iteration plan a path to
+//! every goal, disc robots drive the policies in a Rapier physics world with actuation noise,
+//! parry proximity queries make one robot yield to another, and the whole run streams to Rerun.
+//!
+//! Modules, one concept each:
+//! - [`map`]: occupancy grids, their file formats, the clearance field and inflation.
+//! - [`mdp`]: the grid MDP problem, the value-iteration solver, and the policy.
+//! - [`scenario`]: typed, validated scenarios (TOML) with the embedded paper scenario.
+//! - [`sim`]: the Rapier world, controller, noise, yielding and mission logic.
+//! - [`viz`]: the recorder trait (Rerun, in-memory, no-op) and PNG figures.
+#![warn(missing_docs)]
+
+pub mod map;
+pub mod mdp;
+pub mod scenario;
+pub mod sim;
+pub mod viz;

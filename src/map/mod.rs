@@ -1,0 +1,11 @@
+//! Occupancy grids: the grid type, file formats, clearance field and inflation.
+
+mod error;
+mod grid;
+pub mod formats;
+pub mod inflate;
+
+pub use error::MapError;
+pub use formats::{load_map, LoadOptions};
+pub use grid::{Cell, CellCounts, CellIndex, OccupancyGrid};
+pub use inflate::{ClearanceField, InflatedMap};

@@ -1,0 +1,1 @@
+//! Grid MDPs: problem, solver and policy.
