@@ -23,3 +23,9 @@ pub fn load_map(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapErr
     let _ = (path, opts);
     todo!("formats helper")
 }
+
+/// Parses ASCII map text (`#`/`@` walls, `.` free, first line on top); `path` names it in errors.
+pub fn parse_ascii(text: &str, path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
+    let _ = (text, path, opts);
+    todo!("formats helper")
+}

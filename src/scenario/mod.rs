@@ -1,1 +1,248 @@
-//! Scenarios.
+//! Scenarios: a TOML file (or the embedded paper scenario) validated into a typed [`Scenario`].
+//!
+//! Parsing is strict (`deny_unknown_fields`); validation loads and inflates the map and checks
+//! every robot, victim and exit against it, so that a [`Scenario`] value is always runnable.
+
+mod error;
+mod file;
+mod plan;
+mod validate;
+
+use std::path::{Path, PathBuf};
+
+pub use error::ScenarioError;
+pub use plan::{build_mdp, plan_goal, planning_mask, solver_options, GoalPlan, Plans};
+
+use crate::map::{InflatedMap, OccupancyGrid};
+use crate::mdp::{ActionSet, StopRule, Sweep};
+
+/// The paper scenario's TOML, embedded in the binary.
+pub const PAPER_TOML: &str = include_str!("../../maps/paper.toml");
+/// The paper building's map, embedded in the binary.
+pub const PAPER_MAP: &str = include_str!("../../maps/paper.txt");
+
+/// Which payoff model the planner uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The paper's shaped payoff.
+    Paper,
+    /// Stochastic shortest path (the default outside the paper scenario).
+    Shortest,
+}
+
+/// Planner settings, resolved (defaults filled in).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerConfig {
+    /// Payoff model.
+    pub model: ModelKind,
+    /// Discount (paper default 0.9, shortest default 1).
+    pub gamma: f64,
+    /// Stopping threshold: the paper's epsilon, or the shortest model's tolerance in metres.
+    pub epsilon: f64,
+    /// Stopping rule.
+    pub stop: StopRule,
+    /// 4 or 8 actions.
+    pub actions: ActionSet,
+    /// Slip probability each side.
+    pub slip: f64,
+    /// Paper model: value of the goal (default `1000 / (1 - gamma)`).
+    pub goal_reward: f64,
+    /// Shortest model: cost of a crash.
+    pub crash_cost: f64,
+    /// Jacobi or Gauss-Seidel.
+    pub sweep: Sweep,
+    /// Sweep cap (an error when reached).
+    pub max_sweeps: usize,
+    /// Plan on the inflated map (true) or the raw map.
+    pub inflate: bool,
+}
+
+/// Actuation noise on the velocity commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NoiseConfig {
+    /// No noise.
+    None,
+    /// Speed times `1 + N(0, speed_sigma)`, heading plus `N(0, heading_sigma_deg)`, per tick.
+    Gaussian {
+        /// Relative speed standard deviation.
+        speed_sigma: f64,
+        /// Heading standard deviation, degrees.
+        heading_sigma_deg: f64,
+    },
+    /// Per decision, with probability `p` each the command turns to one of the two
+    /// perpendicular directions (the paper's transition model).
+    Slip {
+        /// Probability of each side.
+        p: f64,
+    },
+}
+
+impl NoiseConfig {
+    /// `"none"`, `"gaussian"` or `"slip"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            NoiseConfig::None => "none",
+            NoiseConfig::Gaussian { .. } => "gaussian",
+            NoiseConfig::Slip { .. } => "slip",
+        }
+    }
+}
+
+/// Simulation settings, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Seed of the one random stream.
+    pub seed: u64,
+    /// Surface-to-surface distance below which the lower-priority robot yields, metres.
+    pub yield_distance: f64,
+    /// Simulated seconds before the mission fails.
+    pub time_limit: f64,
+    /// Physics step, seconds.
+    pub dt: f64,
+    /// Controller rate, Hz.
+    pub control_rate: f64,
+    /// Cruise speed, m/s.
+    pub max_speed: f64,
+    /// Actuation noise.
+    pub noise: NoiseConfig,
+    /// Robot names from highest to lowest priority.
+    pub priority: Vec<String>,
+    /// Distance from a victim's centre at which it is picked up, metres.
+    pub pickup_radius: f64,
+    /// Distance from an exit at which a robot leaves, metres.
+    pub exit_radius: f64,
+    /// Seconds without progress of any robot before the run is declared deadlocked.
+    pub watchdog: f64,
+}
+
+/// A robot of the scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotSpec {
+    /// Unique name.
+    pub name: String,
+    /// Start, world metres.
+    pub start: [f64; 2],
+    /// Disc radius, metres.
+    pub radius: f64,
+    /// Index into [`Scenario::victims`].
+    pub victim: usize,
+    /// Index into [`Scenario::exits`].
+    pub exit: usize,
+}
+
+/// A named point goal (a victim or an exit).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GoalSpec {
+    /// Unique name.
+    pub name: String,
+    /// World metres.
+    pub position: [f64; 2],
+}
+
+/// Where a scenario came from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// The embedded paper scenario.
+    Embedded,
+    /// A file.
+    File(PathBuf),
+}
+
+impl std::fmt::Display for Source {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Source::Embedded => write!(f, "<embedded paper.toml>"),
+            Source::File(p) => write!(f, "{}", p.display()),
+        }
+    }
+}
+
+/// A validated scenario: its map is loaded and inflated, every position is admissible and
+/// every goal reachable.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// Where it came from.
+    pub source: Source,
+    /// The map file (or `paper.txt` for the embedded scenario).
+    pub map_file: PathBuf,
+    /// The occupancy grid.
+    pub grid: OccupancyGrid,
+    /// Unknown cells are free (default false: blocked).
+    pub unknown_is_free: bool,
+    /// The grid inflated by the largest robot radius plus `inflation_margin`.
+    pub inflated: InflatedMap,
+    /// Planner settings.
+    pub planner: PlannerConfig,
+    /// Simulation settings.
+    pub sim: SimConfig,
+    /// Robots.
+    pub robots: Vec<RobotSpec>,
+    /// Victims.
+    pub victims: Vec<GoalSpec>,
+    /// Exits.
+    pub exits: Vec<GoalSpec>,
+}
+
+impl Scenario {
+    /// The embedded paper scenario.
+    pub fn paper() -> Result<Self, ScenarioError> {
+        let raw = file::parse(PAPER_TOML, &Source::Embedded)?;
+        let grid = crate::map::formats::parse_ascii(
+            PAPER_MAP,
+            Path::new("paper.txt"),
+            &crate::map::LoadOptions {
+                resolution: raw.map.resolution.unwrap_or(1.0),
+                origin: raw.map.origin.unwrap_or([0.0, 0.0]),
+            },
+        )?;
+        validate::validate(raw, Source::Embedded, PathBuf::from("paper.txt"), grid, PAPER_TOML)
+    }
+
+    /// Loads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses and validates scenario text that lives at `path` (map paths are relative to it).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        let source = Source::File(path.to_path_buf());
+        let raw = file::parse(text, &source)?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let map_file = dir.join(&raw.map.file);
+        let opts = crate::map::LoadOptions {
+            resolution: raw.map.resolution.unwrap_or(1.0),
+            origin: raw.map.origin.unwrap_or([0.0, 0.0]),
+        };
+        validate::check_map_numbers(&raw, &source)?;
+        let grid = crate::map::load_map(&map_file, &opts)?;
+        validate::validate(raw, source, map_file, grid, text)
+    }
+
+    /// The loaded scenario, or the embedded paper one when `path` is `None`.
+    pub fn load_or_paper(path: Option<&Path>) -> Result<Self, ScenarioError> {
+        match path {
+            Some(p) => Self::load(p),
+            None => Self::paper(),
+        }
+    }
+
+    /// Index of a robot by name.
+    pub fn robot_index(&self, name: &str) -> Option<usize> {
+        self.robots.iter().position(|r| r.name == name)
+    }
+
+    /// The largest robot radius.
+    pub fn max_radius(&self) -> f64 {
+        self.robots.iter().map(|r| r.radius).fold(0.0, f64::max)
+    }
+
+    /// All goals: victims first, then exits, as (name, position).
+    pub fn goals(&self) -> impl Iterator<Item = &GoalSpec> {
+        self.victims.iter().chain(self.exits.iter())
+    }
+}

@@ -1,1 +1,165 @@
-//! Simulation.
+//! The simulation: a Rapier world of disc robots following their MDP policies, with actuation
+//! noise, parry-driven yielding and the rescue mission's phases.
+//!
+//! The simulation never calls a viewer: [`Mission::run`] hands [`Frame`]s and [`Event`]s to a
+//! [`crate::viz::Recorder`], which may stream them to Rerun, keep them in memory, or drop them.
+
+mod controller;
+mod mission;
+pub mod noise;
+mod report;
+pub mod world;
+
+pub use controller::{dist, dist_to_path, Navigator};
+pub use mission::{Mission, MissionOptions};
+pub use report::{BatchReport, MissionReport, RobotReport};
+
+/// A robot's phase in the mission.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Driving to its victim.
+    ToVictim,
+    /// Carrying its victim to the exit.
+    ToExit,
+    /// Left the building with its victim.
+    Exited,
+}
+
+impl Phase {
+    /// snake_case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::ToVictim => "to_victim",
+            Phase::ToExit => "to_exit",
+            Phase::Exited => "exited",
+        }
+    }
+}
+
+/// What a robot is doing about the other robots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum YieldStatus {
+    /// Driving its policy.
+    Driving,
+    /// Stopped for a robot of higher priority (its index).
+    Waiting(usize),
+    /// Moving out of the way of a robot of higher priority (its index).
+    Clearing(usize),
+}
+
+impl YieldStatus {
+    /// snake_case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            YieldStatus::Driving => "driving",
+            YieldStatus::Waiting(_) => "waiting",
+            YieldStatus::Clearing(_) => "clearing",
+        }
+    }
+}
+
+/// One robot's state in a [`Frame`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotView {
+    /// Index in the scenario.
+    pub index: usize,
+    /// Position, world metres.
+    pub position: [f64; 2],
+    /// Velocity, m/s.
+    pub velocity: [f64; 2],
+    /// Phase.
+    pub phase: Phase,
+    /// Yielding status.
+    pub status: YieldStatus,
+    /// Distance from the disc's surface to the nearest wall, metres.
+    pub wall_clearance: f64,
+}
+
+/// The state of the mission at one control tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Control tick number.
+    pub step: u64,
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Robots still in the building (exited robots are left out).
+    pub robots: Vec<RobotView>,
+    /// Victim positions (carried victims move with their robot); `None` once rescued.
+    pub victims: Vec<Option<[f64; 2]>>,
+    /// Surface-to-surface distance of every pair of robots in the building: (i, j, metres).
+    pub separations: Vec<(usize, usize, f64)>,
+}
+
+/// Something that happened.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EventKind {
+    /// A robot picked up its victim.
+    PickedUp {
+        /// Robot index.
+        robot: usize,
+        /// Victim index.
+        victim: usize,
+    },
+    /// A robot stopped for a robot of higher priority.
+    Yield {
+        /// The robot that stops.
+        robot: usize,
+        /// The robot it stops for.
+        other: usize,
+        /// Surface distance, metres.
+        distance: f64,
+    },
+    /// A robot moves out of the way of a robot of higher priority.
+    ClearWay {
+        /// The robot that moves away.
+        robot: usize,
+        /// The robot it makes way for.
+        other: usize,
+    },
+    /// A robot that was yielding drives on.
+    Resume {
+        /// Robot index.
+        robot: usize,
+    },
+    /// A robot touched a wall.
+    WallContact {
+        /// Robot index.
+        robot: usize,
+    },
+    /// Two robots touched.
+    RobotContact {
+        /// One robot.
+        a: usize,
+        /// The other.
+        b: usize,
+    },
+    /// A robot left through its exit with its victim.
+    Exited {
+        /// Robot index.
+        robot: usize,
+        /// Exit index.
+        exit: usize,
+    },
+    /// Every victim is out.
+    Success,
+    /// The mission failed.
+    Failure {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// An event with its time.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Event {
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Control tick.
+    pub step: u64,
+    /// What happened.
+    #[serde(flatten)]
+    pub kind: EventKind,
+}

@@ -1,0 +1,100 @@
+//! The TOML schema (serde, `deny_unknown_fields`).
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use super::{ScenarioError, Source};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawScenario {
+    pub name: Option<String>,
+    pub map: RawMap,
+    #[serde(default)]
+    pub planner: RawPlanner,
+    #[serde(default)]
+    pub sim: RawSim,
+    #[serde(default)]
+    pub robots: Vec<RawRobot>,
+    #[serde(default)]
+    pub victims: Vec<RawGoal>,
+    #[serde(default)]
+    pub exits: Vec<RawGoal>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawMap {
+    pub file: String,
+    pub resolution: Option<f64>,
+    pub origin: Option<[f64; 2]>,
+    pub unknown_is_free: Option<bool>,
+    pub inflation_margin: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPlanner {
+    pub model: Option<super::ModelKind>,
+    pub gamma: Option<f64>,
+    pub epsilon: Option<f64>,
+    pub stop: Option<String>,
+    pub actions: Option<u32>,
+    pub slip: Option<f64>,
+    pub goal_reward: Option<f64>,
+    pub crash_cost: Option<f64>,
+    pub sweep: Option<String>,
+    pub max_sweeps: Option<usize>,
+    pub inflate: Option<bool>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawSim {
+    pub seed: Option<u64>,
+    pub yield_distance: Option<f64>,
+    pub time_limit: Option<f64>,
+    pub dt: Option<f64>,
+    pub control_rate: Option<f64>,
+    pub max_speed: Option<f64>,
+    pub noise: Option<String>,
+    pub speed_sigma: Option<f64>,
+    pub heading_sigma_deg: Option<f64>,
+    pub slip_probability: Option<f64>,
+    pub priority: Option<Vec<String>>,
+    pub pickup_radius: Option<f64>,
+    pub exit_radius: Option<f64>,
+    pub watchdog: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRobot {
+    pub name: String,
+    pub start: Spanned<[f64; 2]>,
+    pub radius: Option<f64>,
+    pub victim: String,
+    pub exit: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawGoal {
+    pub name: String,
+    pub position: Spanned<[f64; 2]>,
+}
+
+pub(crate) fn parse(text: &str, source: &Source) -> Result<RawScenario, ScenarioError> {
+    toml::from_str(text).map_err(|e| ScenarioError::Toml {
+        source_name: source.to_string(),
+        message: e.to_string().trim_end().replace('\n', "\n  "),
+    })
+}
+
+/// 1-based line and column of a byte offset.
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
+    (line, col)
+}

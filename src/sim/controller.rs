@@ -1,0 +1,203 @@
+//! The controller: follow the policy of the cell under the robot's centre.
+
+use std::collections::VecDeque;
+
+use crate::map::OccupancyGrid;
+use crate::scenario::GoalPlan;
+
+/// Steering targets from policies, and the way back from inadmissible cells.
+pub struct Navigator {
+    grid: OccupancyGrid,
+    admissible: Vec<bool>,
+    /// For every cell, the nearest admissible cell (8-connected BFS over all cells).
+    recovery: Vec<u32>,
+}
+
+impl Navigator {
+    /// A navigator over `grid` whose robots may be where `admissible` is true.
+    pub fn new(grid: &OccupancyGrid, admissible: Vec<bool>) -> Self {
+        let (w, h) = (grid.width(), grid.height());
+        let mut recovery = vec![u32::MAX; w * h];
+        let mut q = VecDeque::new();
+        for (i, &a) in admissible.iter().enumerate() {
+            if a {
+                recovery[i] = i as u32;
+                q.push_back(i);
+            }
+        }
+        while let Some(x) = q.pop_front() {
+            let (c, r) = ((x % w) as i64, (x / w) as i64);
+            for (dc, dr) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+                let (nc, nr) = (c + dc, r + dr);
+                if nc < 0 || nr < 0 || nc >= w as i64 || nr >= h as i64 {
+                    continue;
+                }
+                let y = nr as usize * w + nc as usize;
+                if recovery[y] == u32::MAX {
+                    recovery[y] = recovery[x];
+                    q.push_back(y);
+                }
+            }
+        }
+        Self { grid: grid.clone(), admissible, recovery }
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &OccupancyGrid {
+        &self.grid
+    }
+
+    /// Whether flat cell `i` is admissible.
+    pub fn admissible(&self, i: usize) -> bool {
+        self.admissible[i]
+    }
+
+    /// Cell under a point, clamped onto the map.
+    pub fn cell_at(&self, p: [f64; 2]) -> usize {
+        let [x0, y0, _, _] = self.grid.extent();
+        let res = self.grid.resolution();
+        let c = (((p[0] - x0) / res).floor().max(0.0) as usize).min(self.grid.width() - 1);
+        let r = (((p[1] - y0) / res).floor().max(0.0) as usize).min(self.grid.height() - 1);
+        r * self.grid.width() + c
+    }
+
+    /// Centre of flat cell `i`.
+    pub fn center(&self, i: usize) -> [f64; 2] {
+        self.grid.cell_center(self.grid.cell_of(i))
+    }
+
+    /// Where the robot at `p` steers for goal `plan`: the centre of the cell the policy's action
+    /// leads to; the goal itself once in the goal's cell or next to it; the nearest admissible
+    /// cell when the robot is in an inadmissible cell.
+    pub fn target(&self, p: [f64; 2], plan: &GoalPlan) -> [f64; 2] {
+        let i = self.cell_at(p);
+        let g = plan.mdp.goal();
+        let res = self.grid.resolution();
+        if i == g || dist(p, plan.position) < 1.5 * res {
+            return plan.position;
+        }
+        if !self.admissible[i] {
+            let j = self.recovery[i];
+            return if j == u32::MAX { p } else { self.center(j as usize) };
+        }
+        match plan.policy.next_cell(i) {
+            Some(j) => self.center(j),
+            None => plan.position,
+        }
+    }
+
+    /// The robot's intended path for the next `max_cells` moves: its position, then the centres
+    /// of the cells its policy leads through, ending at the goal if it is reached.
+    pub fn predicted_path(&self, p: [f64; 2], plan: &GoalPlan, max_cells: usize) -> Vec<[f64; 2]> {
+        let mut out = vec![p];
+        let mut i = self.cell_at(p);
+        let g = plan.mdp.goal();
+        for _ in 0..max_cells {
+            if i == g {
+                out.push(plan.position);
+                break;
+            }
+            if !self.admissible[i] {
+                let j = self.recovery[i];
+                if j == u32::MAX {
+                    break;
+                }
+                i = j as usize;
+                out.push(self.center(i));
+                continue;
+            }
+            match plan.policy.next_cell(i) {
+                Some(j) if j != i => {
+                    i = j;
+                    out.push(if j == g { plan.position } else { self.center(j) });
+                }
+                _ => break,
+            }
+        }
+        out
+    }
+
+    /// Breadth-first search from the cell under `from` over admissible cells, avoiding cells whose
+    /// centre is within `avoid_r` of any point in `avoid`, for the nearest cell accepted by `ok`.
+    /// Returns the cell centres from the first step to that cell.
+    pub fn search(
+        &self,
+        from: [f64; 2],
+        avoid: &[([f64; 2], f64)],
+        ok: impl Fn([f64; 2]) -> bool,
+        max_cells: usize,
+    ) -> Option<Vec<[f64; 2]>> {
+        let (w, h) = (self.grid.width(), self.grid.height());
+        let s = self.cell_at(from);
+        let mut parent: std::collections::HashMap<usize, usize> = Default::default();
+        let mut q = VecDeque::new();
+        parent.insert(s, s);
+        q.push_back(s);
+        while let Some(x) = q.pop_front() {
+            let cx = self.center(x);
+            if x != s && ok(cx) {
+                let mut path = vec![cx];
+                let mut y = x;
+                while parent[&y] != s {
+                    y = parent[&y];
+                    path.push(self.center(y));
+                }
+                path.reverse();
+                return Some(path);
+            }
+            if parent.len() > max_cells {
+                return None;
+            }
+            let (c, r) = (x % w, x / w);
+            let mut nbs = [usize::MAX; 4];
+            if c > 0 {
+                nbs[0] = x - 1;
+            }
+            if c + 1 < w {
+                nbs[1] = x + 1;
+            }
+            if r > 0 {
+                nbs[2] = x - w;
+            }
+            if r + 1 < h {
+                nbs[3] = x + w;
+            }
+            for y in nbs {
+                if y == usize::MAX || parent.contains_key(&y) || !self.admissible[y] {
+                    continue;
+                }
+                let cy = self.center(y);
+                if avoid.iter().any(|&(q, rad)| dist(cy, q) < rad) {
+                    continue;
+                }
+                parent.insert(y, x);
+                q.push_back(y);
+            }
+        }
+        None
+    }
+}
+
+/// Euclidean distance.
+pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Distance from point `p` to the polyline `path`.
+pub fn dist_to_path(p: [f64; 2], path: &[[f64; 2]]) -> f64 {
+    match path.len() {
+        0 => f64::INFINITY,
+        1 => dist(p, path[0]),
+        _ => path.windows(2).map(|s| dist_to_segment(p, s[0], s[1])).fold(f64::INFINITY, f64::min),
+    }
+}
+
+fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let l2 = ab[0] * ab[0] + ab[1] * ab[1];
+    if l2 == 0.0 {
+        return dist(p, a);
+    }
+    let t = (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / l2).clamp(0.0, 1.0);
+    dist(p, [a[0] + t * ab[0], a[1] + t * ab[1]])
+}

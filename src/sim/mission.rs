@@ -1,0 +1,598 @@
+//! The mission loop: control ticks (policy, yielding, noise) over fixed physics steps.
+
+use std::time::Instant;
+
+use parry2d::query;
+use parry2d::shape::Ball;
+use rapier2d::prelude::*;
+
+use super::controller::{dist, dist_to_path, Navigator};
+use super::noise::Noise;
+use super::world::World;
+use super::{Event, EventKind, Frame, MissionReport, Phase, RobotReport, RobotView, YieldStatus};
+use crate::mdp::analysis::shortest_lengths;
+use crate::scenario::{planning_mask, GoalPlan, NoiseConfig, Plans, Scenario};
+use crate::viz::{Recorder, Scene};
+
+/// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
+pub const YIELD_HYSTERESIS: f64 = 0.5;
+/// Closing speed (m/s) above which two robots within the yield distance are converging.
+pub const CONVERGING_SPEED: f64 = 0.1;
+/// Closing speed below which a yielding robot counts the other as passed.
+pub const PASSED_SPEED: f64 = 0.02;
+/// Seconds the "passed" condition must hold before a yielding robot drives on.
+pub const RESUME_DELAY: f64 = 0.5;
+/// Clearance kept between a robot that makes way and the other robot's path, metres.
+pub const CLEAR_MARGIN: f64 = 0.5;
+/// Surface distance at which a robot stops rather than drive into another, metres.
+pub const SAFETY_STOP: f64 = 0.3;
+/// How far ahead (cells) a robot's path is predicted for "in the way" checks.
+pub const LOOKAHEAD_CELLS: usize = 60;
+
+/// Options that are not part of the scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionOptions {
+    /// Override of the seed.
+    pub seed: Option<u64>,
+    /// Override of the noise model.
+    pub noise: Option<NoiseConfig>,
+    /// Override of the time limit, seconds.
+    pub time_limit: Option<f64>,
+}
+
+impl Default for MissionOptions {
+    fn default() -> Self {
+        Self { seed: None, noise: None, time_limit: None }
+    }
+}
+
+struct Robot {
+    name: String,
+    radius: f64,
+    rank: usize,
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    phase: Phase,
+    victim: usize,
+    exit: usize,
+    pos: [f64; 2],
+    vel: [f64; 2],
+    desired: [f64; 2],
+    last_cell: usize,
+    slip_turn: i8,
+    status: YieldStatus,
+    clear_path: Vec<[f64; 2]>,
+    release_since: Option<f64>,
+    yield_started: f64,
+    best_remaining: f64,
+    wall_clearance: f64,
+    report: RobotReport,
+}
+
+/// A rescue mission in a Rapier world.
+pub struct Mission<'a> {
+    scn: &'a Scenario,
+    plans: &'a Plans,
+    world: World,
+    nav: Navigator,
+    noise: Noise,
+    robots: Vec<Robot>,
+    victims: Vec<Option<[f64; 2]>>,
+    /// Shortest remaining path length to each victim, then each exit (for the watchdog).
+    remaining: Vec<Vec<f64>>,
+    time: f64,
+    step: u64,
+    steps_per_control: usize,
+    seed: u64,
+    time_limit: f64,
+    robot_contacts: u32,
+    min_separation: Option<f64>,
+    last_progress: f64,
+    events: Vec<Event>,
+}
+
+impl<'a> Mission<'a> {
+    /// Builds the world: walls from the scenario's raw map, one disc per robot at its start.
+    pub fn new(scn: &'a Scenario, plans: &'a Plans, opts: MissionOptions) -> Self {
+        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
+        let mut world = World::new(&scn.grid, &blocked, scn.sim.dt);
+        let admissible: Vec<bool> = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, scn.planner.inflate)
+            .iter()
+            .map(|b| !b)
+            .collect();
+        let nav = Navigator::new(&scn.grid, admissible);
+        let seed = opts.seed.unwrap_or(scn.sim.seed);
+        let noise = Noise::new(opts.noise.unwrap_or(scn.sim.noise), seed);
+        let robots = scn
+            .robots
+            .iter()
+            .map(|r| {
+                let (body, collider) = world.add_robot(r.start, r.radius);
+                let rank = scn.sim.priority.iter().position(|n| n == &r.name).unwrap_or(usize::MAX);
+                Robot {
+                    name: r.name.clone(),
+                    radius: r.radius,
+                    rank,
+                    body,
+                    collider,
+                    phase: Phase::ToVictim,
+                    victim: r.victim,
+                    exit: r.exit,
+                    pos: r.start,
+                    vel: [0.0, 0.0],
+                    desired: [0.0, 0.0],
+                    last_cell: usize::MAX,
+                    slip_turn: 0,
+                    status: YieldStatus::Driving,
+                    clear_path: Vec::new(),
+                    release_since: None,
+                    yield_started: 0.0,
+                    best_remaining: f64::INFINITY,
+                    wall_clearance: f64::INFINITY,
+                    report: RobotReport {
+                        name: r.name.clone(),
+                        rescued: false,
+                        pickup_time_s: None,
+                        exit_time_s: None,
+                        path_length_m: 0.0,
+                        wall_contacts: 0,
+                        min_wall_clearance_m: f64::INFINITY,
+                        yield_events: 0,
+                        yield_time_s: 0.0,
+                    },
+                }
+            })
+            .collect();
+        let remaining = plans.victims.iter().chain(plans.exits.iter()).map(|p| shortest_lengths(&p.mdp)).collect();
+        let steps_per_control = ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
+        Self {
+            scn,
+            plans,
+            world,
+            nav,
+            noise,
+            robots,
+            victims: scn.victims.iter().map(|v| Some(v.position)).collect(),
+            remaining,
+            time: 0.0,
+            step: 0,
+            steps_per_control,
+            seed,
+            time_limit: opts.time_limit.unwrap_or(scn.sim.time_limit),
+            robot_contacts: 0,
+            min_separation: None,
+            last_progress: 0.0,
+            events: Vec::new(),
+        }
+    }
+
+    /// The wall rectangles of the world.
+    pub fn walls(&self) -> &[super::world::Rect] {
+        &self.world.walls
+    }
+
+    fn plan_of(&self, r: &Robot) -> &'a GoalPlan {
+        match r.phase {
+            Phase::ToVictim => &self.plans.victims[r.victim],
+            _ => &self.plans.exits[r.exit],
+        }
+    }
+
+    fn remaining_of(&self, r: &Robot) -> f64 {
+        let i = self.nav.cell_at(r.pos);
+        let k = match r.phase {
+            Phase::ToVictim => r.victim,
+            _ => self.plans.victims.len() + r.exit,
+        };
+        self.remaining[k][i]
+    }
+
+    fn emit(&mut self, rec: &mut dyn Recorder, kind: EventKind) {
+        let e = Event { time: self.time, step: self.step, kind };
+        rec.event(&e);
+        self.events.push(e);
+    }
+
+    /// Runs the mission to success, failure, deadlock or the time limit.
+    pub fn run(mut self, rec: &mut dyn Recorder) -> MissionReport {
+        let wall_start = Instant::now();
+        rec.scene(&Scene { scenario: self.scn, plans: self.plans, walls: &self.world.walls });
+        let dt = self.scn.sim.dt;
+        let mut failure: Option<String> = None;
+        let mut deadlock = false;
+        self.measure();
+        loop {
+            self.control(rec);
+            let frame = self.frame();
+            rec.frame(&frame);
+            if self.robots.iter().all(|r| r.phase == Phase::Exited) {
+                self.emit(rec, EventKind::Success);
+                break;
+            }
+            if self.time >= self.time_limit - 1e-9 {
+                let why = format!("time limit of {:.0} s reached with {} victim(s) not out", self.time_limit, self.robots.iter().filter(|r| r.phase != Phase::Exited).count());
+                failure = Some(why.clone());
+                self.emit(rec, EventKind::Failure { reason: why });
+                break;
+            }
+            if self.time - self.last_progress > self.scn.sim.watchdog {
+                let states: Vec<String> = self
+                    .robots
+                    .iter()
+                    .filter(|r| r.phase != Phase::Exited)
+                    .map(|r| format!("{} {} {} at [{:.1}, {:.1}]", r.name, r.phase.name(), r.status.name(), r.pos[0], r.pos[1]))
+                    .collect();
+                let why = format!("deadlock: no robot made progress for {:.0} s ({})", self.scn.sim.watchdog, states.join("; "));
+                deadlock = true;
+                failure = Some(why.clone());
+                self.emit(rec, EventKind::Failure { reason: why });
+                break;
+            }
+            for _ in 0..self.steps_per_control {
+                let started = self.world.step();
+                self.time += dt;
+                self.contacts(rec, &started);
+                self.measure();
+            }
+            self.step += 1;
+        }
+        let success = failure.is_none();
+        let robots = self.robots.iter().map(|r| r.report.clone()).collect();
+        let report = MissionReport {
+            scenario: self.scn.name.clone(),
+            seed: self.seed,
+            success,
+            sim_time_s: self.time,
+            wall_time_s: wall_start.elapsed().as_secs_f64(),
+            robot_contacts: self.robot_contacts,
+            min_separation_m: self.min_separation,
+            deadlock,
+            failure,
+            robots,
+        };
+        rec.finish(&report);
+        report
+    }
+
+    /// Events of the run so far.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    fn contacts(&mut self, rec: &mut dyn Recorder, started: &[(ColliderHandle, ColliderHandle)]) {
+        for &(a, b) in started {
+            let ia = self.robots.iter().position(|r| r.collider == a && r.phase != Phase::Exited);
+            let ib = self.robots.iter().position(|r| r.collider == b && r.phase != Phase::Exited);
+            match (ia, ib) {
+                (Some(i), Some(j)) => {
+                    self.robot_contacts += 1;
+                    self.emit(rec, EventKind::RobotContact { a: i.min(j), b: i.max(j) });
+                }
+                (Some(i), None) | (None, Some(i)) => {
+                    self.robots[i].report.wall_contacts += 1;
+                    self.emit(rec, EventKind::WallContact { robot: i });
+                }
+                (None, None) => {}
+            }
+        }
+    }
+
+    /// Reads positions and updates the per-step measures.
+    fn measure(&mut self) {
+        for k in 0..self.robots.len() {
+            if self.robots[k].phase == Phase::Exited {
+                continue;
+            }
+            let body = &self.world.physics.bodies[self.robots[k].body];
+            let t = body.translation();
+            let v = body.linvel();
+            let p = [t.x as f64, t.y as f64];
+            let r = &mut self.robots[k];
+            r.report.path_length_m += dist(p, r.pos);
+            r.pos = p;
+            r.vel = [v.x as f64, v.y as f64];
+            let c = self.world.wall_distance(p) - r.radius;
+            r.wall_clearance = c;
+            r.report.min_wall_clearance_m = r.report.min_wall_clearance_m.min(c);
+        }
+        for i in 0..self.robots.len() {
+            for j in i + 1..self.robots.len() {
+                if let Some(d) = self.separation(i, j) {
+                    self.min_separation = Some(self.min_separation.map_or(d, |m: f64| m.min(d)));
+                }
+            }
+        }
+    }
+
+    /// Surface-to-surface distance of two robots in the building (parry's distance query).
+    fn separation(&self, i: usize, j: usize) -> Option<f64> {
+        let (a, b) = (&self.robots[i], &self.robots[j]);
+        if a.phase == Phase::Exited || b.phase == Phase::Exited {
+            return None;
+        }
+        let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(a.pos[0] as f32, a.pos[1] as f32));
+        let pb = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(b.pos[0] as f32, b.pos[1] as f32));
+        query::distance(&pa, &Ball::new(a.radius as f32), &pb, &Ball::new(b.radius as f32))
+            .ok()
+            .map(|d| d.distance as f64)
+    }
+
+    fn frame(&self) -> Frame {
+        let mut separations = Vec::new();
+        for i in 0..self.robots.len() {
+            for j in i + 1..self.robots.len() {
+                if let Some(d) = self.separation(i, j) {
+                    separations.push((i, j, d));
+                }
+            }
+        }
+        Frame {
+            step: self.step,
+            time: self.time,
+            robots: self
+                .robots
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.phase != Phase::Exited)
+                .map(|(i, r)| RobotView {
+                    index: i,
+                    position: r.pos,
+                    velocity: r.vel,
+                    phase: r.phase,
+                    status: r.status,
+                    wall_clearance: r.wall_clearance,
+                })
+                .collect(),
+            victims: self.victims.clone(),
+            separations,
+        }
+    }
+
+    /// One control tick.
+    fn control(&mut self, rec: &mut dyn Recorder) {
+        let n = self.robots.len();
+        // 1. Mission phases.
+        for k in 0..n {
+            let r = &self.robots[k];
+            match r.phase {
+                Phase::ToVictim => {
+                    if dist(r.pos, self.scn.victims[r.victim].position) <= self.scn.sim.pickup_radius {
+                        let v = r.victim;
+                        let r = &mut self.robots[k];
+                        r.phase = Phase::ToExit;
+                        r.report.pickup_time_s = Some(self.time);
+                        r.best_remaining = f64::INFINITY;
+                        self.last_progress = self.time;
+                        self.emit(rec, EventKind::PickedUp { robot: k, victim: v });
+                    }
+                }
+                Phase::ToExit => {
+                    if dist(r.pos, self.scn.exits[r.exit].position) <= self.scn.sim.exit_radius {
+                        let (v, e, body) = (r.victim, r.exit, r.body);
+                        let r = &mut self.robots[k];
+                        r.phase = Phase::Exited;
+                        r.status = YieldStatus::Driving;
+                        r.report.exit_time_s = Some(self.time);
+                        r.report.rescued = true;
+                        self.victims[v] = None;
+                        self.last_progress = self.time;
+                        self.world.physics.remove_body_with_colliders(body, true);
+                        self.emit(rec, EventKind::Exited { robot: k, exit: e });
+                    }
+                }
+                Phase::Exited => {}
+            }
+        }
+        for r in &self.robots {
+            if r.phase == Phase::ToExit {
+                self.victims[r.victim] = Some(r.pos);
+            }
+        }
+        // 2. What each robot's policy wants (noise-free), and progress for the watchdog.
+        let speed = self.scn.sim.max_speed;
+        for k in 0..n {
+            if self.robots[k].phase == Phase::Exited {
+                continue;
+            }
+            let plan = self.plan_of(&self.robots[k]);
+            let rem = self.remaining_of(&self.robots[k]);
+            let r = &self.robots[k];
+            let target = self.nav.target(r.pos, plan);
+            let cell = self.nav.cell_at(r.pos);
+            let mut dir = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
+            let new_cell = cell != r.last_cell;
+            let turn = if new_cell { Some(self.noise.decide_slip()) } else { None };
+            let r = &mut self.robots[k];
+            if let Some(t) = turn {
+                r.slip_turn = t;
+                r.last_cell = cell;
+            }
+            if r.slip_turn != 0 {
+                let s = r.slip_turn as f64;
+                dir = [-s * dir[1], s * dir[0]];
+            }
+            r.desired = [dir[0] * speed, dir[1] * speed];
+            if rem < r.best_remaining - 0.5 * self.scn.grid.resolution() {
+                if r.best_remaining.is_finite() {
+                    self.last_progress = self.time;
+                }
+                r.best_remaining = rem;
+            }
+        }
+        // 3. Yielding, lowest priority last.
+        let mut order: Vec<usize> = (0..n).filter(|&k| self.robots[k].phase != Phase::Exited).collect();
+        order.sort_by_key(|&k| self.robots[k].rank);
+        let paths: Vec<Vec<[f64; 2]>> = (0..n)
+            .map(|k| {
+                let r = &self.robots[k];
+                if r.phase == Phase::Exited {
+                    Vec::new()
+                } else {
+                    self.nav.predicted_path(r.pos, self.plan_of(r), LOOKAHEAD_CELLS)
+                }
+            })
+            .collect();
+        let mut commands: Vec<[f64; 2]> = self.robots.iter().map(|r| r.desired).collect();
+        for (pos_in_order, &b) in order.iter().enumerate() {
+            let higher = &order[..pos_in_order];
+            self.yielding(rec, b, higher, &paths, &mut commands);
+        }
+        // 4. Safety stop: never drive into another robot.
+        for k in 0..n {
+            if self.robots[k].phase == Phase::Exited {
+                continue;
+            }
+            let c = commands[k];
+            let cu = unit(c);
+            for j in 0..n {
+                if j == k || self.robots[j].phase == Phase::Exited {
+                    continue;
+                }
+                if let Some(d) = self.separation(k, j) {
+                    let u = unit([self.robots[j].pos[0] - self.robots[k].pos[0], self.robots[j].pos[1] - self.robots[k].pos[1]]);
+                    if d < SAFETY_STOP && cu[0] * u[0] + cu[1] * u[1] > 0.2 {
+                        commands[k] = [0.0, 0.0];
+                    }
+                }
+            }
+        }
+        // 5. Noise and actuation.
+        for k in 0..n {
+            if self.robots[k].phase == Phase::Exited {
+                continue;
+            }
+            let v = self.noise.perturb(commands[k]);
+            if let Some(body) = self.world.physics.bodies.get_mut(self.robots[k].body) {
+                body.set_linvel(Vector::new(v[0] as Real, v[1] as Real), true);
+            }
+            let dt_c = self.steps_per_control as f64 * self.scn.sim.dt;
+            if self.robots[k].status != YieldStatus::Driving {
+                self.robots[k].report.yield_time_s += dt_c;
+            }
+        }
+    }
+
+    /// Decides whether robot `b` yields to one of the robots `higher` (higher priority).
+    fn yielding(&mut self, rec: &mut dyn Recorder, b: usize, higher: &[usize], paths: &[Vec<[f64; 2]>], commands: &mut [[f64; 2]]) {
+        let yd = self.scn.sim.yield_distance;
+        let mut conflict: Option<(usize, f64, bool)> = None; // (robot, distance, in the way)
+        for &a in higher {
+            let Some(d) = self.separation(a, b) else { continue };
+            let current = matches!(self.robots[b].status, YieldStatus::Waiting(x) | YieldStatus::Clearing(x) if x == a);
+            let limit = if current { yd + YIELD_HYSTERESIS } else { yd };
+            if d >= limit {
+                continue;
+            }
+            let (ra, rb) = (&self.robots[a], &self.robots[b]);
+            let u = unit([rb.pos[0] - ra.pos[0], rb.pos[1] - ra.pos[1]]);
+            let rel = [rb.desired[0] - ra.desired[0], rb.desired[1] - ra.desired[1]];
+            let closing = -(u[0] * rel[0] + u[1] * rel[1]);
+            let band = ra.radius + rb.radius + CLEAR_MARGIN;
+            let in_way = dist_to_path(rb.pos, &paths[a]) < band;
+            let converging = closing > if current { PASSED_SPEED } else { CONVERGING_SPEED };
+            if converging || in_way {
+                conflict = Some((a, d, in_way));
+                break;
+            }
+        }
+        let status = self.robots[b].status;
+        match conflict {
+            None => {
+                if status != YieldStatus::Driving {
+                    let since = *self.robots[b].release_since.get_or_insert(self.time);
+                    if self.time - since >= RESUME_DELAY {
+                        let r = &mut self.robots[b];
+                        r.status = YieldStatus::Driving;
+                        r.release_since = None;
+                        r.clear_path.clear();
+                        self.emit(rec, EventKind::Resume { robot: b });
+                    } else {
+                        self.hold(b, commands);
+                    }
+                }
+            }
+            Some((a, d, in_way)) => {
+                self.robots[b].release_since = None;
+                if in_way {
+                    let already = status == YieldStatus::Clearing(a);
+                    if !already || self.robots[b].clear_path.is_empty() && dist_to_path(self.robots[b].pos, &paths[a]) < self.robots[a].radius + self.robots[b].radius + CLEAR_MARGIN {
+                        let path = self.refuge(a, b);
+                        if status == YieldStatus::Driving {
+                            self.robots[b].report.yield_events += 1;
+                        }
+                        if !already {
+                            self.emit(rec, EventKind::ClearWay { robot: b, other: a });
+                        }
+                        let r = &mut self.robots[b];
+                        r.status = YieldStatus::Clearing(a);
+                        r.clear_path = path.unwrap_or_default();
+                    }
+                } else if status == YieldStatus::Driving {
+                    let r = &mut self.robots[b];
+                    r.status = YieldStatus::Waiting(a);
+                    r.report.yield_events += 1;
+                    r.yield_started = self.time;
+                    self.emit(rec, EventKind::Yield { robot: b, other: a, distance: d });
+                } else if let YieldStatus::Waiting(x) = status {
+                    if x != a {
+                        self.robots[b].status = YieldStatus::Waiting(a);
+                    }
+                }
+                self.hold(b, commands);
+            }
+        }
+    }
+
+    /// The command of a yielding robot: stopped, or following its way out.
+    fn hold(&mut self, b: usize, commands: &mut [[f64; 2]]) {
+        let speed = self.scn.sim.max_speed;
+        let r = &mut self.robots[b];
+        while let Some(&p) = r.clear_path.first() {
+            if dist(p, r.pos) < 0.25 * self.scn.grid.resolution().max(0.4) && r.clear_path.len() > 1 {
+                r.clear_path.remove(0);
+            } else {
+                break;
+            }
+        }
+        commands[b] = match r.clear_path.first() {
+            Some(&p) if dist(p, r.pos) > 0.1 => {
+                let u = unit([p[0] - r.pos[0], p[1] - r.pos[1]]);
+                let s = speed.min(dist(p, r.pos) * 2.0);
+                [u[0] * s, u[1] * s]
+            }
+            _ => [0.0, 0.0],
+        };
+    }
+
+    /// A way for robot `b` out of the path of robot `a`: the nearest admissible cell whose centre
+    /// keeps a disc clear of `a`'s predicted path (to `a`'s goal), not passing through any robot.
+    fn refuge(&self, a: usize, b: usize) -> Option<Vec<[f64; 2]>> {
+        let ra = &self.robots[a];
+        let rb = &self.robots[b];
+        let full = self.nav.predicted_path(ra.pos, self.plan_of(ra), 4 * self.scn.grid.len().min(100_000));
+        let band = ra.radius + rb.radius + CLEAR_MARGIN;
+        let avoid: Vec<([f64; 2], f64)> = self
+            .robots
+            .iter()
+            .enumerate()
+            .filter(|(k, r)| *k != b && r.phase != Phase::Exited)
+            .map(|(_, r)| (r.pos, r.radius + rb.radius + 0.1))
+            .collect();
+        let others = avoid.clone();
+        self.nav.search(
+            rb.pos,
+            &avoid,
+            |c| dist_to_path(c, &full) >= band && others.iter().all(|&(q, rad)| dist(c, q) >= rad + CLEAR_MARGIN),
+            200_000,
+        )
+    }
+}
+
+fn unit(v: [f64; 2]) -> [f64; 2] {
+    let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if n < 1e-12 {
+        [0.0, 0.0]
+    } else {
+        [v[0] / n, v[1] / n]
+    }
+}

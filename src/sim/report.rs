@@ -1,0 +1,143 @@
+//! Mission and batch reports (the JSON of `run` and `batch`).
+
+use serde::Serialize;
+
+/// Per-robot results of a mission.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotReport {
+    /// Robot name.
+    pub name: String,
+    /// Its victim is out.
+    pub rescued: bool,
+    /// Time of pick-up, seconds.
+    pub pickup_time_s: Option<f64>,
+    /// Time of leaving through the exit, seconds.
+    pub exit_time_s: Option<f64>,
+    /// Distance driven, metres.
+    pub path_length_m: f64,
+    /// Collision events against walls.
+    pub wall_contacts: u32,
+    /// Smallest distance between its disc and a wall, metres (exact, against the colliders).
+    pub min_wall_clearance_m: f64,
+    /// Times it started yielding (waiting or clearing the way).
+    pub yield_events: u32,
+    /// Seconds spent yielding.
+    pub yield_time_s: f64,
+}
+
+/// Results of one mission.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MissionReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Seed.
+    pub seed: u64,
+    /// Every victim is out in time, with no deadlock.
+    pub success: bool,
+    /// Simulated seconds.
+    pub sim_time_s: f64,
+    /// Wall-clock seconds (the only field that differs between runs with the same seed).
+    pub wall_time_s: f64,
+    /// Collision events between robots.
+    pub robot_contacts: u32,
+    /// Smallest surface-to-surface distance between two robots, metres (`None` for one robot).
+    pub min_separation_m: Option<f64>,
+    /// The watchdog ended the run.
+    pub deadlock: bool,
+    /// Why the mission failed, if it did.
+    pub failure: Option<String>,
+    /// Per robot.
+    pub robots: Vec<RobotReport>,
+}
+
+impl MissionReport {
+    /// Total wall contacts over robots.
+    pub fn wall_contacts(&self) -> u32 {
+        self.robots.iter().map(|r| r.wall_contacts).sum()
+    }
+}
+
+/// Results of many seeds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BatchReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Number of runs.
+    pub runs: usize,
+    /// Share of successful runs.
+    pub success_rate: f64,
+    /// Wall contacts over all runs.
+    pub wall_contacts: u32,
+    /// Robot contacts over all runs.
+    pub robot_contacts: u32,
+    /// Runs ended by the watchdog.
+    pub deadlocks: usize,
+    /// Median mission time of the successful runs, seconds.
+    pub mission_time_p50_s: Option<f64>,
+    /// 95th percentile.
+    pub mission_time_p95_s: Option<f64>,
+    /// Longest.
+    pub mission_time_max_s: Option<f64>,
+    /// Smallest wall clearance seen, metres.
+    pub min_wall_clearance_m: f64,
+    /// Smallest robot separation seen, metres.
+    pub min_separation_m: Option<f64>,
+    /// Seed and reason of each failed run.
+    pub failures: Vec<Failure>,
+}
+
+/// A failed run of a batch.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Failure {
+    /// Its seed.
+    pub seed: u64,
+    /// Why.
+    pub reason: String,
+}
+
+impl BatchReport {
+    /// Aggregates mission reports.
+    pub fn from_reports(scenario: &str, reports: &[MissionReport]) -> Self {
+        let mut times: Vec<f64> = reports.iter().filter(|r| r.success).map(|r| r.sim_time_s).collect();
+        times.sort_by(f64::total_cmp);
+        let pct = |q: f64| -> Option<f64> {
+            if times.is_empty() {
+                None
+            } else {
+                let k = ((q * times.len() as f64).ceil() as usize).clamp(1, times.len()) - 1;
+                Some(times[k])
+            }
+        };
+        let failures = reports
+            .iter()
+            .filter(|r| !r.success || r.wall_contacts() > 0 || r.robot_contacts > 0)
+            .map(|r| Failure {
+                seed: r.seed,
+                reason: r.failure.clone().unwrap_or_else(|| {
+                    format!("{} wall contacts, {} robot contacts", r.wall_contacts(), r.robot_contacts)
+                }),
+            })
+            .collect();
+        Self {
+            scenario: scenario.to_string(),
+            runs: reports.len(),
+            success_rate: if reports.is_empty() {
+                0.0
+            } else {
+                reports.iter().filter(|r| r.success).count() as f64 / reports.len() as f64
+            },
+            wall_contacts: reports.iter().map(|r| r.wall_contacts()).sum(),
+            robot_contacts: reports.iter().map(|r| r.robot_contacts).sum(),
+            deadlocks: reports.iter().filter(|r| r.deadlock).count(),
+            mission_time_p50_s: pct(0.5),
+            mission_time_p95_s: pct(0.95),
+            mission_time_max_s: times.last().copied(),
+            min_wall_clearance_m: reports
+                .iter()
+                .flat_map(|r| r.robots.iter().map(|x| x.min_wall_clearance_m))
+                .fold(f64::INFINITY, f64::min),
+            min_separation_m: reports.iter().filter_map(|r| r.min_separation_m).reduce(f64::min),
+            failures,
+        }
+    }
+}

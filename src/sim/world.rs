@@ -1,0 +1,163 @@
+//! The Rapier world: wall colliders merged from the occupancy grid, robot discs.
+
+use std::sync::Mutex;
+
+use rapier2d::prelude::*;
+
+use crate::map::OccupancyGrid;
+
+/// An axis-aligned wall rectangle in world metres `[x0, y0, x1, y1]`.
+pub type Rect = [f64; 4];
+
+/// Merges the blocked cells into few rectangles, greedily: from each unmerged blocked cell
+/// (bottom row first, left to right) extend right as far as possible, then up while the whole
+/// span is blocked and unmerged. Every blocked cell is covered exactly once.
+pub fn merge_rectangles(grid: &OccupancyGrid, blocked: &[bool]) -> Vec<Rect> {
+    let (w, h) = (grid.width(), grid.height());
+    let res = grid.resolution();
+    let [ox, oy] = grid.origin();
+    let mut used = vec![false; w * h];
+    let mut out = Vec::new();
+    for r in 0..h {
+        let mut c = 0;
+        while c < w {
+            let i = r * w + c;
+            if !blocked[i] || used[i] {
+                c += 1;
+                continue;
+            }
+            let mut c1 = c;
+            while c1 + 1 < w && blocked[r * w + c1 + 1] && !used[r * w + c1 + 1] {
+                c1 += 1;
+            }
+            let mut r1 = r;
+            'grow: while r1 + 1 < h {
+                for cc in c..=c1 {
+                    let j = (r1 + 1) * w + cc;
+                    if !blocked[j] || used[j] {
+                        break 'grow;
+                    }
+                }
+                r1 += 1;
+            }
+            for rr in r..=r1 {
+                for cc in c..=c1 {
+                    used[rr * w + cc] = true;
+                }
+            }
+            out.push([
+                ox + c as f64 * res,
+                oy + r as f64 * res,
+                ox + (c1 + 1) as f64 * res,
+                oy + (r1 + 1) as f64 * res,
+            ]);
+            c = c1 + 1;
+        }
+    }
+    out
+}
+
+/// Collision events collected during a physics step.
+#[derive(Default)]
+pub(crate) struct EventSink {
+    pub started: Mutex<Vec<(ColliderHandle, ColliderHandle)>>,
+}
+
+impl EventHandler for EventSink {
+    fn handle_collision_event(
+        &self,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        event: CollisionEvent,
+        _contact_pair: Option<&ContactPair>,
+    ) {
+        if let CollisionEvent::Started(a, b, _) = event {
+            self.started.lock().expect("event sink lock").push((a, b));
+        }
+    }
+    fn handle_contact_force_event(
+        &self,
+        _dt: Real,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        _contact_pair: &ContactPair,
+        _total_force_magnitude: Real,
+    ) {
+    }
+    fn handle_soft_body_tear_event(&self, _soft_bodies: &SoftBodySet, _event: &SoftBodyTearEvent) {}
+}
+
+/// The physics world of a mission.
+pub struct World {
+    /// Rapier's bundled state.
+    pub physics: PhysicsWorld,
+    /// The wall rectangles.
+    pub walls: Vec<Rect>,
+    pub(crate) events: EventSink,
+}
+
+impl World {
+    /// A world without gravity whose fixed colliders are the merged blocked cells of `grid`,
+    /// plus four walls closing the map's border.
+    pub fn new(grid: &OccupancyGrid, blocked: &[bool], dt: f64) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::ZERO;
+        physics.integration_parameters.dt = dt as Real;
+        let mut walls = merge_rectangles(grid, blocked);
+        let [x0, y0, x1, y1] = grid.extent();
+        let t = grid.resolution();
+        walls.extend([
+            [x0 - t, y0 - t, x1 + t, y0],
+            [x0 - t, y1, x1 + t, y1 + t],
+            [x0 - t, y0, x0, y1],
+            [x1, y0, x1 + t, y1],
+        ]);
+        let ground = physics.insert_body(RigidBodyBuilder::fixed());
+        for r in &walls {
+            let hx = ((r[2] - r[0]) / 2.0) as Real;
+            let hy = ((r[3] - r[1]) / 2.0) as Real;
+            let cx = ((r[0] + r[2]) / 2.0) as Real;
+            let cy = ((r[1] + r[3]) / 2.0) as Real;
+            let col = ColliderBuilder::cuboid(hx, hy).translation(Vector::new(cx, cy)).friction(0.0);
+            physics.insert_collider(col, Some(ground));
+        }
+        Self { physics, walls, events: EventSink::default() }
+    }
+
+    /// Adds a robot disc: a dynamic body with locked rotation and a ball collider that reports
+    /// collision events.
+    pub fn add_robot(&mut self, start: [f64; 2], radius: f64) -> (RigidBodyHandle, ColliderHandle) {
+        let body = RigidBodyBuilder::dynamic()
+            .translation(Vector::new(start[0] as Real, start[1] as Real))
+            .lock_rotations()
+            .ccd_enabled(true)
+            .can_sleep(false);
+        let col = ColliderBuilder::ball(radius as Real)
+            .friction(0.0)
+            .restitution(0.0)
+            .active_events(ActiveEvents::COLLISION_EVENTS);
+        self.physics.insert(body, col)
+    }
+
+    /// One physics step; returns the collider pairs that started touching.
+    pub fn step(&mut self) -> Vec<(ColliderHandle, ColliderHandle)> {
+        self.physics.step_with_events(&(), &self.events);
+        std::mem::take(&mut *self.events.started.lock().expect("event sink lock"))
+    }
+
+    /// Exact distance from `p` to the nearest wall collider's surface (negative inside).
+    pub fn wall_distance(&self, p: [f64; 2]) -> f64 {
+        let point = Vector::new(p[0] as Real, p[1] as Real);
+        match self.physics.project_point(point, Real::MAX, true, QueryFilter::only_fixed()) {
+            Some((_, proj)) => {
+                let d = (proj.point - point).length() as f64;
+                if proj.is_inside {
+                    -d
+                } else {
+                    d
+                }
+            }
+            None => f64::INFINITY,
+        }
+    }
+}
