@@ -1,0 +1,56 @@
+//! ASCII art maps (`.txt`): `#`/`@` walls, `.` free, first line at the top.
+use std::path::Path;
+
+use super::text::{lines, read_text};
+use super::{build_grid, parse_err, quote_char, LoadOptions, MapError};
+use crate::map::{Cell, OccupancyGrid};
+
+pub(super) fn load(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
+    let text = read_text(path)?;
+    let rows = lines(&text);
+    if rows.is_empty() {
+        return Err(parse_err(path, 1, 1, "empty map file (no rows)"));
+    }
+    let mut width = None;
+    let mut cells = Vec::new();
+    for &(line, row) in &rows {
+        let mut n = 0usize;
+        for (i, ch) in row.chars().enumerate() {
+            cells.push(match ch {
+                '#' | '@' => Cell::Occupied,
+                '.' => Cell::Free,
+                _ => {
+                    let mut msg = format!(
+                        "unexpected character {} (expected '.', '#' or '@')",
+                        quote_char(ch)
+                    );
+                    if line == 1 && row.starts_with("type ") {
+                        msg.push_str(
+                            "; this looks like a MovingAI map, which needs the .map extension",
+                        );
+                    }
+                    return Err(parse_err(path, line, i + 1, msg));
+                }
+            });
+            n += 1;
+        }
+        match width {
+            None if n == 0 => return Err(parse_err(path, line, 1, "empty first row")),
+            None => width = Some(n),
+            Some(w) if w != n => {
+                return Err(parse_err(
+                    path,
+                    line,
+                    n.min(w) + 1,
+                    format!(
+                        "row has {n} cells, expected {w} (the length of line {})",
+                        rows[0].0
+                    ),
+                ))
+            }
+            Some(_) => {}
+        }
+    }
+    let width = width.unwrap_or(0);
+    build_grid(path, width, rows.len(), opts.resolution, opts.origin, cells)
+}

@@ -1,0 +1,52 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// The shared map collection: `$RESCUE_SIM_MAPS`, or `CARGO_MANIFEST_DIR/../shared/maps`.
+///
+/// Returns `None` (after printing why) when the folder does not exist, so that a test that
+/// needs it passes as skipped on a machine without the collection.
+pub fn shared_maps() -> Option<PathBuf> {
+    let dir = match std::env::var_os("RESCUE_SIM_MAPS") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/maps"),
+    };
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!("skipped: shared maps not found at {}", dir.display());
+        None
+    }
+}
+
+/// A tiny deterministic PRNG (xorshift64*), so the tests need no seeding crate.
+pub struct XorShift(u64);
+
+impl XorShift {
+    /// A generator from a seed (any value, 0 included).
+    pub fn new(seed: u64) -> Self {
+        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    /// Uniform in `0..n` (`n > 0`).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+    /// Uniform in `[0, 1)`.
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
