@@ -1,1 +1,2 @@
 //! Visualisation.
+pub mod figures;
