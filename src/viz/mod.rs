@@ -2,6 +2,8 @@
 //! implementation ([`rerun_recorder`]), an in-memory one for tests and a no-op one for headless
 //! runs; and PNG figures.
 
+pub mod figures;
+
 use crate::scenario::{Plans, Scenario};
 use crate::sim::{Event, Frame, MissionReport};
 use crate::sim::world::Rect;
