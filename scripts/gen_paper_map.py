@@ -12,33 +12,24 @@ walls = [
     (-8, -7, -1, 53), (96, 97, -1, 53), (-8, 97, -1, 0), (-8, 97, 52, 53),
     # building outer walls (1 m thick, outside the 90 x 52 interior); doors cut below
     (-1, 0, -1, 53), (90, 91, -1, 53),
-    # Hall A / corridor wall, door x 6..16
-    (0, 6, 30, 31), (16, 24, 30, 31),
-    # Hall A / room B
-    (24, 25, 30, 52),
-    # rooms B, C / corridor, doors x 34..42 (room B) and 57..65 (room C)
-    (24, 34, 30, 31), (42, 57, 30, 31), (65, 76, 30, 31),
-    # room B / room C
-    (52, 53, 30, 52),
-    # room C, corridor / north-east hall, door y 42..48
-    (75, 76, 15, 42), (75, 76, 48, 52),
-    # north-east hall / south-east exit room
-    (75, 90, 15, 16),
-    # south rooms / corridor, doors x 10..18 and 44..52
-    (0, 10, 14, 15), (18, 44, 14, 15), (52, 70, 14, 15),
-    # south rooms: D | E, E | exit room
-    (30, 31, 0, 14), (69, 70, 0, 14),
-    # rubble (the damaged building)
-    (28, 33, 20, 25),      # corridor, west
-    (46, 50, 24, 30),      # corridor, by room B's door
-    (79, 87, 35, 38),      # north-east hall, between the Fig. 6 starts and its door
-    (36, 44, 45, 48),      # room B, north of victim 2
-    (60, 66, 38, 44),      # room C
-    (80, 84, 4, 8),        # exit room
+    # what is left of the interior walls after the damage
+    (20, 52, 26, 27),      # long east-west wall through the middle, open at both ends
+    (75, 76, 0, 10),       # partition of the exit hall, south part
+    (75, 76, 20, 30),      # partition of the exit hall, north part (door y 10..20)
+    (52, 53, 36, 52),      # north rooms: west wall
+    (66, 67, 40, 52),      # north rooms: partition
+    # rubble
+    (26, 29, 35, 40),      # on robot 2's way to victim 2
+    (38, 44, 14, 18),      # south of the middle wall
+    (8, 12, 10, 16),       # south-west
+    (60, 64, 28, 31),      # north of victim 1
+    (79, 82, 24, 28),      # exit hall, between the Fig. 6 starts and the door
+    (82, 86, 4, 7),        # exit hall, south of the exit
+    (56, 60, 44, 47),      # north room
 ]
 doors = [
     (-1, 0, 31, 43),       # west entrance (robots come in here)
-    (90, 91, 6, 14),       # east exit
+    (90, 91, 6, 16),       # east exit
 ]
 
 grid = [['.'] * W for _ in range(H)]

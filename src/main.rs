@@ -1,1 +1,20 @@
-fn main(){}
+//! The `rescue-sim` command: parse arguments, validate into a typed scenario, call the library.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    // Every path returns here, so a Rerun recording stream is dropped (and its file
+    // finished) before the process exits.
+    match cli::dispatch(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

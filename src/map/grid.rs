@@ -80,7 +80,13 @@ impl OccupancyGrid {
                 origin[0], origin[1]
             )));
         }
-        Ok(Self { width, height, resolution, origin, cells })
+        Ok(Self {
+            width,
+            height,
+            resolution,
+            origin,
+            cells,
+        })
     }
 
     /// Builds a grid from rows given top row first (the order of image and text formats).
@@ -144,7 +150,10 @@ impl OccupancyGrid {
     /// Cell of a flat index.
     #[inline]
     pub fn cell_of(&self, i: usize) -> CellIndex {
-        CellIndex { col: i % self.width, row: i / self.width }
+        CellIndex {
+            col: i % self.width,
+            row: i / self.width,
+        }
     }
     /// State of a cell.
     #[inline]
@@ -176,9 +185,19 @@ impl OccupancyGrid {
             || fy >= self.height as f64
         {
             let [x0, y0, x1, y1] = self.extent();
-            return Err(MapError::OffMap { x: p[0], y: p[1], x0, x1, y0, y1 });
+            return Err(MapError::OffMap {
+                x: p[0],
+                y: p[1],
+                x0,
+                x1,
+                y0,
+                y1,
+            });
         }
-        Ok(CellIndex { col: fx as usize, row: fy as usize })
+        Ok(CellIndex {
+            col: fx as usize,
+            row: fy as usize,
+        })
     }
 
     /// Counts of free, occupied and unknown cells.

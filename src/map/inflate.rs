@@ -48,10 +48,19 @@ impl ClearanceField {
             dt_1d(&f[r * w..(r + 1) * w], &mut row_out, &mut scratch);
             for c in 0..w {
                 let v = row_out[c];
-                sq_cells[r * w + c] = if v >= INF * 0.5 { u32::MAX } else { v.round() as u32 };
+                sq_cells[r * w + c] = if v >= INF * 0.5 {
+                    u32::MAX
+                } else {
+                    v.round() as u32
+                };
             }
         }
-        Self { width: w, height: h, resolution: grid.resolution(), sq_cells }
+        Self {
+            width: w,
+            height: h,
+            resolution: grid.resolution(),
+            sq_cells,
+        }
     }
 
     /// Squared distance in cells² from a cell centre to the nearest blocked cell centre.
@@ -86,7 +95,9 @@ impl ClearanceField {
     }
     /// Clearance of every cell in metres, as `f32` (for figures and recorders).
     pub fn to_metres_f32(&self) -> Vec<f32> {
-        (0..self.sq_cells.len()).map(|i| self.clearance(i) as f32).collect()
+        (0..self.sq_cells.len())
+            .map(|i| self.clearance(i) as f32)
+            .collect()
     }
 }
 
@@ -96,7 +107,10 @@ struct Scratch {
 }
 impl Scratch {
     fn new(n: usize) -> Self {
-        Self { v: vec![0; n], z: vec![0.0; n + 1] }
+        Self {
+            v: vec![0; n],
+            z: vec![0.0; n + 1],
+        }
     }
 }
 
@@ -164,7 +178,12 @@ impl InflatedMap {
         let admissible = (0..grid.len())
             .map(|i| !blocked[i] && clearance.clearance(i) >= need - 1e-9)
             .collect();
-        Self { clearance, admissible, radius, margin }
+        Self {
+            clearance,
+            admissible,
+            radius,
+            margin,
+        }
     }
 
     /// Number of admissible cells.

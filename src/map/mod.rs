@@ -1,8 +1,9 @@
 //! Occupancy grids: the grid type, file formats, clearance field and inflation.
 
 mod error;
-mod grid;
 pub mod formats;
+pub mod generate;
+mod grid;
 pub mod inflate;
 
 pub use error::MapError;

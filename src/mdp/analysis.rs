@@ -94,7 +94,11 @@ impl Rollouts {
                 length[y] = len;
             }
         }
-        Self { end, steps, length_m: length }
+        Self {
+            end,
+            steps,
+            length_m: length,
+        }
     }
 }
 
@@ -149,15 +153,22 @@ pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
 /// the policy is followed under the problem's slip model. Solved by Gauss-Seidel policy
 /// evaluation to `tol` (max change), starting from 0 (so it converges from below; mass that
 /// circles forever counts as failure). Returns the probabilities and the sweeps used.
-pub fn success_probability(mdp: &GridMdp, policy: &Policy, tol: f64, max_sweeps: usize) -> (Vec<f64>, usize) {
+pub fn success_probability(
+    mdp: &GridMdp,
+    policy: &Policy,
+    tol: f64,
+    max_sweeps: usize,
+) -> (Vec<f64>, usize) {
     let n = mdp.num_states();
     let mut p = vec![0.0f64; n];
     p[mdp.goal()] = 1.0;
     let outcomes: Vec<Vec<(usize, f64)>> = (0..n)
         .map(|i| match policy.action(i) {
-            Some(a) if !mdp.is_blocked(i) && i != mdp.goal() => {
-                mdp.outcomes(i, a).into_iter().map(|o| (o.to, o.p)).collect()
-            }
+            Some(a) if !mdp.is_blocked(i) && i != mdp.goal() => mdp
+                .outcomes(i, a)
+                .into_iter()
+                .map(|o| (o.to, o.p))
+                .collect(),
             _ => Vec::new(),
         })
         .collect();
@@ -242,14 +253,26 @@ impl Quality {
         }
         let mut traps: Vec<Trap> = traps
             .into_iter()
-            .map(|((x, kind), cells)| Trap { cell: (x % w, x / w), cells, kind })
+            .map(|((x, kind), cells)| Trap {
+                cell: (x % w, x / w),
+                cells,
+                kind,
+            })
             .collect();
         traps.sort_by(|a, b| b.cells.cmp(&a.cells).then(a.cell.cmp(&b.cell)));
         traps.truncate(10);
         Self {
             connected,
-            coverage: if connected == 0 { 1.0 } else { covered as f64 / connected as f64 },
-            mean_path_ratio: if covered == 0 { f64::NAN } else { sum / covered as f64 },
+            coverage: if connected == 0 {
+                1.0
+            } else {
+                covered as f64 / connected as f64
+            },
+            mean_path_ratio: if covered == 0 {
+                f64::NAN
+            } else {
+                sum / covered as f64
+            },
             max_path_ratio: if covered == 0 { f64::NAN } else { max },
             traps,
         }
@@ -258,5 +281,9 @@ impl Quality {
 
 /// The action whose move points from cell `from` to the neighbouring cell `to`, if any.
 pub fn action_between(mdp: &GridMdp, from: usize, to: usize) -> Option<Action> {
-    mdp.action_set().actions().iter().copied().find(|&a| mdp.neighbor(from, a) == Some(to))
+    mdp.action_set()
+        .actions()
+        .iter()
+        .copied()
+        .find(|&a| mdp.neighbor(from, a) == Some(to))
 }

@@ -7,9 +7,9 @@
 
 pub mod analysis;
 mod error;
+mod policy;
 mod problem;
 mod solver;
-mod policy;
 
 pub use error::PlanError;
 pub use policy::Policy;

@@ -28,7 +28,12 @@ impl Policy {
     /// A policy from raw action indices (`u8::MAX` = none).
     pub fn from_actions(width: usize, height: usize, goal: usize, actions: Vec<u8>) -> Self {
         assert_eq!(actions.len(), width * height);
-        Self { width, height, goal, actions }
+        Self {
+            width,
+            height,
+            goal,
+            actions,
+        }
     }
 
     /// The action of cell `i`.

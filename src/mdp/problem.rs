@@ -123,11 +123,19 @@ pub enum Model {
         goal_reward: f64,
     },
     /// Stochastic shortest path over admissible cells: a move costs its length in metres,
-    /// landing in a blocked cell is an absorbing crash costing `crash_cost`, the goal is absorbing
-    /// at 0. Values are minus the expected cost to the goal.
+    /// an intended move into a blocked cell is an absorbing crash costing `crash_cost`, the goal
+    /// is absorbing at 0. Values are minus the expected cost to the goal.
+    ///
+    /// A *slip* toward a blocked cell either leaves the robot where it was (`slip_crash =
+    /// false`, the default: it bumps, as in the textbook grid worlds) or crashes too. With
+    /// crashing slips the optimal policy learns to dither beside narrow passages, moving back
+    /// and forth so that a lucky slip carries it in rather than risk a move along a wall; its
+    /// deterministic rollout then loops (measured on the paper map: coverage 0.94).
     Shortest {
         /// Cost of a crash.
         crash_cost: f64,
+        /// Whether a slip into a blocked cell is a crash (true) or a bump that stays (false).
+        slip_crash: bool,
     },
 }
 
@@ -222,15 +230,19 @@ impl GridMdp {
                     return bad(format!("goal_reward must be finite, got {goal_reward}"));
                 }
             }
-            Model::Shortest { crash_cost } => {
+            Model::Shortest { crash_cost, .. } => {
                 if !(crash_cost.is_finite() && crash_cost >= 0.0) {
-                    return bad(format!("crash_cost must be finite and >= 0, got {crash_cost}"));
+                    return bad(format!(
+                        "crash_cost must be finite and >= 0, got {crash_cost}"
+                    ));
                 }
             }
         }
         let (gc, gr) = goal;
         if gc >= width || gr >= height {
-            return bad(format!("goal cell ({gc}, {gr}) is off the {width} x {height} grid"));
+            return bad(format!(
+                "goal cell ({gc}, {gr}) is off the {width} x {height} grid"
+            ));
         }
         let g = gr * width + gc;
         if blocked[g] {
@@ -253,7 +265,18 @@ impl GridMdp {
                 .collect(),
             Model::Shortest { .. } => Vec::new(),
         };
-        Ok(Self { width, height, resolution, blocked, goal: g, actions, slip, model, gamma, bonus })
+        Ok(Self {
+            width,
+            height,
+            resolution,
+            blocked,
+            goal: g,
+            actions,
+            slip,
+            model,
+            gamma,
+            bonus,
+        })
     }
 
     /// Columns.
@@ -349,16 +372,40 @@ impl GridMdp {
 
     /// The outcomes of action `a` in cell `i`: the intended move with `1 - 2 slip`, each slip
     /// move with `slip` (outcomes with probability 0 are left out). A move off the map stays.
+    /// In the shortest model without `slip_crash`, a slip into a blocked cell stays in `i`.
     pub fn outcomes(&self, i: usize, a: Action) -> Vec<Outcome> {
         let mut out = Vec::with_capacity(3);
         let [s1, s2] = a.slips();
-        for (m, p) in [(a, 1.0 - 2.0 * self.slip), (s1, self.slip), (s2, self.slip)] {
+        let bump = matches!(
+            self.model,
+            Model::Shortest {
+                slip_crash: false,
+                ..
+            }
+        );
+        for (k, (m, p)) in [(a, 1.0 - 2.0 * self.slip), (s1, self.slip), (s2, self.slip)]
+            .into_iter()
+            .enumerate()
+        {
             if p <= 0.0 {
                 continue;
             }
             match self.neighbor(i, m) {
-                Some(j) => out.push(Outcome { to: j, p, length: self.move_length(m) }),
-                None => out.push(Outcome { to: i, p, length: self.move_length(m) }),
+                Some(j) if k > 0 && bump && self.blocked[j] => out.push(Outcome {
+                    to: i,
+                    p,
+                    length: self.move_length(m),
+                }),
+                Some(j) => out.push(Outcome {
+                    to: j,
+                    p,
+                    length: self.move_length(m),
+                }),
+                None => out.push(Outcome {
+                    to: i,
+                    p,
+                    length: self.move_length(m),
+                }),
             }
         }
         out
@@ -394,10 +441,14 @@ impl GridMdp {
                 let ev: f64 = self.outcomes(i, a).iter().map(|o| o.p * v[o.to]).sum();
                 Some(self.paper_payoff(i, a) + ev)
             }
-            Model::Shortest { crash_cost } => {
+            Model::Shortest { crash_cost, .. } => {
                 let mut q = 0.0;
                 for o in self.outcomes(i, a) {
-                    let next = if self.blocked[o.to] { -crash_cost } else { self.gamma * v[o.to] };
+                    let next = if self.blocked[o.to] {
+                        -crash_cost
+                    } else {
+                        self.gamma * v[o.to]
+                    };
                     q += o.p * (next - o.length);
                 }
                 Some(q)

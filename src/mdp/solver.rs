@@ -47,7 +47,13 @@ pub struct SolverOptions {
 impl SolverOptions {
     /// The paper's settings: epsilon 0.01, span rule, Jacobi.
     pub fn paper() -> Self {
-        Self { epsilon: 0.01, stop: StopRule::Span, sweep: Sweep::Jacobi, max_sweeps: 100_000, parallel: true }
+        Self {
+            epsilon: 0.01,
+            stop: StopRule::Span,
+            sweep: Sweep::Jacobi,
+            max_sweeps: 100_000,
+            parallel: true,
+        }
     }
     /// Shortest-model settings: max change below 1e-6 m, Gauss-Seidel.
     pub fn shortest() -> Self {
@@ -99,13 +105,17 @@ struct Kernel<'a> {
     crash: f64,
     gamma: f64,
     paper: bool,
+    slip_crash: bool,
 }
 
 impl<'a> Kernel<'a> {
     fn new(mdp: &'a GridMdp) -> Self {
-        let (paper, crash) = match mdp.model() {
-            Model::Paper { .. } => (true, 0.0),
-            Model::Shortest { crash_cost } => (false, crash_cost),
+        let (paper, crash, slip_crash) = match mdp.model() {
+            Model::Paper { .. } => (true, 0.0, true),
+            Model::Shortest {
+                crash_cost,
+                slip_crash,
+            } => (false, crash_cost, slip_crash),
         };
         Self {
             mdp,
@@ -117,6 +127,7 @@ impl<'a> Kernel<'a> {
             crash,
             gamma: mdp.gamma(),
             paper,
+            slip_crash,
         }
     }
 
@@ -132,7 +143,7 @@ impl<'a> Kernel<'a> {
         }
     }
 
-    /// Value of landing in `j` (shortest model: a crash if blocked).
+    /// Value of landing in `j` by the intended move (shortest model: a crash if blocked).
     #[inline(always)]
     fn land(&self, v: &[f64], j: usize) -> f64 {
         if self.paper {
@@ -141,6 +152,17 @@ impl<'a> Kernel<'a> {
             -self.crash
         } else {
             self.gamma * v[j]
+        }
+    }
+
+    /// Value of slipping from `i` into `j` (shortest model without slip crashes: a slip into a
+    /// blocked cell bumps and stays in `i`).
+    #[inline(always)]
+    fn land_slip(&self, v: &[f64], i: usize, j: usize) -> f64 {
+        if !self.paper && !self.slip_crash && self.mdp.is_blocked(j) {
+            self.gamma * v[i]
+        } else {
+            self.land(v, j)
         }
     }
 
@@ -158,7 +180,8 @@ impl<'a> Kernel<'a> {
             let [s1, s2] = a.slips();
             let l1 = self.nb(c, r, s1).unwrap_or(i);
             let l2 = self.nb(c, r, s2).unwrap_or(i);
-            let ev = self.p_main * self.land(v, t) + self.p_slip * (self.land(v, l1) + self.land(v, l2));
+            let ev = self.p_main * self.land(v, t)
+                + self.p_slip * (self.land_slip(v, i, l1) + self.land_slip(v, i, l2));
             let q = if self.paper {
                 self.mdp.paper_payoff_to(i, t) + ev
             } else {
@@ -195,11 +218,12 @@ impl ValueIteration {
                 v[mdp.goal()] = goal_reward;
                 v
             }
-            Model::Shortest { crash_cost } => {
+            Model::Shortest { crash_cost, .. } => {
                 // Any finite lower bound works; this one is below every reachable value.
                 let low = -(crash_cost + 1.0) - 4.0 * n as f64 * mdp.resolution();
-                let mut v: Vec<f64> =
-                    (0..n).map(|i| if mdp.is_blocked(i) { -crash_cost } else { low }).collect();
+                let mut v: Vec<f64> = (0..n)
+                    .map(|i| if mdp.is_blocked(i) { -crash_cost } else { low })
+                    .collect();
                 v[mdp.goal()] = 0.0;
                 v
             }
@@ -250,7 +274,10 @@ impl ValueIteration {
                     let fold = |a: (f64, f64), b: (f64, f64)| (a.0.min(b.0), a.1.max(b.1));
                     let init = (f64::INFINITY, f64::NEG_INFINITY);
                     let (lo, hi) = if o.parallel {
-                        next.par_chunks_mut(w).enumerate().map(row).reduce(|| init, fold)
+                        next.par_chunks_mut(w)
+                            .enumerate()
+                            .map(row)
+                            .reduce(|| init, fold)
                     } else {
                         next.chunks_mut(w).enumerate().map(row).fold(init, fold)
                     };
@@ -297,9 +324,18 @@ impl ValueIteration {
             }
         }
         if !(residual < threshold) {
-            return Err(PlanError::NotConverged { sweeps, residual, threshold });
+            return Err(PlanError::NotConverged {
+                sweeps,
+                residual,
+                threshold,
+            });
         }
-        Ok(Solution { values: v, sweeps, residual, seconds: start.elapsed().as_secs_f64() })
+        Ok(Solution {
+            values: v,
+            sweeps,
+            residual,
+            seconds: start.elapsed().as_secs_f64(),
+        })
     }
 
     /// The greedy action of every cell for values `v` (first maximum in [`Action::ALL`] order;

@@ -43,6 +43,7 @@ pub(crate) struct RawPlanner {
     pub slip: Option<f64>,
     pub goal_reward: Option<f64>,
     pub crash_cost: Option<f64>,
+    pub slip_crash: Option<bool>,
     pub sweep: Option<String>,
     pub max_sweeps: Option<usize>,
     pub inflate: Option<bool>,
@@ -95,6 +96,9 @@ pub(crate) fn parse(text: &str, source: &Source) -> Result<RawScenario, Scenario
 pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |p| before.len() - p - 1)
+        + 1;
     (line, col)
 }

@@ -11,7 +11,10 @@ mod validate;
 use std::path::{Path, PathBuf};
 
 pub use error::ScenarioError;
-pub use plan::{build_mdp, plan_goal, planning_mask, solver_options, GoalPlan, Plans};
+pub use plan::{
+    build_mdp, plan_goal, planning_mask, solver_options, summarize, GoalPlan, PlanSummary, Plans,
+    StartReport,
+};
 
 use crate::map::{InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
@@ -50,12 +53,39 @@ pub struct PlannerConfig {
     pub goal_reward: f64,
     /// Shortest model: cost of a crash.
     pub crash_cost: f64,
+    /// Shortest model: a slip into a blocked cell crashes (true) or bumps and stays (false).
+    pub slip_crash: bool,
     /// Jacobi or Gauss-Seidel.
     pub sweep: Sweep,
     /// Sweep cap (an error when reached).
     pub max_sweeps: usize,
     /// Plan on the inflated map (true) or the raw map.
     pub inflate: bool,
+}
+
+impl PlannerConfig {
+    /// These settings with another model and that model's defaults for gamma, epsilon, the
+    /// stopping rule, the sweep and the goal reward (actions, slip, crash cost, inflation and the
+    /// sweep cap are kept).
+    pub fn with_model(&self, model: ModelKind) -> Self {
+        let (gamma, epsilon, stop, sweep) = match model {
+            ModelKind::Paper => (0.9, 0.01, StopRule::Span, Sweep::Jacobi),
+            ModelKind::Shortest => (1.0, 1e-6, StopRule::MaxChange, Sweep::GaussSeidel),
+        };
+        Self {
+            model,
+            gamma,
+            epsilon,
+            stop,
+            sweep,
+            goal_reward: if gamma < 1.0 {
+                1000.0 / (1.0 - gamma)
+            } else {
+                0.0
+            },
+            ..self.clone()
+        }
+    }
 }
 
 /// Actuation noise on the velocity commands.
@@ -198,13 +228,21 @@ impl Scenario {
                 origin: raw.map.origin.unwrap_or([0.0, 0.0]),
             },
         )?;
-        validate::validate(raw, Source::Embedded, PathBuf::from("paper.txt"), grid, PAPER_TOML)
+        validate::validate(
+            raw,
+            Source::Embedded,
+            PathBuf::from("paper.txt"),
+            grid,
+            PAPER_TOML,
+        )
     }
 
     /// Loads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
         Self::from_toml(&text, path)
     }
 
@@ -229,6 +267,116 @@ impl Scenario {
             Some(p) => Self::load(p),
             None => Self::paper(),
         }
+    }
+
+    /// A scenario without robots for planning on a bare map file: the shortest model with its
+    /// defaults, a robot of `radius` for inflation, and `goals` as its exits.
+    pub fn bare_map(
+        path: &Path,
+        resolution: f64,
+        radius: f64,
+        margin: f64,
+        goals: &[(String, [f64; 2])],
+    ) -> Result<Self, ScenarioError> {
+        let source = Source::File(path.to_path_buf());
+        let bad = |key: &str, message: String| ScenarioError::Invalid {
+            location: path.display().to_string(),
+            key: key.to_string(),
+            message,
+        };
+        if !(resolution.is_finite() && resolution > 0.0) {
+            return Err(bad(
+                "--resolution",
+                format!("must be a positive number, got {resolution}"),
+            ));
+        }
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(bad(
+                "--radius",
+                format!("must be a positive number, got {radius}"),
+            ));
+        }
+        let grid = crate::map::load_map(
+            path,
+            &crate::map::LoadOptions {
+                resolution,
+                origin: [0.0, 0.0],
+            },
+        )?;
+        let inflated = InflatedMap::new(&grid, radius, margin, false);
+        let mut exits = Vec::new();
+        for (name, p) in goals {
+            validate::point_cell(&grid, &inflated.admissible, &inflated, false, *p)
+                .map_err(|m| bad(&format!("goal '{name}'"), m))?;
+            exits.push(GoalSpec {
+                name: name.clone(),
+                position: *p,
+            });
+        }
+        let planner = PlannerConfig {
+            model: ModelKind::Shortest,
+            gamma: 1.0,
+            epsilon: 1e-6,
+            stop: StopRule::MaxChange,
+            actions: ActionSet::Four,
+            slip: 0.1,
+            goal_reward: 0.0,
+            crash_cost: 1000.0,
+            slip_crash: false,
+            sweep: Sweep::GaussSeidel,
+            max_sweeps: 100_000,
+            inflate: true,
+        };
+        let sim = SimConfig {
+            seed: 1,
+            yield_distance: 5.0,
+            time_limit: 900.0,
+            dt: 1.0 / 60.0,
+            control_rate: 10.0,
+            max_speed: 1.0,
+            noise: NoiseConfig::None,
+            priority: Vec::new(),
+            pickup_radius: 1.0,
+            exit_radius: 1.0,
+            watchdog: 30.0,
+        };
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Ok(Self {
+            name,
+            source,
+            map_file: path.to_path_buf(),
+            grid,
+            unknown_is_free: false,
+            inflated,
+            planner,
+            sim,
+            robots: Vec::new(),
+            victims: Vec::new(),
+            exits,
+        })
+    }
+
+    /// The flat cell of a point where a robot's centre may be, or a message saying why not.
+    pub fn admissible_cell(&self, p: [f64; 2]) -> Result<usize, String> {
+        let admissible: Vec<bool> = plan::planning_mask(
+            &self.grid,
+            &self.inflated,
+            self.unknown_is_free,
+            self.planner.inflate,
+        )
+        .iter()
+        .map(|b| !b)
+        .collect();
+        validate::point_cell(
+            &self.grid,
+            &admissible,
+            &self.inflated,
+            self.unknown_is_free,
+            p,
+        )
     }
 
     /// Index of a robot by name.

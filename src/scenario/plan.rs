@@ -39,12 +39,20 @@ impl Plans {
             .map(|g| plan_goal(scn, &scn.planner, &g.name, g.position, |_, _| {}))
             .collect::<Result<_, _>>()?;
         let exits = plans.split_off(scn.victims.len());
-        Ok(Self { victims: plans, exits })
+        Ok(Self {
+            victims: plans,
+            exits,
+        })
     }
 }
 
 /// The blocked mask the planner uses: the inflated map, or the raw map with `inflate = false`.
-pub fn planning_mask(grid: &OccupancyGrid, inflated: &InflatedMap, unknown_is_free: bool, inflate: bool) -> Vec<bool> {
+pub fn planning_mask(
+    grid: &OccupancyGrid,
+    inflated: &InflatedMap,
+    unknown_is_free: bool,
+    inflate: bool,
+) -> Vec<bool> {
     if inflate {
         inflated.admissible.iter().map(|a| !a).collect()
     } else {
@@ -62,16 +70,33 @@ pub fn plan_goal(
 ) -> Result<GoalPlan, ScenarioError> {
     let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
     let cell = scn.grid.world_to_cell(position)?;
-    let err = |source| ScenarioError::Plan { source_name: scn.source.to_string(), goal: name.to_string(), source };
+    let err = |source| ScenarioError::Plan {
+        source_name: scn.source.to_string(),
+        goal: name.to_string(),
+        source,
+    };
     let mdp = build_mdp(&scn.grid, blocked, (cell.col, cell.row), cfg).map_err(|e| match e {
         crate::mdp::PlanError::GoalBlocked { col, row, why, .. } => {
-            err(crate::mdp::PlanError::GoalBlocked { goal: name.to_string(), col, row, why })
+            err(crate::mdp::PlanError::GoalBlocked {
+                goal: name.to_string(),
+                col,
+                row,
+                why,
+            })
         }
         e => err(e),
     })?;
-    let solution = ValueIteration::new(solver_options(cfg)).solve(&mdp, progress).map_err(err)?;
+    let solution = ValueIteration::new(solver_options(cfg))
+        .solve(&mdp, progress)
+        .map_err(err)?;
     let policy = Policy::greedy(&mdp, &solution);
-    Ok(GoalPlan { name: name.to_string(), position, mdp, solution, policy })
+    Ok(GoalPlan {
+        name: name.to_string(),
+        position,
+        mdp,
+        solution,
+        policy,
+    })
 }
 
 /// The MDP for a goal cell under planner settings `cfg`.
@@ -82,13 +107,148 @@ pub fn build_mdp(
     cfg: &PlannerConfig,
 ) -> Result<GridMdp, crate::mdp::PlanError> {
     let model = match cfg.model {
-        ModelKind::Paper => Model::Paper { goal_reward: cfg.goal_reward },
-        ModelKind::Shortest => Model::Shortest { crash_cost: cfg.crash_cost },
+        ModelKind::Paper => Model::Paper {
+            goal_reward: cfg.goal_reward,
+        },
+        ModelKind::Shortest => Model::Shortest {
+            crash_cost: cfg.crash_cost,
+            slip_crash: cfg.slip_crash,
+        },
     };
-    GridMdp::new(grid.width(), grid.height(), grid.resolution(), blocked, goal, cfg.actions, cfg.slip, model, cfg.gamma)
+    GridMdp::new(
+        grid.width(),
+        grid.height(),
+        grid.resolution(),
+        blocked,
+        goal,
+        cfg.actions,
+        cfg.slip,
+        model,
+        cfg.gamma,
+    )
 }
 
 /// Solver options of planner settings `cfg`.
 pub fn solver_options(cfg: &PlannerConfig) -> SolverOptions {
-    SolverOptions { epsilon: cfg.epsilon, stop: cfg.stop, sweep: cfg.sweep, max_sweeps: cfg.max_sweeps, parallel: true }
+    SolverOptions {
+        epsilon: cfg.epsilon,
+        stop: cfg.stop,
+        sweep: cfg.sweep,
+        max_sweeps: cfg.max_sweeps,
+        parallel: true,
+    }
+}
+
+/// One start point's outcome under a plan.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StartReport {
+    /// Robot, victim or `from-K` name.
+    pub name: String,
+    /// World metres.
+    pub position: [f64; 2],
+    /// The greedy deterministic rollout reaches the goal.
+    pub reached: bool,
+    /// Moves of that rollout (when reached).
+    pub steps: Option<u32>,
+    /// Its length in metres (when reached).
+    pub path_length_m: Option<f64>,
+    /// The true shortest path length with the same moves, metres.
+    pub shortest_m: Option<f64>,
+    /// Probability of reaching the goal before entering a blocked cell under the slip model.
+    pub success_probability: f64,
+    /// Where the rollout ends when it does not reach the goal: "loop", "blocked" or "dead-end".
+    pub stuck: Option<String>,
+}
+
+/// What `rescue-sim plan` reports for one goal.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PlanSummary {
+    /// Goal name.
+    pub goal: String,
+    /// "paper" or "shortest".
+    pub model: String,
+    /// Number of states (cells).
+    pub states: usize,
+    /// Sweeps of value iteration.
+    pub sweeps: usize,
+    /// Seconds of the solve.
+    pub solve_seconds: f64,
+    /// Share of admissible cells connected to the goal whose greedy rollout reaches it.
+    pub coverage: f64,
+    /// Admissible cells connected to the goal.
+    pub connected_cells: usize,
+    /// Mean greedy / shortest path length over covered cells.
+    pub mean_path_ratio: f64,
+    /// Max of the same.
+    pub max_path_ratio: f64,
+    /// Where the other rollouts get stuck, most common first.
+    pub traps: Vec<crate::mdp::analysis::Trap>,
+    /// Per start.
+    pub starts: Vec<StartReport>,
+}
+
+/// Measures a plan: coverage, path ratios, and each start's rollout and success probability.
+pub fn summarize(
+    grid: &OccupancyGrid,
+    plan: &GoalPlan,
+    starts: &[(String, [f64; 2])],
+) -> PlanSummary {
+    use crate::mdp::analysis::{
+        shortest_lengths, success_probability, Quality, RolloutEnd, Rollouts,
+    };
+    let mdp = &plan.mdp;
+    let rollouts = Rollouts::compute(mdp, &plan.policy);
+    let shortest = shortest_lengths(mdp);
+    let quality = Quality::measure(mdp, &rollouts, &shortest);
+    let (prob, _) = success_probability(mdp, &plan.policy, 1e-10, 200_000);
+    let starts = starts
+        .iter()
+        .map(|(name, p)| {
+            let i = grid.world_to_cell(*p).map(|c| grid.index(c)).ok();
+            let (reached, steps, len, short, sp, stuck) = match i {
+                Some(i) => {
+                    let end = rollouts.end[i];
+                    let reached = end == RolloutEnd::Goal;
+                    let stuck = match end {
+                        RolloutEnd::Goal => None,
+                        RolloutEnd::Loop(_) => Some("loop".to_string()),
+                        RolloutEnd::Blocked(_) => Some("blocked".to_string()),
+                        RolloutEnd::Dead(_) => Some("dead-end".to_string()),
+                    };
+                    (
+                        reached,
+                        reached.then_some(rollouts.steps[i]),
+                        reached.then_some(rollouts.length_m[i]),
+                        shortest[i].is_finite().then_some(shortest[i]),
+                        if mdp.is_blocked(i) { 0.0 } else { prob[i] },
+                        stuck,
+                    )
+                }
+                None => (false, None, None, None, 0.0, Some("off-map".to_string())),
+            };
+            StartReport {
+                name: name.clone(),
+                position: *p,
+                reached,
+                steps,
+                path_length_m: len,
+                shortest_m: short,
+                success_probability: sp,
+                stuck,
+            }
+        })
+        .collect();
+    PlanSummary {
+        goal: plan.name.clone(),
+        model: mdp.model().name().to_string(),
+        states: mdp.num_states(),
+        sweeps: plan.solution.sweeps,
+        solve_seconds: plan.solution.seconds,
+        coverage: quality.coverage,
+        connected_cells: quality.connected,
+        mean_path_ratio: quality.mean_path_ratio,
+        max_path_ratio: quality.max_path_ratio,
+        traps: quality.traps,
+        starts,
+    }
 }

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use super::file::{line_col, RawScenario};
 use super::{
-    GoalSpec, ModelKind, NoiseConfig, PlannerConfig, RobotSpec, Scenario, ScenarioError,
-    SimConfig, Source,
+    GoalSpec, ModelKind, NoiseConfig, PlannerConfig, RobotSpec, Scenario, ScenarioError, SimConfig,
+    Source,
 };
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
@@ -21,7 +21,12 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn err(&self, span: Option<Range<usize>>, key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    fn err(
+        &self,
+        span: Option<Range<usize>>,
+        key: impl Into<String>,
+        message: impl Into<String>,
+    ) -> ScenarioError {
         let location = match span {
             Some(s) => {
                 let (l, c) = line_col(self.text, s.start);
@@ -29,7 +34,11 @@ impl Ctx<'_> {
             }
             None => self.source.to_string(),
         };
-        ScenarioError::Invalid { location, key: key.into(), message: message.into() }
+        ScenarioError::Invalid {
+            location,
+            key: key.into(),
+            message: message.into(),
+        }
     }
 
     fn finite(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
@@ -84,8 +93,14 @@ pub(crate) fn validate(
     text: &str,
 ) -> Result<Scenario, ScenarioError> {
     check_map_numbers(&raw, &source)?;
-    let cx = Ctx { source: &source, text };
-    let margin = cx.non_negative("map.inflation_margin", raw.map.inflation_margin.unwrap_or(DEFAULT_MARGIN))?;
+    let cx = Ctx {
+        source: &source,
+        text,
+    };
+    let margin = cx.non_negative(
+        "map.inflation_margin",
+        raw.map.inflation_margin.unwrap_or(DEFAULT_MARGIN),
+    )?;
     let unknown_is_free = raw.map.unknown_is_free.unwrap_or(false);
 
     // ---- planner
@@ -96,7 +111,11 @@ pub(crate) fn validate(
         ModelKind::Shortest => 1.0,
     });
     if !(gamma.is_finite() && gamma > 0.0 && gamma <= 1.0) {
-        return Err(cx.err(None, "planner.gamma", format!("must be in (0, 1], got {gamma}")));
+        return Err(cx.err(
+            None,
+            "planner.gamma",
+            format!("must be in (0, 1], got {gamma}"),
+        ));
     }
     if model == ModelKind::Paper && gamma >= 1.0 {
         return Err(cx.err(
@@ -133,7 +152,11 @@ pub(crate) fn validate(
     let slip = cx.in_range("planner.slip", p.slip.unwrap_or(0.1), 0.0, 0.5)?;
     let goal_reward = cx.finite(
         "planner.goal_reward",
-        p.goal_reward.unwrap_or(if gamma < 1.0 { 1000.0 / (1.0 - gamma) } else { 0.0 }),
+        p.goal_reward.unwrap_or(if gamma < 1.0 {
+            1000.0 / (1.0 - gamma)
+        } else {
+            0.0
+        }),
     )?;
     let crash_cost = cx.non_negative("planner.crash_cost", p.crash_cost.unwrap_or(1000.0))?;
     let sweep = match (model, p.sweep.as_deref()) {
@@ -160,6 +183,7 @@ pub(crate) fn validate(
         slip,
         goal_reward,
         crash_cost,
+        slip_crash: p.slip_crash.unwrap_or(false),
         sweep,
         max_sweeps,
         inflate: p.inflate.unwrap_or(true),
@@ -175,7 +199,12 @@ pub(crate) fn validate(
                 .non_negative("sim.heading_sigma_deg", s.heading_sigma_deg.unwrap_or(8.0))?,
         },
         "slip" => NoiseConfig::Slip {
-            p: cx.in_range("sim.slip_probability", s.slip_probability.unwrap_or(0.1), 0.0, 0.5)?,
+            p: cx.in_range(
+                "sim.slip_probability",
+                s.slip_probability.unwrap_or(0.1),
+                0.0,
+                0.5,
+            )?,
         },
         other => {
             return Err(cx.err(
@@ -187,19 +216,30 @@ pub(crate) fn validate(
     };
     let dt = cx.positive("sim.dt", s.dt.unwrap_or(1.0 / 60.0))?;
     if dt > 0.1 {
-        return Err(cx.err(None, "sim.dt", format!("a physics step over 0.1 s is unstable, got {dt}")));
+        return Err(cx.err(
+            None,
+            "sim.dt",
+            format!("a physics step over 0.1 s is unstable, got {dt}"),
+        ));
     }
     let control_rate = cx.positive("sim.control_rate", s.control_rate.unwrap_or(10.0))?;
     if 1.0 / control_rate < dt - 1e-12 {
         return Err(cx.err(
             None,
             "sim.control_rate",
-            format!("{control_rate} Hz is faster than the physics rate {:.1} Hz", 1.0 / dt),
+            format!(
+                "{control_rate} Hz is faster than the physics rate {:.1} Hz",
+                1.0 / dt
+            ),
         ));
     }
     let time_limit = s.time_limit.unwrap_or(900.0);
     if !(time_limit.is_finite() && time_limit > 0.0) {
-        return Err(cx.err(None, "sim.time_limit", format!("must be a positive number of seconds, got {time_limit}")));
+        return Err(cx.err(
+            None,
+            "sim.time_limit",
+            format!("must be a positive number of seconds, got {time_limit}"),
+        ));
     }
 
     // ---- robots and goals
@@ -218,14 +258,33 @@ pub(crate) fn validate(
         .iter()
         .enumerate()
         .map(|(i, r)| (format!("robots[{i}].name"), &r.name))
-        .chain(raw.victims.iter().enumerate().map(|(i, v)| (format!("victims[{i}].name"), &v.name)))
-        .chain(raw.exits.iter().enumerate().map(|(i, v)| (format!("exits[{i}].name"), &v.name)))
+        .chain(
+            raw.victims
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (format!("victims[{i}].name"), &v.name)),
+        )
+        .chain(
+            raw.exits
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (format!("exits[{i}].name"), &v.name)),
+        )
     {
         if name.is_empty() {
             return Err(cx.err(None, key, "must not be empty"));
         }
-        if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            return Err(cx.err(None, key, format!("'{name}': use letters, digits, '_' and '-' only (names become entity paths)")));
+        if !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(cx.err(
+                None,
+                key,
+                format!(
+                    "'{name}': use letters, digits, '_' and '-' only (names become entity paths)"
+                ),
+            ));
         }
         if !names.insert(name.clone()) {
             return Err(cx.err(None, key, format!("duplicate name '{name}'")));
@@ -240,46 +299,46 @@ pub(crate) fn validate(
     };
     let inflated = InflatedMap::new(&grid, radius_max, margin, unknown_is_free);
     let blocked_raw = grid.blocked_mask(unknown_is_free);
-    let admissible = if planner.inflate { inflated.admissible.clone() } else { blocked_raw.iter().map(|b| !b).collect() };
+    let admissible = if planner.inflate {
+        inflated.admissible.clone()
+    } else {
+        blocked_raw.iter().map(|b| !b).collect()
+    };
 
     let check_point = |key: &str, sp: &toml::Spanned<[f64; 2]>| -> Result<usize, ScenarioError> {
-        let p = *sp.get_ref();
-        let span = Some(sp.span());
-        if !(p[0].is_finite() && p[1].is_finite()) {
-            return Err(cx.err(span, key, format!("[{}, {}] is not a finite point", p[0], p[1])));
-        }
-        let c = grid.world_to_cell(p).map_err(|e| cx.err(span.clone(), key, e.to_string()))?;
-        let i = grid.index(c);
-        if admissible[i] {
-            return Ok(i);
-        }
-        let why = match grid.cells()[i] {
-            Cell::Occupied => "is inside a wall".to_string(),
-            Cell::Unknown if !unknown_is_free => "is in an unknown cell (treated as blocked; set map.unknown_is_free = true to allow)".to_string(),
-            _ => format!(
-                "is inside the inflated zone: clearance {:.2} m < radius {:.2} m + margin {:.2} m",
-                inflated.clearance.clearance(i),
-                radius_max,
-                margin
-            ),
-        };
-        let hint = nearest_admissible(&grid, &admissible, p)
-            .map(|(q, d)| format!("; the nearest admissible cell centre is [{:.2}, {:.2}], {d:.2} m away", q[0], q[1]))
-            .unwrap_or_else(|| "; the map has no admissible cell".into());
-        Err(cx.err(span, key, format!("[{}, {}] {why}{hint}", p[0], p[1])))
+        point_cell(
+            &grid,
+            &admissible,
+            &inflated,
+            unknown_is_free,
+            *sp.get_ref(),
+        )
+        .map_err(|m| cx.err(Some(sp.span()), key, m))
     };
 
     let mut victims = Vec::new();
     let mut victim_cells = Vec::new();
     for (i, v) in raw.victims.iter().enumerate() {
-        victim_cells.push(check_point(&format!("victims[{i}].position ('{}')", v.name), &v.position)?);
-        victims.push(GoalSpec { name: v.name.clone(), position: *v.position.get_ref() });
+        victim_cells.push(check_point(
+            &format!("victims[{i}].position ('{}')", v.name),
+            &v.position,
+        )?);
+        victims.push(GoalSpec {
+            name: v.name.clone(),
+            position: *v.position.get_ref(),
+        });
     }
     let mut exits = Vec::new();
     let mut exit_cells = Vec::new();
     for (i, v) in raw.exits.iter().enumerate() {
-        exit_cells.push(check_point(&format!("exits[{i}].position ('{}')", v.name), &v.position)?);
-        exits.push(GoalSpec { name: v.name.clone(), position: *v.position.get_ref() });
+        exit_cells.push(check_point(
+            &format!("exits[{i}].position ('{}')", v.name),
+            &v.position,
+        )?);
+        exits.push(GoalSpec {
+            name: v.name.clone(),
+            position: *v.position.get_ref(),
+        });
     }
 
     let mut robots: Vec<RobotSpec> = Vec::new();
@@ -288,11 +347,29 @@ pub(crate) fn validate(
         let key = format!("robots[{i}]");
         let start_cell = check_point(&format!("{key}.start ('{}')", r.name), &r.start)?;
         let radius = r.radius.unwrap_or(0.8);
-        let victim = victims.iter().position(|v| v.name == r.victim).ok_or_else(|| {
-            cx.err(None, format!("{key}.victim"), format!("'{}' is not a defined victim (victims: {})", r.victim, list(&victims)))
-        })?;
+        let victim = victims
+            .iter()
+            .position(|v| v.name == r.victim)
+            .ok_or_else(|| {
+                cx.err(
+                    None,
+                    format!("{key}.victim"),
+                    format!(
+                        "'{}' is not a defined victim (victims: {})",
+                        r.victim,
+                        list(&victims)
+                    ),
+                )
+            })?;
         if let Some(other) = &claimed[victim] {
-            return Err(cx.err(None, format!("{key}.victim"), format!("victim '{}' is already assigned to robot '{other}'", r.victim)));
+            return Err(cx.err(
+                None,
+                format!("{key}.victim"),
+                format!(
+                    "victim '{}' is already assigned to robot '{other}'",
+                    r.victim
+                ),
+            ));
         }
         claimed[victim] = Some(r.name.clone());
         let reach = bfs(&grid, &admissible, start_cell);
@@ -307,17 +384,31 @@ pub(crate) fn validate(
         let exit = match &r.exit {
             Some(name) => {
                 let e = exits.iter().position(|x| &x.name == name).ok_or_else(|| {
-                    cx.err(None, format!("{key}.exit"), format!("'{name}' is not a defined exit (exits: {})", list(&exits)))
+                    cx.err(
+                        None,
+                        format!("{key}.exit"),
+                        format!("'{name}' is not a defined exit (exits: {})", list(&exits)),
+                    )
                 })?;
                 if from_victim[exit_cells[e]] == u32::MAX {
-                    return Err(cx.err(None, format!("{key}.exit"), format!("exit '{name}' cannot be reached from victim '{}'", r.victim)));
+                    return Err(cx.err(
+                        None,
+                        format!("{key}.exit"),
+                        format!("exit '{name}' cannot be reached from victim '{}'", r.victim),
+                    ));
                 }
                 e
             }
             None => (0..exits.len())
                 .filter(|&e| from_victim[exit_cells[e]] != u32::MAX)
                 .min_by_key(|&e| (from_victim[exit_cells[e]], e))
-                .ok_or_else(|| cx.err(None, format!("victims ('{}')", r.victim), "no exit can be reached from this victim through admissible cells"))?,
+                .ok_or_else(|| {
+                    cx.err(
+                        None,
+                        format!("victims ('{}')", r.victim),
+                        "no exit can be reached from this victim through admissible cells",
+                    )
+                })?,
         };
         let start = *r.start.get_ref();
         for o in &robots {
@@ -326,13 +417,30 @@ pub(crate) fn validate(
                 return Err(cx.err(
                     Some(r.start.span()),
                     format!("{key}.start ('{}')", r.name),
-                    format!("overlaps robot '{}' at start: centres {d:.2} m apart, radii sum {:.2} m", o.name, radius + o.radius),
+                    format!(
+                        "overlaps robot '{}' at start: centres {d:.2} m apart, radii sum {:.2} m",
+                        o.name,
+                        radius + o.radius
+                    ),
                 ));
             }
         }
-        robots.push(RobotSpec { name: r.name.clone(), start, radius, victim, exit });
+        robots.push(RobotSpec {
+            name: r.name.clone(),
+            start,
+            radius,
+            victim,
+            exit,
+        });
     }
 
+    if let Some(v) = claimed.iter().position(|c| c.is_none()) {
+        return Err(cx.err(
+            Some(raw.victims[v].position.span()),
+            format!("victims[{v}] ('{}')", victims[v].name),
+            "no robot is assigned to this victim, so the mission could never succeed",
+        ));
+    }
     let priority = match &s.priority {
         None => robots.iter().map(|r| r.name.clone()).collect(),
         Some(p) => {
@@ -366,7 +474,10 @@ pub(crate) fn validate(
     };
 
     let name = raw.name.clone().unwrap_or_else(|| match &source {
-        Source::File(p) => p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        Source::File(p) => p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         Source::Embedded => "paper".into(),
     });
     Ok(Scenario {
@@ -385,7 +496,11 @@ pub(crate) fn validate(
 }
 
 fn list(goals: &[GoalSpec]) -> String {
-    goals.iter().map(|g| g.name.as_str()).collect::<Vec<_>>().join(", ")
+    goals
+        .iter()
+        .map(|g| g.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// 4-connected BFS step counts over admissible cells (`u32::MAX` = unreachable).
@@ -423,7 +538,11 @@ pub(crate) fn bfs(grid: &OccupancyGrid, admissible: &[bool], from: usize) -> Vec
 }
 
 /// The admissible cell centre nearest to `p`, and its distance.
-pub(crate) fn nearest_admissible(grid: &OccupancyGrid, admissible: &[bool], p: [f64; 2]) -> Option<([f64; 2], f64)> {
+pub(crate) fn nearest_admissible(
+    grid: &OccupancyGrid,
+    admissible: &[bool],
+    p: [f64; 2],
+) -> Option<([f64; 2], f64)> {
     let mut best: Option<([f64; 2], f64)> = None;
     for (i, &a) in admissible.iter().enumerate() {
         if !a {
@@ -436,4 +555,46 @@ pub(crate) fn nearest_admissible(grid: &OccupancyGrid, admissible: &[bool], p: [
         }
     }
     best
+}
+
+/// The flat cell of `p` if a robot's centre may be there, else a message saying why not (off
+/// the map, inside a wall, unknown, inside the inflated zone) and where the nearest admissible
+/// cell is.
+pub(crate) fn point_cell(
+    grid: &OccupancyGrid,
+    admissible: &[bool],
+    inflated: &InflatedMap,
+    unknown_is_free: bool,
+    p: [f64; 2],
+) -> Result<usize, String> {
+    if !(p[0].is_finite() && p[1].is_finite()) {
+        return Err(format!("[{}, {}] is not a finite point", p[0], p[1]));
+    }
+    let c = grid.world_to_cell(p).map_err(|e| e.to_string())?;
+    let i = grid.index(c);
+    if admissible[i] {
+        return Ok(i);
+    }
+    let why = match grid.cells()[i] {
+        Cell::Occupied => "is inside a wall".to_string(),
+        Cell::Unknown if !unknown_is_free => {
+            "is in an unknown cell (treated as blocked; set map.unknown_is_free = true to allow)"
+                .to_string()
+        }
+        _ => format!(
+            "is inside the inflated zone: clearance {:.2} m < radius {:.2} m + margin {:.2} m",
+            inflated.clearance.clearance(i),
+            inflated.radius,
+            inflated.margin
+        ),
+    };
+    let hint = nearest_admissible(grid, admissible, p)
+        .map(|(q, d)| {
+            format!(
+                "; the nearest admissible cell centre is [{:.2}, {:.2}], {d:.2} m away",
+                q[0], q[1]
+            )
+        })
+        .unwrap_or_else(|| "; the map has no admissible cell".into());
+    Err(format!("[{}, {}] {why}{hint}", p[0], p[1]))
 }

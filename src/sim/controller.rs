@@ -27,7 +27,16 @@ impl Navigator {
         }
         while let Some(x) = q.pop_front() {
             let (c, r) = ((x % w) as i64, (x / w) as i64);
-            for (dc, dr) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+            for (dc, dr) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (1, -1),
+                (-1, 1),
+                (-1, -1),
+            ] {
                 let (nc, nr) = (c + dc, r + dr);
                 if nc < 0 || nr < 0 || nc >= w as i64 || nr >= h as i64 {
                     continue;
@@ -39,7 +48,11 @@ impl Navigator {
                 }
             }
         }
-        Self { grid: grid.clone(), admissible, recovery }
+        Self {
+            grid: grid.clone(),
+            admissible,
+            recovery,
+        }
     }
 
     /// The grid.
@@ -78,7 +91,11 @@ impl Navigator {
         }
         if !self.admissible[i] {
             let j = self.recovery[i];
-            return if j == u32::MAX { p } else { self.center(j as usize) };
+            return if j == u32::MAX {
+                p
+            } else {
+                self.center(j as usize)
+            };
         }
         match plan.policy.next_cell(i) {
             Some(j) => self.center(j),
@@ -109,7 +126,11 @@ impl Navigator {
             match plan.policy.next_cell(i) {
                 Some(j) if j != i => {
                     i = j;
-                    out.push(if j == g { plan.position } else { self.center(j) });
+                    out.push(if j == g {
+                        plan.position
+                    } else {
+                        self.center(j)
+                    });
                 }
                 _ => break,
             }
@@ -188,7 +209,10 @@ pub fn dist_to_path(p: [f64; 2], path: &[[f64; 2]]) -> f64 {
     match path.len() {
         0 => f64::INFINITY,
         1 => dist(p, path[0]),
-        _ => path.windows(2).map(|s| dist_to_segment(p, s[0], s[1])).fold(f64::INFINITY, f64::min),
+        _ => path
+            .windows(2)
+            .map(|s| dist_to_segment(p, s[0], s[1]))
+            .fold(f64::INFINITY, f64::min),
     }
 }
 

@@ -42,7 +42,11 @@ pub struct MissionOptions {
 
 impl Default for MissionOptions {
     fn default() -> Self {
-        Self { seed: None, noise: None, time_limit: None }
+        Self {
+            seed: None,
+            noise: None,
+            time_limit: None,
+        }
     }
 }
 
@@ -96,10 +100,15 @@ impl<'a> Mission<'a> {
     pub fn new(scn: &'a Scenario, plans: &'a Plans, opts: MissionOptions) -> Self {
         let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
         let mut world = World::new(&scn.grid, &blocked, scn.sim.dt);
-        let admissible: Vec<bool> = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, scn.planner.inflate)
-            .iter()
-            .map(|b| !b)
-            .collect();
+        let admissible: Vec<bool> = planning_mask(
+            &scn.grid,
+            &scn.inflated,
+            scn.unknown_is_free,
+            scn.planner.inflate,
+        )
+        .iter()
+        .map(|b| !b)
+        .collect();
         let nav = Navigator::new(&scn.grid, admissible);
         let seed = opts.seed.unwrap_or(scn.sim.seed);
         let noise = Noise::new(opts.noise.unwrap_or(scn.sim.noise), seed);
@@ -108,7 +117,12 @@ impl<'a> Mission<'a> {
             .iter()
             .map(|r| {
                 let (body, collider) = world.add_robot(r.start, r.radius);
-                let rank = scn.sim.priority.iter().position(|n| n == &r.name).unwrap_or(usize::MAX);
+                let rank = scn
+                    .sim
+                    .priority
+                    .iter()
+                    .position(|n| n == &r.name)
+                    .unwrap_or(usize::MAX);
                 Robot {
                     name: r.name.clone(),
                     radius: r.radius,
@@ -143,8 +157,14 @@ impl<'a> Mission<'a> {
                 }
             })
             .collect();
-        let remaining = plans.victims.iter().chain(plans.exits.iter()).map(|p| shortest_lengths(&p.mdp)).collect();
-        let steps_per_control = ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
+        let remaining = plans
+            .victims
+            .iter()
+            .chain(plans.exits.iter())
+            .map(|p| shortest_lengths(&p.mdp))
+            .collect();
+        let steps_per_control =
+            ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
         Self {
             scn,
             plans,
@@ -188,7 +208,11 @@ impl<'a> Mission<'a> {
     }
 
     fn emit(&mut self, rec: &mut dyn Recorder, kind: EventKind) {
-        let e = Event { time: self.time, step: self.step, kind };
+        let e = Event {
+            time: self.time,
+            step: self.step,
+            kind,
+        };
         rec.event(&e);
         self.events.push(e);
     }
@@ -196,7 +220,11 @@ impl<'a> Mission<'a> {
     /// Runs the mission to success, failure, deadlock or the time limit.
     pub fn run(mut self, rec: &mut dyn Recorder) -> MissionReport {
         let wall_start = Instant::now();
-        rec.scene(&Scene { scenario: self.scn, plans: self.plans, walls: &self.world.walls });
+        rec.scene(&Scene {
+            scenario: self.scn,
+            plans: self.plans,
+            walls: &self.world.walls,
+        });
         let dt = self.scn.sim.dt;
         let mut failure: Option<String> = None;
         let mut deadlock = false;
@@ -210,7 +238,14 @@ impl<'a> Mission<'a> {
                 break;
             }
             if self.time >= self.time_limit - 1e-9 {
-                let why = format!("time limit of {:.0} s reached with {} victim(s) not out", self.time_limit, self.robots.iter().filter(|r| r.phase != Phase::Exited).count());
+                let why = format!(
+                    "time limit of {:.0} s reached with {} victim(s) not out",
+                    self.time_limit,
+                    self.robots
+                        .iter()
+                        .filter(|r| r.phase != Phase::Exited)
+                        .count()
+                );
                 failure = Some(why.clone());
                 self.emit(rec, EventKind::Failure { reason: why });
                 break;
@@ -220,9 +255,22 @@ impl<'a> Mission<'a> {
                     .robots
                     .iter()
                     .filter(|r| r.phase != Phase::Exited)
-                    .map(|r| format!("{} {} {} at [{:.1}, {:.1}]", r.name, r.phase.name(), r.status.name(), r.pos[0], r.pos[1]))
+                    .map(|r| {
+                        format!(
+                            "{} {} {} at [{:.1}, {:.1}]",
+                            r.name,
+                            r.phase.name(),
+                            r.status.name(),
+                            r.pos[0],
+                            r.pos[1]
+                        )
+                    })
                     .collect();
-                let why = format!("deadlock: no robot made progress for {:.0} s ({})", self.scn.sim.watchdog, states.join("; "));
+                let why = format!(
+                    "deadlock: no robot made progress for {:.0} s ({})",
+                    self.scn.sim.watchdog,
+                    states.join("; ")
+                );
                 deadlock = true;
                 failure = Some(why.clone());
                 self.emit(rec, EventKind::Failure { reason: why });
@@ -261,12 +309,24 @@ impl<'a> Mission<'a> {
 
     fn contacts(&mut self, rec: &mut dyn Recorder, started: &[(ColliderHandle, ColliderHandle)]) {
         for &(a, b) in started {
-            let ia = self.robots.iter().position(|r| r.collider == a && r.phase != Phase::Exited);
-            let ib = self.robots.iter().position(|r| r.collider == b && r.phase != Phase::Exited);
+            let ia = self
+                .robots
+                .iter()
+                .position(|r| r.collider == a && r.phase != Phase::Exited);
+            let ib = self
+                .robots
+                .iter()
+                .position(|r| r.collider == b && r.phase != Phase::Exited);
             match (ia, ib) {
                 (Some(i), Some(j)) => {
                     self.robot_contacts += 1;
-                    self.emit(rec, EventKind::RobotContact { a: i.min(j), b: i.max(j) });
+                    self.emit(
+                        rec,
+                        EventKind::RobotContact {
+                            a: i.min(j),
+                            b: i.max(j),
+                        },
+                    );
                 }
                 (Some(i), None) | (None, Some(i)) => {
                     self.robots[i].report.wall_contacts += 1;
@@ -310,11 +370,22 @@ impl<'a> Mission<'a> {
         if a.phase == Phase::Exited || b.phase == Phase::Exited {
             return None;
         }
-        let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(a.pos[0] as f32, a.pos[1] as f32));
-        let pb = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(b.pos[0] as f32, b.pos[1] as f32));
-        query::distance(&pa, &Ball::new(a.radius as f32), &pb, &Ball::new(b.radius as f32))
-            .ok()
-            .map(|d| d.distance as f64)
+        let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
+            a.pos[0] as f32,
+            a.pos[1] as f32,
+        ));
+        let pb = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
+            b.pos[0] as f32,
+            b.pos[1] as f32,
+        ));
+        query::distance(
+            &pa,
+            &Ball::new(a.radius as f32),
+            &pb,
+            &Ball::new(b.radius as f32),
+        )
+        .ok()
+        .map(|d| d.distance as f64)
     }
 
     fn frame(&self) -> Frame {
@@ -356,14 +427,22 @@ impl<'a> Mission<'a> {
             let r = &self.robots[k];
             match r.phase {
                 Phase::ToVictim => {
-                    if dist(r.pos, self.scn.victims[r.victim].position) <= self.scn.sim.pickup_radius {
+                    if dist(r.pos, self.scn.victims[r.victim].position)
+                        <= self.scn.sim.pickup_radius
+                    {
                         let v = r.victim;
                         let r = &mut self.robots[k];
                         r.phase = Phase::ToExit;
                         r.report.pickup_time_s = Some(self.time);
                         r.best_remaining = f64::INFINITY;
                         self.last_progress = self.time;
-                        self.emit(rec, EventKind::PickedUp { robot: k, victim: v });
+                        self.emit(
+                            rec,
+                            EventKind::PickedUp {
+                                robot: k,
+                                victim: v,
+                            },
+                        );
                     }
                 }
                 Phase::ToExit => {
@@ -401,7 +480,11 @@ impl<'a> Mission<'a> {
             let cell = self.nav.cell_at(r.pos);
             let mut dir = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
             let new_cell = cell != r.last_cell;
-            let turn = if new_cell { Some(self.noise.decide_slip()) } else { None };
+            let turn = if new_cell {
+                Some(self.noise.decide_slip())
+            } else {
+                None
+            };
             let r = &mut self.robots[k];
             if let Some(t) = turn {
                 r.slip_turn = t;
@@ -420,7 +503,9 @@ impl<'a> Mission<'a> {
             }
         }
         // 3. Yielding, lowest priority last.
-        let mut order: Vec<usize> = (0..n).filter(|&k| self.robots[k].phase != Phase::Exited).collect();
+        let mut order: Vec<usize> = (0..n)
+            .filter(|&k| self.robots[k].phase != Phase::Exited)
+            .collect();
         order.sort_by_key(|&k| self.robots[k].rank);
         let paths: Vec<Vec<[f64; 2]>> = (0..n)
             .map(|k| {
@@ -428,7 +513,8 @@ impl<'a> Mission<'a> {
                 if r.phase == Phase::Exited {
                     Vec::new()
                 } else {
-                    self.nav.predicted_path(r.pos, self.plan_of(r), LOOKAHEAD_CELLS)
+                    self.nav
+                        .predicted_path(r.pos, self.plan_of(r), LOOKAHEAD_CELLS)
                 }
             })
             .collect();
@@ -449,7 +535,10 @@ impl<'a> Mission<'a> {
                     continue;
                 }
                 if let Some(d) = self.separation(k, j) {
-                    let u = unit([self.robots[j].pos[0] - self.robots[k].pos[0], self.robots[j].pos[1] - self.robots[k].pos[1]]);
+                    let u = unit([
+                        self.robots[j].pos[0] - self.robots[k].pos[0],
+                        self.robots[j].pos[1] - self.robots[k].pos[1],
+                    ]);
                     if d < SAFETY_STOP && cu[0] * u[0] + cu[1] * u[1] > 0.2 {
                         commands[k] = [0.0, 0.0];
                     }
@@ -473,11 +562,20 @@ impl<'a> Mission<'a> {
     }
 
     /// Decides whether robot `b` yields to one of the robots `higher` (higher priority).
-    fn yielding(&mut self, rec: &mut dyn Recorder, b: usize, higher: &[usize], paths: &[Vec<[f64; 2]>], commands: &mut [[f64; 2]]) {
+    fn yielding(
+        &mut self,
+        rec: &mut dyn Recorder,
+        b: usize,
+        higher: &[usize],
+        paths: &[Vec<[f64; 2]>],
+        commands: &mut [[f64; 2]],
+    ) {
         let yd = self.scn.sim.yield_distance;
         let mut conflict: Option<(usize, f64, bool)> = None; // (robot, distance, in the way)
         for &a in higher {
-            let Some(d) = self.separation(a, b) else { continue };
+            let Some(d) = self.separation(a, b) else {
+                continue;
+            };
             let current = matches!(self.robots[b].status, YieldStatus::Waiting(x) | YieldStatus::Clearing(x) if x == a);
             let limit = if current { yd + YIELD_HYSTERESIS } else { yd };
             if d >= limit {
@@ -489,7 +587,12 @@ impl<'a> Mission<'a> {
             let closing = -(u[0] * rel[0] + u[1] * rel[1]);
             let band = ra.radius + rb.radius + CLEAR_MARGIN;
             let in_way = dist_to_path(rb.pos, &paths[a]) < band;
-            let converging = closing > if current { PASSED_SPEED } else { CONVERGING_SPEED };
+            let converging = closing
+                > if current {
+                    PASSED_SPEED
+                } else {
+                    CONVERGING_SPEED
+                };
             if converging || in_way {
                 conflict = Some((a, d, in_way));
                 break;
@@ -515,7 +618,11 @@ impl<'a> Mission<'a> {
                 self.robots[b].release_since = None;
                 if in_way {
                     let already = status == YieldStatus::Clearing(a);
-                    if !already || self.robots[b].clear_path.is_empty() && dist_to_path(self.robots[b].pos, &paths[a]) < self.robots[a].radius + self.robots[b].radius + CLEAR_MARGIN {
+                    if !already
+                        || self.robots[b].clear_path.is_empty()
+                            && dist_to_path(self.robots[b].pos, &paths[a])
+                                < self.robots[a].radius + self.robots[b].radius + CLEAR_MARGIN
+                    {
                         let path = self.refuge(a, b);
                         if status == YieldStatus::Driving {
                             self.robots[b].report.yield_events += 1;
@@ -532,7 +639,14 @@ impl<'a> Mission<'a> {
                     r.status = YieldStatus::Waiting(a);
                     r.report.yield_events += 1;
                     r.yield_started = self.time;
-                    self.emit(rec, EventKind::Yield { robot: b, other: a, distance: d });
+                    self.emit(
+                        rec,
+                        EventKind::Yield {
+                            robot: b,
+                            other: a,
+                            distance: d,
+                        },
+                    );
                 } else if let YieldStatus::Waiting(x) = status {
                     if x != a {
                         self.robots[b].status = YieldStatus::Waiting(a);
@@ -548,7 +662,8 @@ impl<'a> Mission<'a> {
         let speed = self.scn.sim.max_speed;
         let r = &mut self.robots[b];
         while let Some(&p) = r.clear_path.first() {
-            if dist(p, r.pos) < 0.25 * self.scn.grid.resolution().max(0.4) && r.clear_path.len() > 1 {
+            if dist(p, r.pos) < 0.25 * self.scn.grid.resolution().max(0.4) && r.clear_path.len() > 1
+            {
                 r.clear_path.remove(0);
             } else {
                 break;
@@ -569,7 +684,11 @@ impl<'a> Mission<'a> {
     fn refuge(&self, a: usize, b: usize) -> Option<Vec<[f64; 2]>> {
         let ra = &self.robots[a];
         let rb = &self.robots[b];
-        let full = self.nav.predicted_path(ra.pos, self.plan_of(ra), 4 * self.scn.grid.len().min(100_000));
+        let full = self.nav.predicted_path(
+            ra.pos,
+            self.plan_of(ra),
+            4 * self.scn.grid.len().min(100_000),
+        );
         let band = ra.radius + rb.radius + CLEAR_MARGIN;
         let avoid: Vec<([f64; 2], f64)> = self
             .robots
@@ -582,7 +701,12 @@ impl<'a> Mission<'a> {
         self.nav.search(
             rb.pos,
             &avoid,
-            |c| dist_to_path(c, &full) >= band && others.iter().all(|&(q, rad)| dist(c, q) >= rad + CLEAR_MARGIN),
+            |c| {
+                dist_to_path(c, &full) >= band
+                    && others
+                        .iter()
+                        .all(|&(q, rad)| dist(c, q) >= rad + CLEAR_MARGIN)
+            },
             200_000,
         )
     }

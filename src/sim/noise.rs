@@ -15,7 +15,10 @@ pub struct Noise {
 impl Noise {
     /// A stream seeded with `seed`.
     pub fn new(cfg: NoiseConfig, seed: u64) -> Self {
-        Self { cfg, rng: ChaCha8Rng::seed_from_u64(seed) }
+        Self {
+            cfg,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
     }
 
     /// The model.
@@ -27,7 +30,10 @@ impl Noise {
     /// return it unchanged.
     pub fn perturb(&mut self, v: [f64; 2]) -> [f64; 2] {
         match self.cfg {
-            NoiseConfig::Gaussian { speed_sigma, heading_sigma_deg } => {
+            NoiseConfig::Gaussian {
+                speed_sigma,
+                heading_sigma_deg,
+            } => {
                 let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
                 if speed == 0.0 {
                     return v;
@@ -65,5 +71,7 @@ fn sample_normal(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
     if sigma <= 0.0 {
         return 0.0;
     }
-    Normal::new(0.0, sigma).map(|n| n.sample(rng)).unwrap_or(0.0)
+    Normal::new(0.0, sigma)
+        .map(|n| n.sample(rng))
+        .unwrap_or(0.0)
 }

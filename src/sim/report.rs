@@ -98,7 +98,11 @@ pub struct Failure {
 impl BatchReport {
     /// Aggregates mission reports.
     pub fn from_reports(scenario: &str, reports: &[MissionReport]) -> Self {
-        let mut times: Vec<f64> = reports.iter().filter(|r| r.success).map(|r| r.sim_time_s).collect();
+        let mut times: Vec<f64> = reports
+            .iter()
+            .filter(|r| r.success)
+            .map(|r| r.sim_time_s)
+            .collect();
         times.sort_by(f64::total_cmp);
         let pct = |q: f64| -> Option<f64> {
             if times.is_empty() {
@@ -114,7 +118,11 @@ impl BatchReport {
             .map(|r| Failure {
                 seed: r.seed,
                 reason: r.failure.clone().unwrap_or_else(|| {
-                    format!("{} wall contacts, {} robot contacts", r.wall_contacts(), r.robot_contacts)
+                    format!(
+                        "{} wall contacts, {} robot contacts",
+                        r.wall_contacts(),
+                        r.robot_contacts
+                    )
                 }),
             })
             .collect();
@@ -136,7 +144,10 @@ impl BatchReport {
                 .iter()
                 .flat_map(|r| r.robots.iter().map(|x| x.min_wall_clearance_m))
                 .fold(f64::INFINITY, f64::min),
-            min_separation_m: reports.iter().filter_map(|r| r.min_separation_m).reduce(f64::min),
+            min_separation_m: reports
+                .iter()
+                .filter_map(|r| r.min_separation_m)
+                .reduce(f64::min),
             failures,
         }
     }

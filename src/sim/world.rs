@@ -118,10 +118,16 @@ impl World {
             let hy = ((r[3] - r[1]) / 2.0) as Real;
             let cx = ((r[0] + r[2]) / 2.0) as Real;
             let cy = ((r[1] + r[3]) / 2.0) as Real;
-            let col = ColliderBuilder::cuboid(hx, hy).translation(Vector::new(cx, cy)).friction(0.0);
+            let col = ColliderBuilder::cuboid(hx, hy)
+                .translation(Vector::new(cx, cy))
+                .friction(0.0);
             physics.insert_collider(col, Some(ground));
         }
-        Self { physics, walls, events: EventSink::default() }
+        Self {
+            physics,
+            walls,
+            events: EventSink::default(),
+        }
     }
 
     /// Adds a robot disc: a dynamic body with locked rotation and a ball collider that reports
@@ -148,7 +154,10 @@ impl World {
     /// Exact distance from `p` to the nearest wall collider's surface (negative inside).
     pub fn wall_distance(&self, p: [f64; 2]) -> f64 {
         let point = Vector::new(p[0] as Real, p[1] as Real);
-        match self.physics.project_point(point, Real::MAX, true, QueryFilter::only_fixed()) {
+        match self
+            .physics
+            .project_point(point, Real::MAX, true, QueryFilter::only_fixed())
+        {
             Some((_, proj)) => {
                 let d = (proj.point - point).length() as f64;
                 if proj.is_inside {

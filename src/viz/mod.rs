@@ -3,10 +3,11 @@
 //! runs; and PNG figures.
 
 pub mod figures;
+pub mod plots;
 
 use crate::scenario::{Plans, Scenario};
-use crate::sim::{Event, Frame, MissionReport};
 use crate::sim::world::Rect;
+use crate::sim::{Event, Frame, MissionReport};
 
 /// The static scene of a mission, handed to [`Recorder::scene`] once.
 pub struct Scene<'a> {
@@ -68,7 +69,12 @@ impl MemoryRecorder {
     pub fn trajectory(&self, index: usize) -> Vec<[f64; 2]> {
         self.frames
             .iter()
-            .filter_map(|f| f.robots.iter().find(|r| r.index == index).map(|r| r.position))
+            .filter_map(|f| {
+                f.robots
+                    .iter()
+                    .find(|r| r.index == index)
+                    .map(|r| r.position)
+            })
             .collect()
     }
 }

@@ -11,7 +11,11 @@ pub(super) fn load(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, Map
 }
 
 /// Parses ASCII map text; `path` names it in errors.
-pub(super) fn parse(text: &str, path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
+pub(super) fn parse(
+    text: &str,
+    path: &Path,
+    opts: &LoadOptions,
+) -> Result<OccupancyGrid, MapError> {
     let rows = lines(text);
     if rows.is_empty() {
         return Err(parse_err(path, 1, 1, "empty map file (no rows)"));

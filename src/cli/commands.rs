@@ -1,0 +1,584 @@
+//! The commands behind the subcommands.
+
+use std::io::IsTerminal;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
+use rescue_sim::mdp::ActionSet;
+use rescue_sim::scenario::{
+    plan_goal, summarize, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
+};
+use rescue_sim::sim::{BatchReport, Mission, MissionOptions, MissionReport};
+use rescue_sim::viz::NoopRecorder;
+
+use super::{BatchArgs, CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
+
+fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
+    let base = scn.sim.noise;
+    arg.map(|a| match a {
+        NoiseArg::None => NoiseConfig::None,
+        NoiseArg::Gaussian => match base {
+            g @ NoiseConfig::Gaussian { .. } => g,
+            _ => NoiseConfig::Gaussian {
+                speed_sigma: 0.1,
+                heading_sigma_deg: 8.0,
+            },
+        },
+        NoiseArg::Slip => match base {
+            s @ NoiseConfig::Slip { .. } => s,
+            _ => NoiseConfig::Slip { p: 0.1 },
+        },
+    })
+}
+
+fn check_time_limit(t: Option<f64>) -> anyhow::Result<()> {
+    if let Some(t) = t {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--time-limit must be a positive number of seconds, got {t}");
+        }
+    }
+    Ok(())
+}
+
+fn spinner(msg: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new_spinner();
+    pb.set_style(ProgressStyle::with_template("{spinner} {msg} [{elapsed}]").expect("template"));
+    pb.set_message(msg.to_string());
+    pb.enable_steady_tick(std::time::Duration::from_millis(120));
+    pb
+}
+
+/// Solves every goal of a scenario, with a spinner on a terminal.
+pub fn solve_plans(scn: &Scenario) -> anyhow::Result<Plans> {
+    let pb = spinner(&format!(
+        "solving {} goal MDPs ({} cells each)",
+        scn.victims.len() + scn.exits.len(),
+        scn.grid.len()
+    ));
+    let plans = Plans::solve(scn)?;
+    pb.finish_and_clear();
+    Ok(plans)
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    check_time_limit(a.time_limit)?;
+    let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
+    let plans = solve_plans(&scn)?;
+    let opts = MissionOptions {
+        seed: a.seed,
+        noise: noise_of(&scn, a.noise),
+        time_limit: a.time_limit,
+    };
+    let report = {
+        let stream = a.viewer.open(&scn)?;
+        let mut recorder = super::viewer::recorder(stream);
+        let report = Mission::new(&scn, &plans, opts).run(recorder.as_mut());
+        super::viewer::close(recorder)?;
+        report
+    };
+    let json = serde_json::to_string_pretty(&report)?;
+    if let Some(path) = &a.report {
+        std::fs::write(path, &json)
+            .with_context(|| format!("{}: cannot write the report", path.display()))?;
+    }
+    if a.json {
+        println!("{json}");
+    } else {
+        print_mission(&scn, &report, opts.noise.unwrap_or(scn.sim.noise));
+        if let Some(p) = &a.viewer.save {
+            println!(
+                "recording saved to {} (open it with: rerun {})",
+                p.display(),
+                p.display()
+            );
+        }
+    }
+    Ok(if report.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn opt_s(v: Option<f64>) -> String {
+    v.map_or("-".into(), |t| format!("{t:.1} s"))
+}
+
+fn print_mission(scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
+    println!(
+        "rescue-sim: scenario '{}', seed {}, noise {}",
+        r.scenario,
+        r.seed,
+        noise.name()
+    );
+    let rtf = if r.wall_time_s > 0.0 {
+        r.sim_time_s / r.wall_time_s
+    } else {
+        f64::INFINITY
+    };
+    if r.success {
+        println!("  success: every victim is out after {:.1} s simulated ({:.2} s wall, {:.0}x real time)", r.sim_time_s, r.wall_time_s, rtf);
+    } else {
+        println!(
+            "  FAILED after {:.1} s simulated: {}",
+            r.sim_time_s,
+            r.failure.as_deref().unwrap_or("unknown")
+        );
+    }
+    println!(
+        "  {:<8} {:<8} {:>9} {:>9} {:>9} {:>6} {:>10} {:>7} {:>9}",
+        "robot", "rescued", "pick-up", "exit", "path", "walls", "clearance", "yields", "yielding"
+    );
+    for (k, x) in r.robots.iter().enumerate() {
+        let victim = &scn.victims[scn.robots[k].victim].name;
+        println!(
+            "  {:<8} {:<8} {:>9} {:>9} {:>7.1} m {:>6} {:>8.2} m {:>7} {:>7.1} s",
+            x.name,
+            if x.rescued {
+                format!("yes ({victim})")
+            } else {
+                "no".into()
+            },
+            opt_s(x.pickup_time_s),
+            opt_s(x.exit_time_s),
+            x.path_length_m,
+            x.wall_contacts,
+            x.min_wall_clearance_m,
+            x.yield_events,
+            x.yield_time_s
+        );
+    }
+    match r.min_separation_m {
+        Some(s) => println!(
+            "  robot contacts: {}, smallest separation between robots: {s:.2} m",
+            r.robot_contacts
+        ),
+        None => println!("  robot contacts: {}", r.robot_contacts),
+    }
+}
+
+pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
+    if a.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
+    let plans = solve_plans(&scn)?;
+    let noise = noise_of(&scn, a.noise);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.jobs.unwrap_or(0))
+        .build()?;
+    let pb = if std::io::stderr().is_terminal() {
+        ProgressBar::new(a.seeds)
+    } else {
+        ProgressBar::hidden()
+    };
+    pb.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs [{elapsed}<{eta}]")
+            .expect("template"),
+    );
+    let start = Instant::now();
+    let reports: Vec<MissionReport> = pool.install(|| {
+        (a.first_seed..a.first_seed + a.seeds)
+            .into_par_iter()
+            .map(|seed| {
+                let r = Mission::new(
+                    &scn,
+                    &plans,
+                    MissionOptions {
+                        seed: Some(seed),
+                        noise,
+                        time_limit: None,
+                    },
+                )
+                .run(&mut NoopRecorder);
+                pb.inc(1);
+                r
+            })
+            .collect()
+    });
+    pb.finish_and_clear();
+    let b = BatchReport::from_reports(&scn.name, &reports);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&b)?);
+    } else {
+        println!(
+            "rescue-sim batch: scenario '{}', seeds {}..={}, noise {}",
+            b.scenario,
+            a.first_seed,
+            a.first_seed + a.seeds - 1,
+            noise.unwrap_or(scn.sim.noise).name()
+        );
+        println!(
+            "  runs {}, success rate {:.1} %, deadlocks {}",
+            b.runs,
+            100.0 * b.success_rate,
+            b.deadlocks
+        );
+        println!(
+            "  wall contacts {}, robot contacts {}",
+            b.wall_contacts, b.robot_contacts
+        );
+        println!(
+            "  mission time p50 {}, p95 {}, max {}",
+            opt_s(b.mission_time_p50_s),
+            opt_s(b.mission_time_p95_s),
+            opt_s(b.mission_time_max_s)
+        );
+        println!(
+            "  smallest wall clearance {:.2} m, smallest robot separation {}",
+            b.min_wall_clearance_m,
+            b.min_separation_m
+                .map_or("-".into(), |s| format!("{s:.2} m"))
+        );
+        println!("  wall time {:.1} s", start.elapsed().as_secs_f64());
+        for f in b.failures.iter().take(20) {
+            println!("  failure: seed {}: {}", f.seed, f.reason);
+        }
+    }
+    Ok(if b.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
+    let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
+    let g = &scn.grid;
+    let n = g.counts();
+    println!("scenario '{}' ({}) is valid", scn.name, scn.source);
+    println!(
+        "  map: {}, {} x {} cells at {} m ({:.1} x {:.1} m, origin [{}, {}]); free {}, occupied {}, unknown {}",
+        scn.map_file.display(),
+        g.width(),
+        g.height(),
+        g.resolution(),
+        g.width() as f64 * g.resolution(),
+        g.height() as f64 * g.resolution(),
+        g.origin()[0],
+        g.origin()[1],
+        n.free,
+        n.occupied,
+        n.unknown
+    );
+    println!(
+        "  inflated by radius {} m + margin {} m: {} admissible cells",
+        scn.inflated.radius,
+        scn.inflated.margin,
+        scn.inflated.admissible_count()
+    );
+    for r in &scn.robots {
+        println!(
+            "  robot {} (radius {} m) at [{}, {}] -> victim {} -> exit {}",
+            r.name,
+            r.radius,
+            r.start[0],
+            r.start[1],
+            scn.victims[r.victim].name,
+            scn.exits[r.exit].name
+        );
+    }
+    for v in &scn.victims {
+        println!(
+            "  victim {} at [{}, {}]",
+            v.name, v.position[0], v.position[1]
+        );
+    }
+    for e in &scn.exits {
+        println!(
+            "  exit {} at [{}, {}]",
+            e.name, e.position[0], e.position[1]
+        );
+    }
+    let p = &scn.planner;
+    println!(
+        "  planner: {} model, gamma {}, epsilon {} ({:?} rule), {} actions, slip {}",
+        match p.model {
+            ModelKind::Paper => "paper",
+            ModelKind::Shortest => "shortest",
+        },
+        p.gamma,
+        p.epsilon,
+        p.stop,
+        p.actions.len(),
+        p.slip
+    );
+    println!(
+        "  sim: seed {}, noise {}, yield distance {} m, time limit {} s, dt {:.4} s, control {} Hz",
+        scn.sim.seed,
+        scn.sim.noise.name(),
+        scn.sim.yield_distance,
+        scn.sim.time_limit,
+        scn.sim.dt,
+        scn.sim.control_rate
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(serde::Serialize)]
+struct MapInfo {
+    file: String,
+    width: usize,
+    height: usize,
+    resolution: f64,
+    free: usize,
+    occupied: usize,
+    unknown: usize,
+    admissible: Option<usize>,
+}
+
+pub fn map_info(a: MapInfoArgs) -> anyhow::Result<ExitCode> {
+    let grid = load_map(
+        &a.file,
+        &LoadOptions {
+            resolution: a.resolution,
+            origin: [0.0, 0.0],
+        },
+    )?;
+    let admissible = match a.inflate {
+        Some(r) => {
+            if !(r.is_finite() && r > 0.0) {
+                bail!("--inflate must be a positive radius in metres, got {r}");
+            }
+            if !(a.margin.is_finite() && a.margin >= 0.0) {
+                bail!("--margin must be a finite number >= 0, got {}", a.margin);
+            }
+            Some(InflatedMap::new(&grid, r, a.margin, a.unknown_free).admissible_count())
+        }
+        None => None,
+    };
+    let n = grid.counts();
+    let info = MapInfo {
+        file: a.file.display().to_string(),
+        width: grid.width(),
+        height: grid.height(),
+        resolution: grid.resolution(),
+        free: n.free,
+        occupied: n.occupied,
+        unknown: n.unknown,
+        admissible,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+    } else {
+        println!(
+            "{}: {} x {} cells, {} m per cell",
+            info.file, info.width, info.height, info.resolution
+        );
+        println!(
+            "  free {}, occupied {}, unknown {}",
+            info.free, info.occupied, info.unknown
+        );
+        if let (Some(k), Some(r)) = (admissible, a.inflate) {
+            println!("  admissible for radius {r} m + margin {} m: {k}", a.margin);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
+    let scn = match &a.map {
+        Some(map) => {
+            let goal = a.goal_at.expect("clap requires --goal-at with --map");
+            Scenario::bare_map(
+                map,
+                a.resolution,
+                a.radius,
+                0.2,
+                &[("goal".to_string(), goal)],
+            )?
+        }
+        None => Scenario::load_or_paper(a.scenario.as_deref())?,
+    };
+    let mut cfg = scn.planner.clone();
+    if let Some(m) = a.model {
+        let kind = match m {
+            ModelArg::Paper => ModelKind::Paper,
+            ModelArg::Shortest => ModelKind::Shortest,
+        };
+        if kind != cfg.model {
+            cfg = cfg.with_model(kind);
+        }
+    }
+    if let Some(n) = a.actions {
+        cfg.actions = match n {
+            4 => ActionSet::Four,
+            8 => ActionSet::Eight,
+            _ => bail!("--actions must be 4 or 8, got {n}"),
+        };
+    }
+    if let Some(s) = a.slip {
+        if !(s.is_finite() && (0.0..=0.5).contains(&s)) {
+            bail!("--slip must be in [0, 0.5], got {s}");
+        }
+        cfg.slip = s;
+    }
+    if let Some(e) = a.epsilon {
+        if !(e.is_finite() && e > 0.0) {
+            bail!("--epsilon must be a positive number, got {e}");
+        }
+        cfg.epsilon = e;
+    }
+    if let Some(g) = a.gamma {
+        if !(g.is_finite() && g > 0.0 && g <= 1.0) {
+            bail!("--gamma must be in (0, 1], got {g}");
+        }
+        cfg.gamma = g;
+        if cfg.model == ModelKind::Paper && g < 1.0 {
+            cfg.goal_reward = 1000.0 / (1.0 - g);
+        }
+    }
+    if let Some(c) = a.crash_cost {
+        if !(c.is_finite() && c >= 0.0) {
+            bail!("--crash-cost must be a finite number >= 0, got {c}");
+        }
+        cfg.crash_cost = c;
+    }
+    if a.no_inflate {
+        cfg.inflate = false;
+    }
+    let goals: Vec<(String, [f64; 2])> = match &a.goal {
+        Some(name) => {
+            let g = scn.goals().find(|g| &g.name == name).with_context(|| {
+                format!(
+                    "unknown goal '{name}' (goals: {})",
+                    scn.goals()
+                        .map(|g| g.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })?;
+            vec![(g.name.clone(), g.position)]
+        }
+        None => scn.goals().map(|g| (g.name.clone(), g.position)).collect(),
+    };
+    for (k, p) in a.from.iter().enumerate() {
+        if let Err(m) = scn.admissible_cell(*p) {
+            bail!("--from #{} {m}", k + 1);
+        }
+    }
+    let mut summaries: Vec<PlanSummary> = Vec::new();
+    let mut plans = Vec::new();
+    for (name, pos) in &goals {
+        let pb = if std::io::stderr().is_terminal() {
+            ProgressBar::new_spinner()
+        } else {
+            ProgressBar::hidden()
+        };
+        pb.set_style(
+            ProgressStyle::with_template("{spinner} {msg} [{elapsed}]").expect("template"),
+        );
+        let plan = plan_goal(&scn, &cfg, name, *pos, |sweep, res| {
+            if sweep % 5 == 0 {
+                pb.set_message(format!("goal {name}: sweep {sweep}, residual {res:.3e}"));
+                pb.tick();
+            }
+        })?;
+        pb.finish_and_clear();
+        let mut starts: Vec<(String, [f64; 2])> = Vec::new();
+        for r in &scn.robots {
+            if scn.victims.get(r.victim).is_some_and(|v| &v.name == name)
+                || scn.exits.iter().any(|e| &e.name == name)
+            {
+                starts.push((r.name.clone(), r.start));
+            }
+        }
+        if scn.exits.iter().any(|e| &e.name == name) {
+            for v in &scn.victims {
+                starts.push((v.name.clone(), v.position));
+            }
+        }
+        for (k, p) in a.from.iter().enumerate() {
+            starts.push((format!("from-{}", k + 1), *p));
+        }
+        summaries.push(summarize(&scn.grid, &plan, &starts));
+        plans.push(plan);
+    }
+    if let Some(dir) = &a.png {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+        for plan in &plans {
+            let path = dir.join(format!("value_{}.png", plan.name));
+            rescue_sim::viz::plots::value_figure(
+                &scn,
+                plan,
+                &format!(
+                    "Value function and policy: goal {} ({} model)",
+                    plan.name,
+                    plan.mdp.model().name()
+                ),
+                &[],
+            )
+            .render_png(&path)?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    {
+        let stream = a.viewer.open(&scn)?;
+        if let Some(rec) = stream {
+            super::viewer::log_plans(&rec, &scn, &plans)?;
+            rec.flush_blocking()?;
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summaries)?);
+    } else {
+        for s in &summaries {
+            print_plan(s);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_plan(s: &PlanSummary) {
+    println!(
+        "goal {}: {} model, {} states, {} sweeps in {:.3} s",
+        s.goal, s.model, s.states, s.sweeps, s.solve_seconds
+    );
+    println!(
+        "  coverage {:.4} of {} connected admissible cells; path ratio mean {:.4}, max {:.4}",
+        s.coverage, s.connected_cells, s.mean_path_ratio, s.max_path_ratio
+    );
+    for t in s.traps.iter().take(5) {
+        println!(
+            "  stuck: {} cells end in a {} at cell ({}, {})",
+            t.cells, t.kind, t.cell.0, t.cell.1
+        );
+    }
+    for st in &s.starts {
+        if st.reached {
+            println!(
+                "  from {} [{}, {}]: reached in {} moves, {:.1} m (shortest {:.1} m), success probability {:.4}",
+                st.name,
+                st.position[0],
+                st.position[1],
+                st.steps.unwrap_or(0),
+                st.path_length_m.unwrap_or(f64::NAN),
+                st.shortest_m.unwrap_or(f64::NAN),
+                st.success_probability
+            );
+        } else {
+            println!(
+                "  from {} [{}, {}]: NOT reached ({}), success probability {:.4}",
+                st.name,
+                st.position[0],
+                st.position[1],
+                st.stuck.as_deref().unwrap_or("?"),
+                st.success_probability
+            );
+        }
+    }
+}
+
+pub fn demo(a: DemoArgs) -> anyhow::Result<ExitCode> {
+    super::demo::paper_demo(&a.out, a.seed, a.time_limit, a.quick)?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,251 @@
+//! Command-line arguments and the commands they run.
+
+mod bench;
+mod commands;
+mod demo;
+mod viewer;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+pub use viewer::ViewerArgs;
+
+/// Plan (grid MDPs, value iteration) and simulate (Rapier) autonomous rescue robots.
+///
+/// With no command, runs the paper's two-robot rescue from the embedded scenario and prints a
+/// summary.
+#[derive(Debug, Parser)]
+#[command(name = "rescue-sim", version, about, long_about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run one mission and print its report.
+    Run(RunArgs),
+    /// Run many seeds of a mission in parallel and summarise them.
+    Batch(BatchArgs),
+    /// Validate a scenario and print a short summary.
+    Check(CheckArgs),
+    /// Solve the MDP of goals and report the policy's quality.
+    Plan(PlanArgs),
+    /// Occupancy-map tools.
+    Map {
+        #[command(subcommand)]
+        command: MapCommand,
+    },
+    /// Benchmarks of the planner and the simulation (markdown tables).
+    Bench(bench::BenchArgs),
+    /// Write the paper demo: a recording and the paper's figures from our own run.
+    Demo(DemoArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum MapCommand {
+    /// Size, resolution and cell counts of a map file (.txt, .map, .yaml).
+    Info(MapInfoArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct MapInfoArgs {
+    /// The map file.
+    pub file: PathBuf,
+    /// Metres per cell, for formats that carry none (.txt, .map).
+    #[arg(long, default_value_t = 1.0)]
+    pub resolution: f64,
+    /// Also count the admissible cells for a robot of this radius (metres).
+    #[arg(long, value_name = "RADIUS")]
+    pub inflate: Option<f64>,
+    /// Safety margin added to the radius when inflating, metres.
+    #[arg(long, default_value_t = 0.2)]
+    pub margin: f64,
+    /// Treat unknown cells as free when inflating (default: blocked).
+    #[arg(long)]
+    pub unknown_free: bool,
+    /// Print JSON (keys width, height, resolution, free, occupied, unknown, admissible).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Scenario file (TOML); the embedded paper scenario when omitted.
+    pub scenario: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum NoiseArg {
+    /// Speed times (1 + N(0, speed_sigma)), heading plus N(0, heading_sigma_deg), each tick.
+    Gaussian,
+    /// At each decision the command turns 90 degrees with probability p each side.
+    Slip,
+    /// No actuation noise.
+    None,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML); the embedded paper scenario when omitted.
+    pub scenario: Option<PathBuf>,
+    /// Seed of the noise (overrides sim.seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Actuation noise model (overrides sim.noise; its parameters come from the scenario).
+    #[arg(long, value_enum)]
+    pub noise: Option<NoiseArg>,
+    /// Simulated seconds before the mission fails (overrides sim.time_limit).
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON report to this file.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct BatchArgs {
+    /// Scenario file (TOML); the embedded paper scenario when omitted.
+    pub scenario: Option<PathBuf>,
+    /// Number of seeds to run.
+    #[arg(long, default_value_t = 100)]
+    pub seeds: u64,
+    /// First seed (seeds are first, first+1, ...).
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
+    /// Parallel jobs (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Actuation noise model (overrides sim.noise).
+    #[arg(long, value_enum)]
+    pub noise: Option<NoiseArg>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModelArg {
+    /// The paper's shaped payoff.
+    Paper,
+    /// Stochastic shortest path.
+    Shortest,
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Scenario file (TOML); the embedded paper scenario when neither it nor --map is given.
+    #[arg(conflicts_with = "map")]
+    pub scenario: Option<PathBuf>,
+    /// Plan on a bare map file instead of a scenario (needs --goal-at).
+    #[arg(long, requires = "goal_at")]
+    pub map: Option<PathBuf>,
+    /// With --map: metres per cell for .txt and .map files.
+    #[arg(long, default_value_t = 1.0, requires = "map")]
+    pub resolution: f64,
+    /// With --map: robot radius for inflation, metres.
+    #[arg(long, default_value_t = 0.8, requires = "map")]
+    pub radius: f64,
+    /// With --map: the goal, world metres "X,Y".
+    #[arg(long, value_name = "X,Y", value_parser = parse_point, requires = "map")]
+    pub goal_at: Option<[f64; 2]>,
+    /// Extra start points to report, world metres "X,Y" (repeatable).
+    #[arg(long = "from", value_name = "X,Y", value_parser = parse_point)]
+    pub from: Vec<[f64; 2]>,
+    /// Only this goal (a victim or exit name); all goals when omitted.
+    #[arg(long)]
+    pub goal: Option<String>,
+    /// Payoff model (overrides planner.model).
+    #[arg(long, value_enum)]
+    pub model: Option<ModelArg>,
+    /// 4 or 8 actions (overrides planner.actions).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(4..=8))]
+    pub actions: Option<u32>,
+    /// Slip probability each side, in [0, 0.5] (overrides planner.slip).
+    #[arg(long)]
+    pub slip: Option<f64>,
+    /// Stopping threshold (overrides planner.epsilon).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// Discount (overrides planner.gamma).
+    #[arg(long)]
+    pub gamma: Option<f64>,
+    /// Shortest model: cost of a crash into a blocked cell (overrides planner.crash_cost).
+    #[arg(long)]
+    pub crash_cost: Option<f64>,
+    /// Plan on the raw map instead of the inflated one.
+    #[arg(long)]
+    pub no_inflate: bool,
+    /// Print JSON (one object per goal, in a list).
+    #[arg(long)]
+    pub json: bool,
+    /// Write value-function heatmaps with policy arrows into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub png: Option<PathBuf>,
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "demo")]
+    pub out: PathBuf,
+    /// Seed of the mission.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stop the mission after this many simulated seconds (smoke tests).
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Skip the epsilon study and model comparison (faster).
+    #[arg(long)]
+    pub quick: bool,
+}
+
+fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 2 {
+        return Err(format!("expected X,Y in metres, got '{s}'"));
+    }
+    let x: f64 = parts[0]
+        .parse()
+        .map_err(|_| format!("'{}' is not a number", parts[0]))?;
+    let y: f64 = parts[1]
+        .parse()
+        .map_err(|_| format!("'{}' is not a number", parts[1]))?;
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(format!("'{s}' is not a finite point"));
+    }
+    Ok([x, y])
+}
+
+/// Runs the parsed command.
+pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        None => commands::run(RunArgs {
+            scenario: None,
+            seed: None,
+            noise: None,
+            time_limit: None,
+            json: false,
+            report: None,
+            viewer: ViewerArgs::default(),
+        }),
+        Some(Command::Run(a)) => commands::run(a),
+        Some(Command::Batch(a)) => commands::batch(a),
+        Some(Command::Check(a)) => commands::check(a),
+        Some(Command::Plan(a)) => commands::plan(a),
+        Some(Command::Map {
+            command: MapCommand::Info(a),
+        }) => commands::map_info(a),
+        Some(Command::Bench(a)) => bench::bench(a),
+        Some(Command::Demo(a)) => commands::demo(a),
+    }
+}
