@@ -149,10 +149,11 @@ pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
     dist
 }
 
-/// Probability of reaching the goal before entering any blocked cell, from every cell, when
-/// the policy is followed under the problem's slip model. Solved by Gauss-Seidel policy
-/// evaluation to `tol` (max change), starting from 0 (so it converges from below; mass that
-/// circles forever counts as failure). Returns the probabilities and the sweeps used.
+/// Probability of reaching the goal before any move, intended or slipped, lands in a blocked
+/// cell, from every cell, when the policy is followed under the problem's slip model (a bump
+/// counts as touching the blocked cell). Solved by Gauss-Seidel policy evaluation to `tol` (max
+/// change), starting from 0, so it converges from below and mass that circles forever counts as
+/// failure. Returns the probabilities and the sweeps used.
 pub fn success_probability(
     mdp: &GridMdp,
     policy: &Policy,
@@ -162,13 +163,21 @@ pub fn success_probability(
     let n = mdp.num_states();
     let mut p = vec![0.0f64; n];
     p[mdp.goal()] = 1.0;
+    let slip = mdp.slip();
+    // For each cell: the (landing cell, probability) of every outcome that stays unblocked.
     let outcomes: Vec<Vec<(usize, f64)>> = (0..n)
         .map(|i| match policy.action(i) {
-            Some(a) if !mdp.is_blocked(i) && i != mdp.goal() => mdp
-                .outcomes(i, a)
-                .into_iter()
-                .map(|o| (o.to, o.p))
-                .collect(),
+            Some(a) if !mdp.is_blocked(i) && i != mdp.goal() => {
+                let [s1, s2] = a.slips();
+                [(a, 1.0 - 2.0 * slip), (s1, slip), (s2, slip)]
+                    .into_iter()
+                    .filter(|&(_, q)| q > 0.0)
+                    .filter_map(|(m, q)| {
+                        let j = mdp.neighbor(i, m).unwrap_or(i);
+                        (!mdp.is_blocked(j)).then_some((j, q))
+                    })
+                    .collect()
+            }
             _ => Vec::new(),
         })
         .collect();
@@ -178,15 +187,10 @@ pub fn success_probability(
         let forward = sweeps % 2 == 0;
         for k in 0..n {
             let i = if forward { k } else { n - 1 - k };
-            if outcomes[i].is_empty() {
+            if i == mdp.goal() || policy.action(i).is_none() || mdp.is_blocked(i) {
                 continue;
             }
-            let mut s = 0.0;
-            for &(j, q) in &outcomes[i] {
-                if !mdp.is_blocked(j) {
-                    s += q * p[j];
-                }
-            }
+            let s: f64 = outcomes[i].iter().map(|&(j, q)| q * p[j]).sum();
             change = change.max((s - p[i]).abs());
             p[i] = s;
         }
