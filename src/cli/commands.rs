@@ -14,7 +14,7 @@ use rescue_sim::scenario::{
     plan_goal, summarize, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
 };
 use rescue_sim::sim::{BatchReport, Mission, MissionOptions, MissionReport};
-use rescue_sim::viz::NoopRecorder;
+use rescue_sim::viz::{NoopRecorder, Recorder};
 
 use super::{BatchArgs, CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
 
@@ -80,7 +80,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let report = {
         let stream = a.viewer.open(&scn)?;
         let mut recorder = super::viewer::recorder(stream);
-        let report = Mission::new(&scn, &plans, opts).run(recorder.as_mut());
+        let report = if a.events {
+            let mut printer = EventPrinter { scn: &scn, inner: recorder.as_mut() };
+            Mission::new(&scn, &plans, opts).run(&mut printer)
+        } else {
+            Mission::new(&scn, &plans, opts).run(recorder.as_mut())
+        };
         super::viewer::close(recorder)?;
         report
     };
@@ -106,6 +111,28 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+/// Prints each event, then hands everything on.
+struct EventPrinter<'a> {
+    scn: &'a Scenario,
+    inner: &'a mut dyn Recorder,
+}
+
+impl Recorder for EventPrinter<'_> {
+    fn scene(&mut self, s: &rescue_sim::viz::Scene<'_>) {
+        self.inner.scene(s)
+    }
+    fn frame(&mut self, f: &rescue_sim::sim::Frame) {
+        self.inner.frame(f)
+    }
+    fn event(&mut self, e: &rescue_sim::sim::Event) {
+        eprintln!("{}", e.describe(self.scn));
+        self.inner.event(e)
+    }
+    fn finish(&mut self, r: &MissionReport) {
+        self.inner.finish(r)
+    }
 }
 
 fn opt_s(v: Option<f64>) -> String {

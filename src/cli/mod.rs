@@ -106,6 +106,9 @@ pub struct RunArgs {
     /// Also write the JSON report to this file.
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
+    /// Print the event log (pick-ups, yields, contacts, exits) as the mission runs.
+    #[arg(long)]
+    pub events: bool,
     #[command(flatten)]
     pub viewer: ViewerArgs,
 }
@@ -236,6 +239,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             time_limit: None,
             json: false,
             report: None,
+            events: false,
             viewer: ViewerArgs::default(),
         }),
         Some(Command::Run(a)) => commands::run(a),

@@ -3,6 +3,7 @@
 //! Parsing is strict (`deny_unknown_fields`); validation loads and inflates the map and checks
 //! every robot, victim and exit against it, so that a [`Scenario`] value is always runnable.
 
+pub mod auto;
 mod error;
 mod file;
 mod plan;

@@ -138,14 +138,15 @@ impl Navigator {
         out
     }
 
-    /// Breadth-first search from the cell under `from` over admissible cells, avoiding cells whose
-    /// centre is within `avoid_r` of any point in `avoid`, for the nearest cell accepted by `ok`.
-    /// Returns the cell centres from the first step to that cell.
+    /// Breadth-first search (4-connected) from the cell under `from` through admissible cells
+    /// where `passable(cell)` holds, for the nearest cell (other than the start) where
+    /// `accept(cell)` holds, visiting at most `max_cells`. Returns the cell centres from the
+    /// first step to that cell.
     pub fn search(
         &self,
         from: [f64; 2],
-        avoid: &[([f64; 2], f64)],
-        ok: impl Fn([f64; 2]) -> bool,
+        passable: impl Fn(usize) -> bool,
+        accept: impl Fn(usize) -> bool,
         max_cells: usize,
     ) -> Option<Vec<[f64; 2]>> {
         let (w, h) = (self.grid.width(), self.grid.height());
@@ -155,9 +156,8 @@ impl Navigator {
         parent.insert(s, s);
         q.push_back(s);
         while let Some(x) = q.pop_front() {
-            let cx = self.center(x);
-            if x != s && ok(cx) {
-                let mut path = vec![cx];
+            if x != s && accept(x) {
+                let mut path = vec![self.center(x)];
                 let mut y = x;
                 while parent[&y] != s {
                     y = parent[&y];
@@ -170,25 +170,14 @@ impl Navigator {
                 return None;
             }
             let (c, r) = (x % w, x / w);
-            let mut nbs = [usize::MAX; 4];
-            if c > 0 {
-                nbs[0] = x - 1;
-            }
-            if c + 1 < w {
-                nbs[1] = x + 1;
-            }
-            if r > 0 {
-                nbs[2] = x - w;
-            }
-            if r + 1 < h {
-                nbs[3] = x + w;
-            }
-            for y in nbs {
-                if y == usize::MAX || parent.contains_key(&y) || !self.admissible[y] {
-                    continue;
-                }
-                let cy = self.center(y);
-                if avoid.iter().any(|&(q, rad)| dist(cy, q) < rad) {
+            let nbs = [
+                (c > 0).then(|| x - 1),
+                (c + 1 < w).then(|| x + 1),
+                (r > 0).then(|| x - w),
+                (r + 1 < h).then(|| x + w),
+            ];
+            for y in nbs.into_iter().flatten() {
+                if parent.contains_key(&y) || !self.admissible[y] || !passable(y) {
                     continue;
                 }
                 parent.insert(y, x);
@@ -196,6 +185,36 @@ impl Navigator {
             }
         }
         None
+    }
+
+    /// Marks every cell whose centre lies within `radius` of a point of `path` (the points are
+    /// cell centres or closer together than a cell, so stamping discs covers the polyline).
+    pub fn stamp(&self, mask: &mut [bool], path: &[[f64; 2]], radius: f64) {
+        let res = self.grid.resolution();
+        let [x0, y0, _, _] = self.grid.extent();
+        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        let k = (radius / res).ceil() as i64 + 1;
+        let mut pts: Vec<[f64; 2]> = Vec::with_capacity(path.len() * 2);
+        for seg in path.windows(2) {
+            let n = (dist(seg[0], seg[1]) / (0.5 * res)).ceil().max(1.0) as usize;
+            for t in 0..n {
+                let f = t as f64 / n as f64;
+                pts.push([seg[0][0] + f * (seg[1][0] - seg[0][0]), seg[0][1] + f * (seg[1][1] - seg[0][1])]);
+            }
+        }
+        pts.extend(path.last().copied());
+        for p in pts {
+            let c0 = ((p[0] - x0) / res).floor() as i64;
+            let r0 = ((p[1] - y0) / res).floor() as i64;
+            for r in (r0 - k).max(0)..(r0 + k + 1).min(h) {
+                for c in (c0 - k).max(0)..(c0 + k + 1).min(w) {
+                    let i = (r * w + c) as usize;
+                    if !mask[i] && dist(self.center(i), p) < radius {
+                        mask[i] = true;
+                    }
+                }
+            }
+        }
     }
 }
 

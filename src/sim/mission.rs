@@ -26,8 +26,12 @@ pub const RESUME_DELAY: f64 = 0.5;
 pub const CLEAR_MARGIN: f64 = 0.5;
 /// Surface distance at which a robot stops rather than drive into another, metres.
 pub const SAFETY_STOP: f64 = 0.3;
-/// How far ahead (cells) a robot's path is predicted for "in the way" checks.
-pub const LOOKAHEAD_CELLS: usize = 60;
+/// How far ahead a robot's path is predicted for "in the way" checks, metres.
+pub const LOOKAHEAD_M: f64 = 20.0;
+/// How far ahead a robot's path must stay clear when another robot makes way for it, metres.
+pub const CLEAR_AHEAD_M: f64 = 60.0;
+/// Seconds after which a robot making way plans its way out again.
+pub const REPLAN_CLEARING: f64 = 2.0;
 
 /// Options that are not part of the scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,6 +70,7 @@ struct Robot {
     slip_turn: i8,
     status: YieldStatus,
     clear_path: Vec<[f64; 2]>,
+    clear_planned_at: f64,
     release_since: Option<f64>,
     yield_started: f64,
     best_remaining: f64,
@@ -139,6 +144,7 @@ impl<'a> Mission<'a> {
                     slip_turn: 0,
                     status: YieldStatus::Driving,
                     clear_path: Vec::new(),
+                    clear_planned_at: 0.0,
                     release_since: None,
                     yield_started: 0.0,
                     best_remaining: f64::INFINITY,
@@ -513,8 +519,8 @@ impl<'a> Mission<'a> {
                 if r.phase == Phase::Exited {
                     Vec::new()
                 } else {
-                    self.nav
-                        .predicted_path(r.pos, self.plan_of(r), LOOKAHEAD_CELLS)
+                    let cells = (LOOKAHEAD_M / self.scn.grid.resolution()).ceil() as usize;
+                    self.nav.predicted_path(r.pos, self.plan_of(r), cells)
                 }
             })
             .collect();
@@ -561,7 +567,16 @@ impl<'a> Mission<'a> {
         }
     }
 
-    /// Decides whether robot `b` yields to one of the robots `higher` (higher priority).
+    /// Decides whether robot `b` yields to the robots `higher` (higher priority).
+    ///
+    /// Robot `b` is in conflict with a higher robot `a` when their surfaces are within the
+    /// yield distance and either they are converging (closing speed of their intended
+    /// velocities above [`CONVERGING_SPEED`]) or `b` stands within a disc's width of `a`'s
+    /// predicted path (in its way). `b` waits while it is only converging; when it is in the
+    /// way it clears it, driving to the nearest cell off the paths of every robot it is in the
+    /// way of. `a` has *passed* once no conflict has held for [`RESUME_DELAY`] seconds, with
+    /// the distance limit raised by [`YIELD_HYSTERESIS`] and the converging threshold lowered
+    /// to [`PASSED_SPEED`] while `b` yields to it.
     fn yielding(
         &mut self,
         rec: &mut dyn Recorder,
@@ -571,106 +586,83 @@ impl<'a> Mission<'a> {
         commands: &mut [[f64; 2]],
     ) {
         let yd = self.scn.sim.yield_distance;
-        let mut conflict: Option<(usize, f64, bool)> = None; // (robot, distance, in the way)
+        let status = self.robots[b].status;
+        let yielding_to = |x: usize| matches!(status, YieldStatus::Waiting(y) | YieldStatus::Clearing(y) if y == x);
+        let mut conflicts: Vec<(usize, f64, bool)> = Vec::new(); // (robot, distance, b in its way)
         for &a in higher {
-            let Some(d) = self.separation(a, b) else {
-                continue;
-            };
-            let current = matches!(self.robots[b].status, YieldStatus::Waiting(x) | YieldStatus::Clearing(x) if x == a);
-            let limit = if current { yd + YIELD_HYSTERESIS } else { yd };
-            if d >= limit {
+            let Some(d) = self.separation(a, b) else { continue };
+            let current = yielding_to(a) || matches!(status, YieldStatus::Clearing(_));
+            if d >= if current { yd + YIELD_HYSTERESIS } else { yd } {
                 continue;
             }
             let (ra, rb) = (&self.robots[a], &self.robots[b]);
             let u = unit([rb.pos[0] - ra.pos[0], rb.pos[1] - ra.pos[1]]);
             let rel = [rb.desired[0] - ra.desired[0], rb.desired[1] - ra.desired[1]];
             let closing = -(u[0] * rel[0] + u[1] * rel[1]);
-            let band = ra.radius + rb.radius + CLEAR_MARGIN;
-            let in_way = dist_to_path(rb.pos, &paths[a]) < band;
-            let converging = closing
-                > if current {
-                    PASSED_SPEED
-                } else {
-                    CONVERGING_SPEED
-                };
-            if converging || in_way {
-                conflict = Some((a, d, in_way));
-                break;
+            let in_way = dist_to_path(rb.pos, &paths[a]) < ra.radius + rb.radius + CLEAR_MARGIN;
+            if closing > if current { PASSED_SPEED } else { CONVERGING_SPEED } || in_way {
+                conflicts.push((a, d, in_way));
             }
         }
-        let status = self.robots[b].status;
-        match conflict {
-            None => {
-                if status != YieldStatus::Driving {
-                    let since = *self.robots[b].release_since.get_or_insert(self.time);
-                    if self.time - since >= RESUME_DELAY {
-                        let r = &mut self.robots[b];
-                        r.status = YieldStatus::Driving;
-                        r.release_since = None;
-                        r.clear_path.clear();
-                        self.emit(rec, EventKind::Resume { robot: b });
-                    } else {
-                        self.hold(b, commands);
-                    }
-                }
-            }
-            Some((a, d, in_way)) => {
-                self.robots[b].release_since = None;
-                if in_way {
-                    let already = status == YieldStatus::Clearing(a);
-                    if !already
-                        || self.robots[b].clear_path.is_empty()
-                            && dist_to_path(self.robots[b].pos, &paths[a])
-                                < self.robots[a].radius + self.robots[b].radius + CLEAR_MARGIN
-                    {
-                        let path = self.refuge(a, b);
-                        if status == YieldStatus::Driving {
-                            self.robots[b].report.yield_events += 1;
-                        }
-                        if !already {
-                            self.emit(rec, EventKind::ClearWay { robot: b, other: a });
-                        }
-                        let r = &mut self.robots[b];
-                        r.status = YieldStatus::Clearing(a);
-                        r.clear_path = path.unwrap_or_default();
-                    }
-                } else if status == YieldStatus::Driving {
+        if conflicts.is_empty() {
+            if status != YieldStatus::Driving {
+                let since = *self.robots[b].release_since.get_or_insert(self.time);
+                if self.time - since >= RESUME_DELAY {
                     let r = &mut self.robots[b];
-                    r.status = YieldStatus::Waiting(a);
-                    r.report.yield_events += 1;
-                    r.yield_started = self.time;
-                    self.emit(
-                        rec,
-                        EventKind::Yield {
-                            robot: b,
-                            other: a,
-                            distance: d,
-                        },
-                    );
-                } else if let YieldStatus::Waiting(x) = status {
-                    if x != a {
-                        self.robots[b].status = YieldStatus::Waiting(a);
-                    }
+                    r.status = YieldStatus::Driving;
+                    r.release_since = None;
+                    r.clear_path.clear();
+                    self.emit(rec, EventKind::Resume { robot: b });
+                    return;
                 }
                 self.hold(b, commands);
             }
+            return;
         }
-    }
-
-    /// The command of a yielding robot: stopped, or following its way out.
-    fn hold(&mut self, b: usize, commands: &mut [[f64; 2]]) {
-        let speed = self.scn.sim.max_speed;
-        let r = &mut self.robots[b];
-        while let Some(&p) = r.clear_path.first() {
-            if dist(p, r.pos) < 0.25 * self.scn.grid.resolution().max(0.4) && r.clear_path.len() > 1
-            {
-                r.clear_path.remove(0);
-            } else {
-                break;
+        self.robots[b].release_since = None;
+        let blocking: Vec<usize> = conflicts.iter().filter(|c| c.2).map(|c| c.0).collect();
+        if let Some(&a) = blocking.first() {
+            let clearing = matches!(status, YieldStatus::Clearing(_));
+            let stale = self.time - self.robots[b].clear_planned_at >= REPLAN_CLEARING;
+            if !clearing || stale || self.robots[b].clear_path.is_empty() {
+                let path = self.refuge(b, &blocking);
+                if status == YieldStatus::Driving {
+                    self.robots[b].report.yield_events += 1;
+                }
+                if !clearing {
+                    self.emit(rec, EventKind::ClearWay { robot: b, other: a });
+                }
+                let r = &mut self.robots[b];
+                r.status = YieldStatus::Clearing(a);
+                r.clear_path = path.unwrap_or_default();
+                r.clear_planned_at = self.time;
+            }
+        } else {
+            let (a, d, _) = conflicts[0];
+            if status == YieldStatus::Driving {
+                let r = &mut self.robots[b];
+                r.report.yield_events += 1;
+                r.yield_started = self.time;
+                self.emit(rec, EventKind::Yield { robot: b, other: a, distance: d });
+            }
+            if !matches!(status, YieldStatus::Clearing(_)) {
+                self.robots[b].status = YieldStatus::Waiting(a);
             }
         }
+        self.hold(b, commands);
+    }
+
+    /// The command of a yielding robot: stopped, or following its way out (pure pursuit of
+    /// the first waypoint at least half a metre ahead; waypoints passed are dropped).
+    fn hold(&mut self, b: usize, commands: &mut [[f64; 2]]) {
+        let speed = self.scn.sim.max_speed;
+        let reach = (0.5 * self.scn.grid.resolution()).max(0.5);
+        let r = &mut self.robots[b];
+        while r.clear_path.len() > 1 && dist(r.clear_path[0], r.pos) < reach {
+            r.clear_path.remove(0);
+        }
         commands[b] = match r.clear_path.first() {
-            Some(&p) if dist(p, r.pos) > 0.1 => {
+            Some(&p) if dist(p, r.pos) > 0.05 => {
                 let u = unit([p[0] - r.pos[0], p[1] - r.pos[1]]);
                 let s = speed.min(dist(p, r.pos) * 2.0);
                 [u[0] * s, u[1] * s]
@@ -679,36 +671,34 @@ impl<'a> Mission<'a> {
         };
     }
 
-    /// A way for robot `b` out of the path of robot `a`: the nearest admissible cell whose centre
-    /// keeps a disc clear of `a`'s predicted path (to `a`'s goal), not passing through any robot.
-    fn refuge(&self, a: usize, b: usize) -> Option<Vec<[f64; 2]>> {
-        let ra = &self.robots[a];
+    /// A way for robot `b` out of the paths of the robots `blocking`: the nearest admissible
+    /// cell (by breadth-first search) whose centre keeps `b`'s disc clear of their predicted
+    /// paths (up to [`CLEAR_AHEAD_M`] ahead) by [`CLEAR_MARGIN`], and of every other robot,
+    /// reached without passing through another robot. If none exists, the nearest cell clear of
+    /// the discs themselves.
+    fn refuge(&self, b: usize, blocking: &[usize]) -> Option<Vec<[f64; 2]>> {
         let rb = &self.robots[b];
-        let full = self.nav.predicted_path(
-            ra.pos,
-            self.plan_of(ra),
-            4 * self.scn.grid.len().min(100_000),
-        );
-        let band = ra.radius + rb.radius + CLEAR_MARGIN;
-        let avoid: Vec<([f64; 2], f64)> = self
-            .robots
-            .iter()
-            .enumerate()
-            .filter(|(k, r)| *k != b && r.phase != Phase::Exited)
-            .map(|(_, r)| (r.pos, r.radius + rb.radius + 0.1))
-            .collect();
-        let others = avoid.clone();
-        self.nav.search(
-            rb.pos,
-            &avoid,
-            |c| {
-                dist_to_path(c, &full) >= band
-                    && others
-                        .iter()
-                        .all(|&(q, rad)| dist(c, q) >= rad + CLEAR_MARGIN)
-            },
-            200_000,
-        )
+        let res = self.scn.grid.resolution();
+        let n = self.scn.grid.len();
+        let ahead = (CLEAR_AHEAD_M / res).ceil() as usize;
+        let mut forbidden = vec![false; n];
+        let mut impassable = vec![false; n];
+        for &a in blocking {
+            let ra = &self.robots[a];
+            let full = self.nav.predicted_path(ra.pos, self.plan_of(ra), ahead);
+            self.nav.stamp(&mut forbidden, &full, ra.radius + rb.radius + CLEAR_MARGIN);
+        }
+        for (k, r) in self.robots.iter().enumerate() {
+            if k == b || r.phase == Phase::Exited {
+                continue;
+            }
+            self.nav.stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
+            self.nav.stamp(&mut forbidden, &[r.pos], r.radius + rb.radius + CLEAR_MARGIN);
+        }
+        let max_cells = (4.0 * CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
+        self.nav
+            .search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
+            .or_else(|| self.nav.search(rb.pos, |_| true, |i| !impassable[i], max_cells))
     }
 }
 

@@ -163,3 +163,28 @@ pub struct Event {
     #[serde(flatten)]
     pub kind: EventKind,
 }
+
+impl Event {
+    /// A one-line description with robot, victim and exit names.
+    pub fn describe(&self, scn: &crate::scenario::Scenario) -> String {
+        let r = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
+        let what = match &self.kind {
+            EventKind::PickedUp { robot, victim } => {
+                format!("{} picked up victim {}", r(*robot), scn.victims.get(*victim).map_or("?", |v| v.name.as_str()))
+            }
+            EventKind::Yield { robot, other, distance } => {
+                format!("{} stops for {} ({distance:.2} m apart)", r(*robot), r(*other))
+            }
+            EventKind::ClearWay { robot, other } => format!("{} clears the way for {}", r(*robot), r(*other)),
+            EventKind::Resume { robot } => format!("{} drives on", r(*robot)),
+            EventKind::WallContact { robot } => format!("{} touched a wall", r(*robot)),
+            EventKind::RobotContact { a, b } => format!("{} and {} touched", r(*a), r(*b)),
+            EventKind::Exited { robot, exit } => {
+                format!("{} left through exit {}", r(*robot), scn.exits.get(*exit).map_or("?", |e| e.name.as_str()))
+            }
+            EventKind::Success => "mission succeeded: every victim is out".to_string(),
+            EventKind::Failure { reason } => format!("mission failed: {reason}"),
+        };
+        format!("{:8.2} s  {what}", self.time)
+    }
+}
