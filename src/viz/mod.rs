@@ -3,6 +3,7 @@
 //! runs; and PNG figures.
 
 pub mod figures;
+pub mod rerun_recorder;
 
 use crate::scenario::{Plans, Scenario};
 use crate::sim::{Event, Frame, MissionReport};

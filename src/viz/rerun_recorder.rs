@@ -1,0 +1,1091 @@
+//! Streams a mission to Rerun: the static scene (map, inflation, goals, value functions and
+//! policies), the robots over time, the events as a text log, the robots' states as state
+//! timelines, and the safety metrics as scalars. Only this module talks to Rerun.
+//!
+//! # Entity paths (an interface: tools and tests rely on them)
+//!
+//! | path | archetype | when |
+//! |---|---|---|
+//! | `world` | `ViewCoordinates` RFU | static |
+//! | `world/map` | `GridMap` (ROS values: 0 free, 100 occupied, 255 unknown; `RvizMap` colormap) | static |
+//! | `world/map/inflated` | `GridMap`, ROS costmap value 99 on inadmissible free cells, 0 (transparent) elsewhere, `RvizCostmap`, opacity 0.45 | static |
+//! | `world/exits/<name>` | `Points3D` with label | static |
+//! | `world/victims/<name>` | `Points3D` with label | at t = 0, moved while carried, then green, "rescued" |
+//! | `world/policy/<goal>/value` | `GridMap` F32 with `Viridis` (hidden in the blueprint) | static |
+//! | `world/policy/<goal>/arrows` | `Arrows3D`, at most [`MAX_ARROWS`] per goal, admissible cells only | static |
+//! | `world/robots/<name>` | `Points3D` (radius = robot radius, colour = state, label) | every frame; one colour/label update when it exits |
+//! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
+//! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
+//! | `events` | `TextLog` | every event |
+//! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` | on change |
+//! | `metrics/separation/<a>-<b>`, `metrics/speed/<name>`, `metrics/wall_clearance/<name>` | `Scalars` (+ static `SeriesLines` colours) | every frame |
+//!
+//! Time-varying data is on two timelines: `sim_time` (a duration, seconds) and `step` (the
+//! control tick, a sequence).
+//!
+//! Victims are not logged as *static* data in a mission, although they start where the
+//! scenario puts them: static data shadows any temporal data of the same entity, which would
+//! hide a carried victim's motion. [`log_plans`] (no mission) logs them static.
+//!
+//! # World frame, y up
+//!
+//! Rerun 0.36.3's 2-D view has no y-up option (its `ViewCoordinates2D` arrived later), and
+//! `GridMap` is a 3-D visualizer (its affinity is the 3-D view; it places the texture's first
+//! row at the top, `+y`). So the map view is a *3-D view* of `world`, with `world` declared
+//! `ViewCoordinates::RFU` (x right, y forward, z up) and the blueprint's eye placed above the
+//! building looking straight down with `+y` up on the screen. A 3-D view of 0.36.3 shows 2-D
+//! archetypes (`Points2D`, `LineStrips2D`, `Arrows2D`) only under a pinhole camera, and a 2-D
+//! view shows no `GridMap`, so the robots, trails, rings, goals and arrows are the 3-D
+//! archetypes, on planes a few centimetres apart around `z = 0` (see [`layer`]), in true world
+//! metres: hovering shows world coordinates, labels read normally, nothing is negated.
+//!
+//! # Blueprint
+//!
+//! The `rerun::blueprint::Blueprint` builder of 0.36.3 cannot set view properties (eye,
+//! grid, bounds) nor per-entity visibility, so [`MapBlueprint`] writes the blueprint store
+//! itself with the blueprint archetypes and sends it with `RecordingStream::send_blueprint`.
+
+use std::collections::HashMap;
+use std::f64::consts::TAU;
+
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_sdk_types::blueprint::archetypes as bp;
+use rerun::external::re_sdk_types::blueprint::components as bpc;
+use rerun::external::re_sdk_types::external::uuid::Uuid;
+use rerun::{
+    Arrows3D, ChannelDatatype, Color, ColorModel, GridMap, LineStrips3D, Points3D, RecordingStream,
+    RecordingStreamError, RecordingStreamResult, Scalars, StateChange, TextLog, Transform3D,
+    ViewCoordinates,
+};
+
+use crate::map::Cell;
+use crate::scenario::{GoalPlan, Plans, Scenario};
+use crate::sim::{Event, EventKind, Frame, MissionReport, Phase, RobotView, YieldStatus};
+use crate::viz::{Recorder, Scene};
+
+/// The duration timeline (simulated seconds).
+pub const TIMELINE_TIME: &str = "sim_time";
+/// The sequence timeline (control ticks).
+pub const TIMELINE_STEP: &str = "step";
+/// At most this many policy arrows per goal (the policy is subsampled on a coarser lattice).
+pub const MAX_ARROWS: usize = 2500;
+/// The lattice is at least this coarse, so that the arrow fields of several goals (each on its
+/// own offset of the lattice) do not sit on top of each other.
+pub const MIN_ARROW_STRIDE: usize = 2;
+/// A robot's trail is re-logged every this many of its frames.
+pub const TRAIL_EVERY: u64 = 5;
+/// Trail points closer than this to the previous one are dropped, metres.
+pub const TRAIL_SPACING: f64 = 0.2;
+/// Segments of the yield-distance ring.
+const RING_SEGMENTS: usize = 64;
+
+/// What can go wrong while logging.
+#[derive(Debug, thiserror::Error)]
+pub enum RerunError {
+    /// A log call failed.
+    #[error("rerun logging failed: {0}")]
+    Log(#[from] RecordingStreamError),
+    /// Flushing the stream at the end failed (the .rrd may be incomplete).
+    #[error("rerun flush failed: {0}")]
+    Flush(#[from] rerun::sink::SinkFlushError),
+}
+
+// ---------------------------------------------------------------------------------------------
+// Colours.
+
+const C_TO_VICTIM: Color = Color(rerun::datatypes::Rgba32::from_rgb(70, 160, 255));
+const C_TO_EXIT: Color = Color(rerun::datatypes::Rgba32::from_rgb(40, 200, 100));
+const C_WAITING: Color = Color(rerun::datatypes::Rgba32::from_rgb(245, 170, 0));
+const C_CLEARING: Color = Color(rerun::datatypes::Rgba32::from_rgb(220, 40, 160));
+const C_EXITED: Color = Color(rerun::datatypes::Rgba32::from_rgb(150, 150, 150));
+const C_VICTIM: Color = Color(rerun::datatypes::Rgba32::from_rgb(255, 70, 80));
+const C_RESCUED: Color = Color(rerun::datatypes::Rgba32::from_rgb(0, 170, 90));
+const C_EXIT: Color = Color(rerun::datatypes::Rgba32::from_rgb(30, 200, 60));
+/// Trail colour per robot (cycled).
+const TRAIL: [[u8; 3]; 6] = [
+    [240, 110, 0],
+    [120, 60, 200],
+    [0, 160, 180],
+    [160, 90, 40],
+    [200, 0, 90],
+    [90, 120, 0],
+];
+/// Policy arrow colour per goal (cycled), translucent.
+const ARROWS: [[u8; 3]; 6] = [
+    [70, 110, 200],
+    [200, 80, 80],
+    [40, 150, 90],
+    [150, 90, 180],
+    [180, 140, 30],
+    [60, 150, 170],
+];
+
+fn rgba(c: [u8; 3], a: u8) -> Color {
+    Color::from_unmultiplied_rgba(c[0], c[1], c[2], a)
+}
+
+/// The colour of a robot's state: yielding states first, then the phase.
+pub fn state_color(phase: Phase, status: YieldStatus) -> Color {
+    match (phase, status) {
+        (Phase::Exited, _) => C_EXITED,
+        (_, YieldStatus::Waiting(_)) => C_WAITING,
+        (_, YieldStatus::Clearing(_)) => C_CLEARING,
+        (Phase::ToVictim, YieldStatus::Driving) => C_TO_VICTIM,
+        (Phase::ToExit, YieldStatus::Driving) => C_TO_EXIT,
+    }
+}
+
+/// The state name shown in labels: `waiting` / `clearing` while yielding, else the phase.
+pub fn state_name(phase: Phase, status: YieldStatus) -> &'static str {
+    match (phase, status) {
+        (Phase::Exited, _) => "exited",
+        (_, YieldStatus::Driving) => phase.name(),
+        (_, s) => s.name(),
+    }
+}
+
+/// A world point on the plane `z` (see [`layer`]).
+fn p3(p: [f64; 2], z: f32) -> [f32; 3] {
+    [p[0] as f32, p[1] as f32, z]
+}
+
+/// Heights of the layers above the `z = 0` plane, metres: the view looks straight down, so
+/// they only decide what is drawn on top (3-D views have no 2-D draw order).
+pub mod layer {
+    /// The occupancy grid.
+    pub const MAP: f32 = -0.15;
+    /// The value functions.
+    pub const VALUE: f32 = -0.10;
+    /// The inflation.
+    pub const INFLATED: f32 = -0.05;
+    /// Policy arrows.
+    pub const ARROWS: f32 = 0.05;
+    /// Trails.
+    pub const TRAIL: f32 = 0.10;
+    /// Yield-distance rings.
+    pub const SENSOR: f32 = 0.15;
+    /// Victims and exits.
+    pub const GOALS: f32 = 0.20;
+    /// Robots.
+    pub const ROBOTS: f32 = 0.25;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Static layers.
+
+/// Grid rows top first (the order `GridMap` draws: its first row at `+y`).
+fn top_first<T: Copy>(width: usize, height: usize, cells: impl Fn(usize) -> T) -> Vec<T> {
+    let mut out = Vec::with_capacity(width * height);
+    for row in (0..height).rev() {
+        for col in 0..width {
+            out.push(cells(row * width + col));
+        }
+    }
+    out
+}
+
+fn grid_map(
+    scn: &Scenario,
+    data: Vec<u8>,
+    format: rerun::components::ImageFormat,
+    z: f32,
+) -> GridMap {
+    let [ox, oy] = scn.grid.origin();
+    GridMap::new(data, format, scn.grid.resolution() as f32)
+        .with_translation([ox as f32, oy as f32, z])
+}
+
+fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
+    let (w, h) = (scn.grid.width(), scn.grid.height());
+    let cells = scn.grid.cells();
+    let occ = top_first(w, h, |i| match cells[i] {
+        Cell::Free => 0u8,
+        Cell::Occupied => 100,
+        Cell::Unknown => 255,
+    });
+    let fmt = rerun::components::ImageFormat::from_color_model(
+        [w as u32, h as u32],
+        ColorModel::L,
+        ChannelDatatype::U8,
+    );
+    rec.log_static(
+        "world/map",
+        &grid_map(scn, occ, fmt, layer::MAP).with_colormap(rerun::components::Colormap::RvizMap),
+    )?;
+
+    // Cells a robot's centre may not enter although they are not walls: ROS costmap value 99
+    // ("inscribed"), 0 elsewhere, which the costmap colormap leaves transparent. (GridMap
+    // ignores per-pixel alpha of RGBA data in 0.36.3: transparent pixels come out black.)
+    let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
+    let inflated = top_first(w, h, |i| {
+        if !scn.inflated.admissible[i] && !blocked[i] {
+            99u8
+        } else {
+            0
+        }
+    });
+    let fmt = rerun::components::ImageFormat::from_color_model(
+        [w as u32, h as u32],
+        ColorModel::L,
+        ChannelDatatype::U8,
+    );
+    rec.log_static(
+        "world/map/inflated",
+        &grid_map(scn, inflated, fmt, layer::INFLATED)
+            .with_colormap(rerun::components::Colormap::RvizCostmap)
+            .with_opacity(0.45),
+    )
+}
+
+/// The value function of a goal as F32 (blocked cells get the lowest admissible value, so they
+/// do not stretch the colour range).
+fn log_value(rec: &RecordingStream, scn: &Scenario, plan: &GoalPlan) -> RecordingStreamResult<()> {
+    let (w, h) = (plan.mdp.width(), plan.mdp.height());
+    let v = &plan.solution.values;
+    let blocked = plan.mdp.blocked();
+    let lo = (0..v.len())
+        .filter(|&i| !blocked[i] && v[i].is_finite())
+        .map(|i| v[i])
+        .fold(f64::INFINITY, f64::min);
+    let lo = if lo.is_finite() { lo } else { 0.0 };
+    let mut bytes = Vec::with_capacity(w * h * 4);
+    for x in top_first(w, h, |i| {
+        if blocked[i] || !v[i].is_finite() {
+            lo
+        } else {
+            v[i]
+        }
+    }) {
+        bytes.extend_from_slice(&(x as f32).to_le_bytes());
+    }
+    let fmt = rerun::components::ImageFormat::from_color_model(
+        [w as u32, h as u32],
+        ColorModel::L,
+        ChannelDatatype::F32,
+    );
+    rec.log_static(
+        format!("world/policy/{}/value", plan.name),
+        &grid_map(scn, bytes, fmt, layer::VALUE)
+            .with_colormap(rerun::components::Colormap::Viridis)
+            .with_opacity(0.85),
+    )
+}
+
+/// The cells of goal number `k` that get a policy arrow: admissible cells with an action on a
+/// lattice of stride `s >=` [`MIN_ARROW_STRIDE`] (the smallest keeping at most [`MAX_ARROWS`]),
+/// shifted by `k` so that the fields of different goals interleave.
+pub fn arrow_cells(plan: &GoalPlan, k: usize) -> (usize, Vec<usize>) {
+    let (w, h) = (plan.mdp.width(), plan.mdp.height());
+    let at = |s: usize| -> Vec<usize> {
+        let (oc, or) = [(0, 0), (1, 1), (1, 0), (0, 1)][k % 4];
+        let (oc, or) = (oc % s, or % s);
+        (0..w * h)
+            .filter(|&i| {
+                let (c, r) = (i % w, i / w);
+                c % s == oc
+                    && r % s == or
+                    && !plan.mdp.is_blocked(i)
+                    && plan.policy.action(i).is_some()
+            })
+            .collect()
+    };
+    let mut s = MIN_ARROW_STRIDE.max(1);
+    loop {
+        let cells = at(s);
+        if cells.len() <= MAX_ARROWS || s >= w.max(h) {
+            return (s, cells);
+        }
+        s += 1;
+    }
+}
+
+fn log_arrows(
+    rec: &RecordingStream,
+    scn: &Scenario,
+    plan: &GoalPlan,
+    k: usize,
+) -> RecordingStreamResult<()> {
+    let (s, cells) = arrow_cells(plan, k);
+    let res = scn.grid.resolution();
+    let len = 0.45 * res * s as f64;
+    let mut origins = Vec::new();
+    let mut vectors = Vec::new();
+    for i in cells {
+        let Some(a) = plan.policy.action(i) else {
+            continue;
+        };
+        let (dc, dr) = a.delta();
+        let n = ((dc * dc + dr * dr) as f64).sqrt();
+        let d = [dc as f64 / n * len, dr as f64 / n * len];
+        let center = scn.grid.cell_center(scn.grid.cell_of(i));
+        origins.push(p3(
+            [center[0] - d[0] / 2.0, center[1] - d[1] / 2.0],
+            layer::ARROWS,
+        ));
+        vectors.push(p3(d, 0.0));
+    }
+    rec.log_static(
+        format!("world/policy/{}/arrows", plan.name),
+        &Arrows3D::from_vectors(vectors)
+            .with_origins(origins)
+            .with_radii([(0.03 * res * s as f64) as f32])
+            .with_colors([rgba(ARROWS[k % ARROWS.len()], 170)]),
+    )
+}
+
+fn victim_points(pos: [f64; 2], label: String, color: Color) -> Points3D {
+    Points3D::new([p3(pos, layer::GOALS)])
+        .with_radii([0.7])
+        .with_colors([color])
+        .with_labels([label])
+        .with_show_labels(true)
+}
+
+fn log_goals(
+    rec: &RecordingStream,
+    scn: &Scenario,
+    victims_static: bool,
+) -> RecordingStreamResult<()> {
+    for e in &scn.exits {
+        rec.log_static(
+            format!("world/exits/{}", e.name),
+            &Points3D::new([p3(e.position, layer::GOALS)])
+                .with_radii([1.0])
+                .with_colors([C_EXIT])
+                .with_labels([e.name.clone()])
+                .with_show_labels(true),
+        )?;
+    }
+    for v in &scn.victims {
+        let p = victim_points(v.position, v.name.clone(), C_VICTIM);
+        if victims_static {
+            rec.log_static(format!("world/victims/{}", v.name), &p)?;
+        } else {
+            rec.log(format!("world/victims/{}", v.name), &p)?;
+        }
+    }
+    Ok(())
+}
+
+fn log_layers(
+    rec: &RecordingStream,
+    scn: &Scenario,
+    plans: &Plans,
+    victims_static: bool,
+) -> RecordingStreamResult<()> {
+    rec.log_static("world", &ViewCoordinates::RFU())?;
+    log_map(rec, scn)?;
+    for (k, plan) in plans.victims.iter().chain(plans.exits.iter()).enumerate() {
+        log_value(rec, scn, plan)?;
+        log_arrows(rec, scn, plan, k)?;
+    }
+    log_goals(rec, scn, victims_static)
+}
+
+/// Logs the static layers of a scenario and its plans (map, inflation, victims, exits, values,
+/// policies), for `rescue-sim plan` without a mission. Victims are static here.
+pub fn log_plans(
+    rec: &RecordingStream,
+    scn: &Scenario,
+    plans: &Plans,
+) -> RecordingStreamResult<()> {
+    log_layers(rec, scn, plans, true)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Blueprint.
+
+/// The viewer layout of a scenario: the map (3-D view from above, y up) on the left, the metrics
+/// and the robots' state timelines on the right, the event log below; the time cursor follows the
+/// end of the recording. Built with the blueprint archetypes (see the module docs) and sent with
+/// [`MapBlueprint::send`].
+#[derive(Debug, Clone)]
+pub struct MapBlueprint {
+    /// World extent `[x0, y0, x1, y1]`, metres.
+    pub extent: [f64; 4],
+    /// Goal names (victims then exits): their value layers are hidden.
+    pub goals: Vec<String>,
+    /// Make it the active blueprint (else only the default one).
+    pub make_active: bool,
+}
+
+/// The blueprint of a scenario (see [`MapBlueprint`]).
+pub fn blueprint(scn: &Scenario) -> MapBlueprint {
+    MapBlueprint {
+        extent: scn.grid.extent(),
+        goals: scn.goals().map(|g| g.name.clone()).collect(),
+        make_active: true,
+    }
+}
+
+/// Deterministic blueprint ids (views and containers are addressed by UUID).
+fn bp_id(k: u128) -> Uuid {
+    Uuid::from_u128(0x7265_7363_7565_2d73_696d_0000_0000_0000 | k)
+}
+
+impl MapBlueprint {
+    /// Eye position, look target and up vector for a top-down view of the whole building
+    /// (vertical field of view of the 3-D view about 55 degrees; the height is chosen for a view
+    /// about 1.75 times wider than high, the map view of the blueprint in a 16:9 window).
+    pub fn eye(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
+        let [x0, y0, x1, y1] = self.extent;
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        let half = ((x1 - x0) / 2.0 / 1.75).max((y1 - y0) / 2.0) * 1.03;
+        let z = half / (55f64.to_radians() / 2.0).tan();
+        (
+            [cx as f32, cy as f32, z as f32],
+            [cx as f32, cy as f32, 0.0],
+            [0.0, 1.0, 0.0],
+        )
+    }
+
+    /// The blueprint store's messages for the recording's application.
+    pub fn to_messages(
+        &self,
+        app_id: rerun::external::re_log_types::ApplicationId,
+    ) -> RecordingStreamResult<Vec<rerun::log::LogMsg>> {
+        let (bp_rec, storage) = rerun::RecordingStreamBuilder::new(app_id)
+            .blueprint()
+            .memory()?;
+        bp_rec.set_time_sequence("blueprint", 0);
+
+        let view = |rec: &RecordingStream,
+                    id: Uuid,
+                    class: &str,
+                    name: &str,
+                    origin: &str,
+                    contents: &[&str]|
+         -> RecordingStreamResult<String> {
+            let path = format!("view/{id}");
+            rec.log(
+                format!("{path}/ViewContents"),
+                &bp::ViewContents::new(
+                    contents
+                        .iter()
+                        .map(|q| bpc::QueryExpression(q.to_string().into())),
+                ),
+            )?;
+            rec.log(
+                path.clone(),
+                &bp::ViewBlueprint::new(bpc::ViewClass(class.to_string().into()))
+                    .with_display_name(rerun::components::Name(name.to_string().into()))
+                    .with_space_origin(origin),
+            )?;
+            Ok(path)
+        };
+        let container = |rec: &RecordingStream,
+                         id: Uuid,
+                         kind: bpc::ContainerKind,
+                         children: &[String],
+                         shares: &[f32]|
+         -> RecordingStreamResult<String> {
+            let path = format!("container/{id}");
+            let mut arch = bp::ContainerBlueprint::new(kind).with_contents(
+                children
+                    .iter()
+                    .map(|c| bpc::IncludedContent(c.as_str().into())),
+            );
+            if !shares.is_empty() {
+                arch = match kind {
+                    bpc::ContainerKind::Vertical => {
+                        arch.with_row_shares(shares.iter().map(|&s| bpc::RowShare(s.into())))
+                    }
+                    _ => arch.with_col_shares(shares.iter().map(|&s| bpc::ColumnShare(s.into()))),
+                };
+            }
+            rec.log(path.clone(), &arch)?;
+            Ok(path)
+        };
+
+        // Map: a 3-D view of `world` seen from above.
+        let map_id = bp_id(1);
+        let map = view(&bp_rec, map_id, "3D", "building", "world", &["$origin/**"])?;
+        let (pos, target, up) = self.eye();
+        bp_rec.log(
+            format!("{map}/EyeControls3D"),
+            &bp::EyeControls3D::new()
+                .with_kind(bpc::Eye3DKind::Orbital)
+                .with_position(pos)
+                .with_look_target(target)
+                .with_eye_up(up),
+        )?;
+        bp_rec.log(
+            format!("{map}/LineGrid3D"),
+            &bp::LineGrid3D::new().with_visible(false),
+        )?;
+        bp_rec.log(
+            format!("{map}/Background"),
+            &bp::Background::new(bpc::BackgroundKind::SolidColor)
+                .with_color(Color::from_rgb(235, 238, 242)),
+        )?;
+        for g in &self.goals {
+            let entity = rerun::EntityPath::from(format!("world/policy/{g}/value"));
+            let base = bp::ViewContents::blueprint_base_visualizer_path_for_entity(map_id, &entity);
+            bp_rec.log(base, &bp::EntityBehavior::new().with_visible(false))?;
+        }
+
+        let whole_run = bp::TimeAxis::new().with_view_range(bpc::TimeRange(
+            rerun::external::re_sdk_types::datatypes::TimeRange::EVERYTHING,
+        ));
+        let distances = view(
+            &bp_rec,
+            bp_id(2),
+            "TimeSeries",
+            "separation (m)",
+            "metrics",
+            &["metrics/separation/**"],
+        )?;
+        let clearance = view(
+            &bp_rec,
+            bp_id(6),
+            "TimeSeries",
+            "wall clearance (m)",
+            "metrics",
+            &["metrics/wall_clearance/**"],
+        )?;
+        let speed = view(
+            &bp_rec,
+            bp_id(3),
+            "TimeSeries",
+            "speed (m/s)",
+            "metrics",
+            &["metrics/speed/**"],
+        )?;
+        for v in [&distances, &clearance, &speed] {
+            bp_rec.log(format!("{v}/TimeAxis"), &whole_run)?;
+        }
+        let states = view(
+            &bp_rec,
+            bp_id(4),
+            "StateTimeline",
+            "robot states",
+            "state",
+            &["$origin/**"],
+        )?;
+        let log = view(
+            &bp_rec,
+            bp_id(5),
+            "TextLog",
+            "events",
+            "events",
+            &["$origin"],
+        )?;
+
+        let right = container(
+            &bp_rec,
+            bp_id(10),
+            bpc::ContainerKind::Vertical,
+            &[distances, clearance, speed, states],
+            &[1.0, 1.0, 1.0, 1.7],
+        )?;
+        let top = container(
+            &bp_rec,
+            bp_id(11),
+            bpc::ContainerKind::Horizontal,
+            &[map, right],
+            &[2.0, 1.0],
+        )?;
+        let root = container(
+            &bp_rec,
+            bp_id(12),
+            bpc::ContainerKind::Vertical,
+            &[top, log],
+            &[3.0, 1.0],
+        )?;
+
+        bp_rec.log(
+            "viewport",
+            &bp::ViewportBlueprint::new()
+                .with_root_container(bpc::RootContainer(bp_id(12).into()))
+                .with_auto_layout(false)
+                .with_auto_views(false),
+        )?;
+        let _ = root;
+        bp_rec.log(
+            "blueprint_panel",
+            &bp::PanelBlueprint::new().with_state(bpc::PanelState::Collapsed),
+        )?;
+        bp_rec.log(
+            "selection_panel",
+            &bp::PanelBlueprint::new().with_state(bpc::PanelState::Collapsed),
+        )?;
+        bp_rec.log(
+            "time_panel",
+            &bp::TimePanelBlueprint::new()
+                .with_state(bpc::PanelState::Collapsed)
+                .with_timeline(bpc::TimelineName(TIMELINE_TIME.into()))
+                .with_play_state(bpc::PlayState::Following),
+        )?;
+        bp_rec.flush_blocking().ok();
+        Ok(storage.take())
+    }
+
+    /// Sends the blueprint to `rec` (activating it unless `make_active` is false; it always
+    /// becomes the application's default).
+    pub fn send(&self, rec: &RecordingStream) -> RecordingStreamResult<()> {
+        let app_id = rec
+            .store_info()
+            .map(|info| info.application_id().clone())
+            .unwrap_or_else(|| rerun::external::re_log_types::ApplicationId::from("rescue-sim"));
+        let msgs = self.to_messages(app_id)?;
+        let Some(blueprint_id) = msgs.first().map(|m| m.store_id().clone()) else {
+            return Ok(());
+        };
+        rec.send_blueprint(
+            msgs,
+            BlueprintActivationCommand {
+                blueprint_id,
+                make_active: self.make_active,
+                make_default: true,
+            },
+        );
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The recorder.
+
+#[derive(Debug, Clone)]
+struct RobotTrack {
+    name: String,
+    radius: f64,
+    ring: f64,
+    frames: u64,
+    trail: Vec<[f32; 3]>,
+    last: Option<[f64; 2]>,
+    phase: Option<Phase>,
+    status: Option<YieldStatus>,
+    exited: bool,
+}
+
+/// A [`Recorder`] that logs to a Rerun [`RecordingStream`] (a viewer, a file, a server).
+///
+/// Logging never panics: the first error is kept (see [`RerunRecorder::take_error`]) and later
+/// calls keep trying.
+pub struct RerunRecorder {
+    rec: RecordingStream,
+    send_blueprint: bool,
+    robots: Vec<RobotTrack>,
+    victim_names: Vec<String>,
+    exit_names: Vec<String>,
+    victims: Vec<Option<[f64; 2]>>,
+    carrier: HashMap<usize, usize>,
+    error: Option<RerunError>,
+}
+
+impl RerunRecorder {
+    /// Logs to `rec`; the blueprint is sent with the scene.
+    pub fn new(rec: RecordingStream) -> Self {
+        Self {
+            rec,
+            send_blueprint: true,
+            robots: Vec::new(),
+            victim_names: Vec::new(),
+            exit_names: Vec::new(),
+            victims: Vec::new(),
+            carrier: HashMap::new(),
+            error: None,
+        }
+    }
+
+    /// Whether [`Recorder::scene`] sends [`blueprint`] (default true).
+    pub fn with_blueprint(mut self, send: bool) -> Self {
+        self.send_blueprint = send;
+        self
+    }
+
+    /// The stream.
+    pub fn stream(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    /// The first logging error since the last call, if any.
+    pub fn take_error(&mut self) -> Option<RerunError> {
+        self.error.take()
+    }
+
+    fn keep<E: Into<RerunError>>(&mut self, r: Result<(), E>) {
+        if let Err(e) = r {
+            if self.error.is_none() {
+                self.error = Some(e.into());
+            }
+        }
+    }
+
+    fn set_time(&self, step: u64, time: f64) {
+        self.rec.set_time_sequence(TIMELINE_STEP, step as i64);
+        self.rec.set_duration_secs(TIMELINE_TIME, time);
+    }
+
+    fn robot_name(&self, i: usize) -> String {
+        self.robots
+            .get(i)
+            .map_or_else(|| format!("robot {i}"), |r| r.name.clone())
+    }
+
+    fn victim_name(&self, i: usize) -> String {
+        self.victim_names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("victim {i}"))
+    }
+
+    fn log_trail(&mut self, k: usize) {
+        let r = &self.robots[k];
+        if r.trail.len() < 2 {
+            return;
+        }
+        let res = self.rec.log(
+            format!("world/robots/{}/trail", r.name),
+            &LineStrips3D::new([r.trail.clone()])
+                .with_radii([0.15])
+                .with_colors([rgba(TRAIL[k % TRAIL.len()], 220)]),
+        );
+        self.keep(res);
+    }
+
+    fn log_robot(&mut self, k: usize, v: &RobotView) -> RecordingStreamResult<()> {
+        let r = &mut self.robots[k];
+        r.frames += 1;
+        let p = p3(v.position, layer::TRAIL);
+        if r.trail.last().is_none_or(|q| {
+            ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt() as f64 >= TRAIL_SPACING
+        }) {
+            r.trail.push(p);
+        }
+        r.last = Some(v.position);
+        let name = r.name.clone();
+        let color = state_color(v.phase, v.status);
+        self.rec.log(
+            format!("world/robots/{name}"),
+            &Points3D::new([[p[0], p[1], layer::ROBOTS]])
+                .with_radii([r.radius as f32])
+                .with_colors([color])
+                .with_labels([format!("{name} {}", state_name(v.phase, v.status))])
+                .with_show_labels(true),
+        )?;
+        self.rec.log(
+            format!("world/robots/{name}/sensor"),
+            &Transform3D::from_translation([p[0], p[1], 0.0]),
+        )?;
+        let changed = r.phase != Some(v.phase) || r.status != Some(v.status);
+        if r.phase != Some(v.phase) {
+            r.phase = Some(v.phase);
+            self.rec.log(
+                format!("state/{name}/phase"),
+                &StateChange::single(v.phase.name()),
+            )?;
+        }
+        let r = &mut self.robots[k];
+        if r.status != Some(v.status) {
+            r.status = Some(v.status);
+            self.rec.log(
+                format!("state/{name}/yield"),
+                &StateChange::single(v.status.name()),
+            )?;
+        }
+        if changed {
+            let c = color.0.to_array();
+            self.rec.log(
+                format!("world/robots/{name}/sensor"),
+                &LineStrips3D::update_fields()
+                    .with_colors([Color::from_unmultiplied_rgba(c[0], c[1], c[2], 170)]),
+            )?;
+        }
+        let speed = (v.velocity[0].powi(2) + v.velocity[1].powi(2)).sqrt();
+        self.rec
+            .log(format!("metrics/speed/{name}"), &Scalars::single(speed))?;
+        if v.wall_clearance.is_finite() {
+            self.rec.log(
+                format!("metrics/wall_clearance/{name}"),
+                &Scalars::single(v.wall_clearance),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn log_exit(&mut self, k: usize) -> RecordingStreamResult<()> {
+        let Some(r) = self.robots.get_mut(k) else {
+            return Ok(());
+        };
+        if r.exited {
+            return Ok(());
+        }
+        r.exited = true;
+        let name = r.name.clone();
+        let with = self
+            .carrier
+            .iter()
+            .find(|(_, r)| **r == k)
+            .map(|(v, _)| format!(" with {}", self.victim_name(*v)));
+        // The disc stays where it left, greyed out, its label hidden (it would cover the exit's;
+        // hovering shows it); the ring goes.
+        self.rec.log(
+            format!("world/robots/{name}"),
+            &Points3D::update_fields()
+                .with_colors([C_EXITED])
+                .with_labels([format!("{name} exited{}", with.unwrap_or_default())])
+                .with_show_labels(false),
+        )?;
+        self.rec
+            .log(format!("world/robots/{name}/sensor"), &rerun::Clear::flat())?;
+        self.rec.log(
+            format!("state/{name}/phase"),
+            &StateChange::single(Phase::Exited.name()),
+        )?;
+        self.rec.log(
+            format!("state/{name}/yield"),
+            &StateChange::single(YieldStatus::Driving.name()),
+        )?;
+        self.log_trail(k);
+        Ok(())
+    }
+
+    fn log_frame(&mut self, frame: &Frame) -> RecordingStreamResult<()> {
+        self.set_time(frame.step, frame.time);
+        for v in &frame.robots {
+            if v.index >= self.robots.len() {
+                continue;
+            }
+            self.log_robot(v.index, v)?;
+            if self.robots[v.index].frames % TRAIL_EVERY == 1 {
+                self.log_trail(v.index);
+            }
+        }
+        for (i, p) in frame.victims.iter().enumerate() {
+            if i >= self.victims.len() || self.victims[i] == *p {
+                continue;
+            }
+            let name = self.victim_name(i);
+            match *p {
+                Some(pos) => {
+                    let label = match self.carrier.get(&i) {
+                        Some(&r) => format!("{name} (carried by {})", self.robot_name(r)),
+                        None => name.clone(),
+                    };
+                    self.rec.log(
+                        format!("world/victims/{name}"),
+                        &victim_points(pos, label, C_VICTIM),
+                    )?;
+                    self.victims[i] = Some(pos);
+                }
+                None => {
+                    // Out of the building: stays where it left, marked rescued (its label is
+                    // hidden, the robot's says it; hovering shows it).
+                    let last = self.victims[i].unwrap_or([0.0, 0.0]);
+                    self.rec.log(
+                        format!("world/victims/{name}"),
+                        &victim_points(last, format!("{name} rescued"), C_RESCUED)
+                            .with_show_labels(false),
+                    )?;
+                    self.victims[i] = None;
+                }
+            }
+        }
+        for &(a, b, d) in &frame.separations {
+            self.rec.log(
+                format!(
+                    "metrics/separation/{}-{}",
+                    self.robot_name(a),
+                    self.robot_name(b)
+                ),
+                &Scalars::single(d),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn log_event(&mut self, e: &Event) -> RecordingStreamResult<()> {
+        self.set_time(e.step, e.time);
+        use rerun::components::TextLogLevel as L;
+        let (text, level) = match &e.kind {
+            EventKind::PickedUp { robot, victim } => {
+                self.carrier.insert(*victim, *robot);
+                (
+                    format!(
+                        "{} picked up {}",
+                        self.robot_name(*robot),
+                        self.victim_name(*victim)
+                    ),
+                    L::INFO,
+                )
+            }
+            EventKind::Yield {
+                robot,
+                other,
+                distance,
+            } => (
+                format!(
+                    "{} waits for {} ({distance:.2} m apart)",
+                    self.robot_name(*robot),
+                    self.robot_name(*other)
+                ),
+                L::INFO,
+            ),
+            EventKind::ClearWay { robot, other } => (
+                format!(
+                    "{} clears the way for {}",
+                    self.robot_name(*robot),
+                    self.robot_name(*other)
+                ),
+                L::INFO,
+            ),
+            EventKind::Resume { robot } => {
+                (format!("{} drives on", self.robot_name(*robot)), L::INFO)
+            }
+            EventKind::WallContact { robot } => (
+                format!("{} touched a wall", self.robot_name(*robot)),
+                L::WARN,
+            ),
+            EventKind::RobotContact { a, b } => (
+                format!(
+                    "{} and {} touched",
+                    self.robot_name(*a),
+                    self.robot_name(*b)
+                ),
+                L::WARN,
+            ),
+            EventKind::Exited { robot, exit } => {
+                let exit = self
+                    .exit_names
+                    .get(*exit)
+                    .cloned()
+                    .unwrap_or_else(|| format!("exit {exit}"));
+                let victim = self
+                    .carrier
+                    .iter()
+                    .find(|(_, r)| **r == *robot)
+                    .map(|(v, _)| self.victim_name(*v));
+                self.log_exit(*robot)?;
+                let with = victim.map(|v| format!(" with {v}")).unwrap_or_default();
+                (
+                    format!("{} left through {exit}{with}", self.robot_name(*robot)),
+                    L::INFO,
+                )
+            }
+            EventKind::Success => (
+                "mission succeeded: every victim is out".to_string(),
+                L::INFO,
+            ),
+            EventKind::Failure { reason } => (format!("mission failed: {reason}"), L::ERROR),
+        };
+        self.rec
+            .log("events", &TextLog::new(text).with_level(level))
+    }
+
+    fn log_scene(&mut self, scene: &Scene<'_>) -> RecordingStreamResult<()> {
+        let scn = scene.scenario;
+        self.robots = scn
+            .robots
+            .iter()
+            .map(|r| RobotTrack {
+                name: r.name.clone(),
+                radius: r.radius,
+                ring: r.radius + scn.sim.yield_distance,
+                frames: 0,
+                trail: Vec::new(),
+                last: None,
+                phase: None,
+                status: None,
+                exited: false,
+            })
+            .collect();
+        self.victim_names = scn.victims.iter().map(|v| v.name.clone()).collect();
+        self.exit_names = scn.exits.iter().map(|e| e.name.clone()).collect();
+        self.victims = scn.victims.iter().map(|v| Some(v.position)).collect();
+        self.carrier.clear();
+        if self.send_blueprint {
+            blueprint(scn).send(&self.rec)?;
+        }
+        self.set_time(0, 0.0);
+        log_layers(&self.rec, scn, scene.plans, false)?;
+        // Series colours: each robot's trail colour, the separation of a pair in grey.
+        for (k, r) in self.robots.iter().enumerate() {
+            let c = rgba(TRAIL[k % TRAIL.len()], 255);
+            for m in ["speed", "wall_clearance"] {
+                self.rec.log_static(
+                    format!("metrics/{m}/{}", r.name),
+                    &rerun::SeriesLines::new()
+                        .with_colors([c])
+                        .with_names([r.name.clone()]),
+                )?;
+            }
+            for q in &self.robots[k + 1..] {
+                self.rec.log_static(
+                    format!("metrics/separation/{}-{}", r.name, q.name),
+                    &rerun::SeriesLines::new()
+                        .with_colors([Color::from_rgb(200, 200, 200)])
+                        .with_names([format!("{}-{}", r.name, q.name)]),
+                )?;
+            }
+        }
+        for r in &self.robots {
+            let ring: Vec<[f32; 3]> = (0..=RING_SEGMENTS)
+                .map(|k| {
+                    let a = TAU * k as f64 / RING_SEGMENTS as f64;
+                    [
+                        (r.ring * a.cos()) as f32,
+                        (r.ring * a.sin()) as f32,
+                        layer::SENSOR,
+                    ]
+                })
+                .collect();
+            self.rec.log(
+                format!("world/robots/{}/sensor", r.name),
+                &LineStrips3D::new([ring])
+                    .with_radii([0.06])
+                    .with_colors([rgba([90, 90, 90], 150)]),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl Recorder for RerunRecorder {
+    fn scene(&mut self, scene: &Scene<'_>) {
+        let r = self.log_scene(scene);
+        self.keep(r);
+    }
+
+    fn frame(&mut self, frame: &Frame) {
+        let r = self.log_frame(frame);
+        self.keep(r);
+    }
+
+    fn event(&mut self, event: &Event) {
+        let r = self.log_event(event);
+        self.keep(r);
+    }
+
+    fn finish(&mut self, report: &MissionReport) {
+        self.rec.set_duration_secs(TIMELINE_TIME, report.sim_time_s);
+        for k in 0..self.robots.len() {
+            if !self.robots[k].exited {
+                self.log_trail(k);
+            }
+        }
+        let summary =
+            format!(
+            "{}: {} in {:.1} s (seed {}), {} wall contacts, {} robot contacts, min separation {}",
+            report.scenario,
+            if report.success { "success" } else { "failure" },
+            report.sim_time_s,
+            report.seed,
+            report.wall_contacts(),
+            report.robot_contacts,
+            report.min_separation_m.map_or("-".to_string(), |d| format!("{d:.2} m")),
+        );
+        let level = if report.success {
+            rerun::components::TextLogLevel::INFO
+        } else {
+            rerun::components::TextLogLevel::ERROR
+        };
+        let r = self
+            .rec
+            .log("events", &TextLog::new(summary).with_level(level));
+        self.keep(r);
+        let r = self.rec.flush_blocking();
+        self.keep(r);
+    }
+}

@@ -1,0 +1,253 @@
+//! The paper mission recorded to an .rrd through `viz::rerun_recorder`, checked with the
+//! `rerun` CLI (`rerun rrd verify`, `rerun rrd print`).
+//!
+//! Needs `rerun` 0.36.3 on PATH: run `scripts/ensure-rerun-cli.sh` (CI does). The test fails,
+//! never skips, without it. Set `RESCUE_SIM_RRD_OUT=/some/file.rrd` to keep the recording.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::sim::{Mission, MissionOptions};
+use rescue_sim::viz::rerun_recorder::{
+    arrow_cells, blueprint, log_plans, RerunRecorder, MAX_ARROWS, TRAIL_EVERY,
+};
+use rescue_sim::viz::MemoryRecorder;
+
+const RERUN_VERSION: &str = "0.36.3";
+
+fn rerun_cli() -> &'static str {
+    let out = Command::new("rerun").arg("--version").output();
+    match out {
+        Ok(o) if o.status.success() => {
+            let v = String::from_utf8_lossy(&o.stdout);
+            assert!(
+                v.contains(RERUN_VERSION),
+                "`rerun --version` reports {v:?}, not {RERUN_VERSION}: run scripts/ensure-rerun-cli.sh"
+            );
+            "rerun"
+        }
+        _ => panic!(
+            "the `rerun` command is missing (needed to check the .rrd): run scripts/ensure-rerun-cli.sh \
+             to install rerun-sdk=={RERUN_VERSION}"
+        ),
+    }
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().expect("run rerun");
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Rows of `entity` that carry `column` (e.g. `Points3D:positions`), from the chunk summaries of
+/// `rerun rrd print` (`Chunk(..) with N rows (..) - /entity - data columns: [..]`).
+fn rows_with(rerun: &str, file: &Path, entity: &str, column: &str) -> u64 {
+    let text = run(Command::new(rerun)
+        .args(["rrd", "print", "--entity"])
+        .arg(format!("/{entity}"))
+        .arg(file));
+    chunk_rows(&text, entity, column)
+}
+
+fn chunk_rows(text: &str, entity: &str, column: &str) -> u64 {
+    let tag = format!(" - /{entity} - data columns: [");
+    text.lines()
+        .filter(|l| l.starts_with("Chunk(") && l.contains(&tag))
+        .filter(|l| {
+            l.split(&tag)
+                .nth(1)
+                .is_some_and(|cols| cols.split([' ', ']']).any(|c| c == column))
+        })
+        .filter_map(|l| {
+            l.split(" with ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse::<u64>()
+                .ok()
+        })
+        .sum()
+}
+
+#[test]
+fn paper_mission_rrd() {
+    let rerun = rerun_cli();
+    let scn = Scenario::paper().expect("paper scenario");
+    let plans = Plans::solve(&scn).expect("plans");
+
+    let mut mem = MemoryRecorder::default();
+    let mem_report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut mem);
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("paper.rrd");
+    let report = {
+        let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
+            .save(&file)
+            .expect("save stream");
+        let mut rr = RerunRecorder::new(rec);
+        let report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rr);
+        if let Some(e) = rr.take_error() {
+            panic!("logging failed: {e}");
+        }
+        report
+    }; // recorder and stream dropped: the file is closed.
+    let mut a = report.clone();
+    let mut b = mem_report.clone();
+    a.wall_time_s = 0.0;
+    b.wall_time_s = 0.0;
+    assert_eq!(a, b, "the run is deterministic");
+    // The recording is checked whatever the outcome (success is the simulation's business).
+    println!(
+        "paper mission: success {}, {:.1} s, failure {:?}",
+        report.success, report.sim_time_s, report.failure
+    );
+
+    let size = std::fs::metadata(&file).expect("rrd").len();
+    println!("paper .rrd: {size} bytes ({:.2} MB)", size as f64 / 1e6);
+    if let Some(out) = std::env::var_os("RESCUE_SIM_RRD_OUT") {
+        std::fs::copy(&file, &out).expect("copy rrd");
+        println!("kept at {}", Path::new(&out).display());
+    }
+    assert!(
+        size < 20_000_000,
+        "the paper .rrd stays small, got {size} bytes"
+    );
+
+    run(Command::new(rerun).args(["rrd", "verify"]).arg(&file));
+
+    let summary = run(Command::new(rerun).args(["rrd", "print"]).arg(&file));
+    let mut expected: Vec<String> = vec![
+        "world".into(),
+        "world/map".into(),
+        "world/map/inflated".into(),
+        "events".into(),
+    ];
+    for v in &scn.victims {
+        expected.push(format!("world/victims/{}", v.name));
+    }
+    for e in &scn.exits {
+        expected.push(format!("world/exits/{}", e.name));
+    }
+    for g in scn.goals() {
+        expected.push(format!("world/policy/{}/value", g.name));
+        expected.push(format!("world/policy/{}/arrows", g.name));
+    }
+    for r in &scn.robots {
+        for p in [
+            "world/robots/{}",
+            "world/robots/{}/trail",
+            "world/robots/{}/sensor",
+            "state/{}/phase",
+            "state/{}/yield",
+            "metrics/speed/{}",
+            "metrics/wall_clearance/{}",
+        ] {
+            expected.push(p.replace("{}", &r.name));
+        }
+    }
+    for i in 0..scn.robots.len() {
+        for j in i + 1..scn.robots.len() {
+            expected.push(format!(
+                "metrics/separation/{}-{}",
+                scn.robots[i].name, scn.robots[j].name
+            ));
+        }
+    }
+    for e in &expected {
+        assert!(
+            summary.contains(&format!("/{e} "))
+                || summary.contains(&format!("/{e}\n"))
+                || summary.contains(&format!("{e} ")),
+            "entity {e} missing from `rerun rrd print`:\n{}",
+            &summary[..summary.len().min(4000)]
+        );
+    }
+
+    // One robot position per frame the robot was in the building (compared with the in-memory
+    // run of the same seed), plus one colour/label update when it exits.
+    let mut frames: BTreeMap<usize, u64> = BTreeMap::new();
+    for f in &mem.frames {
+        for r in &f.robots {
+            *frames.entry(r.index).or_default() += 1;
+        }
+    }
+    for (k, r) in scn.robots.iter().enumerate() {
+        let n = frames.get(&k).copied().unwrap_or(0);
+        assert!(n > 100, "{} has frames", r.name);
+        let rows = rows_with(
+            rerun,
+            &file,
+            &format!("world/robots/{}", r.name),
+            "Points3D:positions",
+        );
+        assert_eq!(
+            rows, n,
+            "positions of world/robots/{}: one per frame",
+            r.name
+        );
+        let exits = rows_with(
+            rerun,
+            &file,
+            &format!("world/robots/{}", r.name),
+            "Points3D:colors",
+        ) - rows;
+        assert_eq!(
+            exits,
+            u64::from(report.robots[k].rescued),
+            "one exit update of {}",
+            r.name
+        );
+        let speed = rows_with(
+            rerun,
+            &file,
+            &format!("metrics/speed/{}", r.name),
+            "Scalars:scalars",
+        );
+        assert_eq!(speed, n, "one speed sample per frame of {}", r.name);
+        let trail = rows_with(
+            rerun,
+            &file,
+            &format!("world/robots/{}/trail", r.name),
+            "LineStrips3D:strips",
+        );
+        assert!(
+            trail >= n / TRAIL_EVERY && trail <= n / TRAIL_EVERY + 3,
+            "{}: {trail} trail rows for {n} frames",
+            r.name
+        );
+    }
+}
+
+#[test]
+fn plans_and_blueprint_without_mission() {
+    let scn = Scenario::paper().expect("paper scenario");
+    let plans = Plans::solve(&scn).expect("plans");
+    for (k, p) in plans.victims.iter().chain(plans.exits.iter()).enumerate() {
+        let (s, cells) = arrow_cells(p, k);
+        let n = cells.len();
+        assert!(
+            n <= MAX_ARROWS && n > 100,
+            "{}: {n} arrows at stride {s}",
+            p.name
+        );
+        assert!(
+            cells.iter().all(|&i| !p.mdp.is_blocked(i)),
+            "arrows only on admissible cells"
+        );
+    }
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("rescue-sim")
+        .memory()
+        .expect("memory stream");
+    log_plans(&rec, &scn, &plans).expect("log plans");
+    blueprint(&scn).send(&rec).expect("blueprint");
+    rec.flush_blocking().expect("flush");
+    assert!(storage.take().len() > 3);
+}
