@@ -4,6 +4,7 @@
 
 pub mod figures;
 pub mod plots;
+pub mod rerun_recorder;
 
 use crate::scenario::{Plans, Scenario};
 use crate::sim::world::Rect;
