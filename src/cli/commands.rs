@@ -79,14 +79,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     };
     let report = {
         let stream = a.viewer.open(&scn)?;
-        let mut recorder = super::viewer::recorder(stream);
+        let mut sink = super::viewer::sink(stream);
         let report = if a.events {
-            let mut printer = EventPrinter { scn: &scn, inner: recorder.as_mut() };
+            let mut printer = EventPrinter { scn: &scn, inner: sink.recorder() };
             Mission::new(&scn, &plans, opts).run(&mut printer)
         } else {
-            Mission::new(&scn, &plans, opts).run(recorder.as_mut())
+            Mission::new(&scn, &plans, opts).run(sink.recorder())
         };
-        super::viewer::close(recorder)?;
+        sink.close()?;
         report
     };
     let json = serde_json::to_string_pretty(&report)?;
@@ -548,12 +548,8 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
             eprintln!("wrote {}", path.display());
         }
     }
-    {
-        let stream = a.viewer.open(&scn)?;
-        if let Some(rec) = stream {
-            super::viewer::log_plans(&rec, &scn, &plans)?;
-            rec.flush_blocking()?;
-        }
+    if let Some(rec) = a.viewer.open(&scn)? {
+        super::viewer::log_plans(&rec, &scn, plans)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summaries)?);

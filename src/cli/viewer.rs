@@ -7,6 +7,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use rescue_sim::scenario::{GoalPlan, Plans, Scenario};
+use rescue_sim::viz::rerun_recorder::{self, blueprint, RerunRecorder};
+use rescue_sim::viz::{NoopRecorder, Recorder};
 
 /// Where to stream the recording.
 #[derive(Debug, Clone, Default, Args)]
@@ -36,8 +39,9 @@ impl ViewerArgs {
         if sinks > 1 {
             bail!("give only one of --spawn, --connect and --save");
         }
-        let builder =
-            rerun::RecordingStreamBuilder::new("rescue-sim").with_blueprint(blueprint(scn));
+        // The blueprint goes out with the scene (RerunRecorder) or with the plans (log_plans).
+        let _ = scn;
+        let builder = rerun::RecordingStreamBuilder::new("rescue-sim");
         let rec = if self.spawn {
             if which("rerun").is_none() {
                 bail!("--spawn needs the Rerun viewer, and no `rerun` command is on PATH; install it with: pip install rerun-sdk==0.36.3");
@@ -81,30 +85,54 @@ fn which(cmd: &str) -> Option<PathBuf> {
     })
 }
 
-/// The blueprint of a scenario's recording.
-pub fn blueprint(scn: &rescue_sim::scenario::Scenario) -> rerun::blueprint::Blueprint {
-    let _ = scn;
-    todo!("rerun recorder")
+/// Where a mission's state goes: a Rerun stream, or nowhere.
+pub enum Sink {
+    /// Headless.
+    None(NoopRecorder),
+    /// A Rerun viewer or file.
+    Rerun(Box<RerunRecorder>),
 }
 
-/// A recorder for an optional stream: Rerun, or nothing.
-pub fn recorder(stream: Option<rerun::RecordingStream>) -> Box<dyn rescue_sim::viz::Recorder> {
-    let _ = stream;
-    Box::new(rescue_sim::viz::NoopRecorder)
+impl Sink {
+    /// The recorder to hand to the mission.
+    pub fn recorder(&mut self) -> &mut dyn Recorder {
+        match self {
+            Sink::None(n) => n,
+            Sink::Rerun(r) => r.as_mut(),
+        }
+    }
+
+    /// Flushes the stream and drops it (finishing an .rrd file), reporting the first logging
+    /// error.
+    pub fn close(self) -> anyhow::Result<()> {
+        if let Sink::Rerun(mut r) = self {
+            let err = r.take_error();
+            let flush = r.stream().flush_blocking();
+            drop(r);
+            if let Some(e) = err {
+                return Err(anyhow::anyhow!("logging to Rerun failed: {e}"));
+            }
+            flush.context("flushing the Rerun recording failed")?;
+        }
+        Ok(())
+    }
 }
 
-/// Finishes a recorder (flushes the Rerun stream and reports the first logging error).
-pub fn close(recorder: Box<dyn rescue_sim::viz::Recorder>) -> anyhow::Result<()> {
-    drop(recorder);
-    Ok(())
+/// A sink for an optional stream.
+pub fn sink(stream: Option<rerun::RecordingStream>) -> Sink {
+    match stream {
+        Some(rec) => Sink::Rerun(Box::new(RerunRecorder::new(rec))),
+        None => Sink::None(NoopRecorder),
+    }
 }
 
-/// Logs the static planning layers.
-pub fn log_plans(
-    rec: &rerun::RecordingStream,
-    scn: &rescue_sim::scenario::Scenario,
-    plans: &[rescue_sim::scenario::GoalPlan],
-) -> anyhow::Result<()> {
-    let _ = (rec, scn, plans);
+/// Logs the static planning layers and the blueprint (for `rescue-sim plan`).
+pub fn log_plans(rec: &rerun::RecordingStream, scn: &Scenario, plans: Vec<GoalPlan>) -> anyhow::Result<()> {
+    let (victims, exits): (Vec<GoalPlan>, Vec<GoalPlan>) =
+        plans.into_iter().partition(|p| scn.victims.iter().any(|v| v.name == p.name));
+    let plans = Plans { victims, exits };
+    blueprint(scn).send(rec).context("sending the blueprint to Rerun failed")?;
+    rerun_recorder::log_plans(rec, scn, &plans).context("logging to Rerun failed")?;
+    rec.flush_blocking().context("flushing the Rerun recording failed")?;
     Ok(())
 }

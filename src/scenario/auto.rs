@@ -30,8 +30,8 @@ impl Default for AutoLayout {
 }
 
 /// Writes a scenario (TOML text) for the map at `map`: on the largest connected admissible area
-/// (robot radius 0.8 m + margin 0.2 m), the first exit is the point farthest (by path) from the
-/// area's centre, the robots wait near it at least 3 m apart, a second exit (if asked) is the
+/// (robot radius 0.8 m + margin 0.2 m), the first exit is the most open spot (largest clearance,
+/// ties to the area's centre), the robots wait near it at least 3 m apart, a second exit (if asked) is the
 /// point farthest from the first, and the victims are spread by farthest-point sampling of path
 /// distance. Deterministic: the same map gives the same scenario. `map_ref` is the path written
 /// into the TOML (relative to where the TOML will be saved, or absolute).
@@ -66,8 +66,17 @@ pub fn auto_scenario_toml(map: &Path, map_ref: &str, layout: &AutoLayout) -> Res
             da.total_cmp(&db).then(a.cmp(&b))
         })
         .expect("non-empty");
+    // The entrance (first exit) is the most open spot: the largest clearance, ties to the
+    // centre. Robots gather there, with room to pass each other.
     let d0 = bfs(&grid, &inflated.admissible, centre);
-    let exit1 = argmax(&comp, &d0);
+    let exit1 = *comp
+        .iter()
+        .max_by(|&&a, &&b| {
+            let ca = inflated.clearance.squared_cells(a);
+            let cb = inflated.clearance.squared_cells(b);
+            ca.cmp(&cb).then(d0[b].cmp(&d0[a])).then(b.cmp(&a))
+        })
+        .expect("non-empty");
     let mut exits = vec![exit1];
     let d_exit = bfs(&grid, &inflated.admissible, exit1);
     if layout.exits == 2 {

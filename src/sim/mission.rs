@@ -98,6 +98,9 @@ pub struct Mission<'a> {
     min_separation: Option<f64>,
     last_progress: f64,
     events: Vec<Event>,
+    /// Pairs `(a, b)` where `b` outranks `a` for now although `a` has the higher priority:
+    /// `b` found no room to clear `a`'s way.
+    inverted: Vec<(usize, usize)>,
 }
 
 impl<'a> Mission<'a> {
@@ -189,6 +192,7 @@ impl<'a> Mission<'a> {
             min_separation: None,
             last_progress: 0.0,
             events: Vec::new(),
+            inverted: Vec::new(),
         }
     }
 
@@ -525,9 +529,9 @@ impl<'a> Mission<'a> {
             })
             .collect();
         let mut commands: Vec<[f64; 2]> = self.robots.iter().map(|r| r.desired).collect();
-        for (pos_in_order, &b) in order.iter().enumerate() {
-            let higher = &order[..pos_in_order];
-            self.yielding(rec, b, higher, &paths, &mut commands);
+        for &b in &order {
+            let higher: Vec<usize> = order.iter().copied().filter(|&a| a != b && self.outranks(a, b)).collect();
+            self.yielding(rec, b, &higher, &paths, &mut commands);
         }
         // 4. Safety stop: never drive into another robot.
         for k in 0..n {
@@ -564,6 +568,17 @@ impl<'a> Mission<'a> {
             if self.robots[k].status != YieldStatus::Driving {
                 self.robots[k].report.yield_time_s += dt_c;
             }
+        }
+    }
+
+    /// Whether robot `a` goes before robot `b`: by priority, unless the pair is inverted.
+    fn outranks(&self, a: usize, b: usize) -> bool {
+        if self.inverted.contains(&(a, b)) {
+            false
+        } else if self.inverted.contains(&(b, a)) {
+            true
+        } else {
+            self.robots[a].rank < self.robots[b].rank
         }
     }
 
@@ -625,7 +640,21 @@ impl<'a> Mission<'a> {
             let clearing = matches!(status, YieldStatus::Clearing(_));
             let stale = self.time - self.robots[b].clear_planned_at >= REPLAN_CLEARING;
             if !clearing || stale || self.robots[b].clear_path.is_empty() {
-                let path = self.refuge(b, &blocking);
+                let path = match self.refuge(b, &blocking) {
+                    Some(p) => p,
+                    // No room to make way, while `a` outranks `b` by priority: swap them, so
+                    // that `a` waits or makes way instead.
+                    None if !self.inverted.contains(&(b, a)) => {
+                        self.inverted.push((a, b));
+                        let r = &mut self.robots[b];
+                        r.status = YieldStatus::Driving;
+                        r.clear_path.clear();
+                        self.emit(rec, EventKind::GoFirst { robot: b, other: a });
+                        return;
+                    }
+                    // Already swapped and still no room: back off, as far from `a` as it can.
+                    None => self.back_off(b, a),
+                };
                 if status == YieldStatus::Driving {
                     self.robots[b].report.yield_events += 1;
                 }
@@ -634,7 +663,7 @@ impl<'a> Mission<'a> {
                 }
                 let r = &mut self.robots[b];
                 r.status = YieldStatus::Clearing(a);
-                r.clear_path = path.unwrap_or_default();
+                r.clear_path = path;
                 r.clear_planned_at = self.time;
             }
         } else {
@@ -671,11 +700,45 @@ impl<'a> Mission<'a> {
         };
     }
 
+    /// A way for robot `b` to back off from robot `a`: to the cell within [`CLEAR_AHEAD_M`] of
+    /// `b`, reached without passing through a robot, that is farthest from `a`.
+    fn back_off(&self, b: usize, a: usize) -> Vec<[f64; 2]> {
+        let rb = &self.robots[b];
+        let pa = self.robots[a].pos;
+        let res = self.scn.grid.resolution();
+        let mut impassable = vec![false; self.scn.grid.len()];
+        for (k, r) in self.robots.iter().enumerate() {
+            if k != b && r.phase != Phase::Exited {
+                self.nav.stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
+            }
+        }
+        let max_cells = (CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
+        let best = std::cell::Cell::new((dist(rb.pos, pa), usize::MAX));
+        let _ = self.nav.search(
+            rb.pos,
+            |i| !impassable[i],
+            |i| {
+                let d = dist(self.nav.center(i), pa);
+                if d > best.get().0 {
+                    best.set((d, i));
+                }
+                false
+            },
+            max_cells,
+        );
+        match best.get().1 {
+            usize::MAX => Vec::new(),
+            goal => self
+                .nav
+                .search(rb.pos, |i| !impassable[i], |i| i == goal, max_cells)
+                .unwrap_or_default(),
+        }
+    }
+
     /// A way for robot `b` out of the paths of the robots `blocking`: the nearest admissible
     /// cell (by breadth-first search) whose centre keeps `b`'s disc clear of their predicted
     /// paths (up to [`CLEAR_AHEAD_M`] ahead) by [`CLEAR_MARGIN`], and of every other robot,
-    /// reached without passing through another robot. If none exists, the nearest cell clear of
-    /// the discs themselves.
+    /// reached without passing through another robot; `None` when there is none.
     fn refuge(&self, b: usize, blocking: &[usize]) -> Option<Vec<[f64; 2]>> {
         let rb = &self.robots[b];
         let res = self.scn.grid.resolution();
@@ -696,9 +759,7 @@ impl<'a> Mission<'a> {
             self.nav.stamp(&mut forbidden, &[r.pos], r.radius + rb.radius + CLEAR_MARGIN);
         }
         let max_cells = (4.0 * CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
-        self.nav
-            .search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
-            .or_else(|| self.nav.search(rb.pos, |_| true, |i| !impassable[i], max_cells))
+        self.nav.search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
     }
 }
 

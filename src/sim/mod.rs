@@ -119,6 +119,14 @@ pub enum EventKind {
         /// The robot it makes way for.
         other: usize,
     },
+    /// A robot in the way of a robot of higher priority found no room to clear it, so the two
+    /// swap priority until they are apart.
+    GoFirst {
+        /// The robot that now goes first.
+        robot: usize,
+        /// The robot that now yields to it.
+        other: usize,
+    },
     /// A robot that was yielding drives on.
     Resume {
         /// Robot index.
@@ -176,6 +184,9 @@ impl Event {
                 format!("{} stops for {} ({distance:.2} m apart)", r(*robot), r(*other))
             }
             EventKind::ClearWay { robot, other } => format!("{} clears the way for {}", r(*robot), r(*other)),
+            EventKind::GoFirst { robot, other } => {
+                format!("{} has no room to clear the way for {} and goes first", r(*robot), r(*other))
+            }
             EventKind::Resume { robot } => format!("{} drives on", r(*robot)),
             EventKind::WallContact { robot } => format!("{} touched a wall", r(*robot)),
             EventKind::RobotContact { a, b } => format!("{} and {} touched", r(*a), r(*b)),

@@ -12,7 +12,7 @@
 //! | `world/exits/<name>` | `Points3D` with label | static |
 //! | `world/victims/<name>` | `Points3D` with label | at t = 0, moved while carried, then green, "rescued" |
 //! | `world/policy/<goal>/value` | `GridMap` F32 with `Viridis` (hidden in the blueprint) | static |
-//! | `world/policy/<goal>/arrows` | `Arrows3D`, at most [`MAX_ARROWS`] per goal, admissible cells only | static |
+//! | `world/policy/<goal>/arrows` | `Arrows3D`, at most [`MAX_ARROWS`] per goal, admissible cells only (hidden in the blueprint) | static |
 //! | `world/robots/<name>` | `Points3D` (radius = robot radius, colour = state, label) | every frame; one colour/label update when it exits |
 //! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
@@ -403,7 +403,7 @@ pub fn log_plans(
 pub struct MapBlueprint {
     /// World extent `[x0, y0, x1, y1]`, metres.
     pub extent: [f64; 4],
-    /// Goal names (victims then exits): their value layers are hidden.
+    /// Goal names (victims then exits): their value and arrow layers start hidden.
     pub goals: Vec<String>,
     /// Make it the active blueprint (else only the default one).
     pub make_active: bool,
@@ -518,10 +518,14 @@ impl MapBlueprint {
             &bp::Background::new(bpc::BackgroundKind::SolidColor)
                 .with_color(Color::from_rgb(235, 238, 242)),
         )?;
+        // Policy layers start hidden (three overlapping arrow fields hide the run); the
+        // viewer's eye toggles bring any of them back.
         for g in &self.goals {
-            let entity = rerun::EntityPath::from(format!("world/policy/{g}/value"));
-            let base = bp::ViewContents::blueprint_base_visualizer_path_for_entity(map_id, &entity);
-            bp_rec.log(base, &bp::EntityBehavior::new().with_visible(false))?;
+            for layer in ["value", "arrows"] {
+                let entity = rerun::EntityPath::from(format!("world/policy/{g}/{layer}"));
+                let base = bp::ViewContents::blueprint_base_visualizer_path_for_entity(map_id, &entity);
+                bp_rec.log(base, &bp::EntityBehavior::new().with_visible(false))?;
+            }
         }
 
         let whole_run = bp::TimeAxis::new().with_view_range(bpc::TimeRange(
@@ -930,6 +934,14 @@ impl RerunRecorder {
                     self.robot_name(*other)
                 ),
                 L::INFO,
+            ),
+            EventKind::GoFirst { robot, other } => (
+                format!(
+                    "{} has no room to clear the way for {} and goes first",
+                    self.robot_name(*robot),
+                    self.robot_name(*other)
+                ),
+                L::WARN,
             ),
             EventKind::Resume { robot } => {
                 (format!("{} drives on", self.robot_name(*robot)), L::INFO)
