@@ -1,0 +1,503 @@
+//! Every validation error of a scenario file is a clear message (file, key, `:line:col` where
+//! the value has a span, the specific problem), never a panic; the binary exits with code 2
+//! and a one-line `error: ...`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use rescue_sim::scenario::Scenario;
+
+/// Two rooms of 8 x 8 free cells split by a wall (x 9..10), 1 m cells, origin [0, 0]. With
+/// radius 0.8 + margin 0.2 the admissible cells of the left room are x, y in 2..8 (centres
+/// 2.5..7.5); the right room is unreachable from the left.
+const MAP: &str = "\
+####################
+#........#.........#
+#........#.........#
+#........#.........#
+#........#.........#
+#........#.........#
+#........#.........#
+#........#.........#
+#........#.........#
+####################
+";
+
+const BASE: &str = r#"name = "two-rooms"
+
+[map]
+file = "rooms.txt"
+resolution = 1.0
+
+[planner]
+model = "shortest"
+
+[sim]
+seed = 3
+time_limit = 100.0
+
+[[robots]]
+name = "r1"
+start = [3.5, 3.5]
+radius = 0.8
+victim = "v1"
+
+[[victims]]
+name = "v1"
+position = [6.5, 6.5]
+
+[[exits]]
+name = "exit"
+position = [2.5, 6.5]
+"#;
+
+struct Dir {
+    _tmp: tempfile::TempDir,
+    path: PathBuf,
+}
+
+fn dir() -> Dir {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().to_path_buf();
+    std::fs::write(path.join("rooms.txt"), MAP).unwrap();
+    Dir { _tmp: tmp, path }
+}
+
+fn write(d: &Dir, name: &str, text: &str) -> PathBuf {
+    let p = d.path.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The base scenario with `from` replaced by `to` (which must occur).
+fn edit(from: &str, to: &str) -> String {
+    assert!(BASE.contains(from), "base has no {from:?}");
+    BASE.replacen(from, to, 1)
+}
+
+/// 1-based `line:col` of the first occurrence of `needle` in `text`, plus `offset` chars.
+fn line_col(text: &str, needle: &str, offset: usize) -> String {
+    let at = text
+        .find(needle)
+        .unwrap_or_else(|| panic!("{needle:?} not in text"))
+        + offset;
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let col = at - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+    format!("{line}:{col}")
+}
+
+/// Loads `text` as `name` in a fresh folder, expects an error, checks it names the file and
+/// contains every needle, and returns the message.
+fn fails(name: &str, text: &str, needles: &[&str]) -> String {
+    let d = dir();
+    let p = write(&d, name, text);
+    let msg = match std::panic::catch_unwind(|| Scenario::load(&p)) {
+        Ok(Ok(_)) => panic!("{name}: loaded but should fail"),
+        Ok(Err(e)) => e.to_string(),
+        Err(_) => panic!("{name}: validation panicked"),
+    };
+    let shown = p.display().to_string();
+    assert!(
+        msg.contains(&shown),
+        "{name}: message does not name {shown}: {msg}"
+    );
+    for n in needles {
+        assert!(msg.contains(n), "{name}: message lacks {n:?}: {msg}");
+    }
+    println!("{name}: {msg}");
+    msg
+}
+
+/// The same for errors whose value has a span: `key` must be followed by nothing but the
+/// location `file:line:col` of `needle` (+ offset) in `text`.
+fn fails_at(name: &str, text: &str, span_of: &str, offset: usize, needles: &[&str]) {
+    let msg = fails(name, text, needles);
+    let lc = line_col(text, span_of, offset);
+    assert!(
+        msg.contains(&format!("{name}:{lc}")),
+        "{name}: expected location {name}:{lc} in: {msg}"
+    );
+}
+
+#[test]
+fn base_scenario_is_valid() {
+    let d = dir();
+    let p = write(&d, "ok.toml", BASE);
+    let s = Scenario::load(&p).unwrap();
+    assert_eq!(s.robots.len(), 1);
+    assert_eq!(s.sim.time_limit, 100.0);
+}
+
+#[test]
+fn unknown_keys() {
+    let msg = fails(
+        "top.toml",
+        &edit(
+            "name = \"two-rooms\"\n",
+            "name = \"two-rooms\"\nspeed = 3\n",
+        ),
+        &["speed", "unknown field", "line 2, column 1"],
+    );
+    assert!(!msg.contains("panicked"));
+    fails(
+        "sim.toml",
+        &edit("seed = 3\n", "seed = 3\nbogus_key = 2\n"),
+        &["bogus_key", "unknown field", "line 12, column 1"],
+    );
+}
+
+#[test]
+fn missing_map_file_names_the_map() {
+    let d = dir();
+    let p = write(
+        &d,
+        "missing.toml",
+        &edit("file = \"rooms.txt\"", "file = \"nope.txt\""),
+    );
+    let msg = Scenario::load(&p).unwrap_err().to_string();
+    println!("missing map: {msg}");
+    let map = d.path.join("nope.txt").display().to_string();
+    assert!(msg.contains(&map) && msg.contains("cannot read"), "{msg}");
+    println!(
+        "missing map: names the scenario too: {}",
+        msg.contains(&p.display().to_string())
+    );
+}
+
+#[test]
+fn bad_map_character_gives_map_line_and_column() {
+    let d = dir();
+    let bad = MAP.replacen("#........#", "#...X....#", 1);
+    std::fs::write(d.path.join("bad.txt"), bad).unwrap();
+    let p = write(
+        &d,
+        "badmap.toml",
+        &edit("file = \"rooms.txt\"", "file = \"bad.txt\""),
+    );
+    let msg = Scenario::load(&p).unwrap_err().to_string();
+    println!("bad map char: {msg}");
+    assert!(msg.contains("bad.txt:2:5"), "{msg}");
+    assert!(msg.contains("unexpected character"), "{msg}");
+}
+
+#[test]
+fn start_inside_a_wall() {
+    let t = edit("start = [3.5, 3.5]", "start = [0.5, 0.5]");
+    fails_at(
+        "wall.toml",
+        &t,
+        "start = [0.5",
+        8,
+        &[
+            "robots[0].start ('r1')",
+            "inside a wall",
+            "nearest admissible",
+        ],
+    );
+}
+
+#[test]
+fn start_inside_the_inflated_zone_gives_the_distance() {
+    let t = edit("start = [3.5, 3.5]", "start = [1.5, 1.5]");
+    // Nearest admissible centre [2.5, 2.5] is sqrt(2) = 1.41 m away.
+    fails_at(
+        "inflated.toml",
+        &t,
+        "start = [1.5",
+        8,
+        &[
+            "robots[0].start ('r1')",
+            "inflated zone",
+            "[2.50, 2.50], 1.41 m away",
+        ],
+    );
+}
+
+#[test]
+fn victim_off_the_map() {
+    let t = edit("position = [6.5, 6.5]", "position = [60.5, 6.5]");
+    fails_at(
+        "off.toml",
+        &t,
+        "position = [60.5",
+        11,
+        &["victims[0].position ('v1')", "off the map"],
+    );
+}
+
+#[test]
+fn exit_unreachable_from_the_victim() {
+    // Exit in the right room; the robot names it explicitly, then implicitly.
+    let t = edit("position = [2.5, 6.5]", "position = [14.5, 4.5]");
+    fails(
+        "exit-implicit.toml",
+        &t,
+        &["no exit can be reached from this victim"],
+    );
+    let t2 = t.replacen("victim = \"v1\"\n", "victim = \"v1\"\nexit = \"exit\"\n", 1);
+    fails(
+        "exit-explicit.toml",
+        &t2,
+        &[
+            "robots[0].exit",
+            "exit 'exit' cannot be reached from victim 'v1'",
+        ],
+    );
+}
+
+#[test]
+fn victim_unreachable_from_start() {
+    let t = edit("position = [6.5, 6.5]", "position = [14.5, 6.5]");
+    fails_at(
+        "victim.toml",
+        &t,
+        "start = [3.5",
+        8,
+        &["robots[0].start ('r1')", "victim 'v1'", "cannot be reached"],
+    );
+}
+
+#[test]
+fn duplicate_names() {
+    let t = edit("name = \"exit\"", "name = \"v1\"");
+    fails("dup.toml", &t, &["exits[0].name", "duplicate name 'v1'"]);
+}
+
+#[test]
+fn robot_victim_undefined() {
+    let t = edit("victim = \"v1\"", "victim = \"ghost\"");
+    fails(
+        "ghost.toml",
+        &t,
+        &["robots[0].victim", "'ghost' is not a defined victim", "v1"],
+    );
+}
+
+#[test]
+fn victim_assigned_to_no_robot() {
+    let t = format!("{BASE}\n[[victims]]\nname = \"v2\"\nposition = [5.5, 2.5]\n");
+    fails_at(
+        "orphan.toml",
+        &t,
+        "position = [5.5",
+        11,
+        &["victims[1] ('v2')", "no robot is assigned"],
+    );
+}
+
+#[test]
+fn robots_overlapping_at_start() {
+    let t = format!(
+        "{BASE}\n[[victims]]\nname = \"v2\"\nposition = [5.5, 2.5]\n\n[[robots]]\nname = \"r2\"\nstart = [4.5, 3.5]\nvictim = \"v2\"\n"
+    );
+    fails_at(
+        "overlap.toml",
+        &t,
+        "start = [4.5",
+        8,
+        &[
+            "robots[1].start ('r2')",
+            "overlaps robot 'r1'",
+            "1.00 m apart, radii sum 1.60 m",
+        ],
+    );
+}
+
+#[test]
+fn gamma_out_of_range() {
+    for g in ["0.0", "1.5", "-0.1"] {
+        fails(
+            &format!("gamma{g}.toml"),
+            &edit(
+                "model = \"shortest\"",
+                &format!("model = \"shortest\"\ngamma = {g}"),
+            ),
+            &["planner.gamma", "must be in (0, 1]"],
+        );
+    }
+    fails(
+        "gamma-paper.toml",
+        &edit("model = \"shortest\"", "model = \"paper\"\ngamma = 1.0"),
+        &["planner.gamma", "paper model", "gamma < 1"],
+    );
+}
+
+#[test]
+fn non_positive_numbers() {
+    fails(
+        "radius.toml",
+        &edit("radius = 0.8", "radius = 0.0"),
+        &["robots[0].radius", "must be a positive number, got 0"],
+    );
+    fails(
+        "radius-neg.toml",
+        &edit("radius = 0.8", "radius = -1.0"),
+        &["robots[0].radius", "must be a positive number"],
+    );
+    fails(
+        "res.toml",
+        &edit("resolution = 1.0", "resolution = 0.0"),
+        &["map.resolution", "must be a positive number"],
+    );
+    fails(
+        "res-neg.toml",
+        &edit("resolution = 1.0", "resolution = -0.5"),
+        &["map.resolution", "must be a positive number"],
+    );
+    fails(
+        "time.toml",
+        &edit("time_limit = 100.0", "time_limit = -5.0"),
+        &[
+            "sim.time_limit",
+            "must be a positive number of seconds, got -5",
+        ],
+    );
+}
+
+#[test]
+fn nan_numbers() {
+    fails(
+        "nan-eps.toml",
+        &edit(
+            "model = \"shortest\"",
+            "model = \"shortest\"\nepsilon = nan",
+        ),
+        &["planner.epsilon", "NaN"],
+    );
+    fails(
+        "nan-time.toml",
+        &edit("time_limit = 100.0", "time_limit = nan"),
+        &["sim.time_limit", "NaN"],
+    );
+    fails(
+        "nan-radius.toml",
+        &edit("radius = 0.8", "radius = nan"),
+        &["robots[0].radius", "NaN"],
+    );
+    fails(
+        "nan-res.toml",
+        &edit("resolution = 1.0", "resolution = nan"),
+        &["map.resolution", "NaN"],
+    );
+    fails_at(
+        "nan-start.toml",
+        &edit("start = [3.5, 3.5]", "start = [nan, 3.5]"),
+        "start = [nan",
+        8,
+        &["robots[0].start ('r1')", "not a finite point"],
+    );
+}
+
+#[test]
+fn slip_out_of_range() {
+    for s in ["0.7", "-0.1", "nan"] {
+        fails(
+            &format!("slip{s}.toml"),
+            &edit(
+                "model = \"shortest\"",
+                &format!("model = \"shortest\"\nslip = {s}"),
+            ),
+            &["planner.slip", "must be in [0, 0.5]"],
+        );
+    }
+    fails(
+        "simslip.toml",
+        &edit(
+            "seed = 3",
+            "seed = 3\nnoise = \"slip\"\nslip_probability = 0.9",
+        ),
+        &["sim.slip_probability", "must be in [0, 0.5]"],
+    );
+}
+
+#[test]
+fn unknown_noise_name() {
+    fails(
+        "noise.toml",
+        &edit("seed = 3", "seed = 3\nnoise = \"pink\""),
+        &["sim.noise", "unknown noise 'pink'", "gaussian"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// The binary.
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rescue-sim"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn one_line_error(what: &str, code: i32, stderr: &str, names: &Path) {
+    println!("{what}: exit {code}, stderr: {stderr}");
+    assert_eq!(code, 2, "{what}: exit code {code}, stderr {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{what}: not one line: {stderr:?}");
+    assert!(lines[0].starts_with("error: "), "{what}: {stderr}");
+    let shown = names.display().to_string();
+    assert!(
+        lines[0].contains(&shown),
+        "{what}: does not name {shown}: {stderr}"
+    );
+}
+
+#[test]
+fn binary_check_bad_scenario() {
+    let d = dir();
+    let p = write(
+        &d,
+        "bad.toml",
+        &edit("start = [3.5, 3.5]", "start = [0.5, 0.5]"),
+    );
+    let (code, _, err) = run(&["check", p.to_str().unwrap()]);
+    one_line_error("check bad.toml", code, &err, &p);
+    assert!(err.contains("inside a wall"));
+}
+
+#[test]
+fn binary_map_info_bad_map() {
+    let d = dir();
+    let p = write(&d, "bad.txt", "####\n#.X#\n####\n");
+    let (code, _, err) = run(&["map", "info", p.to_str().unwrap()]);
+    one_line_error("map info bad.txt", code, &err, &p);
+    assert!(err.contains(":2:3"), "{err}");
+}
+
+#[test]
+fn binary_plan_unknown_goal() {
+    let d = dir();
+    let p = write(&d, "ok.toml", BASE);
+    let (code, _, err) = run(&["plan", p.to_str().unwrap(), "--goal", "nope"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("unknown goal 'nope'"), "{err}");
+    one_line_error("plan --goal nope", code, &err, &p);
+}
+
+#[test]
+fn binary_check_unknown_key() {
+    let d = dir();
+    let p = write(
+        &d,
+        "key.toml",
+        &edit("seed = 3\n", "seed = 3\nbogus_key = 2\n"),
+    );
+    let (code, _, err) = run(&["check", p.to_str().unwrap()]);
+    println!("check key.toml: exit {code}, stderr: {err}");
+    assert_eq!(code, 2, "{err}");
+    let first = err.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with("error: ") && first.contains(&p.display().to_string()),
+        "{err}"
+    );
+    assert!(first.contains("line 12, column 1"), "{err}");
+    assert!(err.contains("bogus_key"), "{err}");
+    // TOML errors are deliberately continued on indented lines (the problem itself).
+    println!("check key.toml: {} stderr lines", err.lines().count());
+}
