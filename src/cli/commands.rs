@@ -81,7 +81,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         let stream = a.viewer.open(&scn)?;
         let mut sink = super::viewer::sink(stream);
         let report = if a.events {
-            let mut printer = EventPrinter { scn: &scn, inner: sink.recorder() };
+            let mut printer = EventPrinter {
+                scn: &scn,
+                inner: sink.recorder(),
+            };
             Mission::new(&scn, &plans, opts).run(&mut printer)
         } else {
             Mission::new(&scn, &plans, opts).run(sink.recorder())
@@ -476,7 +479,8 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         Some(name) => {
             let g = scn.goals().find(|g| &g.name == name).with_context(|| {
                 format!(
-                    "unknown goal '{name}' (goals: {})",
+                    "{}: unknown goal '{name}' (goals: {})",
+                    scn.source,
                     scn.goals()
                         .map(|g| g.name.as_str())
                         .collect::<Vec<_>>()

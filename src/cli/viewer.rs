@@ -127,12 +127,20 @@ pub fn sink(stream: Option<rerun::RecordingStream>) -> Sink {
 }
 
 /// Logs the static planning layers and the blueprint (for `rescue-sim plan`).
-pub fn log_plans(rec: &rerun::RecordingStream, scn: &Scenario, plans: Vec<GoalPlan>) -> anyhow::Result<()> {
-    let (victims, exits): (Vec<GoalPlan>, Vec<GoalPlan>) =
-        plans.into_iter().partition(|p| scn.victims.iter().any(|v| v.name == p.name));
+pub fn log_plans(
+    rec: &rerun::RecordingStream,
+    scn: &Scenario,
+    plans: Vec<GoalPlan>,
+) -> anyhow::Result<()> {
+    let (victims, exits): (Vec<GoalPlan>, Vec<GoalPlan>) = plans
+        .into_iter()
+        .partition(|p| scn.victims.iter().any(|v| v.name == p.name));
     let plans = Plans { victims, exits };
-    blueprint(scn).send(rec).context("sending the blueprint to Rerun failed")?;
+    blueprint(scn)
+        .send(rec)
+        .context("sending the blueprint to Rerun failed")?;
     rerun_recorder::log_plans(rec, scn, &plans).context("logging to Rerun failed")?;
-    rec.flush_blocking().context("flushing the Rerun recording failed")?;
+    rec.flush_blocking()
+        .context("flushing the Rerun recording failed")?;
     Ok(())
 }

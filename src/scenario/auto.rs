@@ -25,7 +25,13 @@ pub struct AutoLayout {
 
 impl Default for AutoLayout {
     fn default() -> Self {
-        Self { robots: 4, exits: 1, resolution: 1.0, model: "shortest".into(), seed: 1 }
+        Self {
+            robots: 4,
+            exits: 1,
+            resolution: 1.0,
+            model: "shortest".into(),
+            seed: 1,
+        }
     }
 }
 
@@ -35,16 +41,35 @@ impl Default for AutoLayout {
 /// point farthest from the first, and the victims are spread by farthest-point sampling of path
 /// distance. Deterministic: the same map gives the same scenario. `map_ref` is the path written
 /// into the TOML (relative to where the TOML will be saved, or absolute).
-pub fn auto_scenario_toml(map: &Path, map_ref: &str, layout: &AutoLayout) -> Result<String, ScenarioError> {
-    let bad = |m: String| ScenarioError::Invalid { location: map.display().to_string(), key: "auto layout".into(), message: m };
+pub fn auto_scenario_toml(
+    map: &Path,
+    map_ref: &str,
+    layout: &AutoLayout,
+) -> Result<String, ScenarioError> {
+    let bad = |m: String| ScenarioError::Invalid {
+        location: map.display().to_string(),
+        key: "auto layout".into(),
+        message: m,
+    };
     if layout.robots == 0 || !(1..=2).contains(&layout.exits) {
-        return Err(bad(format!("needs at least one robot and 1 or 2 exits, got {} and {}", layout.robots, layout.exits)));
+        return Err(bad(format!(
+            "needs at least one robot and 1 or 2 exits, got {} and {}",
+            layout.robots, layout.exits
+        )));
     }
-    let grid = load_map(map, &LoadOptions { resolution: layout.resolution, origin: [0.0, 0.0] })?;
+    let grid = load_map(
+        map,
+        &LoadOptions {
+            resolution: layout.resolution,
+            origin: [0.0, 0.0],
+        },
+    )?;
     let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
     let comp = largest_component(&grid, &inflated.admissible);
     if comp.is_empty() {
-        return Err(bad("the map has no admissible cell for a 0.8 m robot".into()));
+        return Err(bad(
+            "the map has no admissible cell for a 0.8 m robot".into()
+        ));
     }
     let res = grid.resolution();
     let centroid = {
@@ -83,7 +108,11 @@ pub fn auto_scenario_toml(map: &Path, map_ref: &str, layout: &AutoLayout) -> Res
         exits.push(argmax(&comp, &d_exit));
     }
     // Robots wait near the first exit, in BFS order, >= 3 m from it and from each other.
-    let mut order: Vec<usize> = comp.iter().copied().filter(|&i| d_exit[i] != u32::MAX).collect();
+    let mut order: Vec<usize> = comp
+        .iter()
+        .copied()
+        .filter(|&i| d_exit[i] != u32::MAX)
+        .collect();
     order.sort_by_key(|&i| (d_exit[i], i));
     let mut starts: Vec<[f64; 2]> = Vec::new();
     let ex = grid.cell_center(grid.cell_of(exit1));
@@ -97,12 +126,19 @@ pub fn auto_scenario_toml(map: &Path, map_ref: &str, layout: &AutoLayout) -> Res
         }
     }
     if starts.len() < layout.robots {
-        return Err(bad(format!("room for only {} robots 3 m apart", starts.len())));
+        return Err(bad(format!(
+            "room for only {} robots 3 m apart",
+            starts.len()
+        )));
     }
     // Victims: farthest-point sampling from the exits and starts.
     let mut mind: Vec<u32> = vec![u32::MAX; grid.len()];
     let mut seeds: Vec<usize> = exits.clone();
-    seeds.extend(starts.iter().map(|p| grid.index(grid.world_to_cell(*p).expect("on map"))));
+    seeds.extend(
+        starts
+            .iter()
+            .map(|p| grid.index(grid.world_to_cell(*p).expect("on map"))),
+    );
     for &s in &seeds {
         let d = bfs(&grid, &inflated.admissible, s);
         for (m, x) in mind.iter_mut().zip(d) {
@@ -119,21 +155,61 @@ pub fn auto_scenario_toml(map: &Path, map_ref: &str, layout: &AutoLayout) -> Res
         }
     }
     let mut t = String::new();
-    let name = map.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "auto".into());
-    let _ = writeln!(t, "# Laid out by rescue-sim's auto layout on {} ({} robots).", map.display(), layout.robots);
+    let name = map
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "auto".into());
+    let _ = writeln!(
+        t,
+        "# Laid out by rescue-sim's auto layout on {} ({} robots).",
+        map.display(),
+        layout.robots
+    );
     let _ = writeln!(t, "name = \"{name}-{}\"\n", layout.robots);
     let _ = writeln!(t, "[map]\nfile = {map_ref:?}\nresolution = {res}\n");
     let _ = writeln!(t, "[planner]\nmodel = \"{}\"\n", layout.model);
-    let _ = writeln!(t, "[sim]\nseed = {}\ntime_limit = {:.0}\n", layout.seed, 900.0f64.max(6.0 * d_exit.iter().filter(|&&d| d != u32::MAX).max().copied().unwrap_or(0) as f64 * res));
+    let _ = writeln!(
+        t,
+        "[sim]\nseed = {}\ntime_limit = {:.0}\n",
+        layout.seed,
+        900.0f64.max(
+            6.0 * d_exit
+                .iter()
+                .filter(|&&d| d != u32::MAX)
+                .max()
+                .copied()
+                .unwrap_or(0) as f64
+                * res
+        )
+    );
     for (k, p) in starts.iter().enumerate() {
-        let _ = writeln!(t, "[[robots]]\nname = \"r{}\"\nstart = [{:.3}, {:.3}]\nvictim = \"v{}\"\n", k + 1, p[0], p[1], k + 1);
+        let _ = writeln!(
+            t,
+            "[[robots]]\nname = \"r{}\"\nstart = [{:.3}, {:.3}]\nvictim = \"v{}\"\n",
+            k + 1,
+            p[0],
+            p[1],
+            k + 1
+        );
     }
     for (k, p) in victims.iter().enumerate() {
-        let _ = writeln!(t, "[[victims]]\nname = \"v{}\"\nposition = [{:.3}, {:.3}]\n", k + 1, p[0], p[1]);
+        let _ = writeln!(
+            t,
+            "[[victims]]\nname = \"v{}\"\nposition = [{:.3}, {:.3}]\n",
+            k + 1,
+            p[0],
+            p[1]
+        );
     }
     for (k, &e) in exits.iter().enumerate() {
         let p = grid.cell_center(grid.cell_of(e));
-        let _ = writeln!(t, "[[exits]]\nname = \"exit{}\"\nposition = [{:.3}, {:.3}]\n", k + 1, p[0], p[1]);
+        let _ = writeln!(
+            t,
+            "[[exits]]\nname = \"exit{}\"\nposition = [{:.3}, {:.3}]\n",
+            k + 1,
+            p[0],
+            p[1]
+        );
     }
     Ok(t)
 }

@@ -16,6 +16,7 @@ pub use plan::{
     build_mdp, plan_goal, planning_mask, solver_options, summarize, GoalPlan, PlanSummary, Plans,
     StartReport,
 };
+pub use validate::default_crash_cost;
 
 use crate::map::{InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
@@ -322,7 +323,7 @@ impl Scenario {
             actions: ActionSet::Four,
             slip: 0.1,
             goal_reward: 0.0,
-            crash_cost: 1000.0,
+            crash_cost: validate::default_crash_cost(&grid),
             slip_crash: false,
             sweep: Sweep::GaussSeidel,
             max_sweeps: 100_000,

@@ -12,6 +12,13 @@ use super::{
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
 
+/// The shortest model's default crash cost: 1000, or more on large maps, so that it always
+/// exceeds the cost of the longest path (10 m per cell of the map); a lower crash cost makes the
+/// planner drive into a wall on purpose rather than take a long way round.
+pub fn default_crash_cost(grid: &OccupancyGrid) -> f64 {
+    1000f64.max(10.0 * grid.len() as f64 * grid.resolution())
+}
+
 /// Default inflation margin on top of the robot radius, metres.
 pub const DEFAULT_MARGIN: f64 = 0.2;
 
@@ -158,7 +165,10 @@ pub(crate) fn validate(
             0.0
         }),
     )?;
-    let crash_cost = cx.non_negative("planner.crash_cost", p.crash_cost.unwrap_or(1000.0))?;
+    let crash_cost = cx.non_negative(
+        "planner.crash_cost",
+        p.crash_cost.unwrap_or_else(|| default_crash_cost(&grid)),
+    )?;
     let sweep = match (model, p.sweep.as_deref()) {
         (ModelKind::Paper, None) | (_, Some("jacobi")) => Sweep::Jacobi,
         (ModelKind::Shortest, None) | (_, Some("gauss-seidel")) => Sweep::GaussSeidel,

@@ -199,7 +199,10 @@ impl Navigator {
             let n = (dist(seg[0], seg[1]) / (0.5 * res)).ceil().max(1.0) as usize;
             for t in 0..n {
                 let f = t as f64 / n as f64;
-                pts.push([seg[0][0] + f * (seg[1][0] - seg[0][0]), seg[0][1] + f * (seg[1][1] - seg[0][1])]);
+                pts.push([
+                    seg[0][0] + f * (seg[1][0] - seg[0][0]),
+                    seg[0][1] + f * (seg[1][1] - seg[0][1]),
+                ]);
             }
         }
         pts.extend(path.last().copied());

@@ -530,7 +530,11 @@ impl<'a> Mission<'a> {
             .collect();
         let mut commands: Vec<[f64; 2]> = self.robots.iter().map(|r| r.desired).collect();
         for &b in &order {
-            let higher: Vec<usize> = order.iter().copied().filter(|&a| a != b && self.outranks(a, b)).collect();
+            let higher: Vec<usize> = order
+                .iter()
+                .copied()
+                .filter(|&a| a != b && self.outranks(a, b))
+                .collect();
             self.yielding(rec, b, &higher, &paths, &mut commands);
         }
         // 4. Safety stop: never drive into another robot.
@@ -605,7 +609,9 @@ impl<'a> Mission<'a> {
         let yielding_to = |x: usize| matches!(status, YieldStatus::Waiting(y) | YieldStatus::Clearing(y) if y == x);
         let mut conflicts: Vec<(usize, f64, bool)> = Vec::new(); // (robot, distance, b in its way)
         for &a in higher {
-            let Some(d) = self.separation(a, b) else { continue };
+            let Some(d) = self.separation(a, b) else {
+                continue;
+            };
             let current = yielding_to(a) || matches!(status, YieldStatus::Clearing(_));
             if d >= if current { yd + YIELD_HYSTERESIS } else { yd } {
                 continue;
@@ -615,7 +621,14 @@ impl<'a> Mission<'a> {
             let rel = [rb.desired[0] - ra.desired[0], rb.desired[1] - ra.desired[1]];
             let closing = -(u[0] * rel[0] + u[1] * rel[1]);
             let in_way = dist_to_path(rb.pos, &paths[a]) < ra.radius + rb.radius + CLEAR_MARGIN;
-            if closing > if current { PASSED_SPEED } else { CONVERGING_SPEED } || in_way {
+            if closing
+                > if current {
+                    PASSED_SPEED
+                } else {
+                    CONVERGING_SPEED
+                }
+                || in_way
+            {
                 conflicts.push((a, d, in_way));
             }
         }
@@ -672,7 +685,14 @@ impl<'a> Mission<'a> {
                 let r = &mut self.robots[b];
                 r.report.yield_events += 1;
                 r.yield_started = self.time;
-                self.emit(rec, EventKind::Yield { robot: b, other: a, distance: d });
+                self.emit(
+                    rec,
+                    EventKind::Yield {
+                        robot: b,
+                        other: a,
+                        distance: d,
+                    },
+                );
             }
             if !matches!(status, YieldStatus::Clearing(_)) {
                 self.robots[b].status = YieldStatus::Waiting(a);
@@ -709,7 +729,8 @@ impl<'a> Mission<'a> {
         let mut impassable = vec![false; self.scn.grid.len()];
         for (k, r) in self.robots.iter().enumerate() {
             if k != b && r.phase != Phase::Exited {
-                self.nav.stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
+                self.nav
+                    .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
             }
         }
         let max_cells = (CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
@@ -749,17 +770,24 @@ impl<'a> Mission<'a> {
         for &a in blocking {
             let ra = &self.robots[a];
             let full = self.nav.predicted_path(ra.pos, self.plan_of(ra), ahead);
-            self.nav.stamp(&mut forbidden, &full, ra.radius + rb.radius + CLEAR_MARGIN);
+            self.nav
+                .stamp(&mut forbidden, &full, ra.radius + rb.radius + CLEAR_MARGIN);
         }
         for (k, r) in self.robots.iter().enumerate() {
             if k == b || r.phase == Phase::Exited {
                 continue;
             }
-            self.nav.stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
-            self.nav.stamp(&mut forbidden, &[r.pos], r.radius + rb.radius + CLEAR_MARGIN);
+            self.nav
+                .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
+            self.nav.stamp(
+                &mut forbidden,
+                &[r.pos],
+                r.radius + rb.radius + CLEAR_MARGIN,
+            );
         }
         let max_cells = (4.0 * CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
-        self.nav.search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
+        self.nav
+            .search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
     }
 }
 

@@ -178,20 +178,42 @@ impl Event {
         let r = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
         let what = match &self.kind {
             EventKind::PickedUp { robot, victim } => {
-                format!("{} picked up victim {}", r(*robot), scn.victims.get(*victim).map_or("?", |v| v.name.as_str()))
+                format!(
+                    "{} picked up victim {}",
+                    r(*robot),
+                    scn.victims.get(*victim).map_or("?", |v| v.name.as_str())
+                )
             }
-            EventKind::Yield { robot, other, distance } => {
-                format!("{} stops for {} ({distance:.2} m apart)", r(*robot), r(*other))
+            EventKind::Yield {
+                robot,
+                other,
+                distance,
+            } => {
+                format!(
+                    "{} stops for {} ({distance:.2} m apart)",
+                    r(*robot),
+                    r(*other)
+                )
             }
-            EventKind::ClearWay { robot, other } => format!("{} clears the way for {}", r(*robot), r(*other)),
+            EventKind::ClearWay { robot, other } => {
+                format!("{} clears the way for {}", r(*robot), r(*other))
+            }
             EventKind::GoFirst { robot, other } => {
-                format!("{} has no room to clear the way for {} and goes first", r(*robot), r(*other))
+                format!(
+                    "{} has no room to clear the way for {} and goes first",
+                    r(*robot),
+                    r(*other)
+                )
             }
             EventKind::Resume { robot } => format!("{} drives on", r(*robot)),
             EventKind::WallContact { robot } => format!("{} touched a wall", r(*robot)),
             EventKind::RobotContact { a, b } => format!("{} and {} touched", r(*a), r(*b)),
             EventKind::Exited { robot, exit } => {
-                format!("{} left through exit {}", r(*robot), scn.exits.get(*exit).map_or("?", |e| e.name.as_str()))
+                format!(
+                    "{} left through exit {}",
+                    r(*robot),
+                    scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
+                )
             }
             EventKind::Success => "mission succeeded: every victim is out".to_string(),
             EventKind::Failure { reason } => format!("mission failed: {reason}"),

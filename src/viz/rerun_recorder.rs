@@ -523,7 +523,8 @@ impl MapBlueprint {
         for g in &self.goals {
             for layer in ["value", "arrows"] {
                 let entity = rerun::EntityPath::from(format!("world/policy/{g}/{layer}"));
-                let base = bp::ViewContents::blueprint_base_visualizer_path_for_entity(map_id, &entity);
+                let base =
+                    bp::ViewContents::blueprint_base_visualizer_path_for_entity(map_id, &entity);
                 bp_rec.log(base, &bp::EntityBehavior::new().with_visible(false))?;
             }
         }
