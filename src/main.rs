@@ -6,6 +6,9 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+#[global_allocator]
+static ALLOC: cli::alloc::Counting = cli::alloc::Counting;
+
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     // Every path returns here, so a Rerun recording stream is dropped (and its file

@@ -271,6 +271,7 @@ fn opts(epsilon: f64, stop: StopRule, sweep: Sweep) -> SolverOptions {
         sweep,
         max_sweeps: 1_000_000,
         parallel: false,
+        fast: true,
     }
 }
 
@@ -607,6 +608,7 @@ fn hitting_max_sweeps_is_an_error_for_every_rule_and_sweep() {
                     sweep,
                     max_sweeps: 3,
                     parallel,
+                    fast: parallel,
                 })
                 .solve(m, |_, _| {});
                 match r {

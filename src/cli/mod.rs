@@ -1,5 +1,6 @@
 //! Command-line arguments and the commands they run.
 
+pub mod alloc;
 mod bench;
 mod commands;
 mod demo;

@@ -176,7 +176,9 @@ pub struct GridMdp {
     slip: f64,
     model: Model,
     gamma: f64,
-    /// Paper model: `3 + 1000 / (d + 2)` for each cell (d = metres to the goal centre).
+    /// Paper model: the payoff of a move that brings the robot closer into each cell:
+    /// `3 + 1000 / (d + 2)` (d = metres from the cell centre to the goal's), or -1000 when the
+    /// cell is blocked.
     bonus: Vec<f32>,
 }
 
@@ -256,6 +258,9 @@ impl GridMdp {
         let bonus = match model {
             Model::Paper { .. } => (0..width * height)
                 .map(|i| {
+                    if blocked[i] {
+                        return PAPER_OBSTACLE_PAYOFF as f32;
+                    }
                     let (c, r) = (i % width, i / width);
                     let d = (((c as f64 - gc as f64).powi(2) + (r as f64 - gr as f64).powi(2))
                         .sqrt())
@@ -416,6 +421,12 @@ impl GridMdp {
     pub fn paper_payoff(&self, i: usize, a: Action) -> f64 {
         let t = self.neighbor(i, a).unwrap_or(i);
         self.paper_payoff_to(i, t)
+    }
+
+    /// Paper model: the payoff of a move into each cell that brings the robot closer (-1000
+    /// into a blocked cell).
+    pub(crate) fn closer_payoffs(&self) -> &[f32] {
+        &self.bonus
     }
 
     /// The paper's payoff for intended next cell `t` from cell `i`.

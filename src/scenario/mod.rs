@@ -72,7 +72,7 @@ impl PlannerConfig {
     pub fn with_model(&self, model: ModelKind) -> Self {
         let (gamma, epsilon, stop, sweep) = match model {
             ModelKind::Paper => (0.9, 0.01, StopRule::Span, Sweep::Jacobi),
-            ModelKind::Shortest => (1.0, 1e-6, StopRule::MaxChange, Sweep::GaussSeidel),
+            ModelKind::Shortest => (1.0, 1e-6, StopRule::MaxChange, Sweep::Ordered),
         };
         Self {
             model,
@@ -325,7 +325,7 @@ impl Scenario {
             goal_reward: 0.0,
             crash_cost: validate::default_crash_cost(&grid),
             slip_crash: false,
-            sweep: Sweep::GaussSeidel,
+            sweep: Sweep::Ordered,
             max_sweeps: 100_000,
             inflate: true,
         };

@@ -136,6 +136,7 @@ pub fn solver_options(cfg: &PlannerConfig) -> SolverOptions {
         sweep: cfg.sweep,
         max_sweeps: cfg.max_sweeps,
         parallel: true,
+        fast: true,
     }
 }
 

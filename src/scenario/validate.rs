@@ -171,14 +171,15 @@ pub(crate) fn validate(
     )?;
     let sweep = match (model, p.sweep.as_deref()) {
         (ModelKind::Paper, None) | (_, Some("jacobi")) => Sweep::Jacobi,
-        (ModelKind::Shortest, None) | (_, Some("gauss-seidel")) => Sweep::GaussSeidel,
-        (_, Some(other)) => {
-            return Err(cx.err(
-                None,
-                "planner.sweep",
-                format!("unknown sweep '{other}' (expected \"jacobi\" or \"gauss-seidel\")"),
-            ))
-        }
+        (_, Some("gauss-seidel")) => Sweep::GaussSeidel,
+        (ModelKind::Shortest, None) | (_, Some("ordered")) => Sweep::Ordered,
+        (_, Some(other)) => return Err(cx.err(
+            None,
+            "planner.sweep",
+            format!(
+                "unknown sweep '{other}' (expected \"jacobi\", \"gauss-seidel\" or \"ordered\")"
+            ),
+        )),
     };
     let max_sweeps = p.max_sweeps.unwrap_or(100_000);
     if max_sweeps == 0 {
