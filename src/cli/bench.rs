@@ -252,7 +252,7 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
                     MissionOptions {
                         seed: Some(s),
                         noise: Some(noise),
-                        time_limit: None,
+                        ..Default::default()
                     },
                 )
                 .run(&mut NoopRecorder)

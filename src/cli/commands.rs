@@ -72,10 +72,27 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     check_time_limit(a.time_limit)?;
     let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
     let plans = solve_plans(&scn)?;
+    if let Some(x) = a.speed {
+        if !(x.is_finite() && x > 0.0) {
+            bail!("--speed must be a positive number (simulated seconds per second), got {x}");
+        }
+    }
+    // Ctrl-C ends the mission early as a failure, so the recording is still finished.
+    let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, std::sync::atomic::Ordering::Relaxed));
+    }
     let opts = MissionOptions {
         seed: a.seed,
         noise: noise_of(&scn, a.noise),
         time_limit: a.time_limit,
+        speed: a.speed.or(if a.viewer.spawn || a.viewer.connect.is_some() {
+            Some(1.0)
+        } else {
+            None
+        }),
+        cancel: Some(cancel),
     };
     let report = {
         let stream = a.viewer.open(&scn)?;
@@ -85,9 +102,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 scn: &scn,
                 inner: sink.recorder(),
             };
-            Mission::new(&scn, &plans, opts).run(&mut printer)
+            Mission::new(&scn, &plans, opts.clone()).run(&mut printer)
         } else {
-            Mission::new(&scn, &plans, opts).run(sink.recorder())
+            Mission::new(&scn, &plans, opts.clone()).run(sink.recorder())
         };
         sink.close()?;
         report
@@ -225,7 +242,7 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
                     MissionOptions {
                         seed: Some(seed),
                         noise,
-                        time_limit: None,
+                        ..Default::default()
                     },
                 )
                 .run(&mut NoopRecorder);

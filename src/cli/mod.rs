@@ -110,6 +110,10 @@ pub struct RunArgs {
     /// Print the event log (pick-ups, yields, contacts, exits) as the mission runs.
     #[arg(long)]
     pub events: bool,
+    /// Pace the mission: simulated seconds per wall-clock second (default: as fast as it goes;
+    /// 1 with --spawn or --connect, so a live viewer shows it in real time).
+    #[arg(long, value_name = "FACTOR")]
+    pub speed: Option<f64>,
     #[command(flatten)]
     pub viewer: ViewerArgs,
 }
@@ -241,6 +245,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             json: false,
             report: None,
             events: false,
+            speed: None,
             viewer: ViewerArgs::default(),
         }),
         Some(Command::Run(a)) => commands::run(a),

@@ -173,13 +173,15 @@ pub(crate) fn validate(
         (ModelKind::Paper, None) | (_, Some("jacobi")) => Sweep::Jacobi,
         (_, Some("gauss-seidel")) => Sweep::GaussSeidel,
         (ModelKind::Shortest, None) | (_, Some("ordered")) => Sweep::Ordered,
-        (_, Some(other)) => return Err(cx.err(
-            None,
-            "planner.sweep",
-            format!(
+        (_, Some(other)) => {
+            return Err(cx.err(
+                None,
+                "planner.sweep",
+                format!(
                 "unknown sweep '{other}' (expected \"jacobi\", \"gauss-seidel\" or \"ordered\")"
             ),
-        )),
+            ))
+        }
     };
     let max_sweeps = p.max_sweeps.unwrap_or(100_000);
     if max_sweeps == 0 {

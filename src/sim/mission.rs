@@ -34,7 +34,7 @@ pub const CLEAR_AHEAD_M: f64 = 60.0;
 pub const REPLAN_CLEARING: f64 = 2.0;
 
 /// Options that are not part of the scenario.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Default)]
 pub struct MissionOptions {
     /// Override of the seed.
     pub seed: Option<u64>,
@@ -42,16 +42,10 @@ pub struct MissionOptions {
     pub noise: Option<NoiseConfig>,
     /// Override of the time limit, seconds.
     pub time_limit: Option<f64>,
-}
-
-impl Default for MissionOptions {
-    fn default() -> Self {
-        Self {
-            seed: None,
-            noise: None,
-            time_limit: None,
-        }
-    }
+    /// Pace the run: simulated seconds per wall-clock second (`None`: as fast as it goes).
+    pub speed: Option<f64>,
+    /// Set from outside (for example by Ctrl-C) to end the run early, as a failure.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 struct Robot {
@@ -98,6 +92,8 @@ pub struct Mission<'a> {
     min_separation: Option<f64>,
     last_progress: f64,
     events: Vec<Event>,
+    speed: Option<f64>,
+    cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Pairs `(a, b)` where `b` outranks `a` for now although `a` has the higher priority:
     /// `b` found no room to clear `a`'s way.
     inverted: Vec<(usize, usize)>,
@@ -192,6 +188,8 @@ impl<'a> Mission<'a> {
             min_separation: None,
             last_progress: 0.0,
             events: Vec::new(),
+            speed: opts.speed.filter(|s| s.is_finite() && *s > 0.0),
+            cancel: opts.cancel.clone(),
             inverted: Vec::new(),
         }
     }
@@ -246,6 +244,22 @@ impl<'a> Mission<'a> {
             if self.robots.iter().all(|r| r.phase == Phase::Exited) {
                 self.emit(rec, EventKind::Success);
                 break;
+            }
+            if self
+                .cancel
+                .as_ref()
+                .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+            {
+                let why = format!("interrupted at {:.1} s", self.time);
+                failure = Some(why.clone());
+                self.emit(rec, EventKind::Failure { reason: why });
+                break;
+            }
+            if let Some(speed) = self.speed {
+                let due = std::time::Duration::from_secs_f64(self.time / speed);
+                if let Some(wait) = due.checked_sub(wall_start.elapsed()) {
+                    std::thread::sleep(wait);
+                }
             }
             if self.time >= self.time_limit - 1e-9 {
                 let why = format!(
