@@ -11,8 +11,10 @@
 //! - [`scenario`]: typed, validated scenarios (TOML) with the embedded paper scenario.
 //! - [`sim`]: the Rapier world, controller, noise, yielding and mission logic.
 //! - [`viz`]: the recorder trait (Rerun, in-memory, no-op) and PNG figures.
+//! - [`demo`]: the paper demo and the showcase (recordings, figures, reports).
 #![warn(missing_docs)]
 
+pub mod demo;
 pub mod map;
 pub mod mdp;
 pub mod scenario;
