@@ -602,6 +602,7 @@ pub fn paper_demo(out: &Path, opts: &DemoOptions) -> Result<DemoSummary, DemoErr
         seed: opts.seed,
         noise: None,
         time_limit: opts.time_limit,
+        ..Default::default()
     };
     let (mission, mem) = run_recorded(&scn, &plans, mopts, &out.join("paper.rrd"))?;
     file(
@@ -914,6 +915,7 @@ fn model_comparison(scn: &Scenario, opts: &DemoOptions) -> Result<Vec<ModelRow>,
                             seed: Some(seed),
                             noise: None,
                             time_limit: opts.time_limit,
+                            ..Default::default()
                         },
                     )
                     .run(&mut crate::viz::NoopRecorder)
@@ -1126,6 +1128,7 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
             seed: opts.seed,
             noise: None,
             time_limit: opts.time_limit,
+            ..Default::default()
         },
         &out.join(&rrd),
     )?;

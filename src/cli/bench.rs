@@ -211,7 +211,56 @@ fn rtf_row(name: &str, scn: &Scenario, seeds: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Wall time of the paper mission headless and recorded to an .rrd, and the file's size.
+fn recording(seeds: u64) -> anyhow::Result<()> {
+    use rescue_sim::viz::rerun_recorder::RerunRecorder;
+    let scn = Scenario::paper()?;
+    let plans = Plans::solve(&scn)?;
+    let dir = std::env::temp_dir().join(format!("rescue-sim-bench-rrd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let (mut headless, mut recorded, mut size) = (Vec::new(), Vec::new(), 0u64);
+    for seed in 1..=seeds {
+        let opts = MissionOptions {
+            seed: Some(seed),
+            ..Default::default()
+        };
+        let t = Instant::now();
+        Mission::new(&scn, &plans, opts.clone()).run(&mut NoopRecorder);
+        headless.push(t.elapsed().as_secs_f64());
+        let path = dir.join(format!("paper-{seed}.rrd"));
+        let t = Instant::now();
+        {
+            let rec = rerun::RecordingStreamBuilder::new("rescue-sim").save(&path)?;
+            let mut r = RerunRecorder::new(rec);
+            Mission::new(&scn, &plans, opts).run(&mut r);
+            if let Some(e) = r.take_error() {
+                anyhow::bail!("recording failed: {e}");
+            }
+            r.stream().flush_blocking()?;
+        }
+        recorded.push(t.elapsed().as_secs_f64());
+        size = std::fs::metadata(&path)?.len();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    headless.sort_by(f64::total_cmp);
+    recorded.sort_by(f64::total_cmp);
+    let (h, r) = (headless[headless.len() / 2], recorded[recorded.len() / 2]);
+    println!(
+        "## Recording overhead: the paper mission, median of {seeds} seeds
+"
+    );
+    println!("| headless s | recorded to .rrd s | ratio | .rrd size |");
+    println!("|---|---|---|---|");
+    println!(
+        "| {h:.4} | {r:.4} | {:.2}x | {:.0} KB |\n",
+        r / h,
+        size as f64 / 1024.0
+    );
+    Ok(())
+}
+
 fn sim(a: &BenchArgs) -> anyhow::Result<()> {
+    recording(if a.quick { 3 } else { 10 })?;
     println!("## Simulation: real-time factor, headless, one thread per mission\n");
     println!("| scenario | robots | cells | planning s | real-time factor (median) | (worst) | successes |");
     println!("|---|---|---|---|---|---|---|");

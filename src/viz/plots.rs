@@ -54,7 +54,11 @@ pub fn goal_markers(scn: &Scenario) -> Vec<Marker> {
         })
         .collect();
     m.extend(scn.exits.iter().map(|e| Marker {
-        label: format!("exit {}", e.name),
+        label: if e.name.starts_with("exit") {
+            e.name.clone()
+        } else {
+            format!("exit {}", e.name)
+        },
         pos: e.position,
         color: [0, 140, 60],
         shape: MarkerShape::Square,
