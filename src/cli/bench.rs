@@ -328,8 +328,11 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
         (0.1, 15.0),
         (0.1, 25.0),
         (0.1, 40.0),
-        (0.2, 25.0),
         (0.4, 40.0),
+        (0.1, 60.0),
+        (0.1, 90.0),
+        (0.4, 60.0),
+        (0.8, 90.0),
     ] {
         row(
             format!("gaussian speed_sigma {ss}, heading_sigma {hs} deg"),
