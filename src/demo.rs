@@ -1138,7 +1138,7 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
         &mem,
         &yields,
         &format!(
-            "{}: {} robots, seed {}, {} after {:.0} s (triangles: yield points, colour of the robot that gave way)",
+            "{}: {} robots, seed {}, {} after {:.0} s (triangles: where a robot gave way)",
             scn.name,
             scn.robots.len(),
             report.seed,

@@ -63,14 +63,6 @@ impl Policy {
     /// The cell the action of `i` leads to (its intended move), `None` at the goal, where no
     /// action is defined, or when the move leaves the map.
     pub fn next_cell(&self, i: usize) -> Option<usize> {
-        let a = self.action(i)?;
-        let (dc, dr) = a.delta();
-        let c = (i % self.width) as i64 + dc as i64;
-        let r = (i / self.width) as i64 + dr as i64;
-        if c < 0 || r < 0 || c >= self.width as i64 || r >= self.height as i64 {
-            None
-        } else {
-            Some(r as usize * self.width + c as usize)
-        }
+        super::problem::step(self.width, self.height, i, self.action(i)?)
     }
 }

@@ -149,6 +149,20 @@ impl Model {
     }
 }
 
+/// The cell of a `width x height` grid reached from flat cell `i` by the move `a`, or `None`
+/// off the grid.
+#[inline]
+pub fn step(width: usize, height: usize, i: usize, a: Action) -> Option<usize> {
+    let (dc, dr) = a.delta();
+    let c = (i % width) as i64 + dc as i64;
+    let r = (i / width) as i64 + dr as i64;
+    if c < 0 || r < 0 || c >= width as i64 || r >= height as i64 {
+        None
+    } else {
+        Some(r as usize * width + c as usize)
+    }
+}
+
 /// One outcome of an action: where the robot lands and with which probability.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
@@ -343,14 +357,7 @@ impl GridMdp {
     /// Cell reached from `i` by the move `a`, or `None` off the map.
     #[inline]
     pub fn neighbor(&self, i: usize, a: Action) -> Option<usize> {
-        let (dc, dr) = a.delta();
-        let c = (i % self.width) as i64 + dc as i64;
-        let r = (i / self.width) as i64 + dr as i64;
-        if c < 0 || r < 0 || c >= self.width as i64 || r >= self.height as i64 {
-            None
-        } else {
-            Some(r as usize * self.width + c as usize)
-        }
+        step(self.width, self.height, i, a)
     }
 
     /// Whether action `a` may be taken in cell `i`: straight moves always; a diagonal only when

@@ -595,30 +595,37 @@ mod fast {
         }
     }
 
+    /// Sweeps columns 1..w-1 of a row with segment function `$seg`, split where the column
+    /// passes the goal's: right is closer left of it, left is closer right of it, neither in
+    /// the goal's column (skipped in the goal's row: the goal is fixed).
+    macro_rules! sweep_segments {
+        ($seg:ident, $row:expr, $out:expr, $lo:expr, $hi:expr) => {{
+            let row = $row;
+            let (gc, gr) = row.goal;
+            let w = row.w;
+            let (up, down) = (row.r < gr, row.r > gr);
+            let a = gc.clamp(1, w - 1);
+            let b = (gc + 1).clamp(1, w - 1);
+            macro_rules! seg {
+                ($l:expr, $r:expr, $c0:expr, $c1:expr) => {
+                    match (up, down) {
+                        (true, _) => $seg::<true, false, $l, $r>(row, $out, $c0, $c1, $lo, $hi),
+                        (_, true) => $seg::<false, true, $l, $r>(row, $out, $c0, $c1, $lo, $hi),
+                        _ => $seg::<false, false, $l, $r>(row, $out, $c0, $c1, $lo, $hi),
+                    }
+                };
+            }
+            seg!(false, true, 1, a);
+            if row.r != gr {
+                seg!(false, false, a, b);
+            }
+            seg!(true, false, b, w - 1);
+        }};
+    }
+
     #[inline(always)]
     fn row_body(row: &Row<'_>, out: &mut [f64], lo: &mut f64, hi: &mut f64) {
-        let (gc, gr) = row.goal;
-        let w = row.w;
-        let up = row.r < gr;
-        let down = row.r > gr;
-        // Columns 1..w-1, split where the column passes the goal's: right is closer left of
-        // it, left is closer right of it, neither in the goal's column.
-        let a = gc.clamp(1, w - 1);
-        let b = (gc + 1).clamp(1, w - 1);
-        macro_rules! seg {
-            ($l:expr, $r:expr, $c0:expr, $c1:expr) => {
-                match (up, down) {
-                    (true, _) => segment::<true, false, $l, $r>(row, out, $c0, $c1, lo, hi),
-                    (_, true) => segment::<false, true, $l, $r>(row, out, $c0, $c1, lo, hi),
-                    _ => segment::<false, false, $l, $r>(row, out, $c0, $c1, lo, hi),
-                }
-            };
-        }
-        seg!(false, true, 1, a);
-        if row.r != gr {
-            seg!(false, false, a, b);
-        }
-        seg!(true, false, b, w - 1);
+        sweep_segments!(segment, row, out, lo, hi)
     }
 
     /// The same segment with AVX2 intrinsics, four cells at a time; the operations are the
@@ -716,26 +723,7 @@ mod fast {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn row_avx2(row: &Row<'_>, out: &mut [f64], lo: &mut f64, hi: &mut f64) {
-        let (gc, gr) = row.goal;
-        let w = row.w;
-        let up = row.r < gr;
-        let down = row.r > gr;
-        let a = gc.clamp(1, w - 1);
-        let b = (gc + 1).clamp(1, w - 1);
-        macro_rules! seg {
-            ($l:expr, $r:expr, $c0:expr, $c1:expr) => {
-                match (up, down) {
-                    (true, _) => segment_avx2::<true, false, $l, $r>(row, out, $c0, $c1, lo, hi),
-                    (_, true) => segment_avx2::<false, true, $l, $r>(row, out, $c0, $c1, lo, hi),
-                    _ => segment_avx2::<false, false, $l, $r>(row, out, $c0, $c1, lo, hi),
-                }
-            };
-        }
-        seg!(false, true, 1, a);
-        if row.r != gr {
-            seg!(false, false, a, b);
-        }
-        seg!(true, false, b, w - 1);
+        sweep_segments!(segment_avx2, row, out, lo, hi)
     }
 
     /// Sweeps the interior of a row (columns 1..w-1) into `out` (the row's slice), skipping
