@@ -1,22 +1,27 @@
-//! Development aid: prints, for each goal of a scenario, the map with cells whose greedy rollout
-//! does not reach the goal ('x'), admissible cells that reach it ('.'), blocked ('#').
+//! Prints, for every goal of a scenario, an ASCII map of where the greedy policy leads:
+//! `.` reaches the goal, `x` does not (a loop or a dead end of the payoff), `#` wall, ` ` the
+//! inflated zone, `G` the goal. Shows at a glance where the paper's payoff traps robots.
+//!
+//! `cargo run --release --example trap_map -- [SCENARIO.toml]` (the paper scenario by default).
+use rescue_sim::map::Cell;
 use rescue_sim::mdp::analysis::{RolloutEnd, Rollouts};
-use rescue_sim::scenario::*;
-fn main() {
+use rescue_sim::scenario::{Plans, Scenario};
+
+fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1);
-    let scn = Scenario::load_or_paper(path.as_deref().map(std::path::Path::new)).unwrap();
-    let plans = Plans::solve(&scn).unwrap();
+    let scn = Scenario::load_or_paper(path.as_deref().map(std::path::Path::new))?;
+    let plans = Plans::solve(&scn)?;
     let w = scn.grid.width();
     for plan in plans.victims.iter().chain(plans.exits.iter()) {
         let ro = Rollouts::compute(&plan.mdp, &plan.policy);
-        println!("goal {}", plan.name);
+        println!("goal {} ({} model)", plan.name, plan.mdp.model().name());
         for r in (0..scn.grid.height()).rev() {
             let line: String = (0..w)
                 .map(|c| {
                     let i = r * w + c;
                     if i == plan.mdp.goal() {
                         'G'
-                    } else if scn.grid.cells()[i] == rescue_sim::map::Cell::Occupied {
+                    } else if scn.grid.cells()[i] == Cell::Occupied {
                         '#'
                     } else if plan.mdp.is_blocked(i) {
                         ' '
@@ -30,4 +35,5 @@ fn main() {
             println!("{line}");
         }
     }
+    Ok(())
 }
