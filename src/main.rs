@@ -10,6 +10,13 @@ use clap::Parser;
 static ALLOC: cli::alloc::Counting = cli::alloc::Counting;
 
 fn main() -> ExitCode {
+    // Die quietly when the reader of stdout goes away (`rescue-sim plan | head`), as Unix tools
+    // do, instead of panicking in `println!`.
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to the default before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args = cli::Cli::parse();
     // Every path returns here, so a Rerun recording stream is dropped (and its file
     // finished) before the process exits.
