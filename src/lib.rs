@@ -12,6 +12,22 @@
 //! - [`sim`]: the Rapier world, controller, noise, yielding and mission logic.
 //! - [`viz`]: the recorder trait (Rerun, in-memory, no-op) and PNG figures.
 //! - [`demo`]: the paper demo and the showcase (recordings, figures, reports).
+//!
+//! The paper's rescue, headless:
+//!
+//! ```
+//! use rescue_sim::scenario::{Plans, Scenario};
+//! use rescue_sim::sim::{Mission, MissionOptions};
+//! use rescue_sim::viz::MemoryRecorder;
+//!
+//! let scn = Scenario::paper().unwrap();
+//! let plans = Plans::solve(&scn).unwrap();
+//! let mut rec = MemoryRecorder::default();
+//! let report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rec);
+//! assert!(report.success);
+//! assert_eq!(report.robot_contacts, 0);
+//! assert_eq!(report.robots.len(), 2);
+//! ```
 #![warn(missing_docs)]
 
 pub mod demo;
