@@ -47,15 +47,17 @@
 
 use std::collections::HashMap;
 use std::f64::consts::TAU;
+use std::time::{Duration, Instant};
 
+use rerun::components::Text;
 use rerun::external::re_log_types::BlueprintActivationCommand;
 use rerun::external::re_sdk_types::blueprint::archetypes as bp;
 use rerun::external::re_sdk_types::blueprint::components as bpc;
 use rerun::external::re_sdk_types::external::uuid::Uuid;
 use rerun::{
-    Arrows3D, ChannelDatatype, Color, ColorModel, GridMap, LineStrips3D, Points3D, RecordingStream,
-    RecordingStreamError, RecordingStreamResult, Scalars, StateChange, TextLog, Transform3D,
-    ViewCoordinates,
+    Arrows3D, ChannelDatatype, Color, ColorModel, EntityPath, GridMap, LineStrips3D, Points3D,
+    RecordingStream, RecordingStreamError, RecordingStreamResult, Scalars, StateChange, TextLog,
+    TimeColumn, Transform3D, ViewCoordinates,
 };
 
 use crate::map::Cell;
@@ -651,6 +653,101 @@ impl MapBlueprint {
 // ---------------------------------------------------------------------------------------------
 // The recorder.
 
+/// Buffered per-frame rows (robots, sensor rings, trails, carried victims, metrics) are sent
+/// with `RecordingStream::send_columns`, one chunk per entity, at least every this many frames,
+/// when [`BATCH_WALL`] has passed, before a robot's exit update (its own rows) and at the end.
+///
+/// Every chunk costs the file writer a fixed encoding overhead (about 35 us), so batches are
+/// large: sending every 50 frames and at every event made the paper mission 2.2x slower than
+/// headless, against 1.8x like this.
+pub const BATCH_FRAMES: u32 = 1000;
+/// Buffered rows are sent at the latest when the oldest is this old on the wall clock, so a live
+/// viewer (paced in real time) is never further behind than this.
+pub const BATCH_WALL: Duration = Duration::from_secs(1);
+
+/// A point on both timelines (`step`, `sim_time` in nanoseconds, as `set_duration_secs` would
+/// store it).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Stamp {
+    step: i64,
+    nanos: i64,
+}
+
+impl Stamp {
+    fn new(step: u64, secs: f64) -> Self {
+        Self {
+            step: step as i64,
+            nanos: Self::nanos(secs),
+        }
+    }
+
+    fn nanos(secs: f64) -> i64 {
+        Duration::try_from_secs_f64(secs).map_or(0, |d| d.as_nanos() as i64)
+    }
+}
+
+/// The time points of buffered rows.
+#[derive(Debug, Clone, Default)]
+struct Times {
+    step: Vec<i64>,
+    nanos: Vec<i64>,
+}
+
+impl Times {
+    fn push(&mut self, t: Stamp) {
+        self.step.push(t.step);
+        self.nanos.push(t.nanos);
+    }
+
+    fn len(&self) -> usize {
+        self.step.len()
+    }
+
+    /// The two time columns of the buffered rows; empties the buffer.
+    fn take(&mut self) -> [TimeColumn; 2] {
+        [
+            TimeColumn::new_sequence(TIMELINE_STEP, self.step.drain(..)),
+            TimeColumn::new_duration_nanos(TIMELINE_TIME, self.nanos.drain(..)),
+        ]
+    }
+}
+
+/// Buffered `Scalars` rows of one entity.
+#[derive(Debug, Clone)]
+struct ScalarRows {
+    path: EntityPath,
+    times: Times,
+    values: Vec<f64>,
+}
+
+impl ScalarRows {
+    fn new(path: String) -> Self {
+        Self {
+            path: path.into(),
+            times: Times::default(),
+            values: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, t: Stamp, v: f64) {
+        self.times.push(t);
+        self.values.push(v);
+    }
+
+    fn send(&mut self, rec: &RecordingStream) -> RecordingStreamResult<()> {
+        if self.values.is_empty() {
+            return Ok(());
+        }
+        let times = self.times.take();
+        rec.send_columns(
+            self.path.clone(),
+            times,
+            Scalars::new(self.values.drain(..)).columns_of_unit_batches()?,
+        )
+    }
+}
+
+/// A robot: its scene data, what was logged last, and its buffered rows.
 #[derive(Debug, Clone)]
 struct RobotTrack {
     name: String,
@@ -662,9 +759,145 @@ struct RobotTrack {
     phase: Option<Phase>,
     status: Option<YieldStatus>,
     exited: bool,
+    path: EntityPath,
+    sensor_path: EntityPath,
+    trail_path: EntityPath,
+    trail_color: Color,
+    /// The label of the state `label_state` (reused while the state lasts).
+    label_state: &'static str,
+    label: Text,
+    /// Per-frame rows of `world/robots/<name>`, its sensor transform and its speed.
+    times: Times,
+    positions: Vec<[f32; 3]>,
+    colors: Vec<Color>,
+    labels: Vec<Text>,
+    sensor: Vec<[f32; 3]>,
+    speed: ScalarRows,
+    clearance: ScalarRows,
+    trail_times: Times,
+    trails: Vec<Vec<[f32; 3]>>,
+}
+
+impl RobotTrack {
+    fn new(k: usize, name: &str, radius: f64, ring: f64) -> Self {
+        Self {
+            name: name.to_string(),
+            radius,
+            ring,
+            frames: 0,
+            trail: Vec::new(),
+            last: None,
+            phase: None,
+            status: None,
+            exited: false,
+            path: format!("world/robots/{name}").into(),
+            sensor_path: format!("world/robots/{name}/sensor").into(),
+            trail_path: format!("world/robots/{name}/trail").into(),
+            trail_color: rgba(TRAIL[k % TRAIL.len()], 220),
+            label_state: "",
+            label: Text::from(name),
+            times: Times::default(),
+            positions: Vec::new(),
+            colors: Vec::new(),
+            labels: Vec::new(),
+            sensor: Vec::new(),
+            speed: ScalarRows::new(format!("metrics/speed/{name}")),
+            clearance: ScalarRows::new(format!("metrics/wall_clearance/{name}")),
+            trail_times: Times::default(),
+            trails: Vec::new(),
+        }
+    }
+
+    fn send(&mut self, rec: &RecordingStream) -> RecordingStreamResult<()> {
+        let n = self.times.len();
+        if n > 0 {
+            let times = self.times.take();
+            rec.send_columns(
+                self.path.clone(),
+                times.clone(),
+                Points3D::update_fields()
+                    .with_positions(self.positions.drain(..))
+                    .with_radii(std::iter::repeat_n(self.radius as f32, n))
+                    .with_colors(self.colors.drain(..))
+                    .with_labels(self.labels.drain(..))
+                    .with_many_show_labels(std::iter::repeat_n(true, n))
+                    .columns_of_unit_batches()?,
+            )?;
+            rec.send_columns(
+                self.sensor_path.clone(),
+                times,
+                Transform3D::update_fields()
+                    .with_many_translation(self.sensor.drain(..))
+                    .columns_of_unit_batches()?,
+            )?;
+        }
+        self.speed.send(rec)?;
+        self.clearance.send(rec)?;
+        let n = self.trails.len();
+        if n > 0 {
+            let times = self.trail_times.take();
+            rec.send_columns(
+                self.trail_path.clone(),
+                times,
+                LineStrips3D::update_fields()
+                    .with_strips(self.trails.drain(..))
+                    .with_radii(std::iter::repeat_n(0.15f32, n))
+                    .with_colors(std::iter::repeat_n(self.trail_color, n))
+                    .columns_of_unit_batches()?,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// A victim's buffered `Points3D` rows (it moves while carried, then turns "rescued").
+#[derive(Debug, Clone)]
+struct VictimRows {
+    path: EntityPath,
+    /// The label while in the building (its name, then "carried by").
+    label: Text,
+    times: Times,
+    positions: Vec<[f32; 3]>,
+    colors: Vec<Color>,
+    labels: Vec<Text>,
+    show: Vec<bool>,
+}
+
+impl VictimRows {
+    fn push(&mut self, t: Stamp, pos: [f64; 2], label: Text, color: Color, show: bool) {
+        self.times.push(t);
+        self.positions.push(p3(pos, layer::GOALS));
+        self.colors.push(color);
+        self.labels.push(label);
+        self.show.push(show);
+    }
+
+    fn send(&mut self, rec: &RecordingStream) -> RecordingStreamResult<()> {
+        let n = self.times.len();
+        if n == 0 {
+            return Ok(());
+        }
+        let times = self.times.take();
+        // As `victim_points`, row by row.
+        rec.send_columns(
+            self.path.clone(),
+            times,
+            Points3D::update_fields()
+                .with_positions(self.positions.drain(..))
+                .with_radii(std::iter::repeat_n(0.7f32, n))
+                .with_colors(self.colors.drain(..))
+                .with_labels(self.labels.drain(..))
+                .with_many_show_labels(self.show.drain(..))
+                .columns_of_unit_batches()?,
+        )
+    }
 }
 
 /// A [`Recorder`] that logs to a Rerun [`RecordingStream`] (a viewer, a file, a server).
+///
+/// The static scene and the rare updates (events, state changes, exits) are logged row by
+/// row; the per-frame rows are buffered and sent column-wise (see [`BATCH_FRAMES`]), which
+/// costs a fraction of a `log` call per row.
 ///
 /// Logging never panics: the first error is kept (see [`RerunRecorder::take_error`]) and later
 /// calls keep trying.
@@ -675,7 +908,16 @@ pub struct RerunRecorder {
     victim_names: Vec<String>,
     exit_names: Vec<String>,
     victims: Vec<Option<[f64; 2]>>,
+    victim_rows: Vec<VictimRows>,
+    separations: HashMap<(usize, usize), ScalarRows>,
     carrier: HashMap<usize, usize>,
+    /// The time of the frame or event being logged.
+    now: Stamp,
+    /// Whether the stream's own time is `now` (it is set only before a row-wise log).
+    stamped: bool,
+    /// Frames buffered, and the wall time of the first.
+    pending: u32,
+    pending_since: Option<Instant>,
     error: Option<RerunError>,
 }
 
@@ -689,7 +931,13 @@ impl RerunRecorder {
             victim_names: Vec::new(),
             exit_names: Vec::new(),
             victims: Vec::new(),
+            victim_rows: Vec::new(),
+            separations: HashMap::new(),
             carrier: HashMap::new(),
+            now: Stamp::default(),
+            stamped: false,
+            pending: 0,
+            pending_since: None,
             error: None,
         }
     }
@@ -718,9 +966,43 @@ impl RerunRecorder {
         }
     }
 
-    fn set_time(&self, step: u64, time: f64) {
-        self.rec.set_time_sequence(TIMELINE_STEP, step as i64);
-        self.rec.set_duration_secs(TIMELINE_TIME, time);
+    /// Makes `now` the time of the stream's row-wise `log` calls.
+    fn stamp(&mut self) {
+        if !self.stamped {
+            self.rec.set_time_sequence(TIMELINE_STEP, self.now.step);
+            self.rec
+                .set_time(TIMELINE_TIME, Duration::from_nanos(self.now.nanos as u64));
+            self.stamped = true;
+        }
+    }
+
+    fn set_now(&mut self, t: Stamp) {
+        if t != self.now {
+            self.now = t;
+            self.stamped = false;
+        }
+    }
+
+    /// Sends every buffered row (keeps going after an error, returns the first).
+    fn send_buffered(&mut self) -> RecordingStreamResult<()> {
+        self.pending = 0;
+        self.pending_since = None;
+        let mut first = Ok(());
+        let mut note = |r: RecordingStreamResult<()>| {
+            if first.is_ok() {
+                first = r;
+            }
+        };
+        for r in &mut self.robots {
+            note(r.send(&self.rec));
+        }
+        for v in &mut self.victim_rows {
+            note(v.send(&self.rec));
+        }
+        for s in self.separations.values_mut() {
+            note(s.send(&self.rec));
+        }
+        first
     }
 
     fn robot_name(&self, i: usize) -> String {
@@ -736,21 +1018,19 @@ impl RerunRecorder {
             .unwrap_or_else(|| format!("victim {i}"))
     }
 
-    fn log_trail(&mut self, k: usize) {
-        let r = &self.robots[k];
+    /// Buffers the trail of robot `k` so far at `now`.
+    fn push_trail(&mut self, k: usize) {
+        let now = self.now;
+        let r = &mut self.robots[k];
         if r.trail.len() < 2 {
             return;
         }
-        let res = self.rec.log(
-            format!("world/robots/{}/trail", r.name),
-            &LineStrips3D::new([r.trail.clone()])
-                .with_radii([0.15])
-                .with_colors([rgba(TRAIL[k % TRAIL.len()], 220)]),
-        );
-        self.keep(res);
+        r.trail_times.push(now);
+        r.trails.push(r.trail.clone());
     }
 
     fn log_robot(&mut self, k: usize, v: &RobotView) -> RecordingStreamResult<()> {
+        let now = self.now;
         let r = &mut self.robots[k];
         r.frames += 1;
         let p = p3(v.position, layer::TRAIL);
@@ -760,56 +1040,54 @@ impl RerunRecorder {
             r.trail.push(p);
         }
         r.last = Some(v.position);
-        let name = r.name.clone();
         let color = state_color(v.phase, v.status);
-        self.rec.log(
-            format!("world/robots/{name}"),
-            &Points3D::new([[p[0], p[1], layer::ROBOTS]])
-                .with_radii([r.radius as f32])
-                .with_colors([color])
-                .with_labels([format!("{name} {}", state_name(v.phase, v.status))])
-                .with_show_labels(true),
-        )?;
-        self.rec.log(
-            format!("world/robots/{name}/sensor"),
-            &Transform3D::from_translation([p[0], p[1], 0.0]),
-        )?;
-        let changed = r.phase != Some(v.phase) || r.status != Some(v.status);
-        if r.phase != Some(v.phase) {
-            r.phase = Some(v.phase);
+        let state = state_name(v.phase, v.status);
+        if r.label_state != state {
+            r.label_state = state;
+            r.label = Text::from(format!("{} {state}", r.name));
+        }
+        r.times.push(now);
+        r.positions.push([p[0], p[1], layer::ROBOTS]);
+        r.colors.push(color);
+        r.labels.push(r.label.clone());
+        r.sensor.push([p[0], p[1], 0.0]);
+        let speed = (v.velocity[0].powi(2) + v.velocity[1].powi(2)).sqrt();
+        r.speed.push(now, speed);
+        if v.wall_clearance.is_finite() {
+            r.clearance.push(now, v.wall_clearance);
+        }
+
+        let phase_changed = r.phase != Some(v.phase);
+        let status_changed = r.status != Some(v.status);
+        if !(phase_changed || status_changed) {
+            return Ok(());
+        }
+        r.phase = Some(v.phase);
+        r.status = Some(v.status);
+        let name = r.name.clone();
+        let sensor = r.sensor_path.clone();
+        self.stamp();
+        if phase_changed {
             self.rec.log(
                 format!("state/{name}/phase"),
                 &StateChange::single(v.phase.name()),
             )?;
         }
-        let r = &mut self.robots[k];
-        if r.status != Some(v.status) {
-            r.status = Some(v.status);
+        if status_changed {
             self.rec.log(
                 format!("state/{name}/yield"),
                 &StateChange::single(v.status.name()),
             )?;
         }
-        if changed {
-            let c = color.0.to_array();
-            self.rec.log(
-                format!("world/robots/{name}/sensor"),
-                &LineStrips3D::update_fields()
-                    .with_colors([Color::from_unmultiplied_rgba(c[0], c[1], c[2], 170)]),
-            )?;
-        }
-        let speed = (v.velocity[0].powi(2) + v.velocity[1].powi(2)).sqrt();
-        self.rec
-            .log(format!("metrics/speed/{name}"), &Scalars::single(speed))?;
-        if v.wall_clearance.is_finite() {
-            self.rec.log(
-                format!("metrics/wall_clearance/{name}"),
-                &Scalars::single(v.wall_clearance),
-            )?;
-        }
-        Ok(())
+        let c = color.0.to_array();
+        self.rec.log(
+            sensor,
+            &LineStrips3D::update_fields()
+                .with_colors([Color::from_unmultiplied_rgba(c[0], c[1], c[2], 170)]),
+        )
     }
 
+    /// Logs robot `k`'s exit at `now`.
     fn log_exit(&mut self, k: usize) -> RecordingStreamResult<()> {
         let Some(r) = self.robots.get_mut(k) else {
             return Ok(());
@@ -818,23 +1096,27 @@ impl RerunRecorder {
             return Ok(());
         }
         r.exited = true;
+        // The robot's buffered rows go first: its exit update, at the time of its last frame,
+        // must come after them to win.
+        r.send(&self.rec)?;
         let name = r.name.clone();
+        let (path, sensor) = (r.path.clone(), r.sensor_path.clone());
         let with = self
             .carrier
             .iter()
             .find(|(_, r)| **r == k)
             .map(|(v, _)| format!(" with {}", self.victim_name(*v)));
+        self.stamp();
         // The disc stays where it left, greyed out, its label hidden (it would cover the exit's;
         // hovering shows it); the ring goes.
         self.rec.log(
-            format!("world/robots/{name}"),
+            path,
             &Points3D::update_fields()
                 .with_colors([C_EXITED])
                 .with_labels([format!("{name} exited{}", with.unwrap_or_default())])
                 .with_show_labels(false),
         )?;
-        self.rec
-            .log(format!("world/robots/{name}/sensor"), &rerun::Clear::flat())?;
+        self.rec.log(sensor, &rerun::Clear::flat())?;
         self.rec.log(
             format!("state/{name}/phase"),
             &StateChange::single(Phase::Exited.name()),
@@ -843,70 +1125,86 @@ impl RerunRecorder {
             format!("state/{name}/yield"),
             &StateChange::single(YieldStatus::Driving.name()),
         )?;
-        self.log_trail(k);
+        self.push_trail(k);
         Ok(())
     }
 
     fn log_frame(&mut self, frame: &Frame) -> RecordingStreamResult<()> {
-        self.set_time(frame.step, frame.time);
+        self.set_now(Stamp::new(frame.step, frame.time));
+        let now = self.now;
+        let mut first = Ok(());
         for v in &frame.robots {
             if v.index >= self.robots.len() {
                 continue;
             }
-            self.log_robot(v.index, v)?;
+            let r = self.log_robot(v.index, v);
+            if first.is_ok() {
+                first = r;
+            }
             if self.robots[v.index].frames % TRAIL_EVERY == 1 {
-                self.log_trail(v.index);
+                self.push_trail(v.index);
             }
         }
         for (i, p) in frame.victims.iter().enumerate() {
-            if i >= self.victims.len() || self.victims[i] == *p {
+            if i >= self.victims.len() || i >= self.victim_rows.len() || self.victims[i] == *p {
                 continue;
             }
-            let name = self.victim_name(i);
             match *p {
                 Some(pos) => {
-                    let label = match self.carrier.get(&i) {
-                        Some(&r) => format!("{name} (carried by {})", self.robot_name(r)),
-                        None => name.clone(),
-                    };
-                    self.rec.log(
-                        format!("world/victims/{name}"),
-                        &victim_points(pos, label, C_VICTIM),
-                    )?;
+                    let rows = &mut self.victim_rows[i];
+                    let label = rows.label.clone();
+                    rows.push(now, pos, label, C_VICTIM, true);
                     self.victims[i] = Some(pos);
                 }
                 None => {
                     // Out of the building: stays where it left, marked rescued (its label is
                     // hidden, the robot's says it; hovering shows it).
                     let last = self.victims[i].unwrap_or([0.0, 0.0]);
-                    self.rec.log(
-                        format!("world/victims/{name}"),
-                        &victim_points(last, format!("{name} rescued"), C_RESCUED)
-                            .with_show_labels(false),
-                    )?;
+                    let label = Text::from(format!("{} rescued", self.victim_name(i)));
+                    self.victim_rows[i].push(now, last, label, C_RESCUED, false);
                     self.victims[i] = None;
                 }
             }
         }
         for &(a, b, d) in &frame.separations {
-            self.rec.log(
-                format!(
+            if !self.separations.contains_key(&(a, b)) {
+                let path = format!(
                     "metrics/separation/{}-{}",
                     self.robot_name(a),
                     self.robot_name(b)
-                ),
-                &Scalars::single(d),
-            )?;
+                );
+                self.separations.insert((a, b), ScalarRows::new(path));
+            }
+            if let Some(s) = self.separations.get_mut(&(a, b)) {
+                s.push(now, d);
+            }
         }
-        Ok(())
+        self.pending += 1;
+        let since = *self.pending_since.get_or_insert_with(Instant::now);
+        if self.pending >= BATCH_FRAMES || since.elapsed() >= BATCH_WALL {
+            let r = self.send_buffered();
+            if first.is_ok() {
+                first = r;
+            }
+        }
+        first
     }
 
     fn log_event(&mut self, e: &Event) -> RecordingStreamResult<()> {
-        self.set_time(e.step, e.time);
+        self.set_now(Stamp::new(e.step, e.time));
+        self.stamp();
         use rerun::components::TextLogLevel as L;
         let (text, level) = match &e.kind {
             EventKind::PickedUp { robot, victim } => {
                 self.carrier.insert(*victim, *robot);
+                let label = format!(
+                    "{} (carried by {})",
+                    self.victim_name(*victim),
+                    self.robot_name(*robot)
+                );
+                if let Some(rows) = self.victim_rows.get_mut(*victim) {
+                    rows.label = Text::from(label);
+                }
                 (
                     format!(
                         "{} picked up {}",
@@ -992,26 +1290,35 @@ impl RerunRecorder {
         self.robots = scn
             .robots
             .iter()
-            .map(|r| RobotTrack {
-                name: r.name.clone(),
-                radius: r.radius,
-                ring: r.radius + scn.sim.yield_distance,
-                frames: 0,
-                trail: Vec::new(),
-                last: None,
-                phase: None,
-                status: None,
-                exited: false,
-            })
+            .enumerate()
+            .map(|(k, r)| RobotTrack::new(k, &r.name, r.radius, r.radius + scn.sim.yield_distance))
             .collect();
         self.victim_names = scn.victims.iter().map(|v| v.name.clone()).collect();
         self.exit_names = scn.exits.iter().map(|e| e.name.clone()).collect();
         self.victims = scn.victims.iter().map(|v| Some(v.position)).collect();
+        self.victim_rows = scn
+            .victims
+            .iter()
+            .map(|v| VictimRows {
+                path: format!("world/victims/{}", v.name).into(),
+                label: Text::from(v.name.as_str()),
+                times: Times::default(),
+                positions: Vec::new(),
+                colors: Vec::new(),
+                labels: Vec::new(),
+                show: Vec::new(),
+            })
+            .collect();
+        self.separations.clear();
         self.carrier.clear();
+        self.pending = 0;
+        self.pending_since = None;
         if self.send_blueprint {
             blueprint(scn).send(&self.rec)?;
         }
-        self.set_time(0, 0.0);
+        self.now = Stamp::default();
+        self.stamped = false;
+        self.stamp();
         log_layers(&self.rec, scn, scene.plans, false)?;
         // Series colours: each robot's trail colour, the separation of a pair in grey.
         for (k, r) in self.robots.iter().enumerate() {
@@ -1045,13 +1352,20 @@ impl RerunRecorder {
                 })
                 .collect();
             self.rec.log(
-                format!("world/robots/{}/sensor", r.name),
+                r.sensor_path.clone(),
                 &LineStrips3D::new([ring])
                     .with_radii([0.06])
                     .with_colors([rgba([90, 90, 90], 150)]),
             )?;
         }
         Ok(())
+    }
+}
+
+impl Drop for RerunRecorder {
+    /// Rows still buffered (a mission that never finished) are sent.
+    fn drop(&mut self) {
+        let _ = self.send_buffered();
     }
 }
 
@@ -1072,12 +1386,18 @@ impl Recorder for RerunRecorder {
     }
 
     fn finish(&mut self, report: &MissionReport) {
-        self.rec.set_duration_secs(TIMELINE_TIME, report.sim_time_s);
+        self.set_now(Stamp {
+            step: self.now.step,
+            nanos: Stamp::nanos(report.sim_time_s),
+        });
         for k in 0..self.robots.len() {
             if !self.robots[k].exited {
-                self.log_trail(k);
+                self.push_trail(k);
             }
         }
+        let r = self.send_buffered();
+        self.keep(r);
+        self.stamp();
         let summary =
             format!(
             "{}: {} in {:.1} s (seed {}), {} wall contacts, {} robot contacts, min separation {}",
