@@ -863,11 +863,21 @@ impl MapFigure {
         let (px0, py0) = lay.plot_origin_px;
         let (pw, ph) = (lay.plot_size_px.0 as i32, lay.plot_size_px.1 as i32);
 
-        // Title, centred over the map area.
+        // Title, centred over the map area, shrunk and shifted to stay inside the image.
+        let img_w = lay.image_size.0 as i32;
+        let full = text_width(&self.title, sz.title)?.max(1);
+        let size = if full > img_w - 20 {
+            sz.title * (img_w - 20) as f64 / full as f64
+        } else {
+            sz.title
+        };
+        let tw = text_width(&self.title, size)?;
+        let lo = 10 + tw / 2;
+        let hi = (img_w - 10 - tw / 2).max(lo);
         root.draw(&Text::new(
             self.title.clone(),
-            (px0 + pw / 2, py0 / 2),
-            text_style(sz.title, &BLACK, Pos::new(HPos::Center, VPos::Center)),
+            ((px0 + pw / 2).clamp(lo, hi), py0 / 2),
+            text_style(size, &BLACK, Pos::new(HPos::Center, VPos::Center)),
         ))
         .map_err(render_err)?;
 
