@@ -140,3 +140,28 @@ fn gauss_seidel_and_jacobi_agree_on_the_paper_map() {
         );
     }
 }
+
+#[test]
+fn ordered_sweep_unrolled_kernel_equals_generic() {
+    // The shortest model's unrolled 4-action update gives the same values, bit for bit, as the
+    // generic one, on every goal of the paper map.
+    let scn = Scenario::paper().unwrap();
+    let cfg = scn.planner.with_model(ModelKind::Shortest);
+    for g in scn.goals() {
+        let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, true);
+        let cell = scn.grid.world_to_cell(g.position).unwrap();
+        let mdp = build_mdp(&scn.grid, blocked, (cell.col, cell.row), &cfg).unwrap();
+        let solve = |fast| {
+            ValueIteration::new(SolverOptions {
+                sweep: Sweep::Ordered,
+                fast,
+                ..solver_options(&cfg)
+            })
+            .solve(&mdp, |_, _| {})
+            .unwrap()
+        };
+        let (a, b) = (solve(true), solve(false));
+        assert_eq!(a.sweeps, b.sweeps, "goal {}", g.name);
+        assert_eq!(bits(&a.values), bits(&b.values), "goal {}", g.name);
+    }
+}

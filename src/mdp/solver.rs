@@ -48,8 +48,9 @@ pub struct SolverOptions {
     pub max_sweeps: usize,
     /// Use rayon for Jacobi sweeps.
     pub parallel: bool,
-    /// Use the branch-free row kernel where it applies (paper model, 4 actions, Jacobi); it
-    /// gives bit-identical values (off for comparison only).
+    /// Use the specialised kernels where they apply (the branch-free row kernel of the paper
+    /// model with 4 actions and Jacobi; the unrolled update of the shortest model with 4 actions
+    /// in ordered sweeps); they give bit-identical values (off for comparison only).
     pub fast: bool,
 }
 
@@ -210,6 +211,59 @@ impl<'a> Kernel<'a> {
         } else {
             (best, best_a)
         }
+    }
+
+    /// [`Kernel::update`] for 4 actions and the shortest model with bumping slips, unrolled:
+    /// each neighbour is read once, the boundary tests need only the column `c` (no division),
+    /// and the sums are formed in the same order as in `update`, so the values are the same.
+    #[inline(always)]
+    fn update4(&self, v: &[f64], i: usize, c: usize) -> f64 {
+        let (w, n) = (self.w, v.len());
+        let (pm, ps, g) = (self.p_main, self.p_slip, self.gamma);
+        let res = self.mdp.resolution();
+        // Per direction (north, south, west, east): the neighbour, if on the map.
+        let nb = [
+            (i + w < n).then(|| i + w),
+            (i >= w).then(|| i - w),
+            (c > 0).then(|| i - 1),
+            (c + 1 < w).then(|| i + 1),
+        ];
+        // Intended move: (contribution to the sum, probability of staying); slip: the same.
+        let mut main = [(0.0f64, 0.0f64); 4];
+        let mut slip = [(0.0f64, 0.0f64); 4];
+        for d in 0..4 {
+            match nb[d] {
+                None => {
+                    main[d] = (0.0, pm);
+                    slip[d] = (0.0, ps);
+                }
+                Some(j) if self.mdp.is_blocked(j) => {
+                    main[d] = (pm * -self.crash, 0.0);
+                    slip[d] = (0.0, ps);
+                }
+                Some(j) => {
+                    let x = g * v[j];
+                    main[d] = (pm * x, 0.0);
+                    slip[d] = (ps * x, 0.0);
+                }
+            }
+        }
+        let cost = pm * res + 2.0 * ps * res;
+        let mut best = f64::NEG_INFINITY;
+        // Up, down, left, right: intended direction, then its two slips.
+        for (m, s1, s2) in [(0, 2, 3), (1, 2, 3), (2, 0, 1), (3, 0, 1)] {
+            let acc = 0.0 + main[m].0 + slip[s1].0 + slip[s2].0;
+            let p_self = 0.0 + main[m].1 + slip[s1].1 + slip[s2].1;
+            let stay = 1.0 - g * p_self;
+            if stay <= 1e-12 {
+                continue;
+            }
+            let q = (acc - cost) / stay;
+            if q > best {
+                best = q;
+            }
+        }
+        best
     }
 
     /// The value update of the in-place sweeps (Gauss-Seidel, ordered). The paper model:
@@ -401,14 +455,25 @@ impl ValueIteration {
             }
             Sweep::Ordered => {
                 let order = distance_order(mdp);
+                let four =
+                    o.fast && !k.paper && !k.slip_crash && mdp.action_set() == ActionSet::Four;
+                let cols: Vec<u32> = if four {
+                    order.iter().map(|&i| (i as usize % w) as u32).collect()
+                } else {
+                    Vec::new()
+                };
                 while sweeps < o.max_sweeps {
                     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                    for &i in &order {
+                    for (kk, &i) in order.iter().enumerate() {
                         let i = i as usize;
                         if skip(i) {
                             continue;
                         }
-                        let nv = k.update(&v, i);
+                        let nv = if four {
+                            k.update4(&v, i, cols[kk] as usize)
+                        } else {
+                            k.update(&v, i)
+                        };
                         let d = nv - v[i];
                         lo = lo.min(d);
                         hi = hi.max(d);
