@@ -831,26 +831,39 @@ fn bfs_steps(mdp: &GridMdp) -> Vec<u32> {
 
 /// The order of [`Sweep::Ordered`]: unblocked cells by increasing move count (4 actions) or
 /// path length (8 actions) to the goal; then unblocked cells that cannot reach it, by
-/// increasing move count to a cell next to a blocked one; then the rest.
+/// increasing move count to a cell next to a blocked one; then the rest. Cells at the same move
+/// count go in index order, which keeps the sweep's memory accesses close together.
 fn distance_order(mdp: &GridMdp) -> Vec<u32> {
     use std::collections::VecDeque;
     let n = mdp.num_states();
     let mut seen = vec![false; n];
-    let mut order: Vec<u32> = Vec::with_capacity(n);
+    let mut order: Vec<u32>;
     let acts = mdp.action_set().actions();
     if mdp.action_set() == ActionSet::Four {
-        let mut q = VecDeque::new();
-        seen[mdp.goal()] = true;
-        q.push_back(mdp.goal());
-        while let Some(x) = q.pop_front() {
-            order.push(x as u32);
-            for &a in acts {
-                if let Some(y) = mdp.neighbor(x, a) {
-                    if !seen[y] && !mdp.is_blocked(y) {
-                        seen[y] = true;
-                        q.push_back(y);
-                    }
-                }
+        // Counting sort of the breadth-first move counts: levels in order, index order within.
+        let steps = bfs_steps(mdp);
+        let max = steps
+            .iter()
+            .filter(|&&d| d != u32::MAX)
+            .max()
+            .copied()
+            .unwrap_or(0) as usize;
+        let mut start = vec![0usize; max + 2];
+        for &d in &steps {
+            if d != u32::MAX {
+                start[d as usize + 1] += 1;
+            }
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let total = start[max + 1];
+        order = vec![0; total];
+        for (i, &d) in steps.iter().enumerate() {
+            if d != u32::MAX {
+                order[start[d as usize]] = i as u32;
+                start[d as usize] += 1;
+                seen[i] = true;
             }
         }
     } else {
