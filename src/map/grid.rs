@@ -166,6 +166,22 @@ impl OccupancyGrid {
         self.cells[i] = v;
     }
 
+    /// The 4-connected neighbours of flat cell `i` that lie on the map (east, west, north,
+    /// south order: +x, -x, +y, -y).
+    #[inline]
+    pub fn neighbors4(&self, i: usize) -> impl Iterator<Item = usize> {
+        let (w, h) = (self.width, self.height);
+        let (c, r) = (i % w, i / w);
+        [
+            (c + 1 < w).then(|| i + 1),
+            (c > 0).then(|| i - 1),
+            (r + 1 < h).then(|| i + w),
+            (r > 0).then(|| i - w),
+        ]
+        .into_iter()
+        .flatten()
+    }
+
     /// World position of a cell's centre.
     pub fn cell_center(&self, c: CellIndex) -> [f64; 2] {
         [

@@ -243,14 +243,7 @@ fn largest_component(grid: &OccupancyGrid, admissible: &[bool]) -> Vec<usize> {
         label[s] = s as u32;
         q.push_back(s);
         while let Some(x) = q.pop_front() {
-            let (c, r) = (x % w, x / w);
-            let nbs = [
-                (c > 0).then(|| x - 1),
-                (c + 1 < w).then(|| x + 1),
-                (r > 0).then(|| x - w),
-                (r + 1 < h).then(|| x + w),
-            ];
-            for y in nbs.into_iter().flatten() {
+            for y in grid.neighbors4(x) {
                 if admissible[y] && label[y] == u32::MAX {
                     label[y] = s as u32;
                     comp.push(y);

@@ -518,8 +518,7 @@ fn list(goals: &[GoalSpec]) -> String {
 
 /// 4-connected BFS step counts over admissible cells (`u32::MAX` = unreachable).
 pub(crate) fn bfs(grid: &OccupancyGrid, admissible: &[bool], from: usize) -> Vec<u32> {
-    let (w, h) = (grid.width(), grid.height());
-    let mut d = vec![u32::MAX; w * h];
+    let mut d = vec![u32::MAX; grid.len()];
     let mut q = VecDeque::new();
     if !admissible[from] {
         return d;
@@ -527,24 +526,11 @@ pub(crate) fn bfs(grid: &OccupancyGrid, admissible: &[bool], from: usize) -> Vec
     d[from] = 0;
     q.push_back(from);
     while let Some(x) = q.pop_front() {
-        let (c, r) = (x % w, x / w);
-        let mut visit = |y: usize| {
+        for y in grid.neighbors4(x) {
             if admissible[y] && d[y] == u32::MAX {
                 d[y] = d[x] + 1;
                 q.push_back(y);
             }
-        };
-        if c > 0 {
-            visit(x - 1);
-        }
-        if c + 1 < w {
-            visit(x + 1);
-        }
-        if r > 0 {
-            visit(x - w);
-        }
-        if r + 1 < h {
-            visit(x + w);
         }
     }
     d

@@ -149,7 +149,6 @@ impl Navigator {
         accept: impl Fn(usize) -> bool,
         max_cells: usize,
     ) -> Option<Vec<[f64; 2]>> {
-        let (w, h) = (self.grid.width(), self.grid.height());
         let s = self.cell_at(from);
         let mut parent: std::collections::HashMap<usize, usize> = Default::default();
         let mut q = VecDeque::new();
@@ -169,14 +168,7 @@ impl Navigator {
             if parent.len() > max_cells {
                 return None;
             }
-            let (c, r) = (x % w, x / w);
-            let nbs = [
-                (c > 0).then(|| x - 1),
-                (c + 1 < w).then(|| x + 1),
-                (r > 0).then(|| x - w),
-                (r + 1 < h).then(|| x + w),
-            ];
-            for y in nbs.into_iter().flatten() {
+            for y in self.grid.neighbors4(x) {
                 if parent.contains_key(&y) || !self.admissible[y] || !passable(y) {
                     continue;
                 }
