@@ -437,9 +437,18 @@ impl ValueIteration {
                     let fold = |a: (f64, f64), b: (f64, f64)| (a.0.min(b.0), a.1.max(b.1));
                     let init = (f64::INFINITY, f64::NEG_INFINITY);
                     let (lo, hi) = if o.parallel {
-                        next.par_chunks_mut(w)
+                        // Blocks of rows per task, so that scheduling stays small next to the
+                        // work (a task per row costs more than a 1024-cell row takes).
+                        let rows = (16_384 / w).clamp(1, 64);
+                        next.par_chunks_mut(w * rows)
                             .enumerate()
-                            .map(row)
+                            .map(|(b, block)| {
+                                block
+                                    .chunks_mut(w)
+                                    .enumerate()
+                                    .map(|(k, out)| row((b * rows + k, out)))
+                                    .fold(init, fold)
+                            })
                             .reduce(|| init, fold)
                     } else {
                         next.chunks_mut(w).enumerate().map(row).fold(init, fold)
