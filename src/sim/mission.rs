@@ -66,7 +66,6 @@ struct Robot {
     clear_path: Vec<[f64; 2]>,
     clear_planned_at: f64,
     release_since: Option<f64>,
-    yield_started: f64,
     best_remaining: f64,
     wall_clearance: f64,
     report: RobotReport,
@@ -91,7 +90,6 @@ pub struct Mission<'a> {
     robot_contacts: u32,
     min_separation: Option<f64>,
     last_progress: f64,
-    events: Vec<Event>,
     speed: Option<f64>,
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Pairs `(a, b)` where `b` outranks `a` for now although `a` has the higher priority:
@@ -145,7 +143,6 @@ impl<'a> Mission<'a> {
                     clear_path: Vec::new(),
                     clear_planned_at: 0.0,
                     release_since: None,
-                    yield_started: 0.0,
                     best_remaining: f64::INFINITY,
                     wall_clearance: f64::INFINITY,
                     report: RobotReport {
@@ -187,7 +184,6 @@ impl<'a> Mission<'a> {
             robot_contacts: 0,
             min_separation: None,
             last_progress: 0.0,
-            events: Vec::new(),
             speed: opts.speed.filter(|s| s.is_finite() && *s > 0.0),
             cancel: opts.cancel.clone(),
             inverted: Vec::new(),
@@ -222,7 +218,6 @@ impl<'a> Mission<'a> {
             kind,
         };
         rec.event(&e);
-        self.events.push(e);
     }
 
     /// Runs the mission to success, failure, deadlock or the time limit.
@@ -324,11 +319,6 @@ impl<'a> Mission<'a> {
         };
         rec.finish(&report);
         report
-    }
-
-    /// Events of the run so far.
-    pub fn events(&self) -> &[Event] {
-        &self.events
     }
 
     fn contacts(&mut self, rec: &mut dyn Recorder, started: &[(ColliderHandle, ColliderHandle)]) {
@@ -698,7 +688,6 @@ impl<'a> Mission<'a> {
             if status == YieldStatus::Driving {
                 let r = &mut self.robots[b];
                 r.report.yield_events += 1;
-                r.yield_started = self.time;
                 self.emit(
                     rec,
                     EventKind::Yield {
