@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use crate::mdp::analysis::shortest_lengths;
 use crate::mdp::StopRule;
 use crate::scenario::auto::{auto_scenario_toml, AutoLayout};
 use crate::scenario::{
@@ -448,7 +447,7 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 pub fn value_check(plan: &GoalPlan) -> ValueCheck {
     let mdp = &plan.mdp;
     let v = &plan.solution.values;
-    let d = shortest_lengths(mdp);
+    let d = &plan.distances;
     let (mut near, mut far, mut vs, mut ds) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut min_adm = f64::INFINITY;
     let mut blocked: Option<(f64, f64)> = None;

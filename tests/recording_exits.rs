@@ -56,7 +56,7 @@ fn ctrl_c_ends_the_run_and_finishes_the_recording() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("interrupted.rrd");
     // Paced at 20x, the paper mission takes about 6 s of wall time: interrupt it after 1.5 s.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_rescue-sim"))
+    let child = Command::new(env!("CARGO_BIN_EXE_rescue-sim"))
         .args(["run", "--speed", "20", "--save"])
         .arg(&rrd)
         .stdout(Stdio::piped())

@@ -19,6 +19,10 @@ pub struct GoalPlan {
     pub solution: Solution,
     /// Its greedy policy.
     pub policy: Policy,
+    /// Shortest path length in metres from every cell to the goal over unblocked cells with
+    /// the problem's moves (Dijkstra; infinite where the goal cannot be reached): computed once
+    /// here, for path ratios, progress of robots and figures.
+    pub distances: Vec<f64>,
 }
 
 /// Plans of all goals of a scenario.
@@ -90,12 +94,14 @@ pub fn plan_goal(
         .solve(&mdp, progress)
         .map_err(err)?;
     let policy = Policy::greedy(&mdp, &solution);
+    let distances = crate::mdp::analysis::shortest_lengths(&mdp);
     Ok(GoalPlan {
         name: name.to_string(),
         position,
         mdp,
         solution,
         policy,
+        distances,
     })
 }
 
@@ -194,12 +200,10 @@ pub fn summarize(
     plan: &GoalPlan,
     starts: &[(String, [f64; 2])],
 ) -> PlanSummary {
-    use crate::mdp::analysis::{
-        shortest_lengths, success_probability, Quality, RolloutEnd, Rollouts,
-    };
+    use crate::mdp::analysis::{success_probability, Quality, RolloutEnd, Rollouts};
     let mdp = &plan.mdp;
     let rollouts = Rollouts::compute(mdp, &plan.policy);
-    let shortest = shortest_lengths(mdp);
+    let shortest = &plan.distances;
     let quality = Quality::measure(mdp, &rollouts, &shortest);
     let (prob, _) = success_probability(mdp, &plan.policy, 1e-10, 200_000);
     let starts = starts

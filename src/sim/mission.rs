@@ -10,7 +10,6 @@ use super::controller::{dist, dist_to_path, Navigator};
 use super::noise::Noise;
 use super::world::World;
 use super::{Event, EventKind, Frame, MissionReport, Phase, RobotReport, RobotView, YieldStatus};
-use crate::mdp::analysis::shortest_lengths;
 use crate::scenario::{planning_mask, GoalPlan, NoiseConfig, Plans, Scenario};
 use crate::viz::{Recorder, Scene};
 
@@ -80,8 +79,6 @@ pub struct Mission<'a> {
     noise: Noise,
     robots: Vec<Robot>,
     victims: Vec<Option<[f64; 2]>>,
-    /// Shortest remaining path length to each victim, then each exit (for the watchdog).
-    remaining: Vec<Vec<f64>>,
     time: f64,
     step: u64,
     steps_per_control: usize,
@@ -159,12 +156,6 @@ impl<'a> Mission<'a> {
                 }
             })
             .collect();
-        let remaining = plans
-            .victims
-            .iter()
-            .chain(plans.exits.iter())
-            .map(|p| shortest_lengths(&p.mdp))
-            .collect();
         let steps_per_control =
             ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
         Self {
@@ -175,7 +166,6 @@ impl<'a> Mission<'a> {
             noise,
             robots,
             victims: scn.victims.iter().map(|v| Some(v.position)).collect(),
-            remaining,
             time: 0.0,
             step: 0,
             steps_per_control,
@@ -202,13 +192,9 @@ impl<'a> Mission<'a> {
         }
     }
 
+    /// Shortest remaining path length to the robot's current goal (for the watchdog).
     fn remaining_of(&self, r: &Robot) -> f64 {
-        let i = self.nav.cell_at(r.pos);
-        let k = match r.phase {
-            Phase::ToVictim => r.victim,
-            _ => self.plans.victims.len() + r.exit,
-        };
-        self.remaining[k][i]
+        self.plan_of(r).distances[self.nav.cell_at(r.pos)]
     }
 
     fn emit(&mut self, rec: &mut dyn Recorder, kind: EventKind) {

@@ -67,6 +67,17 @@ pub fn goal_markers(scn: &Scenario) -> Vec<Marker> {
     m
 }
 
+/// The star marking a plan's goal.
+fn goal_marker(plan: &GoalPlan, color: [u8; 3]) -> Marker {
+    Marker {
+        label: format!("goal {}", plan.name),
+        pos: plan.position,
+        color,
+        shape: MarkerShape::Star,
+        show_in_legend: false,
+    }
+}
+
 fn base(scn: &Scenario, title: &str, background: Background) -> MapFigure {
     MapFigure {
         title: title.to_string(),
@@ -147,13 +158,7 @@ pub fn value_figure(
             }
         }
     }
-    f.markers.push(Marker {
-        label: format!("goal {}", plan.name),
-        pos: plan.position,
-        color: [255, 255, 255],
-        shape: MarkerShape::Star,
-        show_in_legend: false,
-    });
+    f.markers.push(goal_marker(plan, [255, 255, 255]));
     for (k, (name, p)) in starts.iter().enumerate() {
         f.markers.push(Marker {
             label: name.clone(),
@@ -208,12 +213,6 @@ pub fn paths_figure(
             width_px: 3,
         });
     }
-    f.markers.push(Marker {
-        label: format!("goal {}", plan.name),
-        pos: plan.position,
-        color: [220, 40, 40],
-        shape: MarkerShape::Star,
-        show_in_legend: false,
-    });
+    f.markers.push(goal_marker(plan, [220, 40, 40]));
     f
 }
