@@ -89,6 +89,8 @@ pub struct Mission<'a> {
     last_progress: f64,
     speed: Option<f64>,
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Separation of every pair of robots after the last physics step (`n * n`, symmetric).
+    separations: Vec<Option<f64>>,
     /// Pairs `(a, b)` where `b` outranks `a` for now although `a` has the higher priority:
     /// `b` found no room to clear `a`'s way.
     inverted: Vec<(usize, usize)>,
@@ -176,6 +178,7 @@ impl<'a> Mission<'a> {
             last_progress: 0.0,
             speed: opts.speed.filter(|s| s.is_finite() && *s > 0.0),
             cancel: opts.cancel.clone(),
+            separations: vec![None; scn.robots.len() * scn.robots.len()],
             inverted: Vec::new(),
         }
     }
@@ -355,17 +358,30 @@ impl<'a> Mission<'a> {
             r.wall_clearance = c;
             r.report.min_wall_clearance_m = r.report.min_wall_clearance_m.min(c);
         }
-        for i in 0..self.robots.len() {
-            for j in i + 1..self.robots.len() {
-                if let Some(d) = self.separation(i, j) {
+        let n = self.robots.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = self.compute_separation(i, j);
+                self.separations[i * n + j] = d;
+                self.separations[j * n + i] = d;
+                if let Some(d) = d {
                     self.min_separation = Some(self.min_separation.map_or(d, |m: f64| m.min(d)));
                 }
             }
         }
     }
 
-    /// Surface-to-surface distance of two robots in the building (parry's distance query).
+    /// Surface-to-surface distance of two robots in the building, as measured after the last
+    /// physics step (robots only move in physics steps).
     fn separation(&self, i: usize, j: usize) -> Option<f64> {
+        if self.robots[i].phase == Phase::Exited || self.robots[j].phase == Phase::Exited {
+            return None;
+        }
+        self.separations[i * self.robots.len() + j]
+    }
+
+    /// Surface-to-surface distance of two robots in the building (parry's distance query).
+    fn compute_separation(&self, i: usize, j: usize) -> Option<f64> {
         let (a, b) = (&self.robots[i], &self.robots[j]);
         if a.phase == Phase::Exited || b.phase == Phase::Exited {
             return None;
