@@ -95,7 +95,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         cancel: Some(cancel),
     };
     let report = {
-        let stream = a.viewer.open(&scn)?;
+        let stream = a.viewer.open()?;
         let mut sink = super::viewer::sink(stream);
         let report = if a.events {
             let mut printer = EventPrinter {
@@ -569,7 +569,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
             eprintln!("wrote {}", path.display());
         }
     }
-    if let Some(rec) = a.viewer.open(&scn)? {
+    if let Some(rec) = a.viewer.open()? {
         super::viewer::log_plans(&rec, &scn, plans)?;
     }
     if a.json {

@@ -27,11 +27,9 @@ pub struct ViewerArgs {
 }
 
 impl ViewerArgs {
-    /// Opens the recording stream, or `None` when no sink was asked for.
-    pub fn open(
-        &self,
-        scn: &rescue_sim::scenario::Scenario,
-    ) -> anyhow::Result<Option<rerun::RecordingStream>> {
+    /// Opens the recording stream, or `None` when no sink was asked for. The blueprint goes
+    /// out with the scene (`RerunRecorder`) or with the plans (`log_plans`).
+    pub fn open(&self) -> anyhow::Result<Option<rerun::RecordingStream>> {
         let sinks = self.spawn as u8 + self.connect.is_some() as u8 + self.save.is_some() as u8;
         if sinks == 0 {
             return Ok(None);
@@ -39,8 +37,6 @@ impl ViewerArgs {
         if sinks > 1 {
             bail!("give only one of --spawn, --connect and --save");
         }
-        // The blueprint goes out with the scene (RerunRecorder) or with the plans (log_plans).
-        let _ = scn;
         let builder = rerun::RecordingStreamBuilder::new("rescue-sim");
         let rec = if self.spawn {
             if which("rerun").is_none() {
