@@ -30,6 +30,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod coord;
 pub mod demo;
 pub mod map;
 pub mod mdp;

@@ -2,6 +2,7 @@
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
@@ -11,9 +12,9 @@ use rayon::prelude::*;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
 use rescue_sim::mdp::ActionSet;
 use rescue_sim::scenario::{
-    plan_goal, summarize, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
+    plan_goal, summarize, CoordinationMode, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
 };
-use rescue_sim::sim::{BatchReport, Mission, MissionOptions, MissionReport};
+use rescue_sim::sim::{plan_coordination, BatchReport, Mission, MissionOptions, MissionReport};
 use rescue_sim::viz::{NoopRecorder, Recorder};
 
 use super::{BatchArgs, CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
@@ -93,6 +94,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             None
         }),
         cancel: Some(cancel),
+        coordination: None,
     };
     let report = {
         let stream = a.viewer.open()?;
@@ -219,6 +221,12 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
     let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
     let plans = solve_plans(&scn)?;
     let noise = noise_of(&scn, a.noise);
+    // The joint plan depends on the scenario only: plan it once for every seed (a failure is
+    // left to each mission, whose report then says why).
+    let coordination = match scn.sim.coordination {
+        CoordinationMode::Planned => plan_coordination(&scn, &plans).ok().map(Arc::new),
+        CoordinationMode::Reactive => None,
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.unwrap_or(0))
         .build()?;
@@ -242,6 +250,7 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
                     MissionOptions {
                         seed: Some(seed),
                         noise,
+                        coordination: coordination.clone(),
                         ..Default::default()
                     },
                 )
@@ -367,6 +376,27 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
         scn.sim.dt,
         scn.sim.control_rate
     );
+    println!(
+        "  coordination: {}, collision monitor {}",
+        scn.sim.coordination.name(),
+        if scn.sim.safety { "on" } else { "off" }
+    );
+    if scn.sim.coordination == CoordinationMode::Planned {
+        let plans = solve_plans(&scn)?;
+        match plan_coordination(&scn, &plans) {
+            Ok(c) => println!(
+                "  joint plan: {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
+                c.plan.routes.len(),
+                c.plan.makespan,
+                c.graph.cell,
+                c.plan.nodes
+            ),
+            Err(e) => {
+                eprintln!("error: {}: {e}", scn.source);
+                return Ok(ExitCode::from(2));
+            }
+        }
+    }
     Ok(ExitCode::SUCCESS)
 }
 

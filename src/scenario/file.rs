@@ -66,6 +66,9 @@ pub(crate) struct RawSim {
     pub pickup_radius: Option<f64>,
     pub exit_radius: Option<f64>,
     pub watchdog: Option<f64>,
+    pub coordination: Option<String>,
+    pub coord_margin: Option<f64>,
+    pub safety: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]

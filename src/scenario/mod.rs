@@ -121,6 +121,28 @@ impl NoiseConfig {
     }
 }
 
+/// Who decides which robot goes first where their discs would meet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoordinationMode {
+    /// A joint plan (LaCAM over disc footprints) executed in its order of visits
+    /// ([`crate::coord`]): the default.
+    Planned,
+    /// The paper's rule: the lower-priority robot stops within the yield distance while the
+    /// other passes, clears the way when it stands in it, swaps priority when it has no room.
+    Reactive,
+}
+
+impl CoordinationMode {
+    /// `"planned"` or `"reactive"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CoordinationMode::Planned => "planned",
+            CoordinationMode::Reactive => "reactive",
+        }
+    }
+}
+
 /// Simulation settings, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
@@ -146,6 +168,12 @@ pub struct SimConfig {
     pub exit_radius: f64,
     /// Seconds without progress of any robot before the run is declared deadlocked.
     pub watchdog: f64,
+    /// Coordination of the robots.
+    pub coordination: CoordinationMode,
+    /// Planned coordination: gap kept between discs' surfaces at their standing points, metres.
+    pub coord_margin: f64,
+    /// The collision monitor between command and body (shape casts against walls and robots).
+    pub safety: bool,
 }
 
 /// A robot of the scenario.
@@ -341,6 +369,9 @@ impl Scenario {
             pickup_radius: 1.0,
             exit_radius: 1.0,
             watchdog: 30.0,
+            coordination: CoordinationMode::Planned,
+            coord_margin: crate::coord::DEFAULT_MARGIN,
+            safety: true,
         };
         let name = path
             .file_stem()

@@ -484,6 +484,24 @@ pub(crate) fn validate(
         pickup_radius: cx.positive("sim.pickup_radius", s.pickup_radius.unwrap_or(1.0))?,
         exit_radius: cx.positive("sim.exit_radius", s.exit_radius.unwrap_or(1.0))?,
         watchdog: cx.positive("sim.watchdog", s.watchdog.unwrap_or(30.0))?,
+        coordination: match s.coordination.as_deref().unwrap_or("planned") {
+            "planned" => super::CoordinationMode::Planned,
+            "reactive" => super::CoordinationMode::Reactive,
+            other => {
+                return Err(cx.err(
+                    None,
+                    "sim.coordination",
+                    format!("unknown coordination '{other}' (expected \"planned\" or \"reactive\")"),
+                ))
+            }
+        },
+        coord_margin: cx.in_range(
+            "sim.coord_margin",
+            s.coord_margin.unwrap_or(crate::coord::DEFAULT_MARGIN),
+            0.05,
+            5.0,
+        )?,
+        safety: s.safety.unwrap_or(true),
     };
 
     let name = raw.name.clone().unwrap_or_else(|| match &source {

@@ -1,5 +1,8 @@
 //! The mission loop: control ticks (policy, yielding, noise) over fixed physics steps.
 
+mod planned;
+
+use std::sync::Arc;
 use std::time::Instant;
 
 use parry2d::query;
@@ -8,9 +11,13 @@ use rapier2d::prelude::*;
 
 use super::controller::{dist, dist_to_path, Navigator};
 use super::noise::Noise;
+use super::safety::{self, Obstacle};
 use super::world::World;
 use super::{Event, EventKind, Frame, MissionReport, Phase, RobotReport, RobotView, YieldStatus};
-use crate::scenario::{planning_mask, GoalPlan, NoiseConfig, Plans, Scenario};
+use crate::coord::Coordination;
+use crate::scenario::{planning_mask, CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
+
+pub use planned::{plan_coordination, CLEAR_GAP};
 use crate::viz::{Recorder, Scene};
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
@@ -45,6 +52,9 @@ pub struct MissionOptions {
     pub speed: Option<f64>,
     /// Set from outside (for example by Ctrl-C) to end the run early, as a failure.
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// The joint plan, when planned once for many runs of the same scenario (it depends only on
+    /// the scenario and its plans, not on the seed): `None` plans it in [`Mission::new`].
+    pub coordination: Option<Arc<Coordination>>,
 }
 
 struct Robot {
@@ -94,6 +104,12 @@ pub struct Mission<'a> {
     /// Pairs `(a, b)` where `b` outranks `a` for now although `a` has the higher priority:
     /// `b` found no room to clear `a`'s way.
     inverted: Vec<(usize, usize)>,
+    /// Planned coordination: the plan's execution.
+    execution: Option<planned::Execution>,
+    /// Planned coordination: why no plan could be made (the run fails at once with it).
+    unplannable: Option<String>,
+    /// Pairs measured in the last physics step (the broad phase's survivors).
+    measured: Vec<(usize, usize)>,
 }
 
 impl<'a> Mission<'a> {
@@ -160,6 +176,20 @@ impl<'a> Mission<'a> {
             .collect();
         let steps_per_control =
             ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
+        let (execution, unplannable) = match scn.sim.coordination {
+            CoordinationMode::Reactive => (None, None),
+            CoordinationMode::Planned => {
+                let coord = match opts.coordination.clone() {
+                    Some(c) => Ok(c),
+                    None => plan_coordination(scn, plans).map(Arc::new),
+                };
+                match coord {
+                    Ok(c) => (Some(planned::Execution::new(c)), None),
+                    Err(e @ crate::coord::CoordError::Infeasible { .. }) => (None, Some(e.to_string())),
+                    Err(e) => (None, Some(format!("coordination: {e}"))),
+                }
+            }
+        };
         Self {
             scn,
             plans,
@@ -180,6 +210,9 @@ impl<'a> Mission<'a> {
             cancel: opts.cancel.clone(),
             separations: vec![None; scn.robots.len() * scn.robots.len()],
             inverted: Vec::new(),
+            execution,
+            unplannable,
+            measured: Vec::new(),
         }
     }
 
@@ -221,7 +254,11 @@ impl<'a> Mission<'a> {
         let mut failure: Option<String> = None;
         let mut deadlock = false;
         self.measure();
-        loop {
+        if let Some(why) = self.unplannable.clone() {
+            failure = Some(why.clone());
+            self.emit(rec, EventKind::Failure { reason: why });
+        }
+        while failure.is_none() {
             self.control(rec);
             let frame = self.frame();
             rec.frame(&frame);
@@ -359,16 +396,60 @@ impl<'a> Mission<'a> {
             r.report.min_wall_clearance_m = r.report.min_wall_clearance_m.min(c);
         }
         let n = self.robots.len();
-        for i in 0..n {
-            for j in i + 1..n {
-                let d = self.compute_separation(i, j);
-                self.separations[i * n + j] = d;
-                self.separations[j * n + i] = d;
-                if let Some(d) = d {
-                    self.min_separation = Some(self.min_separation.map_or(d, |m: f64| m.min(d)));
+        for (i, j) in std::mem::take(&mut self.measured) {
+            self.separations[i * n + j] = None;
+            self.separations[j * n + i] = None;
+        }
+        let pairs = self.near_pairs();
+        for &(i, j) in &pairs {
+            let d = self.compute_separation(i, j);
+            self.separations[i * n + j] = d;
+            self.separations[j * n + i] = d;
+            if let Some(d) = d {
+                self.min_separation = Some(self.min_separation.map_or(d, |m: f64| m.min(d)));
+            }
+        }
+        self.measured = pairs;
+    }
+
+    /// Surface distance up to which robot pairs are measured: beyond it no rule of the
+    /// mission looks at a pair (yielding with its hysteresis, the safety stop, the collision
+    /// monitor, the plan's clearance test).
+    pub fn measure_range(&self) -> f64 {
+        self.scn.sim.yield_distance + YIELD_HYSTERESIS + 1.0
+    }
+
+    /// The broad phase: pairs of robots in the building whose centres lie within the measuring
+    /// range plus both radii, found through buckets of that size (no all-pairs work).
+    fn near_pairs(&self) -> Vec<(usize, usize)> {
+        let rmax = self.robots.iter().map(|r| r.radius).fold(0.0, f64::max);
+        let reach = self.measure_range() + 2.0 * rmax;
+        let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        for (k, r) in self.robots.iter().enumerate() {
+            if r.phase != Phase::Exited {
+                let key = ((r.pos[0] / reach).floor() as i64, (r.pos[1] / reach).floor() as i64);
+                cells.entry(key).or_default().push(k);
+            }
+        }
+        let mut out = Vec::new();
+        for (&(cx, cy), members) in &cells {
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    let Some(others) = cells.get(&(cx + dx, cy + dy)) else {
+                        continue;
+                    };
+                    for &i in members {
+                        for &j in others {
+                            if i < j && dist(self.robots[i].pos, self.robots[j].pos) < reach {
+                                out.push((i, j));
+                            }
+                        }
+                    }
                 }
             }
         }
+        out.sort_unstable();
+        out
     }
 
     /// Surface-to-surface distance of two robots in the building, as measured after the last
@@ -405,14 +486,11 @@ impl<'a> Mission<'a> {
     }
 
     fn frame(&self) -> Frame {
-        let mut separations = Vec::new();
-        for i in 0..self.robots.len() {
-            for j in i + 1..self.robots.len() {
-                if let Some(d) = self.separation(i, j) {
-                    separations.push((i, j, d));
-                }
-            }
-        }
+        let separations = self
+            .measured
+            .iter()
+            .filter_map(|&(i, j)| self.separation(i, j).map(|d| (i, j, d)))
+            .collect();
         Frame {
             step: self.step,
             time: self.time,
@@ -518,7 +596,18 @@ impl<'a> Mission<'a> {
                 r.best_remaining = rem;
             }
         }
-        // 3. Yielding, lowest priority last.
+        let mut commands: Vec<[f64; 2]> = self.robots.iter().map(|r| r.desired).collect();
+        if self.execution.is_some() {
+            self.execute_plan(rec, &mut commands);
+        } else {
+            self.yield_reactive(rec, &mut commands);
+        }
+        self.actuate(commands);
+    }
+
+    /// The paper's rule for every robot, lowest priority last, and today's safety stop.
+    fn yield_reactive(&mut self, rec: &mut dyn Recorder, commands: &mut [[f64; 2]]) {
+        let n = self.robots.len();
         let mut order: Vec<usize> = (0..n)
             .filter(|&k| self.robots[k].phase != Phase::Exited)
             .collect();
@@ -534,16 +623,15 @@ impl<'a> Mission<'a> {
                 }
             })
             .collect();
-        let mut commands: Vec<[f64; 2]> = self.robots.iter().map(|r| r.desired).collect();
         for &b in &order {
             let higher: Vec<usize> = order
                 .iter()
                 .copied()
                 .filter(|&a| a != b && self.outranks(a, b))
                 .collect();
-            self.yielding(rec, b, &higher, &paths, &mut commands);
+            self.yielding(rec, b, &higher, &paths, commands);
         }
-        // 4. Safety stop: never drive into another robot.
+        // The safety stop of the reactive rule: never drive into another robot.
         for k in 0..n {
             if self.robots[k].phase == Phase::Exited {
                 continue;
@@ -565,12 +653,48 @@ impl<'a> Mission<'a> {
                 }
             }
         }
-        // 5. Noise and actuation.
+    }
+
+    /// Noise, the collision monitor, and the commands into the bodies.
+    fn actuate(&mut self, commands: Vec<[f64; 2]>) {
+        let n = self.robots.len();
+        let tick = self.steps_per_control as f64 * self.scn.sim.dt;
+        let mut noisy: Vec<[f64; 2]> = vec![[0.0, 0.0]; n];
+        for k in 0..n {
+            if self.robots[k].phase != Phase::Exited {
+                noisy[k] = self.noise.perturb(commands[k]);
+            }
+        }
+        if self.scn.sim.safety {
+            let mut near: Vec<Vec<usize>> = vec![Vec::new(); n];
+            for &(i, j) in &self.measured {
+                near[i].push(j);
+                near[j].push(i);
+            }
+            for k in 0..n {
+                if self.robots[k].phase == Phase::Exited {
+                    continue;
+                }
+                let others: Vec<Obstacle> = near[k]
+                    .iter()
+                    .filter(|&&j| self.robots[j].phase != Phase::Exited)
+                    .map(|&j| {
+                        let v = noisy[j];
+                        Obstacle {
+                            centre: self.robots[j].pos,
+                            radius: self.robots[j].radius + (v[0] * v[0] + v[1] * v[1]).sqrt() * tick,
+                        }
+                    })
+                    .collect();
+                let r = &self.robots[k];
+                noisy[k] = safety::limit(&self.world, r.pos, r.radius, noisy[k], tick, &others);
+            }
+        }
         for k in 0..n {
             if self.robots[k].phase == Phase::Exited {
                 continue;
             }
-            let v = self.noise.perturb(commands[k]);
+            let v = noisy[k];
             if let Some(body) = self.world.physics.bodies.get_mut(self.robots[k].body) {
                 body.set_linvel(Vector::new(v[0] as Real, v[1] as Real), true);
             }

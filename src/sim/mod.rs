@@ -8,10 +8,11 @@ mod controller;
 mod mission;
 pub mod noise;
 mod report;
+pub mod safety;
 pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
-pub use mission::{Mission, MissionOptions};
+pub use mission::{plan_coordination, Mission, MissionOptions, CLEAR_GAP};
 pub use report::{BatchReport, MissionReport, RobotReport};
 
 /// A robot's phase in the mission.
@@ -127,6 +128,16 @@ pub enum EventKind {
         /// The robot that now yields to it.
         other: usize,
     },
+    /// Planned coordination: a robot holds at its stop until another robot, planned through
+    /// the next stop's neighbourhood before it, has moved on.
+    Hold {
+        /// The robot that holds.
+        robot: usize,
+        /// The robot it holds for.
+        other: usize,
+        /// Where it holds, world metres.
+        at: [f64; 2],
+    },
     /// A robot that was yielding drives on.
     Resume {
         /// Robot index.
@@ -205,6 +216,13 @@ impl Event {
                     r(*other)
                 )
             }
+            EventKind::Hold { robot, other, at } => format!(
+                "{} holds for {} at [{:.1}, {:.1}]",
+                r(*robot),
+                r(*other),
+                at[0],
+                at[1]
+            ),
             EventKind::Resume { robot } => format!("{} drives on", r(*robot)),
             EventKind::WallContact { robot } => format!("{} touched a wall", r(*robot)),
             EventKind::RobotContact { a, b } => format!("{} and {} touched", r(*a), r(*b)),

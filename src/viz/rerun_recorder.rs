@@ -1226,6 +1226,16 @@ impl RerunRecorder {
                 ),
                 L::INFO,
             ),
+            EventKind::Hold { robot, other, at } => (
+                format!(
+                    "{} holds for {} at [{:.1}, {:.1}]",
+                    self.robot_name(*robot),
+                    self.robot_name(*other),
+                    at[0],
+                    at[1]
+                ),
+                L::INFO,
+            ),
             EventKind::ClearWay { robot, other } => (
                 format!(
                     "{} clears the way for {}",

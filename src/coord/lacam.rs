@@ -1,0 +1,569 @@
+//! The joint planner: LaCAM (Okumura, AAAI 2023) over configurations of all robots on the
+//! [`CoordGraph`], with a PIBT-style configuration generator (Okumura et al., AIJ 2022) adapted
+//! to disc footprints. See `docs/coordination.md` for the transition rule and the completeness
+//! argument.
+//!
+//! A configuration gives every robot a vertex and a leg (to its victim, then to its exit), or
+//! "exited". A step from configuration `C` to `C'` is *valid* when, for every two robots `i, j`
+//! still in the building, the points of `C'_i` and `C'_j`, of `C_i` and `C'_j`, and of `C'_i`
+//! and `C_j` are all at least `r_i + r_j + margin` apart. The last two conditions (no entering
+//! a place another robot is leaving in the same step) make staying put always valid, and make
+//! every conflict between two visits strictly ordered in time, which the execution layer
+//! ([`super::tpg`]) relies on.
+
+use std::collections::{HashMap, VecDeque};
+
+use super::graph::{CoordGraph, NONE};
+
+const LEG: u32 = 1 << 31;
+/// Encoded state of a robot that left the building.
+pub const EXITED: u32 = NONE;
+
+/// One goal's guidance field on the graph.
+#[derive(Debug, Clone)]
+pub struct GoalField {
+    /// The goal's vertex.
+    pub vertex: u32,
+    /// Hops from every vertex to the goal ([`NONE`] where unreachable).
+    pub hops: Vec<u32>,
+    /// Tie-break cost at every vertex (lower is better): the goal's MDP value, oriented.
+    pub tie: Vec<f32>,
+}
+
+/// One robot of the joint problem.
+#[derive(Debug, Clone)]
+pub struct AgentSpec {
+    /// Disc radius, metres.
+    pub radius: f64,
+    /// Start vertex.
+    pub start: u32,
+    /// Index of its victim's field in [`Problem::goals`].
+    pub victim: usize,
+    /// Index of its exit's field.
+    pub exit: usize,
+    /// Whether it already carries its victim.
+    pub carrying: bool,
+    /// Initial priority, larger first (distinct across robots).
+    pub priority: f64,
+}
+
+/// The joint problem.
+#[derive(Debug, Clone)]
+pub struct Problem<'a> {
+    /// The graph.
+    pub graph: &'a CoordGraph,
+    /// The goal fields (victims and exits).
+    pub goals: &'a [GoalField],
+    /// The robots.
+    pub agents: Vec<AgentSpec>,
+    /// Extra distance kept between two discs' surfaces at their standing points, metres.
+    pub margin: f64,
+    /// Upper bound on the search's memory, bytes.
+    pub memory_budget: usize,
+}
+
+/// One stop of a robot's planned route: a vertex and the plan time it arrives there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Step {
+    /// Vertex.
+    pub v: u32,
+    /// Arrival time, plan steps.
+    pub t: u32,
+}
+
+/// A joint plan: every robot's route to its exit, and the configuration sequence it came from.
+#[derive(Debug, Clone)]
+pub struct JointPlan {
+    /// Per robot, its stops; consecutive stops are neighbours; the last is its exit vertex.
+    pub routes: Vec<Vec<Step>>,
+    /// Plan steps until the last robot has left.
+    pub makespan: u32,
+    /// High-level nodes the search created.
+    pub nodes: usize,
+}
+
+/// Why no joint plan came out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchFailure {
+    /// Whether every reachable configuration was explored (a proof that none reaches the goal,
+    /// under the transition rule); `false`: the memory budget ran out first.
+    pub exhausted: bool,
+    /// Nodes explored.
+    pub nodes: usize,
+    /// Robots that never left in the most advanced configuration found.
+    pub stuck: Vec<usize>,
+    /// Their vertices there.
+    pub at: Vec<u32>,
+}
+
+struct HNode {
+    config: Vec<u32>,
+    prio: Vec<f64>,
+    order: Vec<u32>,
+    tree: VecDeque<u32>,
+    parent: u32,
+}
+
+#[derive(Clone, Copy)]
+struct LNode {
+    parent: u32,
+    who: u32,
+    at: u32,
+    depth: u32,
+}
+
+/// Plans all robots together. Deterministic: the same problem gives the same plan.
+pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
+    let n = p.agents.len();
+    let mut gen = Generator::new(p);
+    let init: Vec<u32> = p
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, a)| gen.arrive(i, a.start, a.carrying))
+        .collect();
+    let node_bytes = 24 * n + 200;
+    let max_nodes = (p.memory_budget / node_bytes).max(16);
+    let mut nodes: Vec<HNode> = Vec::new();
+    let mut lnodes: Vec<LNode> = Vec::new();
+    let mut explored: HashMap<Vec<u32>, u32> = HashMap::new();
+    let mut open: Vec<u32> = Vec::new();
+    let prio0: Vec<f64> = p.agents.iter().map(|a| a.priority).collect();
+    let root = new_node(&mut nodes, &mut lnodes, init.clone(), prio0, NONE);
+    explored.insert(init, root);
+    open.push(root);
+    let mut best = (gen.remaining(&nodes[0].config), root);
+    let mut exhausted = true;
+    while let Some(&top) = open.last() {
+        if nodes.len() >= max_nodes || lnodes.len() >= 8 * max_nodes {
+            exhausted = false;
+            break;
+        }
+        let ni = top as usize;
+        if nodes[ni].config.iter().all(|&s| s == EXITED) {
+            return Ok(backtrack(&nodes, ni, nodes.len()));
+        }
+        let Some(c) = nodes[ni].tree.pop_front() else {
+            open.pop();
+            continue;
+        };
+        let cnode = lnodes[c as usize];
+        if (cnode.depth as usize) < n {
+            let i = nodes[ni].order[cnode.depth as usize] as usize;
+            let s = nodes[ni].config[i];
+            for at in gen.successors(i, s) {
+                let id = lnodes.len() as u32;
+                lnodes.push(LNode {
+                    parent: c,
+                    who: i as u32,
+                    at,
+                    depth: cnode.depth + 1,
+                });
+                nodes[ni].tree.push_back(id);
+            }
+        }
+        let mut cons = Vec::new();
+        let mut x = c;
+        while x != NONE {
+            let l = lnodes[x as usize];
+            if l.who != NONE {
+                cons.push((l.who as usize, l.at));
+            }
+            x = l.parent;
+        }
+        cons.reverse();
+        let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &cons) else {
+            continue;
+        };
+        if let Some(&known) = explored.get(&q) {
+            open.push(known);
+            continue;
+        }
+        let prio = next_priorities(p, &nodes[ni].config, &q, &nodes[ni].prio);
+        let id = new_node(&mut nodes, &mut lnodes, q.clone(), prio, top);
+        let h = gen.remaining(&q);
+        if h < best.0 {
+            best = (h, id);
+        }
+        explored.insert(q, id);
+        open.push(id);
+    }
+    let cfg = &nodes[best.1 as usize].config;
+    let stuck: Vec<usize> = (0..n).filter(|&i| cfg[i] != EXITED).collect();
+    Err(SearchFailure {
+        exhausted,
+        nodes: nodes.len(),
+        at: stuck.iter().map(|&i| cfg[i] & !LEG).collect(),
+        stuck,
+    })
+}
+
+fn new_node(
+    nodes: &mut Vec<HNode>,
+    lnodes: &mut Vec<LNode>,
+    config: Vec<u32>,
+    prio: Vec<f64>,
+    parent: u32,
+) -> u32 {
+    let mut order: Vec<u32> = (0..config.len() as u32).collect();
+    order.sort_by(|&a, &b| prio[b as usize].total_cmp(&prio[a as usize]).then(a.cmp(&b)));
+    let root = lnodes.len() as u32;
+    lnodes.push(LNode {
+        parent: NONE,
+        who: NONE,
+        at: NONE,
+        depth: 0,
+    });
+    nodes.push(HNode {
+        config,
+        prio,
+        order,
+        tree: VecDeque::from([root]),
+        parent,
+    });
+    (nodes.len() - 1) as u32
+}
+
+/// PIBT's priorities: +1 per step for a robot still in the building, back to its initial
+/// value when it reaches its victim.
+fn next_priorities(p: &Problem<'_>, from: &[u32], to: &[u32], prio: &[f64]) -> Vec<f64> {
+    (0..from.len())
+        .map(|i| {
+            if to[i] == EXITED {
+                prio[i]
+            } else if from[i] & LEG == 0 && to[i] & LEG != 0 {
+                p.agents[i].priority
+            } else {
+                prio[i] + 1.0
+            }
+        })
+        .collect()
+}
+
+fn backtrack(nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
+    let mut seq = Vec::new();
+    let mut x = goal as u32;
+    while x != NONE {
+        seq.push(&nodes[x as usize].config);
+        x = nodes[x as usize].parent;
+    }
+    seq.reverse();
+    let n = seq[0].len();
+    let mut routes: Vec<Vec<Step>> = vec![Vec::new(); n];
+    for (t, cfg) in seq.iter().enumerate() {
+        for (i, &s) in cfg.iter().enumerate() {
+            if s == EXITED {
+                continue;
+            }
+            let v = s & !LEG;
+            if routes[i].last().is_none_or(|st| st.v != v) {
+                routes[i].push(Step { v, t: t as u32 });
+            }
+        }
+    }
+    JointPlan {
+        routes,
+        makespan: (seq.len() - 1) as u32,
+        nodes: count,
+    }
+}
+
+/// The configuration generator and its scratch space.
+struct Generator<'p, 'a> {
+    p: &'p Problem<'a>,
+    stencil: Vec<(i64, i64)>,
+    /// Block -> robot standing there in the current configuration.
+    occ_cur: Vec<u32>,
+    /// Block -> robot that will stand there in the next configuration.
+    occ_next: Vec<u32>,
+    cur: Vec<u32>,
+    next: Vec<u32>,
+    in_push: Vec<bool>,
+}
+
+impl<'p, 'a> Generator<'p, 'a> {
+    fn new(p: &'p Problem<'a>) -> Self {
+        let g = p.graph;
+        let rmax = p.agents.iter().map(|a| a.radius).fold(0.0, f64::max);
+        let n = p.agents.len();
+        Self {
+            p,
+            stencil: g.stencil(2.0 * rmax + p.margin),
+            occ_cur: vec![NONE; g.cols * g.rows],
+            occ_next: vec![NONE; g.cols * g.rows],
+            cur: vec![EXITED; n],
+            next: vec![NONE; n],
+            in_push: vec![false; n],
+        }
+    }
+
+    /// The encoded state of robot `i` arriving at `v` (the leg flips at its victim).
+    fn arrive(&self, i: usize, v: u32, carrying: bool) -> u32 {
+        let a = &self.p.agents[i];
+        let leg = carrying || v == self.p.goals[a.victim].vertex;
+        if leg {
+            v | LEG
+        } else {
+            v
+        }
+    }
+
+    fn goal_of(&self, i: usize, s: u32) -> &GoalField {
+        let a = &self.p.agents[i];
+        &self.p.goals[if s & LEG != 0 { a.exit } else { a.victim }]
+    }
+
+    /// Whether robot `i` in state `s` must leave now (it stands on its exit, carrying).
+    fn must_exit(&self, i: usize, s: u32) -> bool {
+        s != EXITED && s & LEG != 0 && (s & !LEG) == self.goal_of(i, s).vertex
+    }
+
+    /// Sum over robots of the hops left (victim leg counts the way on to the exit too).
+    fn remaining(&self, cfg: &[u32]) -> u64 {
+        cfg.iter()
+            .enumerate()
+            .map(|(i, &s)| {
+                if s == EXITED {
+                    return 0;
+                }
+                let v = (s & !LEG) as usize;
+                let a = &self.p.agents[i];
+                let ex = &self.p.goals[a.exit];
+                if s & LEG != 0 {
+                    ex.hops[v] as u64 + 1
+                } else {
+                    let vi = &self.p.goals[a.victim];
+                    vi.hops[v] as u64 + ex.hops[vi.vertex as usize] as u64 + 1
+                }
+            })
+            .sum()
+    }
+
+    /// The vertices robot `i` in state `s` may be at in the next configuration, encoded
+    /// without the leg (the low-level constraints of LaCAM).
+    fn successors(&self, i: usize, s: u32) -> Vec<u32> {
+        if s == EXITED || self.must_exit(i, s) {
+            return vec![EXITED];
+        }
+        let v = s & !LEG;
+        let mut out = vec![v];
+        out.extend(self.p.graph.neighbors(v));
+        out
+    }
+
+    fn d_min(&self, i: usize, j: usize) -> f64 {
+        self.p.agents[i].radius + self.p.agents[j].radius + self.p.margin
+    }
+
+    /// Robots other than `i` whose place in `occ` is too close to `i` standing at `v`.
+    fn conflicts(&self, occ: &[u32], i: usize, v: u32, out: &mut Vec<usize>) {
+        out.clear();
+        let g = self.p.graph;
+        let (bc, br) = g.block_xy(v);
+        let pv = g.point(v);
+        for &(dc, dr) in &self.stencil {
+            let u = g.vertex_at_block(bc + dc, br + dr);
+            if u == NONE {
+                continue;
+            }
+            let j = occ[g.block(u)];
+            if j == NONE || j as usize == i {
+                continue;
+            }
+            let pu = g.point(u);
+            let d = ((pu[0] - pv[0]).powi(2) + (pu[1] - pv[1]).powi(2)).sqrt();
+            if d < self.d_min(i, j as usize) {
+                out.push(j as usize);
+            }
+        }
+    }
+
+    fn assign(&mut self, i: usize, v: u32) {
+        self.next[i] = v;
+        if v != EXITED {
+            self.occ_next[self.p.graph.block(v)] = i as u32;
+        }
+    }
+
+    /// The next configuration from `config`, with the robots of `cons` fixed to their vertices
+    /// and the others chosen by PIBT in `order`; `None` when the constraints are invalid.
+    fn generate(&mut self, config: &[u32], order: &[u32], cons: &[(usize, u32)]) -> Option<Vec<u32>> {
+        let n = config.len();
+        let g = self.p.graph;
+        for i in 0..n {
+            self.cur[i] = if config[i] == EXITED { EXITED } else { config[i] & !LEG };
+            self.next[i] = NONE;
+            if self.cur[i] != EXITED {
+                self.occ_cur[g.block(self.cur[i])] = i as u32;
+            }
+        }
+        let ok = self.fill(config, order, cons);
+        let out = ok.then(|| {
+            (0..n)
+                .map(|i| {
+                    let v = self.next[i];
+                    if v == EXITED {
+                        EXITED
+                    } else {
+                        self.arrive(i, v, config[i] & LEG != 0)
+                    }
+                })
+                .collect()
+        });
+        for i in 0..n {
+            if self.cur[i] != EXITED {
+                self.occ_cur[g.block(self.cur[i])] = NONE;
+            }
+            if self.next[i] != NONE && self.next[i] != EXITED {
+                self.occ_next[g.block(self.next[i])] = NONE;
+            }
+        }
+        out
+    }
+
+    fn fill(&mut self, config: &[u32], order: &[u32], cons: &[(usize, u32)]) -> bool {
+        let mut buf = Vec::new();
+        for &(i, v) in cons {
+            if self.next[i] != NONE {
+                return false;
+            }
+            if v == EXITED {
+                if !(config[i] == EXITED || self.must_exit(i, config[i])) {
+                    return false;
+                }
+                self.assign(i, EXITED);
+                continue;
+            }
+            if config[i] == EXITED || self.must_exit(i, config[i]) {
+                return false;
+            }
+            let c = self.cur[i];
+            if v != c && !self.p.graph.adjacent(c, v) {
+                return false;
+            }
+            self.conflicts(&self.occ_next, i, v, &mut buf);
+            if !buf.is_empty() {
+                return false;
+            }
+            self.conflicts(&self.occ_cur, i, v, &mut buf);
+            if !buf.is_empty() {
+                return false;
+            }
+            self.assign(i, v);
+        }
+        for &i in order {
+            let i = i as usize;
+            if self.next[i] == NONE {
+                self.pibt(config, i);
+            }
+        }
+        true
+    }
+
+    /// Candidate vertices of robot `i` (state `s`), best first: fewer hops to its goal, then
+    /// staying, then the lower MDP cost.
+    fn candidates(&self, i: usize, s: u32) -> Vec<u32> {
+        let v = s & !LEG;
+        let goal = self.goal_of(i, s);
+        let mut c: Vec<u32> = std::iter::once(v).chain(self.p.graph.neighbors(v)).collect();
+        c.sort_by(|&a, &b| {
+            goal.hops[a as usize]
+                .cmp(&goal.hops[b as usize])
+                .then((a != v).cmp(&(b != v)))
+                .then(goal.tie[a as usize].total_cmp(&goal.tie[b as usize]))
+                .then(a.cmp(&b))
+        });
+        c
+    }
+
+    /// PIBT for robot `i`: take the best candidate free of every robot's current and next
+    /// place; where the best is held only by robots still to move, ask them to make room and
+    /// wait one step.
+    fn pibt(&mut self, config: &[u32], i: usize) {
+        let s = config[i];
+        if s == EXITED || self.must_exit(i, s) {
+            self.assign(i, EXITED);
+            return;
+        }
+        let cur = self.cur[i];
+        let mut buf = Vec::new();
+        for v in self.candidates(i, s) {
+            if v == cur {
+                break;
+            }
+            self.conflicts(&self.occ_next, i, v, &mut buf);
+            if !buf.is_empty() {
+                continue;
+            }
+            self.conflicts(&self.occ_cur, i, v, &mut buf);
+            if buf.is_empty() {
+                self.assign(i, v);
+                return;
+            }
+            let blockers = buf.clone();
+            let mut ok = true;
+            for &j in &blockers {
+                if self.next[j] == NONE && !self.push(config, j, i, v, 1) {
+                    ok = false;
+                }
+            }
+            if ok {
+                break;
+            }
+        }
+        self.assign(i, cur);
+    }
+
+    /// Robot `j` makes room for robot `by` at `want`: moves to a place clear of it (and of
+    /// every robot's current and next place), or waits while robots in its way do the same.
+    /// Returns whether `j` (or its chain) moves.
+    fn push(&mut self, config: &[u32], j: usize, by: usize, want: u32, depth: usize) -> bool {
+        let s = config[j];
+        if s == EXITED || self.must_exit(j, s) {
+            self.assign(j, EXITED);
+            return true;
+        }
+        self.in_push[j] = true;
+        let cur = self.cur[j];
+        let pw = self.p.graph.point(want);
+        let dmin = self.d_min(j, by);
+        let mut buf = Vec::new();
+        let mut moved = false;
+        for v in self.candidates(j, s) {
+            let pv = self.p.graph.point(v);
+            if v == cur || ((pv[0] - pw[0]).powi(2) + (pv[1] - pw[1]).powi(2)).sqrt() < dmin {
+                continue;
+            }
+            self.conflicts(&self.occ_next, j, v, &mut buf);
+            if !buf.is_empty() {
+                continue;
+            }
+            self.conflicts(&self.occ_cur, j, v, &mut buf);
+            if buf.is_empty() {
+                self.assign(j, v);
+                moved = true;
+                break;
+            }
+            let chain = buf.clone();
+            if depth < self.p.agents.len()
+                && chain
+                    .iter()
+                    .all(|&k| self.next[k] == NONE && !self.in_push[k] && k != by)
+            {
+                let mut ok = true;
+                for &k in &chain {
+                    if !self.push(config, k, j, v, depth + 1) {
+                        ok = false;
+                    }
+                }
+                if ok {
+                    self.assign(j, cur);
+                    moved = true;
+                    break;
+                }
+            }
+        }
+        self.in_push[j] = false;
+        moved
+    }
+}

@@ -1,0 +1,303 @@
+//! Multi-robot coordination: a joint plan of who goes where first, and its execution order.
+//!
+//! Between the policies (one per goal, from [`crate::mdp`]) and the controller (in
+//! [`crate::sim`]): [`Coordination::plan`] builds the [`CoordGraph`] over the admissible cells,
+//! finds a joint plan with LaCAM over disc footprints ([`lacam`]) guided by each goal's hop
+//! distance with the goal's MDP value breaking ties (so an unhindered robot drives its policy's
+//! route), and turns it into a [`Schedule`] ([`tpg`]) that the simulation executes: a robot heads
+//! for its next stop only once the robots scheduled near it before have moved on.
+//!
+//! This module knows nothing of Rapier, Rerun or scenarios: it takes a grid, a mask and the
+//! robots' specs. The guarantee and its assumptions are in `docs/coordination.md`.
+
+pub mod graph;
+pub mod lacam;
+pub mod tpg;
+
+pub use graph::CoordGraph;
+pub use lacam::{AgentSpec, GoalField, JointPlan, SearchFailure, Step};
+pub use tpg::Schedule;
+
+use crate::map::OccupancyGrid;
+
+/// Default extra gap kept between two discs' surfaces at their planned standing points, metres.
+pub const DEFAULT_MARGIN: f64 = 0.4;
+/// Default bound on the joint search's memory, bytes.
+pub const DEFAULT_MEMORY_BUDGET: usize = 256 << 20;
+
+/// A goal as the coordinator sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct GoalInput<'a> {
+    /// Name, for messages.
+    pub name: &'a str,
+    /// World position.
+    pub position: [f64; 2],
+    /// Cost-to-go on every fine cell (lower is better): the MDP value, oriented.
+    pub cost: &'a [f64],
+}
+
+/// A robot as the coordinator sees it.
+#[derive(Debug, Clone)]
+pub struct RobotInput {
+    /// Name, for messages.
+    pub name: String,
+    /// Where it stands now.
+    pub position: [f64; 2],
+    /// Disc radius.
+    pub radius: f64,
+    /// Index of its victim in the goals.
+    pub victim: usize,
+    /// Index of its exit in the goals.
+    pub exit: usize,
+    /// Already carrying its victim.
+    pub carrying: bool,
+    /// Rank in the scenario's priority list (`usize::MAX`: none given).
+    pub rank: usize,
+}
+
+/// Coordination settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoordConfig {
+    /// Gap between discs' surfaces at planned standing points, metres.
+    pub margin: f64,
+    /// Memory bound of the search, bytes.
+    pub memory_budget: usize,
+}
+
+impl Default for CoordConfig {
+    fn default() -> Self {
+        Self {
+            margin: DEFAULT_MARGIN,
+            memory_budget: DEFAULT_MEMORY_BUDGET,
+        }
+    }
+}
+
+/// Why the robots cannot be coordinated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CoordError {
+    /// A robot or goal is not on the coordination graph.
+    #[error("{what} at [{x:.2}, {y:.2}] is on no admissible cell of the coordination graph")]
+    OffGraph {
+        /// Which robot or goal.
+        what: String,
+        /// Position.
+        x: f64,
+        /// Position.
+        y: f64,
+    },
+    /// A robot cannot reach its victim or exit on the coordination graph.
+    #[error("robot {robot} cannot reach {goal} on the coordination graph (a passage narrower than its blocks of {cell:.2} m)")]
+    Unreachable {
+        /// Robot name.
+        robot: String,
+        /// Goal name.
+        goal: String,
+        /// Block size, metres.
+        cell: f64,
+    },
+    /// Two robots start closer than the coordination distance.
+    #[error("robots {a} and {b} start {distance:.2} m apart (centres), closer than the {required:.2} m that coordination keeps (radii + sim.coord_margin)")]
+    StartsTooClose {
+        /// One robot.
+        a: String,
+        /// The other.
+        b: String,
+        /// Centre distance.
+        distance: f64,
+        /// Required centre distance.
+        required: f64,
+    },
+    /// No joint plan exists (or none was found within the budget).
+    #[error("infeasible: {}", infeasible_message(.robots, .places, *.exhausted, *.nodes))]
+    Infeasible {
+        /// Robots that cannot all finish.
+        robots: Vec<String>,
+        /// Where they are stuck, world metres.
+        places: Vec<[f64; 2]>,
+        /// Every reachable joint configuration was explored.
+        exhausted: bool,
+        /// Configurations explored.
+        nodes: usize,
+    },
+}
+
+fn infeasible_message(robots: &[String], places: &[[f64; 2]], exhausted: bool, nodes: usize) -> String {
+    let who: Vec<String> = robots
+        .iter()
+        .zip(places)
+        .map(|(r, p)| format!("{r} at [{:.1}, {:.1}]", p[0], p[1]))
+        .collect();
+    if exhausted {
+        format!(
+            "no joint plan exists for {} (all {nodes} reachable joint configurations explored; no passing place lets them pass each other)",
+            who.join(", ")
+        )
+    } else {
+        format!(
+            "no joint plan found for {} within the search budget ({nodes} joint configurations)",
+            who.join(", ")
+        )
+    }
+}
+
+/// A joint plan ready to execute.
+#[derive(Debug, Clone)]
+pub struct Coordination {
+    /// The graph.
+    pub graph: CoordGraph,
+    /// The plan.
+    pub plan: JointPlan,
+    /// Its execution order.
+    pub schedule: Schedule,
+    /// The gap kept, metres.
+    pub margin: f64,
+    /// Radii of the robots.
+    pub radii: Vec<f64>,
+}
+
+impl Coordination {
+    /// Plans `robots` to their victims and exits on `grid`, where robot centres may stand on
+    /// the cells `admissible` marks.
+    pub fn plan(
+        grid: &OccupancyGrid,
+        admissible: &[bool],
+        goals: &[GoalInput<'_>],
+        robots: &[RobotInput],
+        cfg: CoordConfig,
+    ) -> Result<Self, CoordError> {
+        let anchors: Vec<[f64; 2]> = goals
+            .iter()
+            .map(|g| g.position)
+            .chain(robots.iter().map(|r| r.position))
+            .collect();
+        let graph = CoordGraph::new(grid, admissible, &anchors);
+        let off = |what: String, p: [f64; 2]| CoordError::OffGraph {
+            what,
+            x: p[0],
+            y: p[1],
+        };
+        let mut fields = Vec::with_capacity(goals.len());
+        for g in goals {
+            let v = graph.vertex_at(grid, g.position);
+            if v == graph::NONE {
+                return Err(off(format!("goal {}", g.name), g.position));
+            }
+            let hops = graph.hops_to(v);
+            let tie = (0..graph.len() as u32)
+                .map(|u| g.cost[graph.fine_cell(u)] as f32)
+                .collect();
+            fields.push(GoalField {
+                vertex: v,
+                hops,
+                tie,
+            });
+        }
+        let mut starts = Vec::with_capacity(robots.len());
+        for r in robots {
+            let v = graph.vertex_at(grid, r.position);
+            if v == graph::NONE {
+                return Err(off(format!("robot {}", r.name), r.position));
+            }
+            let unreachable = |goal: usize| CoordError::Unreachable {
+                robot: r.name.clone(),
+                goal: goals[goal].name.to_string(),
+                cell: graph.cell,
+            };
+            let (vf, ef) = (&fields[r.victim], &fields[r.exit]);
+            if !r.carrying && vf.hops[v as usize] == graph::NONE {
+                return Err(unreachable(r.victim));
+            }
+            let from = if r.carrying { v } else { vf.vertex };
+            if ef.hops[from as usize] == graph::NONE {
+                return Err(unreachable(r.exit));
+            }
+            starts.push(v);
+        }
+        for a in 0..robots.len() {
+            for b in a + 1..robots.len() {
+                let (pa, pb) = (graph.point(starts[a]), graph.point(starts[b]));
+                let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+                let need = robots[a].radius + robots[b].radius + cfg.margin;
+                if d < need {
+                    return Err(CoordError::StartsTooClose {
+                        a: robots[a].name.clone(),
+                        b: robots[b].name.clone(),
+                        distance: d,
+                        required: need,
+                    });
+                }
+            }
+        }
+        let agents = initial_priorities(robots, &starts, &fields);
+        let problem = lacam::Problem {
+            graph: &graph,
+            goals: &fields,
+            agents,
+            margin: cfg.margin,
+            memory_budget: cfg.memory_budget,
+        };
+        let plan = lacam::solve(&problem).map_err(|f| CoordError::Infeasible {
+            robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
+            places: f.at.iter().map(|&v| graph.point(v)).collect(),
+            exhausted: f.exhausted,
+            nodes: f.nodes,
+        })?;
+        let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
+        let schedule = Schedule::new(&graph, &plan, &radii, cfg.margin);
+        Ok(Self {
+            graph,
+            plan,
+            schedule,
+            margin: cfg.margin,
+            radii,
+        })
+    }
+
+    /// The world points of robot `i`'s planned route.
+    pub fn route_points(&self, i: usize) -> Vec<[f64; 2]> {
+        self.schedule.routes[i]
+            .iter()
+            .map(|s| self.graph.point(s.v))
+            .collect()
+    }
+}
+
+/// PIBT's initial priorities: the scenario's priority list first, then the longest route first
+/// (the robot with most to do gets its way), ties by scenario order. Values in (0, 1), distinct.
+fn initial_priorities(robots: &[RobotInput], starts: &[u32], fields: &[GoalField]) -> Vec<AgentSpec> {
+    let n = robots.len();
+    let length = |i: usize| -> u64 {
+        let r = &robots[i];
+        let (vf, ef) = (&fields[r.victim], &fields[r.exit]);
+        if r.carrying {
+            ef.hops[starts[i] as usize] as u64
+        } else {
+            vf.hops[starts[i] as usize] as u64 + ef.hops[vf.vertex as usize] as u64
+        }
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        robots[a]
+            .rank
+            .cmp(&robots[b].rank)
+            .then(length(b).cmp(&length(a)))
+            .then(a.cmp(&b))
+    });
+    let mut prio = vec![0.0; n];
+    for (pos, &i) in order.iter().enumerate() {
+        prio[i] = (n - pos) as f64 / (n + 1) as f64;
+    }
+    robots
+        .iter()
+        .enumerate()
+        .map(|(i, r)| AgentSpec {
+            radius: r.radius,
+            start: starts[i],
+            victim: r.victim,
+            exit: r.exit,
+            carrying: r.carrying,
+            priority: prio[i],
+        })
+        .collect()
+}

@@ -1,0 +1,92 @@
+//! The collision monitor between a robot's command and its body (like nav2's collision
+//! monitor): a short shape cast of the disc along the command against the wall colliders and
+//! the other discs, which slides the command along a wall it would touch and slows it so the
+//! disc stops short of anything it would reach within the control tick.
+//!
+//! The other robots are taken as static discs grown by the distance they may travel in the same
+//! tick (their speed times the tick), so whatever the order in which the robots' commands are
+//! limited, and however the others' commands are changed, no two discs can meet within the
+//! tick: each robot stops at least [`BUFFER`] short of the grown disc of every other.
+
+use parry2d::math::{Pose, Vector};
+use parry2d::query::{self, ShapeCastOptions, ShapeCastStatus};
+use parry2d::shape::Ball;
+use rapier2d::prelude::{QueryFilter, Real};
+
+use super::world::World;
+
+/// Gap the monitor keeps to walls and grown discs, metres.
+pub const BUFFER: f64 = 0.06;
+
+/// Another disc near the robot: centre, radius grown by its travel in this tick.
+#[derive(Debug, Clone, Copy)]
+pub struct Obstacle {
+    /// Centre.
+    pub centre: [f64; 2],
+    /// Radius plus the distance it may travel in the tick.
+    pub radius: f64,
+}
+
+fn options(max_toi: f64) -> ShapeCastOptions {
+    ShapeCastOptions {
+        max_time_of_impact: max_toi as Real,
+        target_distance: BUFFER as Real,
+        stop_at_penetration: false,
+        compute_impact_geometry_on_penetration: true,
+    }
+}
+
+/// The command `v` (m/s) of a disc of `radius` at `pos`, limited for a tick of `tick` seconds
+/// so that the disc neither touches a wall collider nor comes within [`BUFFER`] of `others`.
+pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, others: &[Obstacle]) -> [f64; 2] {
+    let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if speed < 1e-9 {
+        return v;
+    }
+    let ball = Ball::new(radius as Real);
+    let pose = Pose::from_translation(Vector::new(pos[0] as Real, pos[1] as Real));
+    let mut v = v;
+    // Walls: slide along the first wall met (drop the velocity component into it), twice at
+    // most (a corner), then scale what is left to stop short of the next one.
+    for _ in 0..2 {
+        let vel = Vector::new(v[0] as Real, v[1] as Real);
+        match world
+            .physics
+            .cast_shape(&pose, vel, &ball, options(tick), QueryFilter::only_fixed())
+        {
+            Some((_, hit)) => {
+                let n = hit.normal1;
+                let into = v[0] * n.x as f64 + v[1] * n.y as f64;
+                if into > 0.0 {
+                    v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
+                } else {
+                    break;
+                }
+            }
+            None => break,
+        }
+    }
+    let mut frac = 1.0f64;
+    let vel = Vector::new(v[0] as Real, v[1] as Real);
+    if let Some((_, hit)) = world
+        .physics
+        .cast_shape(&pose, vel, &ball, options(tick), QueryFilter::only_fixed())
+    {
+        frac = frac.min(toi_fraction(hit.time_of_impact as f64, hit.status, tick));
+    }
+    for o in others {
+        let other = Ball::new(o.radius as Real);
+        let op = Pose::from_translation(Vector::new(o.centre[0] as Real, o.centre[1] as Real));
+        if let Ok(Some(hit)) = query::cast_shapes(&pose, vel, &ball, &op, Vector::ZERO, &other, options(tick)) {
+            frac = frac.min(toi_fraction(hit.time_of_impact as f64, hit.status, tick));
+        }
+    }
+    [v[0] * frac, v[1] * frac]
+}
+
+fn toi_fraction(toi: f64, status: ShapeCastStatus, tick: f64) -> f64 {
+    match status {
+        ShapeCastStatus::PenetratingOrWithinTargetDist => 0.0,
+        _ => (toi / tick).clamp(0.0, 1.0),
+    }
+}
