@@ -4,6 +4,7 @@ pub mod alloc;
 mod bench;
 mod commands;
 mod demo;
+mod generate;
 mod viewer;
 
 use std::path::PathBuf;
@@ -43,6 +44,9 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Write the paper demo: a recording and the paper's figures from our own run.
     Demo(DemoArgs),
+    /// Generate a scenario of a family (corridor, rooms, warehouse, crowd, dead-end): a map
+    /// and a scenario file to run, check or edit.
+    Generate(generate::GenerateArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -257,5 +261,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         }) => commands::map_info(a),
         Some(Command::Bench(a)) => bench::bench(a),
         Some(Command::Demo(a)) => commands::demo(a),
+        Some(Command::Generate(a)) => generate::generate(a),
     }
 }

@@ -4,6 +4,7 @@
 //! every robot, victim and exit against it, so that a [`Scenario`] value is always runnable.
 
 pub mod auto;
+pub mod family;
 mod error;
 mod file;
 mod plan;
@@ -265,6 +266,23 @@ impl Scenario {
             grid,
             PAPER_TOML,
         )
+    }
+
+    /// A generated scenario ([`family::generate`]), validated as if its files were written
+    /// to the current folder.
+    pub fn from_generated(g: &family::Generated) -> Result<Self, ScenarioError> {
+        let path = PathBuf::from(format!("{}.toml", g.name));
+        let source = Source::File(path.clone());
+        let raw = file::parse(&g.toml, &source)?;
+        let grid = crate::map::formats::parse_ascii(
+            &g.map_text,
+            Path::new(&g.map_file),
+            &crate::map::LoadOptions {
+                resolution: raw.map.resolution.unwrap_or(1.0),
+                origin: raw.map.origin.unwrap_or([0.0, 0.0]),
+            },
+        )?;
+        validate::validate(raw, source, PathBuf::from(&g.map_file), grid, &g.toml)
     }
 
     /// Loads and validates a scenario file.

@@ -687,7 +687,14 @@ impl<'a> Mission<'a> {
                     })
                     .collect();
                 let r = &self.robots[k];
-                noisy[k] = safety::limit(&self.world, r.pos, r.radius, noisy[k], tick, &others);
+                let limited = safety::limit(&self.world, r.pos, r.radius, noisy[k], tick, &others);
+                // A slip lasts until the robot enters a new cell; held by the monitor it never
+                // would, so the slip ends when the monitor stops it.
+                let (a, b) = (limited[0].hypot(limited[1]), noisy[k][0].hypot(noisy[k][1]));
+                if self.robots[k].slip_turn != 0 && a < 0.5 * b {
+                    self.robots[k].slip_turn = 0;
+                }
+                noisy[k] = limited;
             }
         }
         for k in 0..n {

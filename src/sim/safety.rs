@@ -9,7 +9,7 @@
 //! tick: each robot stops at least [`BUFFER`] short of the grown disc of every other.
 
 use parry2d::math::{Pose, Vector};
-use parry2d::query::{self, ShapeCastOptions, ShapeCastStatus};
+use parry2d::query::{self, ShapeCastHit, ShapeCastOptions, ShapeCastStatus};
 use parry2d::shape::Ball;
 use rapier2d::prelude::{QueryFilter, Real};
 
@@ -27,10 +27,10 @@ pub struct Obstacle {
     pub radius: f64,
 }
 
-fn options(max_toi: f64) -> ShapeCastOptions {
+fn options(max_toi: f64, target: f64) -> ShapeCastOptions {
     ShapeCastOptions {
         max_time_of_impact: max_toi as Real,
-        target_distance: BUFFER as Real,
+        target_distance: target as Real,
         stop_at_penetration: false,
         compute_impact_geometry_on_penetration: true,
     }
@@ -52,10 +52,11 @@ pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, 
         let vel = Vector::new(v[0] as Real, v[1] as Real);
         match world
             .physics
-            .cast_shape(&pose, vel, &ball, options(tick), QueryFilter::only_fixed())
+            .cast_shape(&pose, vel, &ball, options(tick, BUFFER), QueryFilter::only_fixed())
         {
             Some((_, hit)) => {
-                let n = hit.normal1;
+                // The pipeline's `normal1` is the wall's, pointing at the robot.
+                let n = -hit.normal1;
                 let into = v[0] * n.x as f64 + v[1] * n.y as f64;
                 if into > 0.0 {
                     v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
@@ -68,25 +69,71 @@ pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, 
     }
     let mut frac = 1.0f64;
     let vel = Vector::new(v[0] as Real, v[1] as Real);
-    if let Some((_, hit)) = world
-        .physics
-        .cast_shape(&pose, vel, &ball, options(tick), QueryFilter::only_fixed())
-    {
-        frac = frac.min(toi_fraction(hit.time_of_impact as f64, hit.status, tick));
+    // The pipeline reports the earliest hit only: a wall the disc already slides along (hit at
+    // time 0, not approached) would hide the next wall of a corner, so such walls are left out
+    // and the cast repeated.
+    let mut skip: Vec<rapier2d::prelude::ColliderHandle> = Vec::new();
+    for _ in 0..4 {
+        let keep = |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| !skip.contains(&h);
+        let filter = QueryFilter::only_fixed().predicate(&keep);
+        let first = world
+            .physics
+            .cast_shape(&pose, vel, &ball, options(tick, BUFFER), filter);
+        let Some((handle, hit)) = first else {
+            break;
+        };
+        let sliding = hit.status == ShapeCastStatus::PenetratingOrWithinTargetDist
+            && v[0] * hit.normal1.x as f64 + v[1] * hit.normal1.y as f64 >= 0.0;
+        if sliding {
+            skip.push(handle);
+            continue;
+        }
+        let wall = |target: f64| {
+            let keep = |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| h == handle;
+            world
+                .physics
+                .cast_shape(&pose, vel, &ball, options(tick, target), QueryFilter::only_fixed().predicate(&keep))
+                .map(|(_, hit)| hit)
+        };
+        frac = frac.min(fraction(wall, v, tick, -1.0));
+        break;
     }
     for o in others {
         let other = Ball::new(o.radius as Real);
         let op = Pose::from_translation(Vector::new(o.centre[0] as Real, o.centre[1] as Real));
-        if let Ok(Some(hit)) = query::cast_shapes(&pose, vel, &ball, &op, Vector::ZERO, &other, options(tick)) {
-            frac = frac.min(toi_fraction(hit.time_of_impact as f64, hit.status, tick));
-        }
+        let disc = |target: f64| {
+            query::cast_shapes(&pose, vel, &ball, &op, Vector::ZERO, &other, options(tick, target))
+                .ok()
+                .flatten()
+        };
+        frac = frac.min(fraction(disc, v, tick, 1.0));
     }
     [v[0] * frac, v[1] * frac]
 }
 
-fn toi_fraction(toi: f64, status: ShapeCastStatus, tick: f64) -> f64 {
-    match status {
-        ShapeCastStatus::PenetratingOrWithinTargetDist => 0.0,
-        _ => (toi / tick).clamp(0.0, 1.0),
+/// The fraction of the command that keeps the disc [`BUFFER`] short of the obstacle `cast`
+/// (a shape cast for a target distance) within the tick. A disc already within the buffer (after
+/// noise pushed it there) may still move as long as it stays a third of the buffer away, so that
+/// it can slide along a wall or back away instead of freezing.
+/// `sign` orients the hit's `normal1` from the robot toward the obstacle (-1 for the pipeline's
+/// casts, whose first shape is the collider; +1 for a cast of the robot against a disc).
+fn fraction(cast: impl Fn(f64) -> Option<ShapeCastHit>, v: [f64; 2], tick: f64, sign: f64) -> f64 {
+    let Some(hit) = cast(BUFFER) else {
+        return 1.0;
+    };
+    if hit.status != ShapeCastStatus::PenetratingOrWithinTargetDist {
+        return (hit.time_of_impact as f64 / tick).clamp(0.0, 1.0);
+    }
+    match cast(BUFFER / 3.0) {
+        None => 1.0,
+        Some(h) if h.status == ShapeCastStatus::PenetratingOrWithinTargetDist => {
+            let n = h.normal1;
+            if sign * (v[0] * n.x as f64 + v[1] * n.y as f64) > 0.0 {
+                0.0
+            } else {
+                1.0
+            }
+        }
+        Some(h) => (h.time_of_impact as f64 / tick).clamp(0.0, 1.0),
     }
 }

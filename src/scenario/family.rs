@@ -1,0 +1,496 @@
+//! Generated scenario families: random floors of a kind with robots, victims and exits laid out
+//! on them, for testing coordination on layouts nobody drew by hand (`rescue-sim generate`).
+//!
+//! Every family is drawn from one ChaCha8 stream seeded by the seed, so a kind, a seed and a
+//! robot count give the same floor and scenario on every platform. Floors have 1 m cells; robots
+//! are 0.8 m discs inflated by 0.2 m, so a corridor of `w` free cells admits robot centres on its
+//! `w - 2` middle rows: a 4 m corridor is one lane (two discs cannot pass), a 5 m one is two.
+
+use std::fmt::Write as _;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::map::{Cell, InflatedMap, OccupancyGrid};
+
+/// The kinds of generated scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Family {
+    /// A one-lane (4 m) corridor with passing niches between two rooms; half the robots start in
+    /// each room and rescue a victim in the other one (two-way traffic), leaving by its exit.
+    Corridor,
+    /// Rooms with narrow doors on both sides of a corridor, entrance halls with an exit at each
+    /// end; robots enter from both ends and their victims lie in rooms of the far half.
+    Rooms,
+    /// Shelves in rows with one-lane or two-lane aisles; robots start crowded in the loading
+    /// area, victims lie in the aisles, exits at the two front corners.
+    Warehouse,
+    /// A hall with pillars; all robots start packed near the one exit and fan out to victims
+    /// spread over the hall, then come back through the crowd.
+    Crowd,
+    /// A closed one-lane corridor with a robot at each end whose victim lies behind the other:
+    /// no joint plan exists (the coordinator must say so).
+    DeadEnd,
+}
+
+impl Family {
+    /// Every family.
+    pub const ALL: [Family; 5] = [
+        Family::Corridor,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+        Family::DeadEnd,
+    ];
+
+    /// kebab-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Corridor => "corridor",
+            Family::Rooms => "rooms",
+            Family::Warehouse => "warehouse",
+            Family::Crowd => "crowd",
+            Family::DeadEnd => "dead-end",
+        }
+    }
+}
+
+impl std::str::FromStr for Family {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Family::ALL
+            .iter()
+            .copied()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Family::ALL.iter().map(|f| f.name()).collect();
+                format!("unknown family '{s}' (expected one of: {})", names.join(", "))
+            })
+    }
+}
+
+/// A generated scenario: its TOML (naming the map file `map_file`) and the ASCII map.
+#[derive(Debug, Clone)]
+pub struct Generated {
+    /// Scenario name.
+    pub name: String,
+    /// The map's file name the TOML refers to.
+    pub map_file: String,
+    /// The map, ASCII art (`#` wall, `.` free).
+    pub map_text: String,
+    /// The scenario TOML.
+    pub toml: String,
+}
+
+/// Why a family could not be laid out with these parameters.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("cannot lay out {family} with {robots} robots (seed {seed}): {why}")]
+pub struct FamilyError {
+    /// Family name.
+    pub family: &'static str,
+    /// Robots asked for.
+    pub robots: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Why.
+    pub why: String,
+}
+
+/// Most robots a family lays out.
+pub const MAX_ROBOTS: usize = 128;
+
+struct Canvas {
+    w: usize,
+    h: usize,
+    free: Vec<bool>,
+}
+
+impl Canvas {
+    fn new(w: usize, h: usize) -> Self {
+        Self {
+            w,
+            h,
+            free: vec![false; w * h],
+        }
+    }
+    /// Frees cells `x0..x1` x `y0..y1` (clipped to the canvas inside its border).
+    fn carve(&mut self, x0: usize, y0: usize, x1: usize, y1: usize) {
+        for y in y0.max(1)..y1.min(self.h - 1) {
+            for x in x0.max(1)..x1.min(self.w - 1) {
+                self.free[y * self.w + x] = true;
+            }
+        }
+    }
+    fn fill(&mut self, x0: usize, y0: usize, x1: usize, y1: usize) {
+        for y in y0..y1.min(self.h) {
+            for x in x0..x1.min(self.w) {
+                self.free[y * self.w + x] = false;
+            }
+        }
+    }
+    fn grid(&self) -> OccupancyGrid {
+        let cells = self
+            .free
+            .iter()
+            .map(|&f| if f { Cell::Free } else { Cell::Occupied })
+            .collect();
+        OccupancyGrid::new(self.w, self.h, 1.0, [0.0, 0.0], cells).expect("canvas grid is valid")
+    }
+    fn text(&self) -> String {
+        let mut t = String::with_capacity((self.w + 1) * self.h);
+        for y in (0..self.h).rev() {
+            for x in 0..self.w {
+                t.push(if self.free[y * self.w + x] { '.' } else { '#' });
+            }
+            t.push('\n');
+        }
+        t
+    }
+}
+
+/// A rectangle of cells `[x0, y0, x1, y1)`.
+type Region = [usize; 4];
+
+struct Layout {
+    starts: Vec<[f64; 2]>,
+    victims: Vec<[f64; 2]>,
+    exits: Vec<(String, [f64; 2])>,
+    /// Exit each robot must use (`None`: the nearest reachable one).
+    robot_exit: Vec<Option<usize>>,
+}
+
+/// Generates a scenario of `family` with `robots` robots from `seed`.
+pub fn generate(family: Family, seed: u64, robots: usize) -> Result<Generated, FamilyError> {
+    let err = |why: String| FamilyError {
+        family: family.name(),
+        robots,
+        seed,
+        why,
+    };
+    if robots == 0 || robots > MAX_ROBOTS {
+        return Err(err(format!("the robot count must be 1 to {MAX_ROBOTS}")));
+    }
+    let salt = family as u64 + 1;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let (canvas, plan) = match family {
+        Family::Corridor => corridor(&mut rng, robots),
+        Family::Rooms => rooms(&mut rng, robots),
+        Family::Warehouse => warehouse(&mut rng, robots),
+        Family::Crowd => crowd(&mut rng, robots),
+        Family::DeadEnd => dead_end(&mut rng, robots),
+    };
+    let grid = canvas.grid();
+    let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
+    let layout = plan(&grid, &inflated.admissible, &mut rng).map_err(err)?;
+    let name = format!("{}-s{seed}-n{robots}", family.name());
+    let map_file = format!("{name}.txt");
+    Ok(Generated {
+        toml: scenario_toml(&name, &map_file, family, seed, &layout),
+        name,
+        map_file,
+        map_text: canvas.text(),
+    })
+}
+
+type Planner = Box<dyn Fn(&OccupancyGrid, &[bool], &mut ChaCha8Rng) -> Result<Layout, String>>;
+
+fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layout) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "# Generated by `rescue-sim generate {} --seed {seed} --robots {}`.",
+        family.name(),
+        l.starts.len()
+    );
+    let _ = writeln!(t, "name = {name:?}\n\n[map]\nfile = {map_file:?}\nresolution = 1.0\n");
+    let _ = writeln!(t, "[planner]\nmodel = \"shortest\"\n");
+    let _ = writeln!(t, "[sim]\nseed = {seed}\ntime_limit = {:.0}\n", 1200.0 + 60.0 * l.starts.len() as f64);
+    for (k, p) in l.starts.iter().enumerate() {
+        let _ = writeln!(
+            t,
+            "[[robots]]\nname = \"r{}\"\nstart = [{:.1}, {:.1}]\nvictim = \"v{}\"",
+            k + 1,
+            p[0],
+            p[1],
+            k + 1
+        );
+        if let Some(e) = l.robot_exit[k] {
+            let _ = writeln!(t, "exit = {:?}", l.exits[e].0);
+        }
+        t.push('\n');
+    }
+    for (k, p) in l.victims.iter().enumerate() {
+        let _ = writeln!(t, "[[victims]]\nname = \"v{}\"\nposition = [{:.1}, {:.1}]\n", k + 1, p[0], p[1]);
+    }
+    for (n, p) in &l.exits {
+        let _ = writeln!(t, "[[exits]]\nname = {n:?}\nposition = [{:.1}, {:.1}]\n", p[0], p[1]);
+    }
+    t
+}
+
+fn centre(x: usize, y: usize) -> [f64; 2] {
+    [x as f64 + 0.5, y as f64 + 0.5]
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// `count` admissible cell centres of `region`, in random order, each at least `spacing` from
+/// the others and from `avoid`.
+fn pick(
+    grid: &OccupancyGrid,
+    admissible: &[bool],
+    rng: &mut ChaCha8Rng,
+    region: Region,
+    count: usize,
+    spacing: f64,
+    avoid: &[[f64; 2]],
+    what: &str,
+) -> Result<Vec<[f64; 2]>, String> {
+    let w = grid.width();
+    let mut cells: Vec<[f64; 2]> = Vec::new();
+    for y in region[1]..region[3].min(grid.height()) {
+        for x in region[0]..region[2].min(w) {
+            if admissible[y * w + x] {
+                cells.push(centre(x, y));
+            }
+        }
+    }
+    // Fisher-Yates with the family's stream.
+    for i in (1..cells.len()).rev() {
+        let j = rng.random_range(0..=i);
+        cells.swap(i, j);
+    }
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    for p in cells {
+        if out.len() == count {
+            break;
+        }
+        if out.iter().chain(avoid).all(|&q| dist(p, q) >= spacing) {
+            out.push(p);
+        }
+    }
+    if out.len() < count {
+        return Err(format!("room for only {} of {count} {what}", out.len()));
+    }
+    Ok(out)
+}
+
+/// Robots start this far apart (centres), victims this far from each other and from starts.
+const START_SPACING: f64 = 2.5;
+const VICTIM_SPACING: f64 = 2.5;
+
+fn room_side(per_room: usize) -> usize {
+    // Robots on a 2.5 m lattice in the admissible inside (side - 2 cells), with slack.
+    let k = (per_room as f64).sqrt().ceil() as usize;
+    (k * 3 + 4).max(10)
+}
+
+fn corridor(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
+    // Each room holds the starts of one half and the victims of the other.
+    let side = room_side(n);
+    let len = rng.random_range(30..=60usize);
+    let w = 2 * side + len + 2;
+    let h = side + 10;
+    let mut c = Canvas::new(w, h);
+    let cy = h / 2 - 2; // corridor rows cy..cy+4
+    let (wx0, ex0) = (1, side + 1 + len);
+    c.carve(wx0, (h - side) / 2, wx0 + side, (h - side) / 2 + side);
+    c.carve(ex0, (h - side) / 2, ex0 + side, (h - side) / 2 + side);
+    c.carve(wx0 + side, cy, ex0, cy + 4);
+    // Passing niches: 5 m wide, 3 m deep, above or below the corridor, at least 8 m apart.
+    let niches = 1 + len / 20;
+    let mut xs: Vec<usize> = Vec::new();
+    for _ in 0..50 {
+        if xs.len() == niches {
+            break;
+        }
+        let x = rng.random_range(wx0 + side + 4..ex0 - 9);
+        if xs.iter().all(|&o| o.abs_diff(x) >= 8) {
+            xs.push(x);
+        }
+    }
+    for &x in &xs {
+        if rng.random_bool(0.5) {
+            c.carve(x, cy + 4, x + 5, cy + 7);
+        } else {
+            c.carve(x, cy - 3, x + 5, cy);
+        }
+    }
+    let west: Region = [wx0, 0, wx0 + side, h];
+    let east: Region = [ex0, 0, ex0 + side, h];
+    let plan: Planner = Box::new(move |grid, adm, rng| {
+        let nw = n.div_ceil(2);
+        let ne = n - nw;
+        let mut starts = pick(grid, adm, rng, west, nw, START_SPACING, &[], "robots in the west room")?;
+        starts.extend(pick(grid, adm, rng, east, ne, START_SPACING, &starts, "robots in the east room")?);
+        let mut victims = pick(grid, adm, rng, east, nw, VICTIM_SPACING, &starts, "victims in the east room")?;
+        victims.extend(pick(grid, adm, rng, west, ne, VICTIM_SPACING, &[starts.clone(), victims.clone()].concat(), "victims in the west room")?);
+        let exits = vec![
+            ("west".to_string(), centre(wx0 + 1, h / 2)),
+            ("east".to_string(), centre(ex0 + side - 2, h / 2)),
+        ];
+        let robot_exit = (0..n).map(|k| Some(if k < nw { 1 } else { 0 })).collect();
+        Ok(Layout {
+            starts,
+            victims,
+            exits,
+            robot_exit,
+        })
+    });
+    (c, plan)
+}
+
+fn dead_end(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
+    let len = rng.random_range(14..=30usize);
+    let mut c = Canvas::new(len + 2, 6);
+    c.carve(1, 1, len + 1, 5);
+    let plan: Planner = Box::new(move |_grid, _adm, _rng| {
+        if n != 2 {
+            return Err("the dead-end family has exactly 2 robots".into());
+        }
+        // v2 ... r1 ... exit ... r2 ... v1: each victim lies behind the other robot.
+        let y = 2.5;
+        let (xa, xb) = (6.5, len as f64 - 4.5);
+        Ok(Layout {
+            starts: vec![[xa, y], [xb, y]],
+            victims: vec![[len as f64 - 0.5, y], [2.5, y]],
+            exits: vec![("exit".to_string(), [(len / 2) as f64 + 1.5, y])],
+            robot_exit: vec![None, None],
+        })
+    });
+    (c, plan)
+}
+
+fn rooms(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
+    let hall = room_side(n.div_ceil(2));
+    let corridor_w = if rng.random_bool(0.5) { 4 } else { 5 };
+    let room_w = rng.random_range(8..=12usize);
+    let room_d = rng.random_range(7..=10usize);
+    let rooms_per_side = rng.random_range(3..=6usize).max(n.div_ceil(4));
+    let len = rooms_per_side * (room_w + 1) + 1;
+    let w = 2 * hall + len + 2;
+    let h = (2 * room_d + corridor_w + 4).max(hall + 2);
+    let mut c = Canvas::new(w, h);
+    let cy = h / 2 - corridor_w / 2;
+    let (x0, x1) = (hall + 1, hall + 1 + len);
+    c.carve(1, (h - hall) / 2, 1 + hall, (h - hall) / 2 + hall);
+    c.carve(x1, (h - hall) / 2, x1 + hall, (h - hall) / 2 + hall);
+    c.carve(x0, cy, x1, cy + corridor_w);
+    let mut rooms: Vec<Region> = Vec::new();
+    for k in 0..rooms_per_side {
+        let rx = x0 + 1 + k * (room_w + 1);
+        for north in [true, false] {
+            let (ry0, ry1) = if north {
+                (cy + corridor_w + 1, cy + corridor_w + 1 + room_d)
+            } else {
+                (cy - 1 - room_d, cy - 1)
+            };
+            c.carve(rx, ry0, rx + room_w, ry1);
+            let door = rng.random_range(3..=4usize);
+            let dx = rx + rng.random_range(0..=room_w - door);
+            let wall = if north { cy + corridor_w } else { cy - 1 };
+            c.carve(dx, wall, dx + door, wall + 1);
+            rooms.push([rx, ry0, rx + room_w, ry1]);
+        }
+    }
+    let west: Region = [1, 0, 1 + hall, h];
+    let east: Region = [x1, 0, x1 + hall, h];
+    let mid = (x0 + x1) / 2;
+    let plan: Planner = Box::new(move |grid, adm, rng| {
+        let nw = n.div_ceil(2);
+        let ne = n - nw;
+        let mut starts = pick(grid, adm, rng, west, nw, START_SPACING, &[], "robots in the west hall")?;
+        starts.extend(pick(grid, adm, rng, east, ne, START_SPACING, &starts, "robots in the east hall")?);
+        let east_rooms: Vec<Region> = rooms.iter().copied().filter(|r| r[0] >= mid).collect();
+        let west_rooms: Vec<Region> = rooms.iter().copied().filter(|r| r[2] <= mid).collect();
+        let mut victims: Vec<[f64; 2]> = Vec::new();
+        for k in 0..n {
+            let set = if k < nw { &east_rooms } else { &west_rooms };
+            let set = if set.is_empty() { &rooms } else { set };
+            let region = set[rng.random_range(0..set.len())];
+            let avoid = [starts.clone(), victims.clone()].concat();
+            let v = pick(grid, adm, rng, region, 1, VICTIM_SPACING, &avoid, "victims in a room")
+                .or_else(|_| {
+                    let r = if k < nw { east } else { west };
+                    pick(grid, adm, rng, [mid.min(r[0]), 0, r[2], grid.height()], 1, VICTIM_SPACING, &avoid, "victims")
+                })?;
+            victims.extend(v);
+        }
+        let exits = vec![
+            ("west".to_string(), centre(2, h / 2)),
+            ("east".to_string(), centre(x1 + hall - 2, h / 2)),
+        ];
+        Ok(Layout {
+            starts,
+            victims,
+            exits,
+            robot_exit: vec![None; n],
+        })
+    });
+    (c, plan)
+}
+
+fn warehouse(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
+    let aisle = if rng.random_bool(0.5) { 4 } else { 5 };
+    let shelf = 2;
+    let aisles = rng.random_range(4..=8usize).max(n.div_ceil(3));
+    let depth = rng.random_range(18..=30usize);
+    let front = room_side(n).min(12).max(8);
+    let w = aisles * (aisle + shelf) + shelf + 2;
+    let h = front + depth + 6;
+    let mut c = Canvas::new(w, h);
+    c.carve(1, 1, w - 1, h - 1);
+    for k in 0..=aisles {
+        let x = 1 + k * (aisle + shelf);
+        c.fill(x, front + 1, x + shelf, front + 1 + depth);
+    }
+    // Keep the outer wall closed.
+    let plan: Planner = Box::new(move |grid, adm, rng| {
+        let starts = pick(grid, adm, rng, [1, 1, w - 1, front], n, START_SPACING, &[], "robots in the loading area")?;
+        let victims = pick(grid, adm, rng, [1, front + 1, w - 1, front + 1 + depth], n, VICTIM_SPACING, &starts, "victims in the aisles")?;
+        let exits = vec![
+            ("front-west".to_string(), centre(2, 2)),
+            ("front-east".to_string(), centre(w - 3, 2)),
+        ];
+        Ok(Layout {
+            starts,
+            victims,
+            exits,
+            robot_exit: vec![None; n],
+        })
+    });
+    (c, plan)
+}
+
+fn crowd(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
+    let side = (room_side(n) * 3).max(30);
+    let w = side + rng.random_range(0..=10usize);
+    let h = side * 2 / 3 + rng.random_range(0..=8usize);
+    let mut c = Canvas::new(w, h);
+    c.carve(1, 1, w - 1, h - 1);
+    let corner = room_side(n);
+    let pillars = (w * h) / 120;
+    for _ in 0..pillars {
+        let x = rng.random_range(2..w - 4);
+        let y = rng.random_range(2..h - 4);
+        if x < corner + 3 && y < corner + 3 {
+            continue;
+        }
+        c.fill(x, y, x + 2, y + 2);
+    }
+    let plan: Planner = Box::new(move |grid, adm, rng| {
+        let exit = centre(2, 2);
+        let starts = pick(grid, adm, rng, [1, 1, corner + 1, corner + 1], n, START_SPACING, &[exit], "robots by the entrance")?;
+        let victims = pick(grid, adm, rng, [corner / 2, corner / 2, w - 1, h - 1], n, VICTIM_SPACING, &[starts.clone(), vec![exit]].concat(), "victims in the hall")?;
+        Ok(Layout {
+            starts,
+            victims,
+            exits: vec![("entrance".to_string(), exit)],
+            robot_exit: vec![None; n],
+        })
+    });
+    (c, plan)
+}
