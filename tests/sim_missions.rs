@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::scenario::{CoordinationMode, Plans, Scenario};
 use rescue_sim::sim::{EventKind, Mission, MissionOptions, MissionReport};
 use rescue_sim::viz::{MemoryRecorder, NoopRecorder};
 
@@ -109,8 +109,15 @@ fn paper_mission_100_seeds_without_contact() {
     );
 }
 
-fn hard_case(file: &str, seeds: u64, must: fn(&EventKind) -> bool, what: &str) {
-    let scn = Scenario::load(&maps_dir().join(file)).unwrap();
+fn hard_case(
+    file: &str,
+    seeds: u64,
+    mode: CoordinationMode,
+    must: fn(&EventKind) -> bool,
+    what: &str,
+) {
+    let mut scn = Scenario::load(&maps_dir().join(file)).unwrap();
+    scn.sim.coordination = mode;
     let plans = Plans::solve(&scn).unwrap();
     let reports = run_seeds(&scn, &plans, 1..seeds + 1);
     assert_clean(file, &reports);
@@ -124,20 +131,44 @@ fn hard_case(file: &str, seeds: u64, must: fn(&EventKind) -> bool, what: &str) {
 }
 
 #[test]
-fn head_on_in_a_corridor() {
+fn head_on_in_a_corridor_reactive() {
     hard_case(
         "corridor.toml",
         100,
+        CoordinationMode::Reactive,
         |k| matches!(k, EventKind::ClearWay { robot: 1, other: 0 }),
         "r2 clearing the way for r1",
     );
 }
 
 #[test]
-fn same_door_from_both_sides() {
+fn head_on_in_a_corridor_planned() {
+    hard_case(
+        "corridor.toml",
+        100,
+        CoordinationMode::Planned,
+        |k| matches!(k, EventKind::Hold { .. }),
+        "a robot holding for the other",
+    );
+}
+
+#[test]
+fn same_door_from_both_sides_planned() {
     hard_case(
         "door.toml",
         100,
+        CoordinationMode::Planned,
+        |k| matches!(k, EventKind::Hold { .. }),
+        "a robot holding for the other",
+    );
+}
+
+#[test]
+fn same_door_from_both_sides_reactive() {
+    hard_case(
+        "door.toml",
+        100,
+        CoordinationMode::Reactive,
         |k| {
             matches!(
                 k,

@@ -1,0 +1,149 @@
+//! Planned coordination on generated families of floors (not on layouts drawn for the tests):
+//! every mission succeeds with no deadlock and no contact, the schedule orders every pair of
+//! conflicting visits, and the infeasible family is reported as infeasible, never as a deadlock.
+
+use rayon::prelude::*;
+
+use rescue_sim::coord::CoordError;
+use rescue_sim::scenario::family::{generate, Family};
+use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::sim::{plan_coordination, Mission, MissionOptions, MissionReport};
+use rescue_sim::viz::NoopRecorder;
+
+fn scenario(kind: Family, seed: u64, robots: usize) -> Scenario {
+    let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
+    Scenario::from_generated(&g).unwrap_or_else(|e| panic!("{}: {e}", g.name))
+}
+
+/// Runs `seeds` missions of one generated scenario (one floor); returns the reports.
+fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
+    let plans = Plans::solve(scn).expect("plans");
+    let coord = std::sync::Arc::new(plan_coordination(scn, &plans).unwrap_or_else(|e| panic!("{}: {e}", scn.name)));
+    let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
+    assert_eq!(
+        coord.schedule.check_pairwise(&coord.graph, &radii, coord.margin),
+        None,
+        "{}: two conflicting visits are not ordered by the schedule",
+        scn.name
+    );
+    seeds
+        .map(|seed| {
+            Mission::new(
+                scn,
+                &plans,
+                MissionOptions {
+                    seed: Some(seed),
+                    coordination: Some(coord.clone()),
+                    ..Default::default()
+                },
+            )
+            .run(&mut NoopRecorder)
+        })
+        .collect()
+}
+
+fn assert_clean(r: &MissionReport) {
+    let walls: u32 = r.robots.iter().map(|x| x.wall_contacts).sum();
+    assert!(
+        r.success && !r.deadlock && r.robot_contacts == 0 && walls == 0,
+        "{} seed {}: success {}, deadlock {}, robot contacts {}, wall contacts {walls}, failure {:?}",
+        r.scenario,
+        r.seed,
+        r.success,
+        r.deadlock,
+        r.robot_contacts,
+        r.failure
+    );
+}
+
+/// 4 families x N in {2, 3, 4, 8, 16} x 3 floors x 4 seeds = 240 missions.
+#[test]
+fn every_family_and_robot_count_completes_without_contact() {
+    let mut cases = Vec::new();
+    for kind in [Family::Corridor, Family::Rooms, Family::Warehouse, Family::Crowd] {
+        for n in [2, 3, 4, 8, 16] {
+            for floor in 0..3u64 {
+                cases.push((kind, n, 100 + floor * 7 + n as u64));
+            }
+        }
+    }
+    let reports: Vec<MissionReport> = cases
+        .par_iter()
+        .flat_map(|&(kind, n, seed)| missions(&scenario(kind, seed, n), 1..5))
+        .collect();
+    assert_eq!(reports.len(), 240);
+    for r in &reports {
+        assert_clean(r);
+    }
+}
+
+#[test]
+fn dead_end_head_on_is_reported_infeasible_before_and_during_the_mission() {
+    for seed in 1..=5 {
+        let scn = scenario(Family::DeadEnd, seed, 2);
+        let plans = Plans::solve(&scn).expect("plans");
+        match plan_coordination(&scn, &plans) {
+            Err(CoordError::Infeasible { robots, exhausted, .. }) => {
+                assert!(exhausted, "seed {seed}: the search must prove it, not run out of budget");
+                assert_eq!(robots, vec!["r1".to_string(), "r2".to_string()]);
+            }
+            other => panic!("seed {seed}: expected infeasible, got {other:?}"),
+        }
+        let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder);
+        let why = r.failure.clone().unwrap_or_default();
+        assert!(!r.success && !r.deadlock, "seed {seed}: {r:?}");
+        assert!(why.starts_with("infeasible:") && why.contains("r1") && why.contains("r2"), "{why}");
+        assert!(r.sim_time_s < 1.0, "an infeasible mission ends at once, not by the watchdog");
+    }
+}
+
+#[test]
+fn a_corridor_with_passing_places_is_feasible_where_a_dead_end_is_not() {
+    // The same one-lane width: the niches are what makes the difference.
+    let scn = scenario(Family::Corridor, 9, 2);
+    let plans = Plans::solve(&scn).expect("plans");
+    let c = plan_coordination(&scn, &plans).expect("a corridor with niches has a joint plan");
+    assert!(c.plan.makespan > 0);
+}
+
+#[test]
+fn joint_plans_are_deterministic() {
+    let scn = scenario(Family::Rooms, 4, 8);
+    let plans = Plans::solve(&scn).expect("plans");
+    let a = plan_coordination(&scn, &plans).expect("plan");
+    let b = plan_coordination(&scn, &plans).expect("plan");
+    assert_eq!(a.plan.routes, b.plan.routes);
+    assert_eq!(a.schedule.deps, b.schedule.deps);
+}
+
+#[test]
+fn generated_scenarios_are_the_same_for_the_same_seed_and_differ_across_seeds() {
+    let a = generate(Family::Warehouse, 3, 8).unwrap();
+    let b = generate(Family::Warehouse, 3, 8).unwrap();
+    let c = generate(Family::Warehouse, 4, 8).unwrap();
+    assert_eq!(a.map_text, b.map_text);
+    assert_eq!(a.toml, b.toml);
+    assert!(a.map_text != c.map_text || a.toml != c.toml);
+}
+
+#[test]
+fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots() {
+    let g = generate(Family::Crowd, 2, 2).unwrap();
+    // Move r2 next to r1: 1.9 m between centres, less than 0.8 + 0.8 + 0.4.
+    let scn0 = Scenario::from_generated(&g).unwrap();
+    let p = scn0.robots[0].start;
+    let old = format!("start = [{:.1}, {:.1}]", scn0.robots[1].start[0], scn0.robots[1].start[1]);
+    let mut g2 = g.clone();
+    g2.toml = g.toml.replacen(&old, &format!("start = [{:.1}, {:.1}]", p[0] + 1.9, p[1]), 1);
+    let Ok(scn) = Scenario::from_generated(&g2) else {
+        return; // the moved start fell outside the admissible area: nothing to check here
+    };
+    let plans = Plans::solve(&scn).expect("plans");
+    match plan_coordination(&scn, &plans) {
+        Err(e @ CoordError::StartsTooClose { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("r1") && m.contains("r2") && m.contains("sim.coord_margin"), "{m}");
+        }
+        other => panic!("expected StartsTooClose, got {other:?}"),
+    }
+}
