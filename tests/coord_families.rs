@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use rescue_sim::coord::CoordError;
 use rescue_sim::scenario::family::{generate, Family};
 use rescue_sim::scenario::{Plans, Scenario};
-use rescue_sim::sim::{plan_coordination, Mission, MissionOptions, MissionReport};
+use rescue_sim::sim::{plan_coordination, Mission, MissionOptions, MissionReport, Prepared};
 use rescue_sim::viz::NoopRecorder;
 
 fn scenario(kind: Family, seed: u64, robots: usize) -> Scenario {
@@ -18,7 +18,11 @@ fn scenario(kind: Family, seed: u64, robots: usize) -> Scenario {
 /// Runs `seeds` missions of one generated scenario (one floor); returns the reports.
 fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
     let plans = Plans::solve(scn).expect("plans");
-    let coord = std::sync::Arc::new(plan_coordination(scn, &plans).unwrap_or_else(|e| panic!("{}: {e}", scn.name)));
+    let prepared = std::sync::Arc::new(Prepared::new(scn, &plans));
+    let coord = prepared
+        .coordination()
+        .unwrap_or_else(|| panic!("{}: {:?}", scn.name, prepared.coordination_error()))
+        .clone();
     let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
     assert_eq!(
         coord.schedule.check_pairwise(&coord.graph, &radii, coord.margin),
@@ -33,7 +37,7 @@ fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
                 &plans,
                 MissionOptions {
                     seed: Some(seed),
-                    coordination: Some(coord.clone()),
+                    prepared: Some(prepared.clone()),
                     ..Default::default()
                 },
             )

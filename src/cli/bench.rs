@@ -24,8 +24,10 @@ pub enum Suite {
     Planner,
     /// Real-time factor of the paper mission and of 16 robots on a shared map.
     Sim,
-    /// Contacts as actuation noise grows.
+    /// Contacts as actuation noise grows, with the collision monitor on and off.
     Noise,
+    /// Planned coordination on generated families and on den520d with 16 to 64 robots.
+    Coord,
     /// Everything.
     All,
 }
@@ -66,6 +68,10 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if matches!(a.suite, Suite::Noise | Suite::All) {
         noise(&a)?;
+    }
+    if matches!(a.suite, Suite::Coord | Suite::All) {
+        let den = shared_maps(&a).map(|d| d.join("movingai/den520d.map"));
+        super::bench_coord::coord(a.quick, den.as_deref())?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -268,35 +274,42 @@ fn sim(a: &BenchArgs) -> anyhow::Result<()> {
     rtf_row("paper", &Scenario::paper()?, seeds)?;
     if let Some(dir) = shared_maps(a) {
         let map = dir.join("movingai/den520d.map");
-        let toml = auto_scenario_toml(
-            &map,
-            &std::fs::canonicalize(&map)?.display().to_string(),
-            &AutoLayout {
-                robots: 16,
-                ..Default::default()
-            },
-        )?;
-        let tmp =
-            std::env::temp_dir().join(format!("rescue-sim-bench-{}.toml", std::process::id()));
-        std::fs::write(&tmp, toml)?;
-        let scn = Scenario::load(&tmp);
-        let _ = std::fs::remove_file(&tmp);
-        rtf_row("den520d, 16 robots (auto layout)", &scn?, seeds.min(5))?;
+        for n in [16usize, 64] {
+            let toml = auto_scenario_toml(
+                &map,
+                &std::fs::canonicalize(&map)?.display().to_string(),
+                &AutoLayout {
+                    robots: n,
+                    exits: 2,
+                    ..Default::default()
+                },
+            )?;
+            let tmp = std::env::temp_dir()
+                .join(format!("rescue-sim-bench-{}-{n}.toml", std::process::id()));
+            std::fs::write(&tmp, toml)?;
+            let scn = Scenario::load(&tmp);
+            let _ = std::fs::remove_file(&tmp);
+            let label = format!("den520d, {n} robots (auto layout, 2 exits)");
+            rtf_row(&label, &scn?, seeds.min(if n > 16 { 2 } else { 5 }))?;
+        }
     }
     println!();
     Ok(())
 }
 
 fn noise(a: &BenchArgs) -> anyhow::Result<()> {
-    let scn = Scenario::paper()?;
-    let plans = Plans::solve(&scn)?;
+    let on = Scenario::paper()?;
+    let plans = Plans::solve(&on)?;
+    let mut off = on.clone();
+    off.sim.safety = false;
     let seeds: u64 = if a.quick { 20 } else { 100 };
     let row = |label: String, noise: NoiseConfig| {
+        for scn in [&on, &off] {
         let reports: Vec<_> = (1..=seeds)
             .into_par_iter()
             .map(|s| {
                 Mission::new(
-                    &scn,
+                    scn,
                     &plans,
                     MissionOptions {
                         seed: Some(s),
@@ -315,11 +328,13 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
             .iter()
             .flat_map(|r| r.robots.iter().map(|x| x.min_wall_clearance_m))
             .fold(f64::INFINITY, f64::min);
-        println!("| {label} | {ok}/{seeds} | {walls} | {with_walls} | {robots} | {clear:.2} |");
+        let monitor = if scn.sim.safety { "on" } else { "off" };
+        println!("| {label} | {monitor} | {ok}/{seeds} | {walls} | {with_walls} | {robots} | {clear:.2} |");
+        }
     };
-    println!("## Noise robustness: the paper mission, {seeds} seeds per row\n");
-    println!("| noise | successes | wall contacts | runs with a wall contact | robot contacts | smallest wall clearance m |");
-    println!("|---|---|---|---|---|---|");
+    println!("## Noise robustness: the paper mission, {seeds} seeds per row, collision monitor (`sim.safety`) on and off\n");
+    println!("| noise | monitor | successes | wall contacts | runs with a wall contact | robot contacts | smallest wall clearance m |");
+    println!("|---|---|---|---|---|---|---|");
     for (ss, hs) in [
         (0.0, 0.0),
         (0.1, 8.0),

@@ -14,7 +14,7 @@ use rescue_sim::mdp::ActionSet;
 use rescue_sim::scenario::{
     plan_goal, summarize, CoordinationMode, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
 };
-use rescue_sim::sim::{plan_coordination, BatchReport, Mission, MissionOptions, MissionReport};
+use rescue_sim::sim::{plan_coordination, BatchReport, Mission, MissionOptions, MissionReport, Prepared};
 use rescue_sim::viz::{NoopRecorder, Recorder};
 
 use super::{BatchArgs, CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
@@ -94,7 +94,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             None
         }),
         cancel: Some(cancel),
-        coordination: None,
+        prepared: None,
     };
     let report = {
         let stream = a.viewer.open()?;
@@ -221,12 +221,9 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
     let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
     let plans = solve_plans(&scn)?;
     let noise = noise_of(&scn, a.noise);
-    // The joint plan depends on the scenario only: plan it once for every seed (a failure is
-    // left to each mission, whose report then says why).
-    let coordination = match scn.sim.coordination {
-        CoordinationMode::Planned => plan_coordination(&scn, &plans).ok().map(Arc::new),
-        CoordinationMode::Reactive => None,
-    };
+    // Walls, navigator and joint plan depend on the scenario only: built once for every seed (a
+    // joint plan that cannot be made is left to each mission, whose report then says why).
+    let prepared = Arc::new(Prepared::new(&scn, &plans));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.unwrap_or(0))
         .build()?;
@@ -250,7 +247,7 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
                     MissionOptions {
                         seed: Some(seed),
                         noise,
-                        coordination: coordination.clone(),
+                        prepared: Some(prepared.clone()),
                         ..Default::default()
                     },
                 )

@@ -2,6 +2,7 @@
 
 pub mod alloc;
 mod bench;
+mod bench_coord;
 mod commands;
 mod demo;
 mod generate;

@@ -18,7 +18,7 @@ use crate::coord::Coordination;
 use crate::scenario::{planning_mask, CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
 
 pub use planned::{plan_coordination, CLEAR_GAP};
-use crate::viz::{Recorder, Scene};
+use super::recorder::{Recorder, Scene};
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
 pub const YIELD_HYSTERESIS: f64 = 0.5;
@@ -52,9 +52,67 @@ pub struct MissionOptions {
     pub speed: Option<f64>,
     /// Set from outside (for example by Ctrl-C) to end the run early, as a failure.
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-    /// The joint plan, when planned once for many runs of the same scenario (it depends only on
-    /// the scenario and its plans, not on the seed): `None` plans it in [`Mission::new`].
-    pub coordination: Option<Arc<Coordination>>,
+    /// What depends only on the scenario and its plans, built once for many runs of it (a
+    /// batch): `None` builds it in [`Mission::new`].
+    pub prepared: Option<Arc<Prepared>>,
+}
+
+/// The parts of a mission that depend only on the scenario and its plans, not on the seed: the
+/// wall rectangles, the navigator (its flood fill to admissible cells) and, under planned
+/// coordination, the joint plan or why there is none. Build it once per batch.
+pub struct Prepared {
+    walls: Vec<super::world::Rect>,
+    nav: Navigator,
+    coordination: Option<Result<Arc<Coordination>, String>>,
+}
+
+impl std::fmt::Debug for Prepared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prepared")
+            .field("walls", &self.walls.len())
+            .field("coordination", &self.coordination.as_ref().map(|c| c.as_ref().map(|p| p.plan.makespan)))
+            .finish()
+    }
+}
+
+impl Prepared {
+    /// Builds the walls and the navigator, and plans the robots together under planned
+    /// coordination.
+    pub fn new(scn: &Scenario, plans: &Plans) -> Self {
+        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
+        let admissible: Vec<bool> = planning_mask(
+            &scn.grid,
+            &scn.inflated,
+            scn.unknown_is_free,
+            scn.planner.inflate,
+        )
+        .iter()
+        .map(|b| !b)
+        .collect();
+        let coordination = match scn.sim.coordination {
+            CoordinationMode::Reactive => None,
+            CoordinationMode::Planned => Some(match plan_coordination(scn, plans) {
+                Ok(c) => Ok(Arc::new(c)),
+                Err(e @ crate::coord::CoordError::Infeasible { .. }) => Err(e.to_string()),
+                Err(e) => Err(format!("coordination: {e}")),
+            }),
+        };
+        Self {
+            walls: super::world::wall_rects(&scn.grid, &blocked),
+            nav: Navigator::new(&scn.grid, admissible),
+            coordination,
+        }
+    }
+
+    /// The joint plan, if one was made.
+    pub fn coordination(&self) -> Option<&Arc<Coordination>> {
+        self.coordination.as_ref().and_then(|c| c.as_ref().ok())
+    }
+
+    /// Why no joint plan could be made, if so.
+    pub fn coordination_error(&self) -> Option<&str> {
+        self.coordination.as_ref().and_then(|c| c.as_ref().err()).map(|s| s.as_str())
+    }
 }
 
 struct Robot {
@@ -85,7 +143,7 @@ pub struct Mission<'a> {
     scn: &'a Scenario,
     plans: &'a Plans,
     world: World,
-    nav: Navigator,
+    prep: Arc<Prepared>,
     noise: Noise,
     robots: Vec<Robot>,
     victims: Vec<Option<[f64; 2]>>,
@@ -115,18 +173,11 @@ pub struct Mission<'a> {
 impl<'a> Mission<'a> {
     /// Builds the world: walls from the scenario's raw map, one disc per robot at its start.
     pub fn new(scn: &'a Scenario, plans: &'a Plans, opts: MissionOptions) -> Self {
-        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
-        let mut world = World::new(&scn.grid, &blocked, scn.sim.dt);
-        let admissible: Vec<bool> = planning_mask(
-            &scn.grid,
-            &scn.inflated,
-            scn.unknown_is_free,
-            scn.planner.inflate,
-        )
-        .iter()
-        .map(|b| !b)
-        .collect();
-        let nav = Navigator::new(&scn.grid, admissible);
+        let prep = opts
+            .prepared
+            .clone()
+            .unwrap_or_else(|| Arc::new(Prepared::new(scn, plans)));
+        let mut world = World::with_walls(prep.walls.clone(), scn.sim.dt);
         let seed = opts.seed.unwrap_or(scn.sim.seed);
         let noise = Noise::new(opts.noise.unwrap_or(scn.sim.noise), seed);
         let robots = scn
@@ -176,25 +227,13 @@ impl<'a> Mission<'a> {
             .collect();
         let steps_per_control =
             ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
-        let (execution, unplannable) = match scn.sim.coordination {
-            CoordinationMode::Reactive => (None, None),
-            CoordinationMode::Planned => {
-                let coord = match opts.coordination.clone() {
-                    Some(c) => Ok(c),
-                    None => plan_coordination(scn, plans).map(Arc::new),
-                };
-                match coord {
-                    Ok(c) => (Some(planned::Execution::new(c)), None),
-                    Err(e @ crate::coord::CoordError::Infeasible { .. }) => (None, Some(e.to_string())),
-                    Err(e) => (None, Some(format!("coordination: {e}"))),
-                }
-            }
-        };
+        let execution = prep.coordination().cloned().map(planned::Execution::new);
+        let unplannable = prep.coordination_error().map(str::to_string);
         Self {
             scn,
             plans,
             world,
-            nav,
+            prep,
             noise,
             robots,
             victims: scn.victims.iter().map(|v| Some(v.position)).collect(),
@@ -230,7 +269,7 @@ impl<'a> Mission<'a> {
 
     /// Shortest remaining path length to the robot's current goal (for the watchdog).
     fn remaining_of(&self, r: &Robot) -> f64 {
-        self.plan_of(r).distances[self.nav.cell_at(r.pos)]
+        self.plan_of(r).distances[self.prep.nav.cell_at(r.pos)]
     }
 
     fn emit(&mut self, rec: &mut dyn Recorder, kind: EventKind) {
@@ -249,6 +288,7 @@ impl<'a> Mission<'a> {
             scenario: self.scn,
             plans: self.plans,
             walls: &self.world.walls,
+            coordination: self.execution.as_ref().map(|e| &*e.coord),
         });
         let dt = self.scn.sim.dt;
         let mut failure: Option<String> = None;
@@ -570,8 +610,8 @@ impl<'a> Mission<'a> {
             let plan = self.plan_of(&self.robots[k]);
             let rem = self.remaining_of(&self.robots[k]);
             let r = &self.robots[k];
-            let target = self.nav.target(r.pos, plan);
-            let cell = self.nav.cell_at(r.pos);
+            let target = self.prep.nav.target(r.pos, plan);
+            let cell = self.prep.nav.cell_at(r.pos);
             let mut dir = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
             let new_cell = cell != r.last_cell;
             let turn = if new_cell {
@@ -619,7 +659,7 @@ impl<'a> Mission<'a> {
                     Vec::new()
                 } else {
                     let cells = (LOOKAHEAD_M / self.scn.grid.resolution()).ceil() as usize;
-                    self.nav.predicted_path(r.pos, self.plan_of(r), cells)
+                    self.prep.nav.predicted_path(r.pos, self.plan_of(r), cells)
                 }
             })
             .collect();
@@ -865,17 +905,17 @@ impl<'a> Mission<'a> {
         let mut impassable = vec![false; self.scn.grid.len()];
         for (k, r) in self.robots.iter().enumerate() {
             if k != b && r.phase != Phase::Exited {
-                self.nav
+                self.prep.nav
                     .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
             }
         }
         let max_cells = (CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
         let best = std::cell::Cell::new((dist(rb.pos, pa), usize::MAX));
-        let _ = self.nav.search(
+        let _ = self.prep.nav.search(
             rb.pos,
             |i| !impassable[i],
             |i| {
-                let d = dist(self.nav.center(i), pa);
+                let d = dist(self.prep.nav.center(i), pa);
                 if d > best.get().0 {
                     best.set((d, i));
                 }
@@ -886,6 +926,7 @@ impl<'a> Mission<'a> {
         match best.get().1 {
             usize::MAX => Vec::new(),
             goal => self
+                .prep
                 .nav
                 .search(rb.pos, |i| !impassable[i], |i| i == goal, max_cells)
                 .unwrap_or_default(),
@@ -905,24 +946,24 @@ impl<'a> Mission<'a> {
         let mut impassable = vec![false; n];
         for &a in blocking {
             let ra = &self.robots[a];
-            let full = self.nav.predicted_path(ra.pos, self.plan_of(ra), ahead);
-            self.nav
+            let full = self.prep.nav.predicted_path(ra.pos, self.plan_of(ra), ahead);
+            self.prep.nav
                 .stamp(&mut forbidden, &full, ra.radius + rb.radius + CLEAR_MARGIN);
         }
         for (k, r) in self.robots.iter().enumerate() {
             if k == b || r.phase == Phase::Exited {
                 continue;
             }
-            self.nav
+            self.prep.nav
                 .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
-            self.nav.stamp(
+            self.prep.nav.stamp(
                 &mut forbidden,
                 &[r.pos],
                 r.radius + rb.radius + CLEAR_MARGIN,
             );
         }
         let max_cells = (4.0 * CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
-        self.nav
+        self.prep.nav
             .search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
     }
 }

@@ -2,17 +2,20 @@
 //! noise, parry-driven yielding and the rescue mission's phases.
 //!
 //! The simulation never calls a viewer: [`Mission::run`] hands [`Frame`]s and [`Event`]s to a
-//! [`crate::viz::Recorder`], which may stream them to Rerun, keep them in memory, or drop them.
+//! [`Recorder`] (its own trait, [`recorder`]), which may stream them to Rerun (`crate::viz`), keep
+//! them in memory, or drop them.
 
 mod controller;
 mod mission;
 pub mod noise;
+pub mod recorder;
 mod report;
 pub mod safety;
 pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
-pub use mission::{plan_coordination, Mission, MissionOptions, CLEAR_GAP};
+pub use mission::{plan_coordination, Mission, MissionOptions, Prepared, CLEAR_GAP};
+pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{BatchReport, MissionReport, RobotReport};
 
 /// A robot's phase in the mission.

@@ -6,6 +6,10 @@ use rapier2d::prelude::*;
 
 use crate::map::OccupancyGrid;
 
+/// Distance from a robot's centre within which the nearest wall is measured, metres: clearances
+/// beyond it are reported as infinite (they matter to no rule and no safety figure).
+pub const WALL_QUERY_RANGE: f64 = 3.0;
+
 /// An axis-aligned wall rectangle in world metres `[x0, y0, x1, y1]`.
 pub type Rect = [f64; 4];
 
@@ -57,6 +61,21 @@ pub fn merge_rectangles(grid: &OccupancyGrid, blocked: &[bool]) -> Vec<Rect> {
     out
 }
 
+/// The wall rectangles of a world on `grid`: the merged blocked cells and four walls closing the
+/// map's border.
+pub fn wall_rects(grid: &OccupancyGrid, blocked: &[bool]) -> Vec<Rect> {
+    let mut walls = merge_rectangles(grid, blocked);
+    let [x0, y0, x1, y1] = grid.extent();
+    let t = grid.resolution();
+    walls.extend([
+        [x0 - t, y0 - t, x1 + t, y0],
+        [x0 - t, y1, x1 + t, y1 + t],
+        [x0 - t, y0, x0, y1],
+        [x1, y0, x1 + t, y1],
+    ]);
+    walls
+}
+
 /// Collision events collected during a physics step.
 #[derive(Default)]
 pub(crate) struct EventSink {
@@ -100,18 +119,14 @@ impl World {
     /// A world without gravity whose fixed colliders are the merged blocked cells of `grid`,
     /// plus four walls closing the map's border.
     pub fn new(grid: &OccupancyGrid, blocked: &[bool], dt: f64) -> Self {
+        Self::with_walls(wall_rects(grid, blocked), dt)
+    }
+
+    /// A world without gravity whose fixed colliders are `walls` (see [`wall_rects`]).
+    pub fn with_walls(walls: Vec<Rect>, dt: f64) -> Self {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::ZERO;
         physics.integration_parameters.dt = dt as Real;
-        let mut walls = merge_rectangles(grid, blocked);
-        let [x0, y0, x1, y1] = grid.extent();
-        let t = grid.resolution();
-        walls.extend([
-            [x0 - t, y0 - t, x1 + t, y0],
-            [x0 - t, y1, x1 + t, y1 + t],
-            [x0 - t, y0, x0, y1],
-            [x1, y0, x1 + t, y1],
-        ]);
         let ground = physics.insert_body(RigidBodyBuilder::fixed());
         for r in &walls {
             let hx = ((r[2] - r[0]) / 2.0) as Real;
@@ -151,12 +166,13 @@ impl World {
         std::mem::take(&mut *self.events.started.lock().expect("event sink lock"))
     }
 
-    /// Exact distance from `p` to the nearest wall collider's surface (negative inside).
+    /// Exact distance from `p` to the nearest wall collider's surface (negative inside), or
+    /// infinity when no wall is within [`WALL_QUERY_RANGE`] (the query then prunes early).
     pub fn wall_distance(&self, p: [f64; 2]) -> f64 {
         let point = Vector::new(p[0] as Real, p[1] as Real);
         match self
             .physics
-            .project_point(point, Real::MAX, true, QueryFilter::only_fixed())
+            .project_point(point, WALL_QUERY_RANGE as Real, true, QueryFilter::only_fixed())
         {
             Some((_, proj)) => {
                 let d = (proj.point - point).length() as f64;

@@ -1,81 +1,9 @@
-//! Visualisation: the [`Recorder`] trait the simulation reports to, with a Rerun
-//! implementation ([`rerun_recorder`]), an in-memory one for tests and a no-op one for headless
-//! runs; and PNG figures.
+//! Visualisation: the Rerun implementation ([`rerun_recorder`]) of the simulation's
+//! [`Recorder`] trait (re-exported here with the in-memory and no-op recorders), and PNG figures.
 
 pub mod figures;
 pub mod plots;
 pub mod rerun_recorder;
 
-use crate::scenario::{Plans, Scenario};
-use crate::sim::world::Rect;
-use crate::sim::{Event, Frame, MissionReport};
+pub use crate::sim::recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 
-/// The static scene of a mission, handed to [`Recorder::scene`] once.
-pub struct Scene<'a> {
-    /// The scenario.
-    pub scenario: &'a Scenario,
-    /// The solved plans of every goal.
-    pub plans: &'a Plans,
-    /// The wall colliders, world metres.
-    pub walls: &'a [Rect],
-}
-
-/// Receives what a mission produces. The simulation calls these; it never calls a viewer.
-pub trait Recorder {
-    /// The static scene, before the first frame.
-    fn scene(&mut self, _scene: &Scene<'_>) {}
-    /// One control tick.
-    fn frame(&mut self, _frame: &Frame) {}
-    /// Something happened.
-    fn event(&mut self, _event: &Event) {}
-    /// The run ended.
-    fn finish(&mut self, _report: &MissionReport) {}
-}
-
-/// Drops everything (headless runs).
-#[derive(Debug, Default, Clone, Copy)]
-pub struct NoopRecorder;
-impl Recorder for NoopRecorder {}
-
-/// Keeps everything in memory (tests, figures).
-#[derive(Debug, Default, Clone)]
-pub struct MemoryRecorder {
-    /// Whether the scene was received.
-    pub scene_seen: bool,
-    /// Every frame.
-    pub frames: Vec<Frame>,
-    /// Every event.
-    pub events: Vec<Event>,
-    /// The final report.
-    pub report: Option<MissionReport>,
-}
-
-impl Recorder for MemoryRecorder {
-    fn scene(&mut self, _scene: &Scene<'_>) {
-        self.scene_seen = true;
-    }
-    fn frame(&mut self, frame: &Frame) {
-        self.frames.push(frame.clone());
-    }
-    fn event(&mut self, event: &Event) {
-        self.events.push(event.clone());
-    }
-    fn finish(&mut self, report: &MissionReport) {
-        self.report = Some(report.clone());
-    }
-}
-
-impl MemoryRecorder {
-    /// The trajectory of robot `index`: its position at every frame it was in the building.
-    pub fn trajectory(&self, index: usize) -> Vec<[f64; 2]> {
-        self.frames
-            .iter()
-            .filter_map(|f| {
-                f.robots
-                    .iter()
-                    .find(|r| r.index == index)
-                    .map(|r| r.position)
-            })
-            .collect()
-    }
-}

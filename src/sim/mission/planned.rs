@@ -13,7 +13,7 @@ use super::super::{EventKind, Phase, YieldStatus};
 use super::{unit, Mission};
 use crate::coord::{Coordination, CoordError, GoalInput, RobotInput};
 use crate::scenario::{planning_mask, ModelKind, Plans, Scenario};
-use crate::viz::Recorder;
+use super::super::recorder::Recorder;
 
 /// Surface gap (metres) that parry must measure between a robot's disc at its next stop and the
 /// disc of every robot scheduled there before it, on top of the schedule's order.

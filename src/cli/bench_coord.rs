@@ -1,0 +1,175 @@
+//! `rescue-sim bench coord`: planned coordination on generated families and on den520d.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use rescue_sim::scenario::family::{generate, Family};
+use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Prepared};
+use rescue_sim::viz::NoopRecorder;
+
+/// The makespan's lower bound: the mission time of the slowest robot alone on the map, without
+/// noise (each robot is run by itself, with the same plans).
+fn lower_bound(scn: &Scenario, plans: &Plans) -> f64 {
+    (0..scn.robots.len())
+        .into_par_iter()
+        .map(|k| {
+            let mut alone = scn.clone();
+            alone.robots = vec![scn.robots[k].clone()];
+            alone.sim.priority = vec![scn.robots[k].name.clone()];
+            let r = Mission::new(
+                &alone,
+                plans,
+                MissionOptions {
+                    noise: Some(rescue_sim::scenario::NoiseConfig::None),
+                    ..Default::default()
+                },
+            )
+            .run(&mut NoopRecorder);
+            if r.success { r.sim_time_s } else { f64::NAN }
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+struct Row {
+    missions: usize,
+    ok: usize,
+    deadlocks: usize,
+    robot_contacts: u32,
+    wall_contacts: u32,
+    makespans: Vec<f64>,
+    bounds: Vec<f64>,
+    plan_ms: Vec<f64>,
+    rtf: Vec<f64>,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs `seeds` missions on each scenario; planning (MDPs and the joint plan) once per scenario.
+fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
+    let mut row = Row {
+        missions: 0,
+        ok: 0,
+        deadlocks: 0,
+        robot_contacts: 0,
+        wall_contacts: 0,
+        makespans: Vec::new(),
+        bounds: Vec::new(),
+        plan_ms: Vec::new(),
+        rtf: Vec::new(),
+    };
+    for scn in scenarios {
+        let plans = Plans::solve(scn)?;
+        let t = Instant::now();
+        let prepared = Arc::new(Prepared::new(scn, &plans));
+        row.plan_ms.push(1e3 * t.elapsed().as_secs_f64());
+        let bound = lower_bound(scn, &plans);
+        let reports: Vec<MissionReport> = (1..=seeds)
+            .into_par_iter()
+            .map(|seed| {
+                Mission::new(
+                    scn,
+                    &plans,
+                    MissionOptions {
+                        seed: Some(seed),
+                        prepared: Some(prepared.clone()),
+                        ..Default::default()
+                    },
+                )
+                .run(&mut NoopRecorder)
+            })
+            .collect();
+        for r in &reports {
+            row.missions += 1;
+            row.ok += r.success as usize;
+            row.deadlocks += r.deadlock as usize;
+            row.robot_contacts += r.robot_contacts;
+            row.wall_contacts += r.wall_contacts();
+            if r.success {
+                row.makespans.push(r.sim_time_s);
+                row.bounds.push(bound);
+            }
+            row.rtf.push(r.sim_time_s / r.wall_time_s.max(1e-9));
+        }
+    }
+    Ok(row)
+}
+
+fn print_row(label: &str, n: usize, mut r: Row) {
+    let ratio: Vec<f64> = r.makespans.iter().zip(&r.bounds).map(|(m, b)| m / b).collect();
+    let mut ratio = ratio;
+    println!(
+        "| {label} | {n} | {} | {}/{} | {} | {} | {} | {:.0} | {:.0} | {:.2} | {:.1} | {:.0} |",
+        r.missions,
+        r.ok,
+        r.missions,
+        r.deadlocks,
+        r.robot_contacts,
+        r.wall_contacts,
+        median(&mut r.makespans),
+        median(&mut r.bounds),
+        median(&mut ratio),
+        median(&mut r.plan_ms),
+        median(&mut r.rtf)
+    );
+}
+
+fn header() {
+    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | joint planning ms | real-time factor |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+}
+
+/// The coordination benchmark: each family at growing robot counts (several floors, several
+/// seeds each), then den520d with the showcase's auto layout (if `den520d` is given).
+pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<()> {
+    let (floors, seeds) = if quick { (2u64, 2u64) } else { (5, 4) };
+    println!("## Coordination: planned, generated families ({floors} floors x {seeds} seeds per row, gaussian noise)\n");
+    header();
+    for family in [Family::Corridor, Family::Rooms, Family::Warehouse, Family::Crowd] {
+        for n in [2usize, 4, 8, 16, 32] {
+            if quick && n > 8 {
+                continue;
+            }
+            let scenarios: Vec<Scenario> = (0..floors)
+                .filter_map(|f| generate(family, 1000 + f, n).ok())
+                .map(|g| Scenario::from_generated(&g))
+                .collect::<Result<_, _>>()?;
+            if scenarios.is_empty() {
+                println!("| {} | {n} | - | (no floor of this family fits {n} robots) | | | | | | | | |", family.name());
+                continue;
+            }
+            print_row(family.name(), n, measure(&scenarios, seeds)?);
+        }
+    }
+    if let Some(map) = den520d {
+        println!();
+        println!("## Coordination: den520d, the showcase's auto layout with 2 exits ({seeds} seeds per row)\n");
+        header();
+        for n in [16usize, 32, 64] {
+            let toml = rescue_sim::scenario::auto::auto_scenario_toml(
+                map,
+                &std::fs::canonicalize(map)?.display().to_string(),
+                &rescue_sim::scenario::auto::AutoLayout {
+                    robots: n,
+                    exits: 2,
+                    ..Default::default()
+                },
+            )?;
+            let tmp = std::env::temp_dir().join(format!("rescue-sim-bench-coord-{}-{n}.toml", std::process::id()));
+            std::fs::write(&tmp, toml)?;
+            let scn = Scenario::load(&tmp);
+            let _ = std::fs::remove_file(&tmp);
+            print_row("den520d", n, measure(&[scn?], seeds)?);
+        }
+    }
+    println!();
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! What a mission reports, and to whom: the [`Recorder`] trait the simulation calls (as Rapier
+//! owns its `EventHandler`), the static [`Scene`] it hands over first, and two recorders that
+//! need no viewer. `crate::viz` implements it for Rerun and figures; the simulation never
+//! imports a viewer.
+
+use crate::coord::Coordination;
+use crate::scenario::{Plans, Scenario};
+use super::world::Rect;
+use super::{Event, Frame, MissionReport};
+
+/// The static scene of a mission, handed to [`Recorder::scene`] once.
+pub struct Scene<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The solved plans of every goal.
+    pub plans: &'a Plans,
+    /// The wall colliders, world metres.
+    pub walls: &'a [Rect],
+    /// The joint plan, under planned coordination.
+    pub coordination: Option<&'a Coordination>,
+}
+
+/// Receives what a mission produces. The simulation calls these; it never calls a viewer.
+pub trait Recorder {
+    /// The static scene, before the first frame.
+    fn scene(&mut self, _scene: &Scene<'_>) {}
+    /// One control tick.
+    fn frame(&mut self, _frame: &Frame) {}
+    /// Something happened.
+    fn event(&mut self, _event: &Event) {}
+    /// The run ended.
+    fn finish(&mut self, _report: &MissionReport) {}
+}
+
+/// Drops everything (headless runs).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoopRecorder;
+impl Recorder for NoopRecorder {}
+
+/// Keeps everything in memory (tests, figures).
+#[derive(Debug, Default, Clone)]
+pub struct MemoryRecorder {
+    /// Whether the scene was received.
+    pub scene_seen: bool,
+    /// Every frame.
+    pub frames: Vec<Frame>,
+    /// Every event.
+    pub events: Vec<Event>,
+    /// The final report.
+    pub report: Option<MissionReport>,
+}
+
+impl Recorder for MemoryRecorder {
+    fn scene(&mut self, _scene: &Scene<'_>) {
+        self.scene_seen = true;
+    }
+    fn frame(&mut self, frame: &Frame) {
+        self.frames.push(frame.clone());
+    }
+    fn event(&mut self, event: &Event) {
+        self.events.push(event.clone());
+    }
+    fn finish(&mut self, report: &MissionReport) {
+        self.report = Some(report.clone());
+    }
+}
+
+impl MemoryRecorder {
+    /// The trajectory of robot `index`: its position at every frame it was in the building.
+    pub fn trajectory(&self, index: usize) -> Vec<[f64; 2]> {
+        self.frames
+            .iter()
+            .filter_map(|f| {
+                f.robots
+                    .iter()
+                    .find(|r| r.index == index)
+                    .map(|r| r.position)
+            })
+            .collect()
+    }
+}
