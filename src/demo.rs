@@ -312,7 +312,8 @@ fn run_recorded(
 }
 
 /// The yield points of a recorded mission: position of the yielding robot at each Yield /
-/// ClearWay event.
+/// ClearWay event (the reactive rule) and the stop where it held at each Hold event (planned
+/// coordination).
 pub fn yield_points(rec: &MemoryRecorder) -> Vec<YieldPoint> {
     rec.events
         .iter()
@@ -324,6 +325,16 @@ pub fn yield_points(rec: &MemoryRecorder) -> Vec<YieldPoint> {
                     distance,
                 } => (robot, other, true, Some(distance)),
                 EventKind::ClearWay { robot, other } => (robot, other, false, None),
+                EventKind::Hold { robot, other, at } => {
+                    return Some(YieldPoint {
+                        time: e.time,
+                        robot,
+                        other,
+                        stopped: true,
+                        distance: None,
+                        position: at,
+                    })
+                }
                 _ => return None,
             };
             // The frame of the event's tick, or the last one before it.
@@ -355,11 +366,12 @@ pub fn trajectory_figure(
     title: &str,
 ) -> MapFigure {
     let mut f = plots::inflated_map_figure(scn, title);
+    let labelled = scn.robots.len() <= plots::LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {
         let t = rec.trajectory(k);
         if let Some(&last) = t.last() {
             f.markers.push(Marker {
-                label: format!("{} last", r.name),
+                label: if labelled { format!("{} last", r.name) } else { String::new() },
                 pos: last,
                 color: palette(k),
                 shape: MarkerShape::Circle { radius_m: r.radius },
@@ -367,7 +379,12 @@ pub fn trajectory_figure(
             });
         }
         f.trajectories.push(Trajectory {
-            label: format!("{} trajectory", r.name),
+            // Many robots: one legend row for all, not a row each.
+            label: match (labelled, k) {
+                (true, _) => format!("{} trajectory", r.name),
+                (false, 0) => format!("trajectories of {} robots (a colour each)", scn.robots.len()),
+                (false, _) => String::new(),
+            },
             color: palette(k),
             points: t,
             width_px: 3,

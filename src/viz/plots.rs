@@ -6,6 +6,10 @@ use crate::map::Cell;
 use crate::mdp::analysis::{RolloutEnd, Rollouts};
 use crate::scenario::{GoalPlan, Scenario};
 
+/// Up to this many robots (and victims), figures label each; beyond, labels would overlap and
+/// the legend would list every robot, so they are left out (markers stay).
+pub const LABELLED_ROBOTS: usize = 8;
+
 /// Image width of the map figures, pixels.
 pub const FIGURE_WIDTH: u32 = 1400;
 
@@ -42,11 +46,12 @@ pub fn map_background(scn: &Scenario) -> Background {
 
 /// Markers for the victims and exits.
 pub fn goal_markers(scn: &Scenario) -> Vec<Marker> {
+    let labelled = scn.victims.len() <= LABELLED_ROBOTS;
     let mut m: Vec<Marker> = scn
         .victims
         .iter()
         .map(|v| Marker {
-            label: format!("victim {}", v.name),
+            label: if labelled { format!("victim {}", v.name) } else { String::new() },
             pos: v.position,
             color: [220, 40, 40],
             shape: MarkerShape::Cross,
@@ -97,9 +102,10 @@ fn base(scn: &Scenario, title: &str, background: Background) -> MapFigure {
 pub fn inflated_map_figure(scn: &Scenario, title: &str) -> MapFigure {
     let mut f = base(scn, title, map_background(scn));
     f.markers = goal_markers(scn);
+    let labelled = scn.robots.len() <= LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {
         f.markers.push(Marker {
-            label: format!("{} start", r.name),
+            label: if labelled { format!("{} start", r.name) } else { String::new() },
             pos: r.start,
             color: palette(k),
             shape: MarkerShape::Circle { radius_m: r.radius },

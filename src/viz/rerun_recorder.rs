@@ -16,8 +16,10 @@
 //! | `world/robots/<name>` | `Points3D` (radius = robot radius, colour = state, label) | every frame; one colour/label update when it exits |
 //! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
+//! | `world/routes/<name>` | `LineStrips3D` of the robot's route in the joint plan (planned coordination) | static |
+//! | `world/robots/<name>/yields_to` | `LineStrips3D` from the robot to the robot it holds for / waits for / clears the way for | when it starts yielding; cleared when it drives on |
 //! | `events` | `TextLog` | every event |
-//! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` | on change |
+//! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` (`yield`: "driving", "holds for r3", "waits for r1", "clears the way for r1") | on change |
 //! | `metrics/separation/<a>-<b>`, `metrics/speed/<name>`, `metrics/wall_clearance/<name>` | `Scalars` (+ static `SeriesLines` colours) | every frame |
 //!
 //! Time-varying data is on two timelines: `sim_time` (a duration, seconds) and `step` (the
@@ -919,6 +921,8 @@ pub struct RerunRecorder {
     pending: u32,
     pending_since: Option<Instant>,
     error: Option<RerunError>,
+    /// Planned coordination (a robot that waits *holds* at its stop).
+    planned: bool,
 }
 
 impl RerunRecorder {
@@ -927,6 +931,7 @@ impl RerunRecorder {
         Self {
             rec,
             send_blueprint: true,
+            planned: false,
             robots: Vec::new(),
             victim_names: Vec::new(),
             exit_names: Vec::new(),
@@ -1066,6 +1071,7 @@ impl RerunRecorder {
         r.status = Some(v.status);
         let name = r.name.clone();
         let sensor = r.sensor_path.clone();
+        let here = p;
         self.stamp();
         if phase_changed {
             self.rec.log(
@@ -1074,10 +1080,27 @@ impl RerunRecorder {
             )?;
         }
         if status_changed {
-            self.rec.log(
-                format!("state/{name}/yield"),
-                &StateChange::single(v.status.name()),
-            )?;
+            let (reason, other) = match v.status {
+                YieldStatus::Driving => ("driving".to_string(), None),
+                YieldStatus::Waiting(j) => {
+                    let verb = if self.planned { "holds for" } else { "waits for" };
+                    (format!("{verb} {}", self.robot_name(j)), Some(j))
+                }
+                YieldStatus::Clearing(j) => (format!("clears the way for {}", self.robot_name(j)), Some(j)),
+            };
+            self.rec
+                .log(format!("state/{name}/yield"), &StateChange::single(reason))?;
+            // A line from the robot to the robot it yields to, while it does.
+            let line = format!("world/robots/{name}/yields_to");
+            match other.and_then(|j| self.robots.get(j)).and_then(|o| o.last) {
+                Some(q) => self.rec.log(
+                    line,
+                    &LineStrips3D::new([[here, p3(q, layer::TRAIL)]])
+                        .with_radii([0.05])
+                        .with_colors([rgba([230, 120, 30], 220)]),
+                )?,
+                None => self.rec.log(line, &rerun::Clear::flat())?,
+            }
         }
         let c = color.0.to_array();
         self.rec.log(
@@ -1330,6 +1353,25 @@ impl RerunRecorder {
         self.stamped = false;
         self.stamp();
         log_layers(&self.rec, scn, scene.plans, false)?;
+        self.planned = scene.coordination.is_some();
+        if let Some(c) = scene.coordination {
+            // The joint plan's routes, one thin line per robot in its trail colour.
+            for (k, r) in self.robots.iter().enumerate() {
+                let pts: Vec<[f32; 3]> = c
+                    .route_points(k)
+                    .into_iter()
+                    .map(|q| p3(q, layer::TRAIL - 0.02))
+                    .collect();
+                if pts.len() >= 2 {
+                    self.rec.log_static(
+                        format!("world/routes/{}", r.name),
+                        &LineStrips3D::new([pts])
+                            .with_radii([0.07])
+                            .with_colors([rgba(TRAIL[k % TRAIL.len()], 90)]),
+                    )?;
+                }
+            }
+        }
         // Series colours: each robot's trail colour, the separation of a pair in grey.
         for (k, r) in self.robots.iter().enumerate() {
             let c = rgba(TRAIL[k % TRAIL.len()], 255);
