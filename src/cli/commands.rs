@@ -382,7 +382,8 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
         let plans = solve_plans(&scn)?;
         match plan_coordination(&scn, &plans) {
             Ok(c) => println!(
-                "  joint plan: {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
+                "  joint plan ({}): {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
+                c.plan.method,
                 c.plan.routes.len(),
                 c.plan.makespan,
                 c.graph.cell,

@@ -80,6 +80,8 @@ pub struct JointPlan {
     pub makespan: u32,
     /// High-level nodes the search created.
     pub nodes: usize,
+    /// How it was found: `"lacam"` or `"sequential"` (see [`sequential`]).
+    pub method: &'static str,
 }
 
 /// Why no joint plan came out.
@@ -122,8 +124,13 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
         .enumerate()
         .map(|(i, a)| gen.arrive(i, a.start, a.carrying))
         .collect();
+    // Memory: a configuration node holds its configuration twice (node and explored set), its
+    // priorities and order (about 24 bytes a robot, plus fixed overhead); a constraint node 16
+    // bytes plus its 4-byte slot in a tree. Both count against one budget.
     let node_bytes = 24 * n + 200;
-    let max_nodes = (p.memory_budget / node_bytes).max(16);
+    let lnode_bytes = 20;
+    let over_budget =
+        |nodes: usize, lnodes: usize| nodes * node_bytes + lnodes * lnode_bytes >= p.memory_budget;
     let mut nodes: Vec<HNode> = Vec::new();
     let mut lnodes: Vec<LNode> = Vec::new();
     let mut explored: HashMap<Vec<u32>, u32> = HashMap::new();
@@ -135,7 +142,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
     let mut best = (gen.remaining(&nodes[0].config), root);
     let mut exhausted = true;
     while let Some(&top) = open.last() {
-        if nodes.len() >= max_nodes || lnodes.len() >= 8 * max_nodes {
+        if over_budget(nodes.len(), lnodes.len()) {
             exhausted = false;
             break;
         }
@@ -265,7 +272,87 @@ fn backtrack(nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
         routes,
         makespan: (seq.len() - 1) as u32,
         nodes: count,
+        method: "lacam",
     }
+}
+
+/// The plan that serves the robots one after another: in priority order, the first robot whose
+/// whole route (to its victim, then to its exit) exists on the graph without coming closer than
+/// the coordination distance to any other robot still in the building drives it while the
+/// others stand still; then the next. Serving a robot only frees space, so this greedy choice
+/// finds such an order whenever one exists. `None` when at some point no robot can go.
+///
+/// It is the fallback when LaCAM's search runs out of budget: executed through the schedule,
+/// the robots whose routes do not meet still drive at the same time.
+pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
+    let g = p.graph;
+    let n = p.agents.len();
+    let mut pos: Vec<u32> = p.agents.iter().map(|a| a.start).collect();
+    let mut left: Vec<usize> = (0..n).collect();
+    left.sort_by(|&a, &b| p.agents[b].priority.total_cmp(&p.agents[a].priority).then(a.cmp(&b)));
+    let mut routes: Vec<Vec<Step>> = pos.iter().map(|&v| vec![Step { v, t: 0 }]).collect();
+    let mut t = 0u32;
+    while !left.is_empty() {
+        let pick = left.iter().enumerate().find_map(|(slot, &i)| {
+            let free = |u: u32| {
+                let pu = g.point(u);
+                left.iter().all(|&j| {
+                    j == i || {
+                        let q = g.point(pos[j]);
+                        let d = ((pu[0] - q[0]).powi(2) + (pu[1] - q[1]).powi(2)).sqrt();
+                        d >= p.agents[i].radius + p.agents[j].radius + p.margin
+                    }
+                })
+            };
+            let a = &p.agents[i];
+            let victim = p.goals[a.victim].vertex;
+            let exit = p.goals[a.exit].vertex;
+            let mut path = if a.carrying { vec![pos[i]] } else { bfs_path(g, pos[i], victim, &free)? };
+            let back = bfs_path(g, *path.last()?, exit, &free)?;
+            path.extend(back.into_iter().skip(1));
+            Some((slot, i, path))
+        });
+        let (slot, i, path) = pick?;
+        for &v in path.iter().skip(1) {
+            t += 1;
+            routes[i].push(Step { v, t });
+        }
+        pos[i] = *path.last().expect("a path has a vertex");
+        t += 1; // the step it leaves the building
+        left.remove(slot);
+    }
+    Some(JointPlan {
+        routes,
+        makespan: t,
+        nodes: 0,
+        method: "sequential",
+    })
+}
+
+/// Breadth-first path from `s` to `goal` through vertices where `free` holds (`s` included).
+fn bfs_path(g: &CoordGraph, s: u32, goal: u32, free: &impl Fn(u32) -> bool) -> Option<Vec<u32>> {
+    let mut parent: HashMap<u32, u32> = HashMap::new();
+    parent.insert(s, s);
+    let mut q = VecDeque::from([s]);
+    while let Some(x) = q.pop_front() {
+        if x == goal {
+            let mut path = vec![x];
+            let mut y = x;
+            while y != s {
+                y = parent[&y];
+                path.push(y);
+            }
+            path.reverse();
+            return Some(path);
+        }
+        for y in g.neighbors(x) {
+            if !parent.contains_key(&y) && free(y) {
+                parent.insert(y, x);
+                q.push_back(y);
+            }
+        }
+    }
+    None
 }
 
 /// The configuration generator and its scratch space.
@@ -514,9 +601,12 @@ impl<'p, 'a> Generator<'p, 'a> {
         self.assign(i, cur);
     }
 
-    /// Robot `j` makes room for robot `by` at `want`: moves to a place clear of it (and of
-    /// every robot's current and next place), or waits while robots in its way do the same.
-    /// Returns whether `j` (or its chain) moves.
+    /// Robot `j` makes room for robot `by` at `want`. In order of preference it moves to a free
+    /// place (clear of every robot's current and next place) that clears `want`; to a free place
+    /// farther from `want` (so a robot in line can step aside over two steps instead of being
+    /// pushed along the line); or it waits while the robots in the way of a place that clears
+    /// `want` make room in turn. Within each kind, fewer hops to its own goal first. Returns
+    /// whether `j` (or its chain) moves.
     fn push(&mut self, config: &[u32], j: usize, by: usize, want: u32, depth: usize) -> bool {
         let s = config[j];
         if s == EXITED || self.must_exit(j, s) {
@@ -526,12 +616,20 @@ impl<'p, 'a> Generator<'p, 'a> {
         self.in_push[j] = true;
         let cur = self.cur[j];
         let pw = self.p.graph.point(want);
+        let d_to = |q: [f64; 2]| ((q[0] - pw[0]).powi(2) + (q[1] - pw[1]).powi(2)).sqrt();
+        let here = d_to(self.p.graph.point(cur));
         let dmin = self.d_min(j, by);
         let mut buf = Vec::new();
-        let mut moved = false;
-        for v in self.candidates(j, s) {
-            let pv = self.p.graph.point(v);
-            if v == cur || ((pv[0] - pw[0]).powi(2) + (pv[1] - pw[1]).powi(2)).sqrt() < dmin {
+        // (kind, candidate rank, vertex, blockers): kind 0 free and clearing, 1 free and
+        // farther, 2 clearing once its blockers make room.
+        let mut options: Vec<(u8, usize, u32, Vec<usize>)> = Vec::new();
+        for (rank, v) in self.candidates(j, s).into_iter().enumerate() {
+            if v == cur {
+                continue;
+            }
+            let dv = d_to(self.p.graph.point(v));
+            let clears = dv >= dmin;
+            if !clears && dv <= here + 1e-9 {
                 continue;
             }
             self.conflicts(&self.occ_next, j, v, &mut buf);
@@ -539,20 +637,31 @@ impl<'p, 'a> Generator<'p, 'a> {
                 continue;
             }
             self.conflicts(&self.occ_cur, j, v, &mut buf);
-            if buf.is_empty() {
+            match (buf.is_empty(), clears) {
+                (true, true) => options.push((0, rank, v, Vec::new())),
+                (true, false) => options.push((1, rank, v, Vec::new())),
+                (false, true) => options.push((2, rank, v, buf.clone())),
+                (false, false) => {}
+            }
+        }
+        options.sort_by_key(|o| (o.0, o.1));
+        let mut moved = false;
+        for (kind, _, v, chain) in options {
+            if kind < 2 {
                 self.assign(j, v);
                 moved = true;
                 break;
             }
-            let chain = buf.clone();
+            // Held by current places only: robots that already chose a next place away from
+            // `v` will have left it; the others are asked to make room in turn.
             if depth < self.p.agents.len()
                 && chain
                     .iter()
-                    .all(|&k| self.next[k] == NONE && !self.in_push[k] && k != by)
+                    .all(|&k| self.next[k] != NONE || (!self.in_push[k] && k != by))
             {
                 let mut ok = true;
                 for &k in &chain {
-                    if !self.push(config, k, j, v, depth + 1) {
+                    if self.next[k] == NONE && !self.push(config, k, j, v, depth + 1) {
                         ok = false;
                     }
                 }

@@ -237,7 +237,10 @@ impl Coordination {
             margin: cfg.margin,
             memory_budget: cfg.memory_budget,
         };
-        let plan = lacam::solve(&problem).map_err(|f| CoordError::Infeasible {
+        // LaCAM first; when its budget runs out, serve the robots one after another.
+        let plan = lacam::solve(&problem)
+            .or_else(|f| if f.exhausted { Err(f) } else { lacam::sequential(&problem).ok_or(f) })
+            .map_err(|f| CoordError::Infeasible {
             robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
             places: f.at.iter().map(|&v| graph.point(v)).collect(),
             exhausted: f.exhausted,
