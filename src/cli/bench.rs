@@ -70,84 +70,311 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn solve_row(
-    name: &str,
-    grid: &OccupancyGrid,
-    model: &str,
-    opts: SolverOptions,
-) -> anyhow::Result<()> {
-    let inflated = InflatedMap::new(grid, 0.8, 0.2, false);
-    let blocked: Vec<bool> = inflated.admissible.iter().map(|a| !a).collect();
-    // The goal: the admissible cell nearest the middle of the map.
-    let (w, h) = (grid.width(), grid.height());
-    let goal = (0..grid.len())
-        .filter(|&i| inflated.admissible[i])
-        .min_by_key(|&i| {
-            let (c, r) = ((i % w) as i64, (i / w) as i64);
-            (c - w as i64 / 2).pow(2) + (r - h as i64 / 2).pow(2)
+/// A benchmark problem: a grid and its goal (the admissible cell nearest the middle).
+struct Problem {
+    name: String,
+    grid: OccupancyGrid,
+    blocked: Vec<bool>,
+    goal: (usize, usize),
+    states: usize,
+}
+
+impl Problem {
+    fn new(name: &str, grid: OccupancyGrid) -> anyhow::Result<Self> {
+        let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
+        let blocked: Vec<bool> = inflated.admissible.iter().map(|a| !a).collect();
+        let (w, h) = (grid.width(), grid.height());
+        let goal = (0..grid.len())
+            .filter(|&i| inflated.admissible[i])
+            .min_by_key(|&i| {
+                let (c, r) = ((i % w) as i64, (i / w) as i64);
+                (c - w as i64 / 2).pow(2) + (r - h as i64 / 2).pow(2)
+            })
+            .context("no admissible cell")?;
+        let states = inflated.admissible_count();
+        Ok(Self {
+            name: name.to_string(),
+            grid,
+            blocked,
+            goal: (goal % w, goal / w),
+            states,
         })
-        .context("no admissible cell")?;
-    let (m, gamma) = match model {
-        "paper" => (
-            Model::Paper {
-                goal_reward: 10_000.0,
-            },
-            0.9,
-        ),
-        _ => (
-            Model::Shortest {
-                crash_cost: default_crash_cost(grid),
-                slip_crash: false,
-            },
-            1.0,
-        ),
-    };
+    }
+
+    fn mdp(&self, model: &str) -> anyhow::Result<GridMdp> {
+        let (m, gamma) = match model {
+            "paper" => (
+                Model::Paper {
+                    goal_reward: 10_000.0,
+                },
+                0.9,
+            ),
+            _ => (
+                Model::Shortest {
+                    crash_cost: default_crash_cost(&self.grid),
+                    slip_crash: false,
+                },
+                1.0,
+            ),
+        };
+        Ok(GridMdp::new(
+            self.grid.width(),
+            self.grid.height(),
+            self.grid.resolution(),
+            self.blocked.clone(),
+            self.goal,
+            ActionSet::Four,
+            0.1,
+            m,
+            gamma,
+        )?)
+    }
+}
+
+/// One planner row: the whole `plan_goal` path (problem, solve, greedy policy, shortest-path
+/// distances), timed for the solve and measured for peak heap, both per admissible state.
+fn solve_row(p: &Problem, model: &str, method: &str, opts: SolverOptions) -> anyhow::Result<Vec<f64>> {
     let base = alloc::reset_peak();
-    let mdp = GridMdp::new(
-        w,
-        h,
-        grid.resolution(),
-        blocked,
-        (goal % w, goal / w),
-        ActionSet::Four,
-        0.1,
-        m,
-        gamma,
-    )?;
+    let mask = p.blocked.clone();
+    drop(mask); // the product clones the planning mask into the problem, as here
+    let mdp = p.mdp(model)?;
     let t = Instant::now();
     let sol = ValueIteration::new(opts).solve(&mdp, |_, _| {})?;
     let secs = t.elapsed().as_secs_f64();
     let policy = rescue_sim::mdp::Policy::greedy(&mdp, &sol);
+    let distances = rescue_sim::mdp::analysis::shortest_lengths(&mdp);
     let peak = alloc::peak().saturating_sub(base);
-    let n = grid.len();
+    let n = p.states;
     let ns = secs * 1e9 / (sol.sweeps as f64 * n as f64 * 4.0);
     println!(
-        "| {name} | {n} | {model} | {:?} | {} | {secs:.3} | {ns:.2} | {:.1} |",
-        opts.sweep,
+        "| {} | {n} | {} | {model} | {method} | {} | {secs:.3} | {ns:.2} | {:.1} |",
+        p.name,
+        p.grid.len(),
         sol.sweeps,
         peak as f64 / n as f64
     );
-    drop(policy);
+    drop((policy, distances));
+    Ok(sol.values)
+}
+
+/// The C OpenMP Jacobi loop of `tools/jacobi_ref.c`, compiled now with the system `cc`, on the
+/// paper model of `p`; returns its sweeps, seconds and values, or why it could not run.
+fn c_reference(p: &Problem) -> anyhow::Result<(usize, f64, Vec<f64>)> {
+    use std::io::Write;
+    const SOURCE: &str = include_str!("../../tools/jacobi_ref.c");
+    let dir = std::env::temp_dir().join(format!("rescue-sim-cref-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let src = dir.join("jacobi_ref.c");
+    let exe = dir.join("jacobi_ref");
+    std::fs::write(&src, SOURCE)?;
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let out = std::process::Command::new(&cc)
+        .args(["-O3", "-march=native", "-fopenmp", "-ffp-contract=off"])
+        .arg(&src)
+        .arg("-o")
+        .arg(&exe)
+        .arg("-lm")
+        .output()
+        .with_context(|| format!("running {cc}"))?;
+    anyhow::ensure!(
+        out.status.success(),
+        "{cc} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mdp = p.mdp("paper")?;
+    let o = SolverOptions::paper();
+    let (w, h) = (mdp.width(), mdp.height());
+    let goal_reward = match mdp.model() {
+        Model::Paper { goal_reward } => goal_reward,
+        _ => unreachable!(),
+    };
+    let input = dir.join("problem.bin");
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&input)?);
+    for x in [w, h, p.goal.0, p.goal.1, 0, o.max_sweeps] {
+        f.write_all(&(x as u64).to_le_bytes())?;
+    }
+    for x in [
+        1.0 - 2.0 * mdp.slip(),
+        mdp.slip(),
+        mdp.gamma(),
+        goal_reward,
+        o.threshold(mdp.gamma()),
+    ] {
+        f.write_all(&x.to_le_bytes())?;
+    }
+    for x in rescue_sim::mdp::closer_payoffs_of(&mdp) {
+        f.write_all(&x.to_le_bytes())?;
+    }
+    drop(f);
+    let output = dir.join("values.bin");
+    let run = std::process::Command::new(&exe)
+        .env("OMP_NUM_THREADS", rayon::current_num_threads().to_string())
+        .arg(&input)
+        .arg(&output)
+        .output()?;
+    anyhow::ensure!(run.status.success(), "the C reference failed: {run:?}");
+    let text = String::from_utf8_lossy(&run.stdout);
+    let mut it = text.split_whitespace();
+    let sweeps: usize = it.next().context("no sweeps")?.parse()?;
+    let secs: f64 = it.next().context("no seconds")?.parse()?;
+    let bytes = std::fs::read(&output)?;
+    let values = bytes
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+        .collect();
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok((sweeps, secs, values))
+}
+
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The paper model against the C reference on the same problem, in this run.
+fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
+    let values = solve_row(p, "paper", "Jacobi, temporal blocking", SolverOptions::paper())?;
+    rescue_sim::mdp::set_tile_sweeps(1);
+    let one = solve_row(p, "paper", "Jacobi, 1 sweep per pass", SolverOptions::paper());
+    rescue_sim::mdp::set_tile_sweeps(0);
+    let one = one?;
+    let generic = ValueIteration::new(SolverOptions {
+        fast: false,
+        ..SolverOptions::paper()
+    })
+    .solve(&p.mdp("paper")?, |_, _| {})?;
+    anyhow::ensure!(
+        same_bits(&values, &generic.values) && same_bits(&one, &generic.values),
+        "blocked Jacobi differs from the generic backup"
+    );
+    let t = Instant::now();
+    let mut rust = f64::INFINITY;
+    // Best of 3 for both, interleaved, so that a slow moment of the machine hits both alike.
+    let mut c_best = f64::INFINITY;
+    let mut c_sweeps = 0;
+    let mdp = p.mdp("paper")?;
+    for _ in 0..3 {
+        let s = Instant::now();
+        let sol = ValueIteration::new(SolverOptions::paper()).solve(&mdp, |_, _| {})?;
+        rust = rust.min(s.elapsed().as_secs_f64());
+        match c_reference(p) {
+            Ok((sweeps, secs, cv)) => {
+                anyhow::ensure!(sweeps == sol.sweeps, "C: {sweeps} sweeps, Rust {}", sol.sweeps);
+                anyhow::ensure!(same_bits(&cv, &sol.values), "C values differ from Rust's");
+                c_best = c_best.min(secs);
+                c_sweeps = sweeps;
+            }
+            Err(e) => {
+                println!("\n(C reference not run: {e:#})\n");
+                return Ok(());
+            }
+        }
+    }
+    let n = p.states as f64;
+    println!(
+        "| {} | {} | {} | paper | C OpenMP Jacobi (tools/jacobi_ref.c) | {c_sweeps} | {c_best:.3} | {:.2} | |",
+        p.name,
+        p.states,
+        p.grid.len(),
+        c_best * 1e9 / (c_sweeps as f64 * n * 4.0)
+    );
+    println!(
+        "\nPaper model, {}: Rust {rust:.3} s, C {c_best:.3} s (best of 3 each, same values bit \
+         for bit): **{:.2}x** ({:.1} s of benchmark)\n",
+        p.name,
+        c_best / rust,
+        t.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Writes `grid` as an ASCII map ('#' blocked, '.' free; top row first).
+fn write_ascii(grid: &OccupancyGrid, path: &std::path::Path) -> anyhow::Result<()> {
+    use rescue_sim::map::Cell;
+    let (w, h) = (grid.width(), grid.height());
+    let mut text = String::with_capacity((w + 1) * h);
+    for r in (0..h).rev() {
+        for c in 0..w {
+            text.push(match grid.cells()[r * w + c] {
+                Cell::Free => '.',
+                _ => '#',
+            });
+        }
+        text.push('\n');
+    }
+    std::fs::write(path, text)?;
+    Ok(())
+}
+
+/// Every goal of an automatic scenario (16 victims, 2 exits) on a generated floor, shortest
+/// model: `Plans::solve` as a mission runs it.
+fn many_goals(n: usize) -> anyhow::Result<()> {
+    let grid = rooms_and_doors(n, n, 15, 4, 1.0, 7);
+    let dir = std::env::temp_dir().join(format!("rescue-sim-goals-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let map = dir.join("floor.txt");
+    write_ascii(&grid, &map)?;
+    let toml = auto_scenario_toml(
+        &map,
+        &map.display().to_string(),
+        &AutoLayout {
+            robots: 16,
+            exits: 2,
+            ..Default::default()
+        },
+    )?;
+    let path = dir.join("floor.toml");
+    std::fs::write(&path, toml)?;
+    let scn = Scenario::load(&path);
+    let _ = std::fs::remove_dir_all(&dir);
+    let scn = scn?;
+    let goals = scn.victims.len() + scn.exits.len();
+    let mut times = Vec::new();
+    let mut sweeps = 0;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let plans = Plans::solve(&scn)?;
+        times.push(t.elapsed().as_secs_f64());
+        sweeps = plans
+            .victims
+            .iter()
+            .chain(&plans.exits)
+            .map(|p| p.solution.sweeps)
+            .sum();
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "| rooms-and-doors {n}x{n} | {goals} | {} | {} | {sweeps} | {:.3} | {:.3} |",
+        scn.inflated.admissible_count(),
+        format!("{:?}", scn.planner.model).to_lowercase(),
+        times[times.len() / 2],
+        times[0]
+    );
     Ok(())
 }
 
 fn planner(a: &BenchArgs) -> anyhow::Result<()> {
     println!("## Planner: value iteration, 4 actions, slip 0.1\n");
     println!(
-        "Peak heap is everything allocated for the solve (problem, values, policy), per state.\n"
+        "States are admissible cells. Seconds: the solve. Peak heap: the whole `plan_goal` path \
+         (problem, solve, greedy policy, shortest-path distances), per state. {}\n",
+        describe_cpu()
     );
-    println!("| map | states | model | sweep | sweeps | seconds | ns / state-action | peak bytes / state |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let sizes: &[usize] = if a.quick {
         &[64, 256]
     } else {
         &[64, 256, 1024]
     };
+    let mut big = None;
     for &n in sizes {
-        let grid = rooms_and_doors(n, n, 15, 4, 1.0, 7);
-        let name = format!("rooms-and-doors {n}x{n}");
-        solve_row(&name, &grid, "paper", SolverOptions::paper())?;
-        solve_row(&name, &grid, "shortest", SolverOptions::shortest())?;
+        let p = Problem::new(
+            &format!("rooms-and-doors {n}x{n}"),
+            rooms_and_doors(n, n, 15, 4, 1.0, 7),
+        )?;
+        solve_row(&p, "paper", "Jacobi", SolverOptions::paper())?;
+        solve_row(&p, "shortest", "Ordered", SolverOptions::shortest())?;
+        big = Some(p);
     }
     if let Some(dir) = shared_maps(a) {
         let mut maps: Vec<PathBuf> = std::fs::read_dir(dir.join("movingai"))?
@@ -155,30 +382,60 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
             .filter(|p| p.extension().is_some_and(|e| e == "map"))
             .collect();
         maps.sort();
-        for p in maps {
+        for path in maps {
             // MovingAI maps at 0.25 m per cell, so that their passages admit a 0.8 m robot.
             let grid = load_map(
-                &p,
+                &path,
                 &LoadOptions {
                     resolution: 0.25,
                     origin: [0.0, 0.0],
                 },
             )?;
-            let name = p
+            let name = path
                 .file_name()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
             if InflatedMap::new(&grid, 0.8, 0.2, false).admissible_count() == 0 {
                 continue;
             }
-            solve_row(&name, &grid, "paper", SolverOptions::paper())?;
-            solve_row(&name, &grid, "shortest", SolverOptions::shortest())?;
+            let p = Problem::new(&name, grid)?;
+            solve_row(&p, "paper", "Jacobi", SolverOptions::paper())?;
+            solve_row(&p, "shortest", "Ordered", SolverOptions::shortest())?;
         }
     } else {
         println!("\n(shared maps not found: MovingAI rows skipped)");
     }
     println!();
+    if let Some(p) = big {
+        println!("### Paper model against a C OpenMP Jacobi loop, {}\n", p.name);
+        println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
+        println!("|---|---|---|---|---|---|---|---|---|");
+        paper_against_c(&p)?;
+    }
+    println!("### Many goals: `Plans::solve` of an automatic scenario (16 victims, 2 exits)\n");
+    println!("| floor | goals | states | model | sweeps (all goals) | seconds (median of 5) | (best) |");
+    println!("|---|---|---|---|---|---|---|");
+    many_goals(256)?;
+    println!();
     Ok(())
+}
+
+fn describe_cpu() -> String {
+    #[cfg(target_arch = "x86_64")]
+    {
+        format!(
+            "AVX-512F: {}.",
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                "yes (the blocked Jacobi kernel uses it)"
+            } else {
+                "no (scalar kernel)"
+            }
+        )
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        String::new()
+    }
 }
 
 fn rtf_row(name: &str, scn: &Scenario, seeds: u64) -> anyhow::Result<()> {

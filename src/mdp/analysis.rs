@@ -105,7 +105,15 @@ impl Rollouts {
 /// Shortest path lengths in metres from every cell to the goal over unblocked cells with the
 /// problem's moves (diagonals without corner cutting), by Dijkstra from the goal.
 /// `f64::INFINITY` where the goal cannot be reached.
+///
+/// With 4 actions every move has the same length, so a breadth-first search that adds the
+/// length once per move gives the same numbers, bit for bit: every cell of breadth-first level
+/// `k` is reached from one of level `k - 1`, whose distances are all the same float, and the
+/// rounded sum is monotone, so no longer path can come out shorter.
 pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
+    if mdp.action_set() == super::ActionSet::Four {
+        return bfs_lengths(mdp);
+    }
     #[derive(PartialEq)]
     struct Item(f64, usize);
     impl Eq for Item {}
@@ -143,6 +151,37 @@ pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
                     dist[y] = nd;
                     heap.push(Item(nd, y));
                 }
+            }
+        }
+    }
+    dist
+}
+
+/// [`shortest_lengths`] with 4 actions, breadth first.
+fn bfs_lengths(mdp: &GridMdp) -> Vec<f64> {
+    let (w, n) = (mdp.width(), mdp.num_states());
+    let len = mdp.resolution();
+    let blocked = mdp.blocked();
+    let mut dist = vec![f64::INFINITY; n];
+    let mut queue: Vec<u32> = Vec::new();
+    dist[mdp.goal()] = 0.0;
+    queue.push(mdp.goal() as u32);
+    let mut head = 0;
+    while head < queue.len() {
+        let x = queue[head] as usize;
+        head += 1;
+        let nd = dist[x] + len;
+        let c = x % w;
+        let nb = [
+            (x + w < n).then(|| x + w),
+            (x >= w).then(|| x - w),
+            (c > 0).then(|| x - 1),
+            (c + 1 < w).then(|| x + 1),
+        ];
+        for y in nb.into_iter().flatten() {
+            if !blocked[y] && dist[y] == f64::INFINITY {
+                dist[y] = nd;
+                queue.push(y as u32);
             }
         }
     }

@@ -6,12 +6,22 @@
 //! [`analysis`] measures what a user cares about (coverage, path ratios, success probability).
 
 pub mod analysis;
+mod blocked;
 mod error;
 mod policy;
 mod problem;
+mod ordered;
 mod solver;
 
 pub use error::PlanError;
 pub use policy::Policy;
 pub use problem::{Action, ActionSet, GridMdp, Model, Outcome};
-pub use solver::{Solution, SolverOptions, StopRule, Sweep, ValueIteration};
+pub use solver::{set_tile_sweeps, Solution, SolverOptions, StopRule, Sweep, ValueIteration};
+
+/// The paper model's payoff of a move into each cell that brings the robot closer to the goal
+/// (-1000 into a blocked cell; empty for the shortest model), for the C reference of
+/// `rescue-sim bench`.
+#[doc(hidden)]
+pub fn closer_payoffs_of(mdp: &GridMdp) -> Vec<f32> {
+    mdp.closer_payoffs().to_vec()
+}

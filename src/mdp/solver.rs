@@ -99,6 +99,20 @@ pub struct Solution {
     pub seconds: f64,
 }
 
+/// Sweeps per pass of the blocked Jacobi kernel (0: chosen from the row length); a knob for
+/// `rescue-sim bench` only.
+static TILE_SWEEPS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Sets the sweeps per pass of the paper model's blocked Jacobi kernel (0 restores the
+/// default); the values do not depend on it. For benchmarks.
+#[doc(hidden)]
+pub fn set_tile_sweeps(t: usize) {
+    TILE_SWEEPS.store(t, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Updated cells from which the ordered sweep of the shortest model runs on two threads.
+const PARALLEL_ORDERED_MIN: usize = 40_000;
+
 /// Value iteration over a [`GridMdp`].
 #[derive(Debug, Clone, Copy)]
 pub struct ValueIteration {
@@ -213,59 +227,6 @@ impl<'a> Kernel<'a> {
         }
     }
 
-    /// [`Kernel::update`] for 4 actions and the shortest model with bumping slips, unrolled:
-    /// each neighbour is read once, the boundary tests need only the column `c` (no division),
-    /// and the sums are formed in the same order as in `update`, so the values are the same.
-    #[inline(always)]
-    fn update4(&self, v: &[f64], i: usize, c: usize) -> f64 {
-        let (w, n) = (self.w, v.len());
-        let (pm, ps, g) = (self.p_main, self.p_slip, self.gamma);
-        let res = self.mdp.resolution();
-        // Per direction (north, south, west, east): the neighbour, if on the map.
-        let nb = [
-            (i + w < n).then(|| i + w),
-            (i >= w).then(|| i - w),
-            (c > 0).then(|| i - 1),
-            (c + 1 < w).then(|| i + 1),
-        ];
-        // Intended move: (contribution to the sum, probability of staying); slip: the same.
-        let mut main = [(0.0f64, 0.0f64); 4];
-        let mut slip = [(0.0f64, 0.0f64); 4];
-        for d in 0..4 {
-            match nb[d] {
-                None => {
-                    main[d] = (0.0, pm);
-                    slip[d] = (0.0, ps);
-                }
-                Some(j) if self.mdp.is_blocked(j) => {
-                    main[d] = (pm * -self.crash, 0.0);
-                    slip[d] = (0.0, ps);
-                }
-                Some(j) => {
-                    let x = g * v[j];
-                    main[d] = (pm * x, 0.0);
-                    slip[d] = (ps * x, 0.0);
-                }
-            }
-        }
-        let cost = pm * res + 2.0 * ps * res;
-        let mut best = f64::NEG_INFINITY;
-        // Up, down, left, right: intended direction, then its two slips.
-        for (m, s1, s2) in [(0, 2, 3), (1, 2, 3), (2, 0, 1), (3, 0, 1)] {
-            let acc = 0.0 + main[m].0 + slip[s1].0 + slip[s2].0;
-            let p_self = 0.0 + main[m].1 + slip[s1].1 + slip[s2].1;
-            let stay = 1.0 - g * p_self;
-            if stay <= 1e-12 {
-                continue;
-            }
-            let q = (acc - cost) / stay;
-            if q > best {
-                best = q;
-            }
-        }
-        best
-    }
-
     /// The value update of the in-place sweeps (Gauss-Seidel, ordered). The paper model:
     /// [`Kernel::backup`]. The shortest model
     /// eliminates each action's self-loop (a bump or a move off the map that leaves the robot
@@ -326,6 +287,11 @@ impl ValueIteration {
     /// shortest-path length to the goal scaled by `1 / (1 - 4 slip)` (see the comment inside),
     /// and below every value where the goal cannot be reached.
     pub fn initial_values(mdp: &GridMdp) -> Vec<f64> {
+        Self::initial_values_from(mdp, None)
+    }
+
+    /// [`ValueIteration::initial_values`], reusing the breadth-first move counts when given.
+    fn initial_values_from(mdp: &GridMdp, steps: Option<&[u32]>) -> Vec<f64> {
         let n = mdp.num_states();
         match mdp.model() {
             Model::Paper { goal_reward } => {
@@ -334,11 +300,18 @@ impl ValueIteration {
                 v
             }
             Model::Shortest { crash_cost, .. } => {
-                let d = if mdp.action_set() == ActionSet::Four {
-                    let steps = bfs_steps(mdp);
+                let d: Vec<f64> = if mdp.action_set() == ActionSet::Four {
+                    let own;
+                    let steps = match steps {
+                        Some(s) => s,
+                        None => {
+                            own = bfs_steps(mdp);
+                            &own
+                        }
+                    };
                     steps
-                        .into_iter()
-                        .map(|s| {
+                        .iter()
+                        .map(|&s| {
                             if s == u32::MAX {
                                 f64::INFINITY
                             } else {
@@ -389,38 +362,90 @@ impl ValueIteration {
         let k = Kernel::new(mdp);
         let goal = mdp.goal();
         let skip = |i: usize| i == goal || (!k.paper && mdp.is_blocked(i));
-        let mut v = Self::initial_values(mdp);
+        let four_ordered = o.sweep == Sweep::Ordered
+            && !k.paper
+            && mdp.action_set() == ActionSet::Four;
+        let steps = four_ordered.then(|| bfs_steps(mdp));
+        let mut v = Self::initial_values_from(mdp, steps.as_deref());
         let (w, h) = (mdp.width(), mdp.height());
         let mut residual = f64::INFINITY;
         let mut sweeps = 0;
         match o.sweep {
+            Sweep::Jacobi
+                if o.fast && k.paper && mdp.action_set() == ActionSet::Four && w >= 3 && h >= 3 =>
+            {
+                let tiles = TILE_SWEEPS.load(std::sync::atomic::Ordering::Relaxed);
+                let t_max = if tiles > 0 {
+                    tiles
+                } else {
+                    // Three rows per intermediate sweep in about 384 KiB of cache.
+                    (384 * 1024 / (24 * w)).clamp(1, 12)
+                };
+                let ctx = super::blocked::Ctx {
+                    closer: mdp.closer_payoffs(),
+                    w,
+                    h,
+                    goal: (goal % w, goal / w),
+                    p_main: k.p_main,
+                    p_slip: k.p_slip,
+                    gamma: k.gamma,
+                };
+                let simd = super::blocked::Simd::detect();
+                let threads = if o.parallel && w * h >= 16_384 && rayon::current_num_threads() >= 2 {
+                    2
+                } else {
+                    1
+                };
+                let mut rings = vec![Vec::new(); threads];
+                let mut next = v.clone();
+                let mut t_next = t_max;
+                let mut last2 = (f64::INFINITY, f64::INFINITY);
+                while sweeps < o.max_sweeps {
+                    let t = t_next.min(o.max_sweeps - sweeps).max(1);
+                    let mut spans = super::blocked::pass(&ctx, simd, &v, &mut next, t, &mut rings);
+                    let res: Vec<f64> = spans
+                        .iter()
+                        .map(|&(lo, hi)| residual_of(o.stop, lo, hi))
+                        .collect();
+                    let stop_at = res.iter().position(|&r| r < threshold).map(|j| j + 1);
+                    if let Some(j) = stop_at.filter(|&j| j < t) {
+                        // The rule held inside the pass: redo it from its input, stopping there.
+                        spans = super::blocked::pass(&ctx, simd, &v, &mut next, j, &mut rings);
+                        debug_assert_eq!(spans.len(), j);
+                    }
+                    let done = stop_at.unwrap_or(t);
+                    for &r in &res[..done] {
+                        sweeps += 1;
+                        residual = r;
+                        progress(sweeps, r);
+                    }
+                    std::mem::swap(&mut v, &mut next);
+                    if stop_at.is_some() {
+                        break;
+                    }
+                    // Sweeps of the next pass: as many as the recent rate of decrease says are
+                    // left (so that the last pass seldom overshoots), at most `t_max`.
+                    let n_res = res.len();
+                    last2 = if n_res >= 2 {
+                        (res[n_res - 2], res[n_res - 1])
+                    } else {
+                        (last2.1, res[n_res - 1])
+                    };
+                    let rate = last2.1 / last2.0;
+                    t_next = if rate.is_finite() && rate > 0.0 && rate < 1.0 && last2.1 > threshold {
+                        let left = (threshold / last2.1).ln() / rate.ln();
+                        (left.ceil() as usize).clamp(1, t_max)
+                    } else {
+                        t_max
+                    };
+                }
+            }
             Sweep::Jacobi => {
                 let mut next = v.clone();
-                let fast =
-                    o.fast && k.paper && mdp.action_set() == ActionSet::Four && w >= 3 && h >= 3;
-                let closer = mdp.closer_payoffs();
-                let goal_cr = (goal % w, goal / w);
                 while sweeps < o.max_sweeps {
                     let row = |(r, out): (usize, &mut [f64])| -> (f64, f64) {
                         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                        let interior = fast && r > 0 && r + 1 < h;
-                        if interior {
-                            let row = fast::Row {
-                                v: &v,
-                                closer,
-                                w,
-                                r,
-                                goal: goal_cr,
-                                p_main: k.p_main,
-                                p_slip: k.p_slip,
-                                gamma: k.gamma,
-                            };
-                            (lo, hi) = fast::sweep_row(&row, out);
-                        }
                         for (c, slot) in out.iter_mut().enumerate() {
-                            if interior && c > 0 && c + 1 < w {
-                                continue;
-                            }
                             let i = r * w + c;
                             if skip(i) {
                                 continue;
@@ -463,36 +488,68 @@ impl ValueIteration {
                 }
             }
             Sweep::Ordered => {
-                let order = distance_order(mdp);
-                let four =
-                    o.fast && !k.paper && !k.slip_crash && mdp.action_set() == ActionSet::Four;
-                let cols: Vec<u32> = if four {
-                    order.iter().map(|&i| (i as usize % w) as u32).collect()
-                } else {
-                    Vec::new()
-                };
-                while sweeps < o.max_sweeps {
-                    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                    for (kk, &i) in order.iter().enumerate() {
-                        let i = i as usize;
-                        if skip(i) {
-                            continue;
+                let order = distance_order(mdp, steps.as_deref());
+                let four = o.fast && four_ordered && !k.slip_crash;
+                if four {
+                    // The compact, level-parallel sweep (bit-identical to the loop below).
+                    let plan = super::ordered::OrderedPlan::new(
+                        &super::ordered::Params {
+                            w,
+                            h,
+                            p_main: k.p_main,
+                            p_slip: k.p_slip,
+                            gamma: k.gamma,
+                            crash: k.crash,
+                            resolution: mdp.resolution(),
+                        },
+                        mdp.blocked(),
+                        &order,
+                        steps.as_deref().expect("four-action ordered sweeps have steps"),
+                        skip,
+                    );
+                    drop(order);
+                    drop(steps);
+                    let mut last = f64::INFINITY;
+                    let parallel = o.parallel
+                        && plan.len() >= PARALLEL_ORDERED_MIN
+                        && rayon::current_num_threads() >= 2;
+                    let mut stop = |s: usize, lo: f64, hi: f64| {
+                        last = residual_of(o.stop, lo, hi);
+                        progress(s, last);
+                        last < threshold
+                    };
+                    if parallel {
+                        sweeps = plan.solve_parallel(&mut v, o.max_sweeps, &mut stop);
+                    } else {
+                        while sweeps < o.max_sweeps {
+                            let (lo, hi) = plan.sweep(&mut v);
+                            sweeps += 1;
+                            if stop(sweeps, lo, hi) {
+                                break;
+                            }
                         }
-                        let nv = if four {
-                            k.update4(&v, i, cols[kk] as usize)
-                        } else {
-                            k.update(&v, i)
-                        };
-                        let d = nv - v[i];
-                        lo = lo.min(d);
-                        hi = hi.max(d);
-                        v[i] = nv;
                     }
-                    sweeps += 1;
-                    residual = residual_of(o.stop, lo, hi);
-                    progress(sweeps, residual);
-                    if residual < threshold {
-                        break;
+                    residual = last;
+                } else {
+                    while sweeps < o.max_sweeps {
+                        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                        for &i in order.iter() {
+                            let i = i as usize;
+                            if skip(i) {
+                                continue;
+                            }
+                            let nv = k.update(&v, i);
+                            let d = nv - v[i];
+                            lo = lo.min(d);
+                            hi = hi.max(d);
+                            v[i] = nv;
+                        }
+                        sweeps += 1;
+                        residual = residual_of(o.stop, lo, hi);
+                        progress(sweeps, residual);
+                        if residual < threshold {
+                            break;
+                        }
                     }
                 }
             }
@@ -572,251 +629,6 @@ fn residual_of(stop: StopRule, lo: f64, hi: f64) -> f64 {
     }
 }
 
-/// The paper model's Jacobi sweep over the interior cells of one row, with 4 actions: the same
-/// arithmetic, in the same order, as [`Kernel::backup`], so values are bit-identical, but with
-/// the neighbour indices, payoffs and "closer" tests resolved per row segment (moving up brings
-/// the robot closer iff its row is below the goal's, and so on), so that the loop has no
-/// branches and vectorises.
-mod fast {
-    /// Inputs of a row sweep.
-    pub(super) struct Row<'a> {
-        pub v: &'a [f64],
-        pub closer: &'a [f32],
-        pub w: usize,
-        pub r: usize,
-        pub goal: (usize, usize),
-        pub p_main: f64,
-        pub p_slip: f64,
-        pub gamma: f64,
-    }
-
-    #[inline(always)]
-    fn far(x: f32) -> f64 {
-        // A move that does not bring the robot closer pays 3, or -1000 into a blocked cell; the
-        // closer payoffs are above 3 except the blocked -1000, so the minimum picks exactly
-        // that (written without a branch so the loop vectorises).
-        (x as f64).min(3.0)
-    }
-
-    #[inline(always)]
-    fn segment<const UP: bool, const DOWN: bool, const LEFT: bool, const RIGHT: bool>(
-        row: &Row<'_>,
-        out: &mut [f64],
-        c0: usize,
-        c1: usize,
-        lo: &mut f64,
-        hi: &mut f64,
-    ) {
-        if c1 <= c0 {
-            return;
-        }
-        let (v, cl, w) = (row.v, row.closer, row.w);
-        let (pm, ps, g) = (row.p_main, row.p_slip, row.gamma);
-        let n = c1 - c0;
-        let i0 = row.r * w + c0;
-        // Equal-length slices, so the loop runs without bounds checks and vectorises.
-        let (vc, vn, vs) = (
-            &v[i0..i0 + n],
-            &v[i0 + w..i0 + w + n],
-            &v[i0 - w..i0 - w + n],
-        );
-        let (vw, ve) = (&v[i0 - 1..i0 - 1 + n], &v[i0 + 1..i0 + 1 + n]);
-        let (cn, cs) = (&cl[i0 + w..i0 + w + n], &cl[i0 - w..i0 - w + n]);
-        let (cw, ce) = (&cl[i0 - 1..i0 - 1 + n], &cl[i0 + 1..i0 + 1 + n]);
-        let out = &mut out[c0..c1];
-        // Four lanes of min / max accumulators, so the loop vectorises (a single running
-        // min would be a sequential floating-point reduction).
-        const L: usize = 4;
-        let mut l = [f64::INFINITY; L];
-        let mut h = [f64::NEG_INFINITY; L];
-        macro_rules! cell {
-            ($k:expr) => {{
-                let k = $k;
-                let rn = if UP { cn[k] as f64 } else { far(cn[k]) };
-                let rs = if DOWN { cs[k] as f64 } else { far(cs[k]) };
-                let rw = if LEFT { cw[k] as f64 } else { far(cw[k]) };
-                let re = if RIGHT { ce[k] as f64 } else { far(ce[k]) };
-                let qn = rn + (pm * vn[k] + ps * (vw[k] + ve[k]));
-                let qs = rs + (pm * vs[k] + ps * (vw[k] + ve[k]));
-                let qw = rw + (pm * vw[k] + ps * (vn[k] + vs[k]));
-                let qe = re + (pm * ve[k] + ps * (vn[k] + vs[k]));
-                g * qn.max(qs).max(qw).max(qe)
-            }};
-        }
-        let full = n - n % L;
-        let mut k = 0;
-        while k < full {
-            for j in 0..L {
-                let nv = cell!(k + j);
-                let d = nv - vc[k + j];
-                l[j] = l[j].min(d);
-                h[j] = h[j].max(d);
-                out[k + j] = nv;
-            }
-            k += L;
-        }
-        while k < n {
-            let nv = cell!(k);
-            let d = nv - vc[k];
-            l[0] = l[0].min(d);
-            h[0] = h[0].max(d);
-            out[k] = nv;
-            k += 1;
-        }
-        for j in 0..L {
-            *lo = lo.min(l[j]);
-            *hi = hi.max(h[j]);
-        }
-    }
-
-    /// Sweeps columns 1..w-1 of a row with segment function `$seg`, split where the column
-    /// passes the goal's: right is closer left of it, left is closer right of it, neither in
-    /// the goal's column (skipped in the goal's row: the goal is fixed).
-    macro_rules! sweep_segments {
-        ($seg:ident, $row:expr, $out:expr, $lo:expr, $hi:expr) => {{
-            let row = $row;
-            let (gc, gr) = row.goal;
-            let w = row.w;
-            let (up, down) = (row.r < gr, row.r > gr);
-            let a = gc.clamp(1, w - 1);
-            let b = (gc + 1).clamp(1, w - 1);
-            macro_rules! seg {
-                ($l:expr, $r:expr, $c0:expr, $c1:expr) => {
-                    match (up, down) {
-                        (true, _) => $seg::<true, false, $l, $r>(row, $out, $c0, $c1, $lo, $hi),
-                        (_, true) => $seg::<false, true, $l, $r>(row, $out, $c0, $c1, $lo, $hi),
-                        _ => $seg::<false, false, $l, $r>(row, $out, $c0, $c1, $lo, $hi),
-                    }
-                };
-            }
-            seg!(false, true, 1, a);
-            if row.r != gr {
-                seg!(false, false, a, b);
-            }
-            seg!(true, false, b, w - 1);
-        }};
-    }
-
-    #[inline(always)]
-    fn row_body(row: &Row<'_>, out: &mut [f64], lo: &mut f64, hi: &mut f64) {
-        sweep_segments!(segment, row, out, lo, hi)
-    }
-
-    /// The same segment with AVX2 intrinsics, four cells at a time; the operations are the
-    /// scalar ones in the same order (no fused multiply-add), so the values are bit-identical.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn segment_avx2<
-        const UP: bool,
-        const DOWN: bool,
-        const LEFT: bool,
-        const RIGHT: bool,
-    >(
-        row: &Row<'_>,
-        out: &mut [f64],
-        c0: usize,
-        c1: usize,
-        lo: &mut f64,
-        hi: &mut f64,
-    ) {
-        use std::arch::x86_64::*;
-        if c1 <= c0 {
-            return;
-        }
-        let (v, cl, w) = (row.v, row.closer, row.w);
-        let n = c1 - c0;
-        let i0 = row.r * w + c0;
-        // Bounds: rows r-1 and r+1 and columns c0-1..c1+1 exist (interior segment).
-        assert!(i0 >= w + 1 && i0 + w + n < v.len() && v.len() == cl.len() && out.len() >= c1);
-        let full = n - n % 4;
-        let (pm, ps, g) = (
-            _mm256_set1_pd(row.p_main),
-            _mm256_set1_pd(row.p_slip),
-            _mm256_set1_pd(row.gamma),
-        );
-        let three = _mm256_set1_pd(3.0);
-        let mut l = _mm256_set1_pd(f64::INFINITY);
-        let mut h = _mm256_set1_pd(f64::NEG_INFINITY);
-        let vp = v.as_ptr();
-        let cp = cl.as_ptr();
-        let op = out.as_mut_ptr().add(c0);
-        let mut k = 0;
-        while k < full {
-            let i = i0 + k;
-            // SAFETY: i-w-1 .. i+w+4 lie inside `v` and `cl` (asserted above, k + 4 <= n).
-            let ld = |off: usize| _mm256_loadu_pd(vp.add(off));
-            let lc = |off: usize| _mm256_cvtps_pd(_mm_loadu_ps(cp.add(off)));
-            let (vn, vs, vw, ve, vc) = (ld(i + w), ld(i - w), ld(i - 1), ld(i + 1), ld(i));
-            let rn = if UP {
-                lc(i + w)
-            } else {
-                _mm256_min_pd(lc(i + w), three)
-            };
-            let rs = if DOWN {
-                lc(i - w)
-            } else {
-                _mm256_min_pd(lc(i - w), three)
-            };
-            let rw = if LEFT {
-                lc(i - 1)
-            } else {
-                _mm256_min_pd(lc(i - 1), three)
-            };
-            let re = if RIGHT {
-                lc(i + 1)
-            } else {
-                _mm256_min_pd(lc(i + 1), three)
-            };
-            let we = _mm256_mul_pd(ps, _mm256_add_pd(vw, ve));
-            let ns = _mm256_mul_pd(ps, _mm256_add_pd(vn, vs));
-            let qn = _mm256_add_pd(rn, _mm256_add_pd(_mm256_mul_pd(pm, vn), we));
-            let qs = _mm256_add_pd(rs, _mm256_add_pd(_mm256_mul_pd(pm, vs), we));
-            let qw = _mm256_add_pd(rw, _mm256_add_pd(_mm256_mul_pd(pm, vw), ns));
-            let qe = _mm256_add_pd(re, _mm256_add_pd(_mm256_mul_pd(pm, ve), ns));
-            let q = _mm256_max_pd(_mm256_max_pd(_mm256_max_pd(qn, qs), qw), qe);
-            let nv = _mm256_mul_pd(g, q);
-            let d = _mm256_sub_pd(nv, vc);
-            l = _mm256_min_pd(l, d);
-            h = _mm256_max_pd(h, d);
-            _mm256_storeu_pd(op.add(k), nv);
-            k += 4;
-        }
-        let mut la = [0.0f64; 4];
-        let mut ha = [0.0f64; 4];
-        _mm256_storeu_pd(la.as_mut_ptr(), l);
-        _mm256_storeu_pd(ha.as_mut_ptr(), h);
-        for j in 0..4 {
-            *lo = lo.min(la[j]);
-            *hi = hi.max(ha[j]);
-        }
-        if full < n {
-            segment::<UP, DOWN, LEFT, RIGHT>(row, out, c0 + full, c1, lo, hi);
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn row_avx2(row: &Row<'_>, out: &mut [f64], lo: &mut f64, hi: &mut f64) {
-        sweep_segments!(segment_avx2, row, out, lo, hi)
-    }
-
-    /// Sweeps the interior of a row (columns 1..w-1) into `out` (the row's slice), skipping
-    /// the goal; returns the min and max of the update.
-    pub(super) fn sweep_row(row: &Row<'_>, out: &mut [f64]) -> (f64, f64) {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
-                unsafe { row_avx2(row, out, &mut lo, &mut hi) };
-                return (lo, hi);
-            }
-        }
-        row_body(row, out, &mut lo, &mut hi);
-        (lo, hi)
-    }
-}
-
 /// Moves from every cell to the goal over unblocked cells with 4 actions (`u32::MAX`:
 /// unreachable), by breadth-first search from the goal.
 fn bfs_steps(mdp: &GridMdp) -> Vec<u32> {
@@ -842,7 +654,7 @@ fn bfs_steps(mdp: &GridMdp) -> Vec<u32> {
 /// path length (8 actions) to the goal; then unblocked cells that cannot reach it, by
 /// increasing move count to a cell next to a blocked one; then the rest. Cells at the same move
 /// count go in index order, which keeps the sweep's memory accesses close together.
-fn distance_order(mdp: &GridMdp) -> Vec<u32> {
+fn distance_order(mdp: &GridMdp, steps: Option<&[u32]>) -> Vec<u32> {
     use std::collections::VecDeque;
     let n = mdp.num_states();
     let mut seen = vec![false; n];
@@ -850,7 +662,14 @@ fn distance_order(mdp: &GridMdp) -> Vec<u32> {
     let acts = mdp.action_set().actions();
     if mdp.action_set() == ActionSet::Four {
         // Counting sort of the breadth-first move counts: levels in order, index order within.
-        let steps = bfs_steps(mdp);
+        let own;
+        let steps = match steps {
+            Some(s) => s,
+            None => {
+                own = bfs_steps(mdp);
+                &own
+            }
+        };
         let max = steps
             .iter()
             .filter(|&&d| d != u32::MAX)
@@ -858,7 +677,7 @@ fn distance_order(mdp: &GridMdp) -> Vec<u32> {
             .copied()
             .unwrap_or(0) as usize;
         let mut start = vec![0usize; max + 2];
-        for &d in &steps {
+        for &d in steps.iter() {
             if d != u32::MAX {
                 start[d as usize + 1] += 1;
             }

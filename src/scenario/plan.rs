@@ -36,11 +36,31 @@ pub struct Plans {
 
 impl Plans {
     /// Solves every goal of the scenario (in parallel).
+    ///
+    /// The goals share the planning mask, computed once; with several goals they are spread
+    /// over the threads and each is solved on one (the results are bit for bit those of
+    /// [`plan_goal`]: the parallel and sequential sweeps give the same values).
     pub fn solve(scn: &Scenario) -> Result<Self, ScenarioError> {
         let goals: Vec<_> = scn.goals().collect();
+        let cfg = &scn.planner;
+        let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
+        let options = SolverOptions {
+            parallel: goals.len() < 2,
+            ..solver_options(cfg)
+        };
         let mut plans: Vec<GoalPlan> = goals
             .par_iter()
-            .map(|g| plan_goal(scn, &scn.planner, &g.name, g.position, |_, _| {}))
+            .map(|g| {
+                plan_goal_with(
+                    scn,
+                    cfg,
+                    blocked.clone(),
+                    options,
+                    &g.name,
+                    g.position,
+                    |_, _| {},
+                )
+            })
             .collect::<Result<_, _>>()?;
         let exits = plans.split_off(scn.victims.len());
         Ok(Self {
@@ -73,6 +93,19 @@ pub fn plan_goal(
     progress: impl FnMut(usize, f64),
 ) -> Result<GoalPlan, ScenarioError> {
     let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
+    plan_goal_with(scn, cfg, blocked, solver_options(cfg), name, position, progress)
+}
+
+/// [`plan_goal`] with a given planning mask and solver options.
+fn plan_goal_with(
+    scn: &Scenario,
+    cfg: &PlannerConfig,
+    blocked: Vec<bool>,
+    options: SolverOptions,
+    name: &str,
+    position: [f64; 2],
+    progress: impl FnMut(usize, f64),
+) -> Result<GoalPlan, ScenarioError> {
     let cell = scn.grid.world_to_cell(position)?;
     let err = |source| ScenarioError::Plan {
         source_name: scn.source.to_string(),
@@ -90,7 +123,7 @@ pub fn plan_goal(
         }
         e => err(e),
     })?;
-    let solution = ValueIteration::new(solver_options(cfg))
+    let solution = ValueIteration::new(options)
         .solve(&mdp, progress)
         .map_err(err)?;
     let policy = Policy::greedy(&mdp, &solution);

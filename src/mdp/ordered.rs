@@ -1,0 +1,358 @@
+//! The ordered Gauss-Seidel sweep of the shortest model with 4 actions and bumping slips,
+//! compacted and run on two threads, with values bit for bit those of the generic update
+//! (`Kernel::update`) in the same order.
+//!
+//! * **Compact plan.** The sweep visits only the cells it updates (not the goal, not blocked
+//!   cells), each as its flat index and one byte that says, per direction, whether the
+//!   neighbour is free, blocked or off the map. The self-loop probabilities (and hence the
+//!   divisor `1 - gamma p_self` of every action) depend on that byte only, so they come from a
+//!   table of 81 entries; a cell whose four neighbours are free needs no division at all
+//!   (`x / 1.0 == x`).
+//! * **Level-parallel.** On a 4-connected grid, neighbouring cells differ by exactly one in
+//!   their breadth-first move count to the goal (the grid graph is bipartite), so no cell of a
+//!   level reads another cell of the same level: a level can be split between two threads, the
+//!   values read being those of the sequential sweep (levels below already updated, levels
+//!   above not yet). The threads meet after every level; the cells cut off from the goal follow
+//!   the levels, on one thread, in the sequential order.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+
+/// Neighbour kinds, 2 bits per direction (north, south, west, east from the low bits).
+const FREE: u8 = 0;
+const BLOCKED: u8 = 1;
+const OFF: u8 = 2;
+
+/// Per class of neighbourhood: the divisor of each action (up, down, left, right) and whether
+/// the action moves at all.
+#[derive(Clone, Copy)]
+struct ClassRow {
+    stay: [f64; 4],
+    ok: [bool; 4],
+}
+
+/// The compact sweep of one problem.
+pub(super) struct OrderedPlan {
+    /// Flat indices in sweep order (updated cells only).
+    cells: Vec<u32>,
+    /// Neighbour kinds of each entry of `cells`.
+    class: Vec<u8>,
+    /// Start of every breadth-first level in `cells`, and the end of the last one (the cells
+    /// that reach the goal are `cells[..levels[last]]`; the rest cannot reach it).
+    levels: Vec<u32>,
+    table: [ClassRow; 81],
+    w: usize,
+    pm: f64,
+    ps: f64,
+    g: f64,
+    crash: f64,
+    cost: f64,
+}
+
+/// Parameters of the shortest model the sweep needs.
+pub(super) struct Params {
+    pub w: usize,
+    pub h: usize,
+    pub p_main: f64,
+    pub p_slip: f64,
+    pub gamma: f64,
+    pub crash: f64,
+    pub resolution: f64,
+}
+
+impl OrderedPlan {
+    /// `order`: the sequential sweep order over all cells (as `distance_order`), `steps`: the
+    /// breadth-first move counts (`u32::MAX` unreachable), `skip`: cells not updated.
+    pub(super) fn new(
+        p: &Params,
+        blocked: &[bool],
+        order: &[u32],
+        steps: &[u32],
+        skip: impl Fn(usize) -> bool,
+    ) -> Self {
+        let (w, h) = (p.w, p.h);
+        let n = w * h;
+        let kind = |j: Option<usize>| match j {
+            None => OFF,
+            Some(j) if blocked[j] => BLOCKED,
+            Some(_) => FREE,
+        };
+        let mut cells = Vec::with_capacity(order.len());
+        let mut class = Vec::with_capacity(order.len());
+        let mut levels = Vec::new();
+        let mut last_level = u32::MAX;
+        for &i in order {
+            let i = i as usize;
+            if skip(i) {
+                continue;
+            }
+            let s = steps[i];
+            if s != u32::MAX && s != last_level {
+                levels.push(cells.len() as u32);
+                last_level = s;
+            }
+            let c = i % w;
+            let nb = [
+                (i + w < n).then(|| i + w),
+                (i >= w).then(|| i - w),
+                (c > 0).then(|| i - 1),
+                (c + 1 < w).then(|| i + 1),
+            ];
+            let mut k = 0u8;
+            for (d, j) in nb.into_iter().enumerate() {
+                k |= kind(j) << (2 * d);
+            }
+            cells.push(i as u32);
+            class.push(k);
+        }
+        // The reachable cells come first in the order; close the last level.
+        let reach = cells.iter().take_while(|&&i| steps[i as usize] != u32::MAX).count();
+        levels.push(reach as u32);
+        let _ = h;
+        let (pm, ps, g) = (p.p_main, p.p_slip, p.gamma);
+        let mut table = [ClassRow {
+            stay: [1.0; 4],
+            ok: [true; 4],
+        }; 81];
+        for (code, row) in table.iter_mut().enumerate() {
+            // code in base 3 over (N, S, W, E).
+            let ks = [code % 3, (code / 3) % 3, (code / 9) % 3, (code / 27) % 3];
+            for (a, (m, s1, s2)) in [(0, 2, 3), (1, 2, 3), (2, 0, 1), (3, 0, 1)]
+                .into_iter()
+                .enumerate()
+            {
+                // As in `Kernel::update4`: a main move off the map stays; a slip off the map or
+                // into a blocked cell stays.
+                let main_self = if ks[m] == OFF as usize { pm } else { 0.0 };
+                let slip_self = |k: usize| if k == FREE as usize { 0.0 } else { ps };
+                let p_self = 0.0 + main_self + slip_self(ks[s1]) + slip_self(ks[s2]);
+                let stay = 1.0 - g * p_self;
+                row.stay[a] = stay;
+                row.ok[a] = stay > 1e-12;
+            }
+        }
+        Self {
+            cells,
+            class,
+            levels,
+            table,
+            w,
+            pm,
+            ps,
+            g,
+            crash: p.crash,
+            cost: p.p_main * p.resolution + 2.0 * p.p_slip * p.resolution,
+        }
+    }
+
+    /// Base-3 code of a class byte.
+    #[inline(always)]
+    fn code(k: u8) -> usize {
+        let d = |s: u32| ((k >> s) & 3) as usize;
+        d(0) + 3 * d(2) + 9 * d(4) + 27 * d(6)
+    }
+
+    /// The new value of cell `i` with neighbour kinds `k`: the same operations, in the same
+    /// order, as `Kernel::update4` (hence as `Kernel::update`).
+    ///
+    /// # Safety
+    /// `v` points to the values of the whole grid and the neighbours of `i` that `k` calls
+    /// free or blocked are on the grid.
+    #[inline(always)]
+    unsafe fn update(&self, v: *const f64, i: usize, k: u8) -> f64 {
+        let (w, pm, ps, g) = (self.w, self.pm, self.ps, self.g);
+        let cost = self.cost;
+        if k == 0 {
+            // All four neighbours free: no self-loop, every divisor is exactly 1.
+            // SAFETY: the four neighbours are on the grid (free).
+            let (xn, xs, xw, xe) = unsafe {
+                (
+                    g * *v.add(i + w),
+                    g * *v.add(i - w),
+                    g * *v.add(i - 1),
+                    g * *v.add(i + 1),
+                )
+            };
+            let q0 = (0.0 + pm * xn + ps * xw + ps * xe) - cost;
+            let q1 = (0.0 + pm * xs + ps * xw + ps * xe) - cost;
+            let q2 = (0.0 + pm * xw + ps * xn + ps * xs) - cost;
+            let q3 = (0.0 + pm * xe + ps * xn + ps * xs) - cost;
+            return q0.max(q1).max(q2).max(q3);
+        }
+        let off = [i + w, i.wrapping_sub(w), i.wrapping_sub(1), i + 1];
+        let mut main = [0.0f64; 4];
+        let mut slip = [0.0f64; 4];
+        for d in 0..4 {
+            match (k >> (2 * d)) & 3 {
+                FREE => {
+                    // SAFETY: a free neighbour is on the grid.
+                    let x = g * unsafe { *v.add(off[d]) };
+                    main[d] = pm * x;
+                    slip[d] = ps * x;
+                }
+                BLOCKED => main[d] = pm * -self.crash,
+                _ => {}
+            }
+        }
+        let row = &self.table[Self::code(k)];
+        let mut best = f64::NEG_INFINITY;
+        for (a, (m, s1, s2)) in [(0, 2, 3), (1, 2, 3), (2, 0, 1), (3, 0, 1)]
+            .into_iter()
+            .enumerate()
+        {
+            if !row.ok[a] {
+                continue;
+            }
+            let acc = 0.0 + main[m] + slip[s1] + slip[s2];
+            let q = (acc - cost) / row.stay[a];
+            if q > best {
+                best = q;
+            }
+        }
+        best
+    }
+
+    /// Updates entries `a..b` of the sweep in order; returns the min and max change.
+    ///
+    /// # Safety
+    /// `v` points to the grid's values; no other thread writes the cells read or written here
+    /// meanwhile.
+    #[inline(always)]
+    unsafe fn run(&self, v: *mut f64, a: usize, b: usize, lo: &mut f64, hi: &mut f64) {
+        let (mut l, mut hh) = (*lo, *hi);
+        for e in a..b {
+            let i = self.cells[e] as usize;
+            let k = self.class[e];
+            // SAFETY: forwarded from the caller.
+            let nv = unsafe { self.update(v, i, k) };
+            let old = unsafe { *v.add(i) };
+            let d = nv - old;
+            l = l.min(d);
+            hh = hh.max(d);
+            unsafe { *v.add(i) = nv };
+        }
+        *lo = l;
+        *hi = hh;
+    }
+
+    /// One sequential sweep; returns the min and max change.
+    pub(super) fn sweep(&self, v: &mut [f64]) -> (f64, f64) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        // SAFETY: one thread; `cells` holds indices of `v` whose neighbours named by the class
+        // bytes are on the grid.
+        unsafe { self.run(v.as_mut_ptr(), 0, self.cells.len(), &mut lo, &mut hi) };
+        (lo, hi)
+    }
+
+    /// Sweeps until `stop(sweeps, lo, hi)` says so (it is called after every sweep with that
+    /// sweep's min and max change) or `max_sweeps` is reached, on two threads splitting every
+    /// level; returns the sweeps done. The values are those of [`OrderedPlan::sweep`].
+    pub(super) fn solve_parallel(
+        &self,
+        v: &mut [f64],
+        max_sweeps: usize,
+        mut stop: impl FnMut(usize, f64, f64) -> bool,
+    ) -> usize {
+        assert!(v.len() >= self.w);
+        let nl = self.levels.len() - 1;
+        let reach = self.levels[nl] as usize;
+        // Per-thread count of levels done (over all sweeps), on separate cache lines.
+        #[repr(align(128))]
+        struct Pad(AtomicUsize);
+        let done = [Pad(AtomicUsize::new(0)), Pad(AtomicUsize::new(0))];
+        // End of sweep: the helper's min/max, its arrival count, and the verdict.
+        let helper_lo = AtomicU64::new(0);
+        let helper_hi = AtomicU64::new(0);
+        let arrived = AtomicUsize::new(0);
+        let verdict = AtomicUsize::new(0); // sweeps released
+        let quit = AtomicBool::new(false);
+        struct Ptr(*mut f64);
+        // SAFETY: the threads write disjoint cells of a level between the level barriers.
+        unsafe impl Sync for Ptr {}
+        let ptr = Ptr(v.as_mut_ptr());
+        let ptr = &ptr;
+        let wait = |cond: &dyn Fn() -> bool| {
+            let mut spins = 0u32;
+            while !cond() {
+                if spins < 2000 {
+                    std::hint::spin_loop();
+                    spins += 1;
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+        };
+        let levels = &self.levels;
+        // Thread `t` of 2: its half of level `l`.
+        let half = |t: usize, l: usize| {
+            let (a, b) = (levels[l] as usize, levels[l + 1] as usize);
+            let mid = a + (b - a) / 2;
+            if t == 0 {
+                (a, mid)
+            } else {
+                (mid, b)
+            }
+        };
+        let mut sweeps = 0;
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let me = &done[1].0;
+                let other = &done[0].0;
+                let mut sweep = 0usize;
+                loop {
+                    wait(&|| verdict.load(Ordering::Acquire) > sweep || quit.load(Ordering::Acquire));
+                    if quit.load(Ordering::Acquire) {
+                        return;
+                    }
+                    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                    for l in 0..nl {
+                        let g = sweep * nl + l;
+                        wait(&|| other.load(Ordering::Acquire) >= g);
+                        let (a, b) = half(1, l);
+                        // SAFETY: level `l` is split between the two threads; the levels it
+                        // reads are not written until both have finished it.
+                        unsafe { self.run(ptr.0, a, b, &mut lo, &mut hi) };
+                        me.store(g + 1, Ordering::Release);
+                    }
+                    helper_lo.store(lo.to_bits(), Ordering::Relaxed);
+                    helper_hi.store(hi.to_bits(), Ordering::Relaxed);
+                    sweep += 1;
+                    arrived.store(sweep, Ordering::Release);
+                }
+            });
+            let me = &done[0].0;
+            let other = &done[1].0;
+            loop {
+                if sweeps >= max_sweeps {
+                    break;
+                }
+                verdict.store(sweeps + 1, Ordering::Release);
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for l in 0..nl {
+                    let g = sweeps * nl + l;
+                    wait(&|| other.load(Ordering::Acquire) >= g);
+                    let (a, b) = half(0, l);
+                    // SAFETY: as in the helper.
+                    unsafe { self.run(ptr.0, a, b, &mut lo, &mut hi) };
+                    me.store(g + 1, Ordering::Release);
+                }
+                // The cells cut off from the goal read only each other: in order, here.
+                // SAFETY: the helper touches only reachable cells.
+                unsafe { self.run(ptr.0, reach, self.cells.len(), &mut lo, &mut hi) };
+                wait(&|| arrived.load(Ordering::Acquire) > sweeps);
+                lo = lo.min(f64::from_bits(helper_lo.load(Ordering::Relaxed)));
+                hi = hi.max(f64::from_bits(helper_hi.load(Ordering::Relaxed)));
+                sweeps += 1;
+                if stop(sweeps, lo, hi) {
+                    break;
+                }
+            }
+            quit.store(true, Ordering::Release);
+        });
+        sweeps
+    }
+
+    /// Number of updated cells.
+    pub(super) fn len(&self) -> usize {
+        self.cells.len()
+    }
+}
