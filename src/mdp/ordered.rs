@@ -8,12 +8,14 @@
 //!   divisor `1 - gamma p_self` of every action) depend on that byte only, so they come from a
 //!   table of 81 entries; a cell whose four neighbours are free needs no division at all
 //!   (`x / 1.0 == x`).
-//! * **Level-parallel.** On a 4-connected grid, neighbouring cells differ by exactly one in
+//! * **Two threads.** On a 4-connected grid, neighbouring cells differ by exactly one in
 //!   their breadth-first move count to the goal (the grid graph is bipartite), so no cell of a
-//!   level reads another cell of the same level: a level can be split between two threads, the
-//!   values read being those of the sequential sweep (levels below already updated, levels
-//!   above not yet). The threads meet after every level; the cells cut off from the goal follow
-//!   the levels, on one thread, in the sequential order.
+//!   level reads another cell of the same level, and the order of the cells within a level does
+//!   not change the values. The grid is cut between two rows, each thread sweeps its side level
+//!   by level, and a thread waits for the other only at levels where it has cells next to the
+//!   cut (see [`OrderedPlan::solve_parallel`]); the values read are those of the sequential
+//!   sweep. The cells cut off from the goal follow the levels, on one thread, in the
+//!   sequential order.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
@@ -30,6 +32,24 @@ struct ClassRow {
     ok: [bool; 4],
 }
 
+/// The same per class, for the branch-free AVX2 update: lanes north, south, west, east for
+/// the neighbours, up, down, left, right for the actions.
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(32))]
+struct VecRow {
+    /// Offset of each neighbour (0 when it is not free: the cell itself is read, unused).
+    off: [i64; 4],
+    /// Intended-move contribution when the neighbour is not free: `p_main * -crash` into a
+    /// blocked cell, 0 off the map.
+    main_const: [f64; 4],
+    /// All ones where the neighbour is free.
+    free: [i64; 4],
+    /// Divisor of each action.
+    stay: [f64; 4],
+    /// All ones where the action moves at all.
+    ok: [i64; 4],
+}
+
 /// The compact sweep of one problem.
 pub(super) struct OrderedPlan {
     /// Flat indices in sweep order (updated cells only).
@@ -40,6 +60,10 @@ pub(super) struct OrderedPlan {
     /// that reach the goal are `cells[..levels[last]]`; the rest cannot reach it).
     levels: Vec<u32>,
     table: [ClassRow; 81],
+    vtable: Box<[VecRow; 81]>,
+    /// Base-3 code of every class byte.
+    codes: [u8; 256],
+    avx2: bool,
     w: usize,
     pm: f64,
     ps: f64,
@@ -76,8 +100,9 @@ impl OrderedPlan {
             Some(j) if blocked[j] => BLOCKED,
             Some(_) => FREE,
         };
-        let mut cells = Vec::with_capacity(order.len());
-        let mut class = Vec::with_capacity(order.len());
+        let count = order.iter().filter(|&&i| !skip(i as usize)).count();
+        let mut cells = Vec::with_capacity(count);
+        let mut class = Vec::with_capacity(count);
         let mut levels = Vec::new();
         let mut last_level = u32::MAX;
         for &i in order {
@@ -130,11 +155,41 @@ impl OrderedPlan {
                 row.ok[a] = stay > 1e-12;
             }
         }
+        let mut vtable = Box::new([VecRow::default(); 81]);
+        let mut codes = [0u8; 256];
+        for (k, code) in codes.iter_mut().enumerate() {
+            if (0..4).all(|d| (k >> (2 * d)) & 3 != 3) {
+                *code = Self::code(k as u8) as u8;
+            }
+        }
+        for (code, vr) in vtable.iter_mut().enumerate() {
+            let ks = [code % 3, (code / 3) % 3, (code / 9) % 3, (code / 27) % 3];
+            let offs = [w as i64, -(w as i64), -1, 1];
+            for d in 0..4 {
+                let free = ks[d] == FREE as usize;
+                vr.off[d] = if free { offs[d] } else { 0 };
+                vr.free[d] = if free { -1 } else { 0 };
+                vr.main_const[d] = if ks[d] == BLOCKED as usize {
+                    pm * -p.crash
+                } else {
+                    0.0
+                };
+                vr.stay[d] = table[code].stay[d];
+                vr.ok[d] = if table[code].ok[d] { -1 } else { 0 };
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
         Self {
             cells,
             class,
             levels,
             table,
+            vtable,
+            codes,
+            avx2,
             w,
             pm,
             ps,
@@ -218,6 +273,82 @@ impl OrderedPlan {
     /// meanwhile.
     #[inline(always)]
     unsafe fn run(&self, v: *mut f64, a: usize, b: usize, lo: &mut f64, hi: &mut f64) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU has AVX2 (checked in `new`); the rest is forwarded.
+            unsafe { self.run_avx2(v, a, b, lo, hi) };
+            return;
+        }
+        // SAFETY: forwarded.
+        unsafe { self.run_scalar(v, a, b, lo, hi) }
+    }
+
+    /// [`OrderedPlan::run`] with the branch-free AVX2 update: the four neighbours in one
+    /// vector, the four actions in another; the operations of [`OrderedPlan::update`] lane by
+    /// lane, in the same order (`x / 1.0 == x`, so the divisions by 1 it skips change nothing;
+    /// the maximum of four non-NaN numbers does not depend on the order).
+    ///
+    /// # Safety
+    /// As [`OrderedPlan::run`]; the CPU has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(&self, v: *mut f64, a: usize, b: usize, lo: &mut f64, hi: &mut f64) {
+        use std::arch::x86_64::*;
+        let g = _mm256_set1_pd(self.g);
+        let pm = _mm256_set1_pd(self.pm);
+        let ps = _mm256_set1_pd(self.ps);
+        let cost = _mm256_set1_pd(self.cost);
+        let zero = _mm256_setzero_pd();
+        let ninf = _mm256_set1_pd(f64::NEG_INFINITY);
+        let (mut l, mut hh) = (*lo, *hi);
+        let cells = &self.cells[a..b];
+        let class = &self.class[a..b];
+        for (&i, &k) in cells.iter().zip(class) {
+            let i = i as usize;
+            let row = &self.vtable[self.codes[k as usize] as usize];
+            // SAFETY: the offsets of free neighbours stay on the grid, the others are 0;
+            // `row` is 32-byte aligned.
+            unsafe {
+                let o = row.off;
+                let p = v.add(i);
+                let x = _mm256_set_pd(
+                    *p.offset(o[3] as isize),
+                    *p.offset(o[2] as isize),
+                    *p.offset(o[1] as isize),
+                    *p.offset(o[0] as isize),
+                );
+                let x = _mm256_mul_pd(g, x);
+                let free = _mm256_load_pd(row.free.as_ptr() as *const f64);
+                let main = _mm256_blendv_pd(
+                    _mm256_load_pd(row.main_const.as_ptr()),
+                    _mm256_mul_pd(pm, x),
+                    free,
+                );
+                let slip = _mm256_and_pd(_mm256_mul_pd(ps, x), free);
+                // Action lanes: up (N, slips W E), down (S; W E), left (W; N S), right (E; N S).
+                let s1 = _mm256_permute4x64_pd::<0b00_00_10_10>(slip);
+                let s2 = _mm256_permute4x64_pd::<0b01_01_11_11>(slip);
+                let acc = _mm256_add_pd(_mm256_add_pd(_mm256_add_pd(zero, main), s1), s2);
+                let q = _mm256_div_pd(_mm256_sub_pd(acc, cost), _mm256_load_pd(row.stay.as_ptr()));
+                let q = _mm256_blendv_pd(ninf, q, _mm256_load_pd(row.ok.as_ptr() as *const f64));
+                let m2 = _mm_max_pd(_mm256_castpd256_pd128(q), _mm256_extractf128_pd::<1>(q));
+                let nv = _mm_cvtsd_f64(_mm_max_sd(m2, _mm_unpackhi_pd(m2, m2)));
+                let d = nv - *p;
+                l = l.min(d);
+                hh = hh.max(d);
+                *p = nv;
+            }
+        }
+        *lo = l;
+        *hi = hh;
+    }
+
+    /// [`OrderedPlan::run`] with the scalar update.
+    ///
+    /// # Safety
+    /// As [`OrderedPlan::run`].
+    #[inline(always)]
+    unsafe fn run_scalar(&self, v: *mut f64, a: usize, b: usize, lo: &mut f64, hi: &mut f64) {
         let (mut l, mut hh) = (*lo, *hi);
         for e in a..b {
             let i = self.cells[e] as usize;
@@ -244,8 +375,17 @@ impl OrderedPlan {
     }
 
     /// Sweeps until `stop(sweeps, lo, hi)` says so (it is called after every sweep with that
-    /// sweep's min and max change) or `max_sweeps` is reached, on two threads splitting every
-    /// level; returns the sweeps done. The values are those of [`OrderedPlan::sweep`].
+    /// sweep's min and max change) or `max_sweeps` is reached, on two threads; returns the
+    /// sweeps done. The values are those of [`OrderedPlan::sweep`].
+    ///
+    /// The grid is cut between two rows: thread 0 takes the cells below, thread 1 those above,
+    /// level by level (within a level the cells are in index order, so each level is one run
+    /// of each). Only cells next to the cut read the other thread's cells, so only at a level
+    /// where a thread has such cells does it wait, until the other has finished every level
+    /// before it: then the other's cells of the level below are updated, and those of the level
+    /// above are not (the other waits in turn before it updates them, having cells next to the
+    /// cut at that level). The cut is placed at the row, near the median of the cells, with the
+    /// fewest free cells on either side of it (a wall with doors), so that few levels wait.
     pub(super) fn solve_parallel(
         &self,
         v: &mut [f64],
@@ -253,8 +393,45 @@ impl OrderedPlan {
         mut stop: impl FnMut(usize, f64, f64) -> bool,
     ) -> usize {
         assert!(v.len() >= self.w);
+        let w = self.w;
+        let h = v.len() / w;
         let nl = self.levels.len() - 1;
         let reach = self.levels[nl] as usize;
+        // Cells to update per row (reachable ones), for the cut.
+        let mut per_row = vec![0usize; h];
+        for &i in &self.cells[..reach] {
+            per_row[i as usize / w] += 1;
+        }
+        let half = reach / 2;
+        let mut acc = 0;
+        let mut median = 1;
+        for (r, &k) in per_row.iter().enumerate() {
+            acc += k;
+            if acc >= half {
+                median = r.max(1);
+                break;
+            }
+        }
+        // Cut s: thread 0 takes rows < s. Around the median (an eighth of the rows either
+        // way), the fewest cells in rows s - 1 and s.
+        let span = (h / 8).max(1);
+        let s_cut = (median.saturating_sub(span).max(1)..=(median + span).min(h - 1))
+            .min_by_key(|&s| (per_row[s - 1] + per_row[s], s.abs_diff(median)))
+            .unwrap_or(median);
+        let cut = (s_cut * w) as u32;
+        // Per level: where thread 1's run starts, and whether each thread has cells next to
+        // the cut.
+        let mut mid = Vec::with_capacity(nl);
+        let mut edge = [Vec::with_capacity(nl), Vec::with_capacity(nl)];
+        for l in 0..nl {
+            let (a, b) = (self.levels[l] as usize, self.levels[l + 1] as usize);
+            let run = &self.cells[a..b];
+            let m = a + run.partition_point(|&i| i < cut);
+            mid.push(m);
+            let row = |i: u32| i as usize / w;
+            edge[0].push(self.cells[a..m].iter().any(|&i| row(i) + 1 == s_cut));
+            edge[1].push(self.cells[m..b].iter().any(|&i| row(i) == s_cut));
+        }
         // Per-thread count of levels done (over all sweeps), on separate cache lines.
         #[repr(align(128))]
         struct Pad(AtomicUsize);
@@ -266,14 +443,14 @@ impl OrderedPlan {
         let verdict = AtomicUsize::new(0); // sweeps released
         let quit = AtomicBool::new(false);
         struct Ptr(*mut f64);
-        // SAFETY: the threads write disjoint cells of a level between the level barriers.
+        // SAFETY: the threads write disjoint cells, and read the other's only as described.
         unsafe impl Sync for Ptr {}
         let ptr = Ptr(v.as_mut_ptr());
         let ptr = &ptr;
         let wait = |cond: &dyn Fn() -> bool| {
             let mut spins = 0u32;
             while !cond() {
-                if spins < 2000 {
+                if spins < 4000 {
                     std::hint::spin_loop();
                     spins += 1;
                 } else {
@@ -282,59 +459,54 @@ impl OrderedPlan {
             }
         };
         let levels = &self.levels;
-        // Thread `t` of 2: its half of level `l`.
-        let half = |t: usize, l: usize| {
-            let (a, b) = (levels[l] as usize, levels[l + 1] as usize);
-            let mid = a + (b - a) / 2;
+        let (mid, edge) = (&mid, &edge);
+        let range = |t: usize, l: usize| {
             if t == 0 {
-                (a, mid)
+                (levels[l] as usize, mid[l])
             } else {
-                (mid, b)
+                (mid[l], levels[l + 1] as usize)
             }
+        };
+        // One sweep's levels on thread `t`; returns its min and max change.
+        let levels_of = |t: usize, sweep: usize| {
+            let me = &done[t].0;
+            let other = &done[1 - t].0;
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for l in 0..nl {
+                let g = sweep * nl + l;
+                if edge[t][l] {
+                    wait(&|| other.load(Ordering::Acquire) >= g);
+                }
+                let (a, b) = range(t, l);
+                // SAFETY: the cells of `a..b` are this thread's; the other thread's cells they
+                // read are in the state of the sequential sweep (see above).
+                unsafe { self.run(ptr.0, a, b, &mut lo, &mut hi) };
+                me.store(g + 1, Ordering::Release);
+            }
+            (lo, hi)
         };
         let mut sweeps = 0;
         std::thread::scope(|s| {
             s.spawn(|| {
-                let me = &done[1].0;
-                let other = &done[0].0;
                 let mut sweep = 0usize;
                 loop {
                     wait(&|| verdict.load(Ordering::Acquire) > sweep || quit.load(Ordering::Acquire));
                     if quit.load(Ordering::Acquire) {
                         return;
                     }
-                    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                    for l in 0..nl {
-                        let g = sweep * nl + l;
-                        wait(&|| other.load(Ordering::Acquire) >= g);
-                        let (a, b) = half(1, l);
-                        // SAFETY: level `l` is split between the two threads; the levels it
-                        // reads are not written until both have finished it.
-                        unsafe { self.run(ptr.0, a, b, &mut lo, &mut hi) };
-                        me.store(g + 1, Ordering::Release);
-                    }
+                    let (lo, hi) = levels_of(1, sweep);
                     helper_lo.store(lo.to_bits(), Ordering::Relaxed);
                     helper_hi.store(hi.to_bits(), Ordering::Relaxed);
                     sweep += 1;
                     arrived.store(sweep, Ordering::Release);
                 }
             });
-            let me = &done[0].0;
-            let other = &done[1].0;
             loop {
                 if sweeps >= max_sweeps {
                     break;
                 }
                 verdict.store(sweeps + 1, Ordering::Release);
-                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                for l in 0..nl {
-                    let g = sweeps * nl + l;
-                    wait(&|| other.load(Ordering::Acquire) >= g);
-                    let (a, b) = half(0, l);
-                    // SAFETY: as in the helper.
-                    unsafe { self.run(ptr.0, a, b, &mut lo, &mut hi) };
-                    me.store(g + 1, Ordering::Release);
-                }
+                let (mut lo, mut hi) = levels_of(0, sweeps);
                 // The cells cut off from the goal read only each other: in order, here.
                 // SAFETY: the helper touches only reachable cells.
                 unsafe { self.run(ptr.0, reach, self.cells.len(), &mut lo, &mut hi) };
