@@ -48,26 +48,23 @@ int main(int argc, char **argv) {
             for (long c = 0; c < w; c++) {
                 long i = r * w + c;
                 if (i == goal) continue;
-                /* Neighbours up, down, left, right; a move off the map stays. */
-                long nb[4] = {r + 1 < h ? i + w : i, r > 0 ? i - w : i, c > 0 ? i - 1 : i,
-                              c + 1 < w ? i + 1 : i};
-                /* Each action's two slips (up/down slip left and right, left/right slip up and down). */
-                static const int s1[4] = {2, 2, 0, 0}, s2[4] = {3, 3, 1, 1};
-                long dc0 = c - gc, dr0 = r - gr;
-                long sq0 = dc0 * dc0 + dr0 * dr0;
-                double best = -INFINITY;
-                for (int a = 0; a < 4; a++) {
-                    long t = nb[a];
-                    double pay;
-                    if (closer[t] == -1000.0f) {
-                        pay = -1000.0;
-                    } else {
-                        long dc = t % w - gc, dr = t / w - gr;
-                        pay = dc * dc + dr * dr < sq0 ? (double)closer[t] : 3.0;
-                    }
-                    double q = pay + (pm * v[t] + ps * (v[nb[s1[a]]] + v[nb[s2[a]]]));
-                    if (q > best) best = q;
-                }
+                /* Neighbours; a move off the map stays where it is. */
+                long in = r + 1 < h ? i + w : i, is = r > 0 ? i - w : i;
+                long iw = c > 0 ? i - 1 : i, ie = c + 1 < w ? i + 1 : i;
+                double vn = v[in], vs = v[is], vw = v[iw], ve = v[ie];
+                /* Payoff of the intended move: -1000 into a blocked cell, the closer payoff
+                 * when the move brings the robot closer to the goal, 3 otherwise. */
+#define PAY(t, closer_move) \
+    (closer[t] == -1000.0f ? -1000.0 : ((t) != i && (closer_move)) ? (double)closer[t] : 3.0)
+                double qn = PAY(in, r < gr) + (pm * vn + ps * (vw + ve));
+                double qs = PAY(is, r > gr) + (pm * vs + ps * (vw + ve));
+                double qw = PAY(iw, c > gc) + (pm * vw + ps * (vn + vs));
+                double qe = PAY(ie, c < gc) + (pm * ve + ps * (vn + vs));
+#undef PAY
+                double best = qn;
+                if (qs > best) best = qs;
+                if (qw > best) best = qw;
+                if (qe > best) best = qe;
                 double nv = g * best;
                 double d = nv - v[i];
                 if (d < lo) lo = d;

@@ -163,27 +163,33 @@ fn bfs_lengths(mdp: &GridMdp) -> Vec<f64> {
     let len = mdp.resolution();
     let blocked = mdp.blocked();
     let mut dist = vec![f64::INFINITY; n];
-    let mut queue: Vec<u32> = Vec::new();
     dist[mdp.goal()] = 0.0;
-    queue.push(mdp.goal() as u32);
-    let mut head = 0;
-    while head < queue.len() {
-        let x = queue[head] as usize;
-        head += 1;
-        let nd = dist[x] + len;
-        let c = x % w;
-        let nb = [
-            (x + w < n).then(|| x + w),
-            (x >= w).then(|| x - w),
-            (c > 0).then(|| x - 1),
-            (c + 1 < w).then(|| x + 1),
-        ];
-        for y in nb.into_iter().flatten() {
-            if !blocked[y] && dist[y] == f64::INFINITY {
-                dist[y] = nd;
-                queue.push(y as u32);
+    // Level by level: only the frontier is kept (a few rows' worth of cells, not a queue of
+    // the whole grid).
+    let mut frontier: Vec<u32> = vec![mdp.goal() as u32];
+    let mut next: Vec<u32> = Vec::new();
+    let mut d = 0.0f64;
+    while !frontier.is_empty() {
+        let nd = d + len;
+        for &x in &frontier {
+            let x = x as usize;
+            let c = x % w;
+            let nb = [
+                (x + w < n).then(|| x + w),
+                (x >= w).then(|| x - w),
+                (c > 0).then(|| x - 1),
+                (c + 1 < w).then(|| x + 1),
+            ];
+            for y in nb.into_iter().flatten() {
+                if !blocked[y] && dist[y] == f64::INFINITY {
+                    dist[y] = nd;
+                    next.push(y as u32);
+                }
             }
         }
+        std::mem::swap(&mut frontier, &mut next);
+        next.clear();
+        d = nd;
     }
     dist
 }

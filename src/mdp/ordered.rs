@@ -84,15 +84,12 @@ pub(super) struct Params {
 }
 
 impl OrderedPlan {
-    /// `order`: the sequential sweep order over all cells (as `distance_order`), `steps`: the
-    /// breadth-first move counts (`u32::MAX` unreachable), `skip`: cells not updated.
-    pub(super) fn new(
-        p: &Params,
-        blocked: &[bool],
-        order: &[u32],
-        steps: &[u32],
-        skip: impl Fn(usize) -> bool,
-    ) -> Self {
+    /// The sweep of `Sweep::Ordered` (the order of `distance_order`: the cells that reach the
+    /// goal by breadth-first level, index order within a level; then those cut off from it,
+    /// breadth first from the ones next to a blocked cell), over the cells it updates (not the
+    /// goal, not blocked cells). `steps`: the breadth-first move counts (`u32::MAX`
+    /// unreachable).
+    pub(super) fn new(p: &Params, blocked: &[bool], goal: usize, steps: &[u32]) -> Self {
         let (w, h) = (p.w, p.h);
         let n = w * h;
         let kind = |j: Option<usize>| match j {
@@ -100,39 +97,101 @@ impl OrderedPlan {
             Some(j) if blocked[j] => BLOCKED,
             Some(_) => FREE,
         };
-        let count = order.iter().filter(|&&i| !skip(i as usize)).count();
-        let mut cells = Vec::with_capacity(count);
-        let mut class = Vec::with_capacity(count);
-        let mut levels = Vec::new();
-        let mut last_level = u32::MAX;
-        for &i in order {
-            let i = i as usize;
-            if skip(i) {
-                continue;
+        // Counting sort of the updated reachable cells by level.
+        let max = steps.iter().filter(|&&d| d != u32::MAX).max().copied().unwrap_or(0) as usize;
+        let mut start = vec![0u32; max + 2];
+        let mut reach = 0usize;
+        let mut cut_off = 0usize;
+        for (i, &d) in steps.iter().enumerate() {
+            if d != u32::MAX {
+                if i != goal {
+                    start[d as usize + 1] += 1;
+                    reach += 1;
+                }
+            } else if !blocked[i] {
+                cut_off += 1;
             }
-            let s = steps[i];
-            if s != u32::MAX && s != last_level {
-                levels.push(cells.len() as u32);
-                last_level = s;
-            }
-            let c = i % w;
-            let nb = [
-                (i + w < n).then(|| i + w),
-                (i >= w).then(|| i - w),
-                (c > 0).then(|| i - 1),
-                (c + 1 < w).then(|| i + 1),
-            ];
-            let mut k = 0u8;
-            for (d, j) in nb.into_iter().enumerate() {
-                k |= kind(j) << (2 * d);
-            }
-            cells.push(i as u32);
-            class.push(k);
         }
-        // The reachable cells come first in the order; close the last level.
-        let reach = cells.iter().take_while(|&&i| steps[i as usize] != u32::MAX).count();
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut cells = vec![0u32; reach];
+        {
+            let mut fill = start.clone();
+            for (i, &d) in steps.iter().enumerate() {
+                if d != u32::MAX && i != goal {
+                    cells[fill[d as usize] as usize] = i as u32;
+                    fill[d as usize] += 1;
+                }
+            }
+        }
+        // Levels: the non-empty runs (the goal's level 0 has no updated cell).
+        let mut levels: Vec<u32> = Vec::new();
+        for k in 0..=max {
+            if start[k + 1] > start[k] {
+                levels.push(start[k]);
+            }
+        }
         levels.push(reach as u32);
-        let _ = h;
+        drop(start);
+        if cut_off > 0 {
+            // As `distance_order`: breadth first from the cut-off cells next to a blocked one,
+            // seeds in index order.
+            let acts = [(0isize, 1isize), (0, -1), (-1, 0), (1, 0)];
+            let nb = |x: usize, (dc, dr): (isize, isize)| {
+                let (c, r) = ((x % w) as isize + dc, (x / w) as isize + dr);
+                (c >= 0 && r >= 0 && c < w as isize && r < h as isize)
+                    .then(|| r as usize * w + c as usize)
+            };
+            let mut seen = vec![false; n];
+            let mut q = std::collections::VecDeque::new();
+            for x in 0..n {
+                if steps[x] == u32::MAX
+                    && !blocked[x]
+                    && acts.iter().any(|&a| nb(x, a).is_some_and(|y| blocked[y]))
+                {
+                    seen[x] = true;
+                    q.push_back(x);
+                }
+            }
+            cells.reserve_exact(cut_off);
+            while let Some(x) = q.pop_front() {
+                cells.push(x as u32);
+                for &a in &acts {
+                    if let Some(y) = nb(x, a) {
+                        if !seen[y] && !blocked[y] && steps[y] == u32::MAX {
+                            seen[y] = true;
+                            q.push_back(y);
+                        }
+                    }
+                }
+            }
+            // Cut-off cells of a component without a blocked neighbour, in index order (as the
+            // tail of `distance_order`).
+            for x in 0..n {
+                if steps[x] == u32::MAX && !blocked[x] && !seen[x] {
+                    cells.push(x as u32);
+                }
+            }
+        }
+        let class: Vec<u8> = cells
+            .iter()
+            .map(|&i| {
+                let i = i as usize;
+                let c = i % w;
+                let nb = [
+                    (i + w < n).then(|| i + w),
+                    (i >= w).then(|| i - w),
+                    (c > 0).then(|| i - 1),
+                    (c + 1 < w).then(|| i + 1),
+                ];
+                let mut k = 0u8;
+                for (d, j) in nb.into_iter().enumerate() {
+                    k |= kind(j) << (2 * d);
+                }
+                k
+            })
+            .collect();
         let (pm, ps, g) = (p.p_main, p.p_slip, p.gamma);
         let mut table = [ClassRow {
             stay: [1.0; 4],

@@ -488,10 +488,9 @@ impl ValueIteration {
                 }
             }
             Sweep::Ordered => {
-                let order = distance_order(mdp, steps.as_deref());
                 let four = o.fast && four_ordered && !k.slip_crash;
                 if four {
-                    // The compact, level-parallel sweep (bit-identical to the loop below).
+                    // The compact, two-thread sweep (bit-identical to the loop below).
                     let plan = super::ordered::OrderedPlan::new(
                         &super::ordered::Params {
                             w,
@@ -503,11 +502,9 @@ impl ValueIteration {
                             resolution: mdp.resolution(),
                         },
                         mdp.blocked(),
-                        &order,
+                        goal,
                         steps.as_deref().expect("four-action ordered sweeps have steps"),
-                        skip,
                     );
-                    drop(order);
                     drop(steps);
                     let mut last = f64::INFINITY;
                     let parallel = o.parallel
@@ -531,6 +528,8 @@ impl ValueIteration {
                     }
                     residual = last;
                 } else {
+                    let order = distance_order(mdp, steps.as_deref());
+                    drop(steps);
                     while sweeps < o.max_sweeps {
                         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
                         for &i in order.iter() {
