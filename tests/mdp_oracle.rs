@@ -376,10 +376,20 @@ fn shortest_model_matches_exact_policy_values() {
     let mut worst = 0.0f64;
     for seed in 100..150u64 {
         let Case { mdp, label } = random_case(seed, false);
-        for sweep in [Sweep::Jacobi, Sweep::GaussSeidel] {
-            let sol = ValueIteration::new(opts(epsilon, StopRule::MaxChange, sweep))
-                .solve(&mdp, |_, _| {})
-                .unwrap_or_else(|e| panic!("{label}: {e}"));
+        // Every sweep kind, with the specialised kernels (the compact ordered sweep with 4
+        // actions and bumping slips) and without.
+        for (sweep, fast) in [
+            (Sweep::Jacobi, true),
+            (Sweep::GaussSeidel, true),
+            (Sweep::Ordered, true),
+            (Sweep::Ordered, false),
+        ] {
+            let sol = ValueIteration::new(SolverOptions {
+                fast,
+                ..opts(epsilon, StopRule::MaxChange, sweep)
+            })
+            .solve(&mdp, |_, _| {})
+            .unwrap_or_else(|e| panic!("{label}: {e}"));
             let v = &sol.values;
             let pi = greedy(&mdp, v);
             let v_pi = policy_value(&mdp, &pi);
@@ -423,6 +433,74 @@ fn shortest_model_matches_exact_policy_values() {
         }
     }
     println!("shortest model: worst |V_k - V*| = {worst:.3e} at eps {epsilon}");
+}
+
+/// The paper model under every sweep kind and kernel (the blocked Jacobi kernel, one and two
+/// threads; the generic Jacobi backup; Gauss-Seidel; ordered), against the exact optimum, with
+/// the certificates that hold for any iterate `V` of a gamma-contraction `T`:
+/// `|V* - V| <= |T V - V| / (1 - gamma)` and, for the greedy policy `mu` of `V`,
+/// `|V* - V_mu| <= 2 gamma |T V - V| / (1 - gamma)` (Puterman, Thm 6.3.1 and Prop. 6.6.5's
+/// argument); `|T V - V|` is one exact lookahead computed here.
+#[test]
+fn paper_model_every_sweep_kind_certified() {
+    let mut worst = 0.0f64;
+    for seed in 500..530u64 {
+        let Case { mdp, label } = random_case(seed, true);
+        let g = mdp.gamma();
+        let n = mdp.num_states();
+        let (v_star, _) = policy_iteration(&mdp, vec![Action::Up; n]);
+        for (sweep, fast, parallel) in [
+            (Sweep::Jacobi, true, false),
+            (Sweep::Jacobi, true, true),
+            (Sweep::Jacobi, false, false),
+            (Sweep::GaussSeidel, true, false),
+            (Sweep::Ordered, true, false),
+        ] {
+            for stop in [StopRule::Span, StopRule::MaxChange] {
+                let o = SolverOptions {
+                    fast,
+                    parallel,
+                    ..opts(1e-7, stop, sweep)
+                };
+                let sol = ValueIteration::new(o)
+                    .solve(&mdp, |_, _| {})
+                    .unwrap_or_else(|e| panic!("{label}: {e}"));
+                let v = &sol.values;
+                let look = (0..n)
+                    .filter(|&i| !fixed(&mdp, i))
+                    .map(|i| (best(&mdp, v, i).0 - v[i]).abs())
+                    .fold(0.0, f64::max);
+                let fp = 1e-9 * v_star.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+                let none = |_: usize| false;
+                let err = max_abs_diff(&v_star, v, none);
+                let label = format!("{label} {sweep:?} fast {fast} parallel {parallel} {stop:?}");
+                if stop == StopRule::MaxChange {
+                    assert!(
+                        err <= look / (1.0 - g) + fp,
+                        "{label}: |V* - V| = {err:.3e} > |TV - V| / (1 - g) = {:.3e}",
+                        look / (1.0 - g)
+                    );
+                }
+                let pi = greedy(&mdp, v);
+                let v_pi = policy_value(&mdp, &pi);
+                let loss = max_abs_diff(&v_star, &v_pi, none);
+                // The span rule bounds V only up to a constant, which the greedy policy ignores:
+                // under Jacobi its loss is below epsilon (MacQueen, as in the test above); for
+                // the in-place sweeps that is no theorem, only checked here.
+                let bound = if stop == StopRule::MaxChange {
+                    2.0 * g * look / (1.0 - g)
+                } else {
+                    1e-7
+                };
+                assert!(
+                    loss <= bound + fp,
+                    "{label}: greedy policy loses {loss:.3e} > bound {bound:.3e}"
+                );
+                worst = worst.max(err);
+            }
+        }
+    }
+    println!("paper model, every sweep kind: worst |V* - V| = {worst:.3e}");
 }
 
 // ---------------------------------------------------------------------------------------------
