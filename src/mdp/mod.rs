@@ -23,5 +23,5 @@ pub use solver::{set_tile_sweeps, Solution, SolverOptions, StopRule, Sweep, Valu
 /// `rescue-sim bench`.
 #[doc(hidden)]
 pub fn closer_payoffs_of(mdp: &GridMdp) -> Vec<f32> {
-    mdp.closer_payoffs().to_vec()
+    mdp.closer_payoffs()
 }

@@ -190,10 +190,6 @@ pub struct GridMdp {
     slip: f64,
     model: Model,
     gamma: f64,
-    /// Paper model: the payoff of a move that brings the robot closer into each cell:
-    /// `3 + 1000 / (d + 2)` (d = metres from the cell centre to the goal's), or -1000 when the
-    /// cell is blocked.
-    bonus: Vec<f32>,
 }
 
 /// The paper's payoff into a blocked cell.
@@ -269,21 +265,6 @@ impl GridMdp {
                 why: "the cell is blocked or inside the inflated zone".into(),
             });
         }
-        let bonus = match model {
-            Model::Paper { .. } => (0..width * height)
-                .map(|i| {
-                    if blocked[i] {
-                        return PAPER_OBSTACLE_PAYOFF as f32;
-                    }
-                    let (c, r) = (i % width, i / width);
-                    let d = (((c as f64 - gc as f64).powi(2) + (r as f64 - gr as f64).powi(2))
-                        .sqrt())
-                        * resolution;
-                    (PAPER_STEP_PAYOFF + 1000.0 / (d + 2.0)) as f32
-                })
-                .collect(),
-            Model::Shortest { .. } => Vec::new(),
-        };
         Ok(Self {
             width,
             height,
@@ -294,7 +275,6 @@ impl GridMdp {
             slip,
             model,
             gamma,
-            bonus,
         })
     }
 
@@ -430,10 +410,32 @@ impl GridMdp {
         self.paper_payoff_to(i, t)
     }
 
-    /// Paper model: the payoff of a move into each cell that brings the robot closer (-1000
-    /// into a blocked cell).
-    pub(crate) fn closer_payoffs(&self) -> &[f32] {
-        &self.bonus
+    /// Paper model: the payoff of a move into cell `t` that brings the robot closer,
+    /// `3 + 1000 / (d + 2)` rounded to f32 (d = metres from the cell centre to the goal's), or
+    /// -1000 into a blocked cell. Computed when needed, not stored: a solve builds the array
+    /// of all cells for its duration ([`GridMdp::closer_payoffs`]).
+    #[inline]
+    pub(crate) fn closer_payoff(&self, t: usize) -> f32 {
+        if self.blocked[t] {
+            return PAPER_OBSTACLE_PAYOFF as f32;
+        }
+        let (c, r) = (t % self.width, t / self.width);
+        let (gc, gr) = (self.goal % self.width, self.goal / self.width);
+        let d = (((c as f64 - gc as f64).powi(2) + (r as f64 - gr as f64).powi(2)).sqrt())
+            * self.resolution;
+        (PAPER_STEP_PAYOFF + 1000.0 / (d + 2.0)) as f32
+    }
+
+    /// [`GridMdp::closer_payoff`] of every cell (empty for the shortest model).
+    pub(crate) fn closer_payoffs(&self) -> Vec<f32> {
+        use rayon::prelude::*;
+        match self.model {
+            Model::Paper { .. } => (0..self.num_states())
+                .into_par_iter()
+                .map(|t| self.closer_payoff(t))
+                .collect(),
+            Model::Shortest { .. } => Vec::new(),
+        }
     }
 
     /// The paper's payoff for intended next cell `t` from cell `i`.
@@ -442,7 +444,7 @@ impl GridMdp {
         if self.blocked[t] {
             PAPER_OBSTACLE_PAYOFF
         } else if self.goal_sq(t) < self.goal_sq(i) {
-            self.bonus[t] as f64
+            self.closer_payoff(t) as f64
         } else {
             PAPER_STEP_PAYOFF
         }

@@ -132,6 +132,8 @@ struct Kernel<'a> {
     gamma: f64,
     paper: bool,
     slip_crash: bool,
+    /// Paper model: [`GridMdp::closer_payoffs`], for the duration of the solve.
+    closer: Vec<f32>,
 }
 
 impl<'a> Kernel<'a> {
@@ -154,6 +156,20 @@ impl<'a> Kernel<'a> {
             gamma: mdp.gamma(),
             paper,
             slip_crash,
+            closer: mdp.closer_payoffs(),
+        }
+    }
+
+    /// The paper's payoff for intended next cell `t` from cell `i` (as
+    /// `GridMdp::paper_payoff_to`, from the payoff array).
+    #[inline(always)]
+    fn paper_payoff_to(&self, i: usize, t: usize) -> f64 {
+        if self.mdp.is_blocked(t) {
+            super::problem::PAPER_OBSTACLE_PAYOFF
+        } else if self.mdp.goal_sq(t) < self.mdp.goal_sq(i) {
+            self.closer[t] as f64
+        } else {
+            super::problem::PAPER_STEP_PAYOFF
         }
     }
 
@@ -209,7 +225,7 @@ impl<'a> Kernel<'a> {
             let ev = self.p_main * self.land(v, t)
                 + self.p_slip * (self.land_slip(v, i, l1) + self.land_slip(v, i, l2));
             let q = if self.paper {
-                self.mdp.paper_payoff_to(i, t) + ev
+                self.paper_payoff_to(i, t) + ev
             } else {
                 let len_main = self.mdp.move_length(a);
                 let len_slip = self.mdp.move_length(s1);
@@ -382,7 +398,7 @@ impl ValueIteration {
                     (384 * 1024 / (24 * w)).clamp(1, 12)
                 };
                 let ctx = super::blocked::Ctx {
-                    closer: mdp.closer_payoffs(),
+                    closer: &k.closer,
                     w,
                     h,
                     goal: (goal % w, goal / w),
