@@ -4,6 +4,8 @@
 //! whatever the number of sweeps in it (a skewed wavefront, as in stencil codes). The two
 //! threads take a half of the rows each and recompute the few rows of the other half their
 //! later sweeps need (overlapped tiling), so no thread waits for the other within a pass.
+//! The payoffs are computed row by row once per pass, into a ring of their own, rather than
+//! kept for the whole grid (4 bytes a cell fewer).
 //!
 //! Every value is computed by the operations of `Kernel::backup`, in the same order (no fused
 //! multiply-add), from the values of the previous sweep, so the values are bit for bit those of
@@ -15,8 +17,10 @@
 /// What a row update needs.
 #[derive(Clone, Copy)]
 pub(super) struct Ctx<'a> {
-    /// Paper payoff of a closer move into every cell (-1000 into a blocked one).
-    pub closer: &'a [f32],
+    /// The blocked mask.
+    pub blocked: &'a [bool],
+    /// Metres per cell.
+    pub resolution: f64,
     pub w: usize,
     pub h: usize,
     pub goal: (usize, usize),
@@ -297,6 +301,31 @@ fn interior_scalar(
     segments!(segment_scalar, x, rows, out, r, lo, hi)
 }
 
+/// The paper payoff of a closer move into every cell of row `r` (as
+/// `GridMdp::closer_payoff`, the same expression, so the same bits).
+pub(super) fn payoff_row(x: &Ctx<'_>, r: usize, out: &mut [f32]) {
+    let w = x.w;
+    let (gc, gr) = x.goal;
+    let dr2 = (r as f64 - gr as f64).powi(2);
+    let blocked = &x.blocked[r * w..(r + 1) * w];
+    for (c, (o, &b)) in out[..w].iter_mut().zip(blocked).enumerate() {
+        let d = (((c as f64 - gc as f64).powi(2) + dr2).sqrt()) * x.resolution;
+        let p = (super::problem::PAPER_STEP_PAYOFF + 1000.0 / (d + 2.0)) as f32;
+        *o = if b {
+            super::problem::PAPER_OBSTACLE_PAYOFF as f32
+        } else {
+            p
+        };
+    }
+}
+
+/// The payoff rows `r + 1`, `r`, `r - 1` (the row itself off the map).
+pub(super) struct PayRows<'a> {
+    pub north: &'a [f32],
+    pub cur: &'a [f32],
+    pub south: &'a [f32],
+}
+
 /// One Jacobi sweep of row `r` (`cur`, with rows `r + 1` = `north` and `r - 1` = `south` of
 /// the same sweep, `None` off the map) into `out`; min and max of the change into `lo`, `hi`.
 /// The goal keeps its value.
@@ -308,19 +337,13 @@ pub(super) fn row(
     north: Option<&[f64]>,
     cur: &[f64],
     south: Option<&[f64]>,
+    pay: &PayRows<'_>,
     out: &mut [f64],
     lo: &mut f64,
     hi: &mut f64,
 ) {
     let w = x.w;
-    let cl = x.closer;
-    let clc = &cl[r * w..(r + 1) * w];
-    let cln = if r + 1 < x.h {
-        &cl[(r + 1) * w..(r + 2) * w]
-    } else {
-        clc
-    };
-    let cls = if r > 0 { &cl[(r - 1) * w..r * w] } else { clc };
+    let (cln, clc, cls) = (pay.north, pay.cur, pay.south);
     let (gc, gr) = x.goal;
     let interior = w >= 3 && north.is_some() && south.is_some();
     let mut edge = |c: usize, lo: &mut f64, hi: &mut f64| {
@@ -385,9 +408,24 @@ pub(super) fn slab(
     };
     let (first, _) = range(1);
     let (_, last_end) = range(t_max);
+    let (_, first_end) = range(1);
+    // Payoff rows, computed once per pass: row j + 1 at iteration j, kept while a sweep may
+    // read it (rows j - t_max .. j + 1 at iteration j).
+    let slots = t_max + 3;
+    let mut pring = vec![0.0f32; slots * w];
+    let fill = |pring: &mut [f32], r: usize| {
+        let o = (r % slots) * w;
+        payoff_row(x, r, &mut pring[o..o + w]);
+    };
+    for r in first.saturating_sub(1)..(first + 1).min(h) {
+        fill(&mut pring, r);
+    }
     // Iteration j: sweep t computes row j - (t - 1).
     let j_end = last_end + t_max - 1;
     for j in first..j_end {
+        if j + 1 < first_end.saturating_add(1).min(h) {
+            fill(&mut pring, j + 1);
+        }
         for t in 1..=t_max {
             let Some(r) = j.checked_sub(t - 1) else {
                 continue;
@@ -397,6 +435,12 @@ pub(super) fn slab(
                 continue;
             }
             let own = r >= s0 && r < s1;
+            let prow = |rr: usize| &pring[(rr % slots) * w..(rr % slots) * w + w];
+            let pay = PayRows {
+                north: prow(if r + 1 < h { r + 1 } else { r }),
+                cur: prow(r),
+                south: prow(if r > 0 { r - 1 } else { r }),
+            };
             let (mut lo, mut hi) = span[t - 1];
             let (mut dlo, mut dhi) = (f64::INFINITY, f64::NEG_INFINITY);
             let (lo_ref, hi_ref) = if own {
@@ -409,10 +453,10 @@ pub(super) fn slab(
                 let south = (r > 0).then(|| &a[(r - 1) * w..r * w]);
                 let cur = &a[r * w..(r + 1) * w];
                 if t_max == 1 {
-                    row(x, simd, r, north, cur, south, &mut b[(r - s0) * w..(r - s0 + 1) * w], lo_ref, hi_ref);
+                    row(x, simd, r, north, cur, south, &pay, &mut b[(r - s0) * w..(r - s0 + 1) * w], lo_ref, hi_ref);
                 } else {
                     let o = (r % 3) * w;
-                    row(x, simd, r, north, cur, south, &mut ring[o..o + w], lo_ref, hi_ref);
+                    row(x, simd, r, north, cur, south, &pay, &mut ring[o..o + w], lo_ref, hi_ref);
                 }
             } else {
                 // Inputs: sweep t - 1's rows r - 1, r, r + 1 in its ring; output: sweep t's
@@ -427,10 +471,10 @@ pub(super) fn slab(
                 let south = (r > 0).then(|| get(r - 1));
                 let cur = get(r);
                 if t == t_max {
-                    row(x, simd, r, north, cur, south, &mut b[(r - s0) * w..(r - s0 + 1) * w], lo_ref, hi_ref);
+                    row(x, simd, r, north, cur, south, &pay, &mut b[(r - s0) * w..(r - s0 + 1) * w], lo_ref, hi_ref);
                 } else {
                     let o = (r % 3) * w;
-                    row(x, simd, r, north, cur, south, &mut outp[o..o + w], lo_ref, hi_ref);
+                    row(x, simd, r, north, cur, south, &pay, &mut outp[o..o + w], lo_ref, hi_ref);
                 }
             }
             span[t - 1] = (lo, hi);

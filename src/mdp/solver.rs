@@ -138,6 +138,12 @@ struct Kernel<'a> {
 
 impl<'a> Kernel<'a> {
     fn new(mdp: &'a GridMdp) -> Self {
+        Self::with_payoffs(mdp, true)
+    }
+
+    /// The kernel; without `payoffs` its paper-model backups may not be used (the blocked
+    /// Jacobi kernel computes its payoffs row by row and needs no array of them).
+    fn with_payoffs(mdp: &'a GridMdp, payoffs: bool) -> Self {
         let (paper, crash, slip_crash) = match mdp.model() {
             Model::Paper { .. } => (true, 0.0, true),
             Model::Shortest {
@@ -156,7 +162,11 @@ impl<'a> Kernel<'a> {
             gamma: mdp.gamma(),
             paper,
             slip_crash,
-            closer: mdp.closer_payoffs(),
+            closer: if payoffs {
+                mdp.closer_payoffs()
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -375,7 +385,14 @@ impl ValueIteration {
         }
         let start = Instant::now();
         let threshold = o.threshold(mdp.gamma());
-        let k = Kernel::new(mdp);
+        let (w, h) = (mdp.width(), mdp.height());
+        let blocked_jacobi = o.sweep == Sweep::Jacobi
+            && o.fast
+            && matches!(mdp.model(), Model::Paper { .. })
+            && mdp.action_set() == ActionSet::Four
+            && w >= 3
+            && h >= 3;
+        let k = Kernel::with_payoffs(mdp, !blocked_jacobi);
         let goal = mdp.goal();
         let skip = |i: usize| i == goal || (!k.paper && mdp.is_blocked(i));
         let four_ordered = o.sweep == Sweep::Ordered
@@ -383,13 +400,10 @@ impl ValueIteration {
             && mdp.action_set() == ActionSet::Four;
         let steps = four_ordered.then(|| bfs_steps(mdp));
         let mut v = Self::initial_values_from(mdp, steps.as_deref());
-        let (w, h) = (mdp.width(), mdp.height());
         let mut residual = f64::INFINITY;
         let mut sweeps = 0;
         match o.sweep {
-            Sweep::Jacobi
-                if o.fast && k.paper && mdp.action_set() == ActionSet::Four && w >= 3 && h >= 3 =>
-            {
+            Sweep::Jacobi if blocked_jacobi => {
                 let tiles = TILE_SWEEPS.load(std::sync::atomic::Ordering::Relaxed);
                 let t_max = if tiles > 0 {
                     tiles
@@ -398,7 +412,8 @@ impl ValueIteration {
                     (384 * 1024 / (24 * w)).clamp(1, 12)
                 };
                 let ctx = super::blocked::Ctx {
-                    closer: &k.closer,
+                    blocked: mdp.blocked(),
+                    resolution: mdp.resolution(),
                     w,
                     h,
                     goal: (goal % w, goal / w),
