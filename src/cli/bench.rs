@@ -406,6 +406,37 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
         println!("\n(shared maps not found: MovingAI rows skipped)");
     }
     println!();
+    if let Some(p) = &big {
+        println!("### Shortest model, {}: the ordered sweep's implementations\n", p.name);
+        println!("All give the same values, bit for bit (checked here).\n");
+        println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
+        println!("|---|---|---|---|---|---|---|---|---|");
+        let product = solve_row(p, "shortest", "Ordered, compact AVX2, 2 threads", SolverOptions::shortest())?;
+        let one = solve_row(
+            p,
+            "shortest",
+            "Ordered, compact AVX2, 1 thread",
+            SolverOptions {
+                parallel: false,
+                ..SolverOptions::shortest()
+            },
+        )?;
+        let generic = solve_row(
+            p,
+            "shortest",
+            "Ordered, generic update, 1 thread (the old loop)",
+            SolverOptions {
+                parallel: false,
+                fast: false,
+                ..SolverOptions::shortest()
+            },
+        )?;
+        anyhow::ensure!(
+            same_bits(&product, &generic) && same_bits(&one, &generic),
+            "the ordered sweeps differ"
+        );
+        println!();
+    }
     if let Some(p) = big {
         println!("### Paper model against a C OpenMP Jacobi loop, {}\n", p.name);
         println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
