@@ -1,4 +1,6 @@
-//! Value iteration: Jacobi (parallel over rows) or Gauss-Seidel with alternating sweep orders.
+//! Value iteration: Jacobi (parallel over rows; temporally blocked for the paper model, see
+//! `blocked`), Gauss-Seidel with alternating sweep orders, or ordered Gauss-Seidel (compact and
+//! on two threads for the shortest model, see `ordered`).
 
 use std::time::Instant;
 
@@ -46,11 +48,14 @@ pub struct SolverOptions {
     pub sweep: Sweep,
     /// Cap on sweeps: reaching it is an error, never a silently returned policy.
     pub max_sweeps: usize,
-    /// Use rayon for Jacobi sweeps.
+    /// Use both cores: Jacobi sweeps, and the shortest model's ordered sweeps with 4 actions
+    /// and bumping slips on large grids (the values do not depend on it).
     pub parallel: bool,
-    /// Use the specialised kernels where they apply (the branch-free row kernel of the paper
-    /// model with 4 actions and Jacobi; the unrolled update of the shortest model with 4 actions
-    /// in ordered sweeps); they give bit-identical values (off for comparison only).
+    /// Use the specialised kernels where they apply (the temporally blocked row kernel of the
+    /// paper model with 4 actions and Jacobi, AVX-512 where the CPU has it; the compact,
+    /// branch-free update of the shortest model with 4 actions and bumping slips in ordered
+    /// sweeps, AVX2 where the CPU has it); they give bit-identical values (off for comparison
+    /// only).
     pub fast: bool,
 }
 
