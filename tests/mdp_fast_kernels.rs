@@ -129,6 +129,10 @@ fn blocked_jacobi_equals_generic_backup() {
         (129, 130),
         (250, 71),
         (7, 300),
+        // Two threads from 16 384 cells: a narrow tall grid (interior narrower than a vector)
+        // and a wide one of 5 rows (the overlapped rows reach past both ends).
+        (5, 3301),
+        (4001, 5),
     ];
     let mut cases = 0;
     for (k, &(w, h)) in sizes.iter().enumerate() {
