@@ -135,8 +135,7 @@ impl Problem {
 /// distances), timed for the solve and measured for peak heap, both per admissible state.
 fn solve_row(p: &Problem, model: &str, method: &str, opts: SolverOptions) -> anyhow::Result<Vec<f64>> {
     let base = alloc::reset_peak();
-    let mask = p.blocked.clone();
-    drop(mask); // the product clones the planning mask into the problem, as here
+    // The problem owns its copy of the planning mask, as in `plan_goal`.
     let mdp = p.mdp(model)?;
     let t = Instant::now();
     let sol = ValueIteration::new(opts).solve(&mdp, |_, _| {})?;

@@ -543,9 +543,12 @@ impl ValueIteration {
                     );
                     drop(steps);
                     let mut last = f64::INFINITY;
+                    // Two threads that wait for each other by spinning: not from inside a
+                    // rayon task, whose pool may have work of its own for the other core.
                     let parallel = o.parallel
                         && plan.len() >= PARALLEL_ORDERED_MIN
-                        && rayon::current_num_threads() >= 2;
+                        && rayon::current_num_threads() >= 2
+                        && rayon::current_thread_index().is_none();
                     let mut stop = |s: usize, lo: f64, hi: f64| {
                         last = residual_of(o.stop, lo, hi);
                         progress(s, last);
