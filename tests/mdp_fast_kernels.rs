@@ -167,7 +167,9 @@ fn blocked_jacobi_equals_generic_backup() {
                         &mdp,
                         &fast,
                         &generic,
-                        &format!("{w}x{h} goal {goal:?} slip {slip} {stop:?} parallel {parallel} T {t}"),
+                        &format!(
+                            "{w}x{h} goal {goal:?} slip {slip} {stop:?} parallel {parallel} T {t}"
+                        ),
                     );
                     cases += 1;
                 }
@@ -193,7 +195,8 @@ fn blocked_jacobi_sweep_cap_is_exact() {
             fast: true,
         };
         let fast = ValueIteration::new(o).solve(&mdp, |_, _| {});
-        let generic = ValueIteration::new(SolverOptions { fast: false, ..o }).solve(&mdp, |_, _| {});
+        let generic =
+            ValueIteration::new(SolverOptions { fast: false, ..o }).solve(&mdp, |_, _| {});
         match (fast, generic) {
             (
                 Err(rescue_sim::mdp::PlanError::NotConverged {
@@ -266,7 +269,9 @@ fn ordered_compact_sweep_equals_generic_update() {
     // A generated floor, the product's kind of map, big enough for two threads.
     let grid = rooms_and_doors(256, 256, 15, 4, 1.0, 7);
     let blocked = grid.blocked_mask(false);
-    let goal = (0..grid.len()).find(|&i| !blocked[i] && i > 128 * 256).unwrap();
+    let goal = (0..grid.len())
+        .find(|&i| !blocked[i] && i > 128 * 256)
+        .unwrap();
     let mdp = shortest(256, 256, blocked, (goal % 256, goal / 256));
     let generic = run(
         &mdp,

@@ -133,7 +133,12 @@ impl Problem {
 
 /// One planner row: the whole `plan_goal` path (problem, solve, greedy policy, shortest-path
 /// distances), timed for the solve and measured for peak heap, both per admissible state.
-fn solve_row(p: &Problem, model: &str, method: &str, opts: SolverOptions) -> anyhow::Result<Vec<f64>> {
+fn solve_row(
+    p: &Problem,
+    model: &str,
+    method: &str,
+    opts: SolverOptions,
+) -> anyhow::Result<Vec<f64>> {
     let base = alloc::reset_peak();
     // The problem owns its copy of the planning mask, as in `plan_goal`.
     let mdp = p.mdp(model)?;
@@ -231,9 +236,19 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
 
 /// The paper model against the C reference on the same problem, in this run.
 fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
-    let values = solve_row(p, "paper", "Jacobi, temporal blocking", SolverOptions::paper())?;
+    let values = solve_row(
+        p,
+        "paper",
+        "Jacobi, temporal blocking",
+        SolverOptions::paper(),
+    )?;
     rescue_sim::mdp::set_tile_sweeps(1);
-    let one = solve_row(p, "paper", "Jacobi, 1 sweep per pass", SolverOptions::paper());
+    let one = solve_row(
+        p,
+        "paper",
+        "Jacobi, 1 sweep per pass",
+        SolverOptions::paper(),
+    );
     rescue_sim::mdp::set_tile_sweeps(0);
     let one = one?;
     let generic = ValueIteration::new(SolverOptions {
@@ -257,7 +272,11 @@ fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
         rust = rust.min(s.elapsed().as_secs_f64());
         match c_reference(p) {
             Ok((sweeps, secs, cv)) => {
-                anyhow::ensure!(sweeps == sol.sweeps, "C: {sweeps} sweeps, Rust {}", sol.sweeps);
+                anyhow::ensure!(
+                    sweeps == sol.sweeps,
+                    "C: {sweeps} sweeps, Rust {}",
+                    sol.sweeps
+                );
                 anyhow::ensure!(same_bits(&cv, &sol.values), "C values differ from Rust's");
                 c_best = c_best.min(secs);
                 c_sweeps = sweeps;
@@ -406,11 +425,19 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
     }
     println!();
     if let Some(p) = &big {
-        println!("### Shortest model, {}: the ordered sweep's implementations\n", p.name);
+        println!(
+            "### Shortest model, {}: the ordered sweep's implementations\n",
+            p.name
+        );
         println!("All give the same values, bit for bit (checked here).\n");
         println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
         println!("|---|---|---|---|---|---|---|---|---|");
-        let product = solve_row(p, "shortest", "Ordered, compact AVX2, 2 threads", SolverOptions::shortest())?;
+        let product = solve_row(
+            p,
+            "shortest",
+            "Ordered, compact AVX2, 2 threads",
+            SolverOptions::shortest(),
+        )?;
         let one = solve_row(
             p,
             "shortest",
@@ -437,13 +464,18 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
         println!();
     }
     if let Some(p) = big {
-        println!("### Paper model against a C OpenMP Jacobi loop, {}\n", p.name);
+        println!(
+            "### Paper model against a C OpenMP Jacobi loop, {}\n",
+            p.name
+        );
         println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
         println!("|---|---|---|---|---|---|---|---|---|");
         paper_against_c(&p)?;
     }
     println!("### Many goals: `Plans::solve` of an automatic scenario (16 victims, 2 exits)\n");
-    println!("| floor | goals | states | model | sweeps (all goals) | seconds (median of 5) | (best) |");
+    println!(
+        "| floor | goals | states | model | sweeps (all goals) | seconds (median of 5) | (best) |"
+    );
     println!("|---|---|---|---|---|---|---|");
     many_goals(256)?;
     println!();

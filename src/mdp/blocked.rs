@@ -109,8 +109,16 @@ fn segment_scalar<const UP: bool, const DOWN: bool, const LEFT: bool, const RIGH
     for c in c0..c1 {
         let rn = if UP { cn[c] as f64 } else { far(cn[c]) };
         let rs = if DOWN { cs[c] as f64 } else { far(cs[c]) };
-        let rw = if LEFT { cc[c - 1] as f64 } else { far(cc[c - 1]) };
-        let re = if RIGHT { cc[c + 1] as f64 } else { far(cc[c + 1]) };
+        let rw = if LEFT {
+            cc[c - 1] as f64
+        } else {
+            far(cc[c - 1])
+        };
+        let re = if RIGHT {
+            cc[c + 1] as f64
+        } else {
+            far(cc[c + 1])
+        };
         let (vn, vs, vw, ve) = (n[c], s[c], cur[c - 1], cur[c + 1]);
         let qn = rn + (pm * vn + ps * (vw + ve));
         let qs = rs + (pm * vs + ps * (vw + ve));
@@ -453,10 +461,32 @@ pub(super) fn slab(
                 let south = (r > 0).then(|| &a[(r - 1) * w..r * w]);
                 let cur = &a[r * w..(r + 1) * w];
                 if t_max == 1 {
-                    row(x, simd, r, north, cur, south, &pay, &mut b[(r - s0) * w..(r - s0 + 1) * w], lo_ref, hi_ref);
+                    row(
+                        x,
+                        simd,
+                        r,
+                        north,
+                        cur,
+                        south,
+                        &pay,
+                        &mut b[(r - s0) * w..(r - s0 + 1) * w],
+                        lo_ref,
+                        hi_ref,
+                    );
                 } else {
                     let o = (r % 3) * w;
-                    row(x, simd, r, north, cur, south, &pay, &mut ring[o..o + w], lo_ref, hi_ref);
+                    row(
+                        x,
+                        simd,
+                        r,
+                        north,
+                        cur,
+                        south,
+                        &pay,
+                        &mut ring[o..o + w],
+                        lo_ref,
+                        hi_ref,
+                    );
                 }
             } else {
                 // Inputs: sweep t - 1's rows r - 1, r, r + 1 in its ring; output: sweep t's
@@ -471,10 +501,32 @@ pub(super) fn slab(
                 let south = (r > 0).then(|| get(r - 1));
                 let cur = get(r);
                 if t == t_max {
-                    row(x, simd, r, north, cur, south, &pay, &mut b[(r - s0) * w..(r - s0 + 1) * w], lo_ref, hi_ref);
+                    row(
+                        x,
+                        simd,
+                        r,
+                        north,
+                        cur,
+                        south,
+                        &pay,
+                        &mut b[(r - s0) * w..(r - s0 + 1) * w],
+                        lo_ref,
+                        hi_ref,
+                    );
                 } else {
                     let o = (r % 3) * w;
-                    row(x, simd, r, north, cur, south, &pay, &mut outp[o..o + w], lo_ref, hi_ref);
+                    row(
+                        x,
+                        simd,
+                        r,
+                        north,
+                        cur,
+                        south,
+                        &pay,
+                        &mut outp[o..o + w],
+                        lo_ref,
+                        hi_ref,
+                    );
                 }
             }
             span[t - 1] = (lo, hi);

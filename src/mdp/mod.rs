@@ -8,9 +8,9 @@
 pub mod analysis;
 mod blocked;
 mod error;
+mod ordered;
 mod policy;
 mod problem;
-mod ordered;
 mod solver;
 
 pub use error::PlanError;

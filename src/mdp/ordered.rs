@@ -98,7 +98,12 @@ impl OrderedPlan {
             Some(_) => FREE,
         };
         // Counting sort of the updated reachable cells by level.
-        let max = steps.iter().filter(|&&d| d != u32::MAX).max().copied().unwrap_or(0) as usize;
+        let max = steps
+            .iter()
+            .filter(|&&d| d != u32::MAX)
+            .max()
+            .copied()
+            .unwrap_or(0) as usize;
         let mut start = vec![0u32; max + 2];
         let mut reach = 0usize;
         let mut cut_off = 0usize;
@@ -549,7 +554,9 @@ impl OrderedPlan {
             s.spawn(|| {
                 let mut sweep = 0usize;
                 loop {
-                    wait(&|| verdict.load(Ordering::Acquire) > sweep || quit.load(Ordering::Acquire));
+                    wait(&|| {
+                        verdict.load(Ordering::Acquire) > sweep || quit.load(Ordering::Acquire)
+                    });
                     if quit.load(Ordering::Acquire) {
                         return;
                     }

@@ -400,9 +400,8 @@ impl ValueIteration {
         let k = Kernel::with_payoffs(mdp, !blocked_jacobi);
         let goal = mdp.goal();
         let skip = |i: usize| i == goal || (!k.paper && mdp.is_blocked(i));
-        let four_ordered = o.sweep == Sweep::Ordered
-            && !k.paper
-            && mdp.action_set() == ActionSet::Four;
+        let four_ordered =
+            o.sweep == Sweep::Ordered && !k.paper && mdp.action_set() == ActionSet::Four;
         let steps = four_ordered.then(|| bfs_steps(mdp));
         let mut v = Self::initial_values_from(mdp, steps.as_deref());
         let mut residual = f64::INFINITY;
@@ -427,7 +426,8 @@ impl ValueIteration {
                     gamma: k.gamma,
                 };
                 let simd = super::blocked::Simd::detect();
-                let threads = if o.parallel && w * h >= 16_384 && rayon::current_num_threads() >= 2 {
+                let threads = if o.parallel && w * h >= 16_384 && rayon::current_num_threads() >= 2
+                {
                     2
                 } else {
                     1
@@ -468,7 +468,8 @@ impl ValueIteration {
                         (last2.1, res[n_res - 1])
                     };
                     let rate = last2.1 / last2.0;
-                    t_next = if rate.is_finite() && rate > 0.0 && rate < 1.0 && last2.1 > threshold {
+                    t_next = if rate.is_finite() && rate > 0.0 && rate < 1.0 && last2.1 > threshold
+                    {
                         let left = (threshold / last2.1).ln() / rate.ln();
                         (left.ceil() as usize).clamp(1, t_max)
                     } else {
@@ -539,7 +540,9 @@ impl ValueIteration {
                         },
                         mdp.blocked(),
                         goal,
-                        steps.as_deref().expect("four-action ordered sweeps have steps"),
+                        steps
+                            .as_deref()
+                            .expect("four-action ordered sweeps have steps"),
                     );
                     drop(steps);
                     let mut last = f64::INFINITY;

@@ -93,7 +93,15 @@ pub fn plan_goal(
     progress: impl FnMut(usize, f64),
 ) -> Result<GoalPlan, ScenarioError> {
     let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
-    plan_goal_with(scn, cfg, blocked, solver_options(cfg), name, position, progress)
+    plan_goal_with(
+        scn,
+        cfg,
+        blocked,
+        solver_options(cfg),
+        name,
+        position,
+        progress,
+    )
 }
 
 /// [`plan_goal`] with a given planning mask and solver options.
