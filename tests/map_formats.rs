@@ -4,7 +4,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{shared_maps, XorShift};
+use common::{maps_dir, XorShift};
 use rescue_sim::map::{
     load_map, Cell, CellCounts, CellIndex, LoadOptions, MapError, OccupancyGrid,
 };
@@ -59,7 +59,7 @@ fn counts(free: usize, occupied: usize, unknown: usize) -> CellCounts {
 
 #[test]
 fn movingai_shared_maps_match_provenance() {
-    let Some(root) = shared_maps() else { return };
+    let root = maps_dir();
     // (file, W, H, passable `.` count); the rest is blocked, nothing unknown.
     let table: [(&str, usize, usize, usize); 8] = [
         ("room-64-64-8.map", 64, 64, 3232),
@@ -116,7 +116,7 @@ fn movingai_shared_maps_match_provenance() {
 
 #[test]
 fn ros_shared_maps_match_provenance() {
-    let Some(root) = shared_maps() else { return };
+    let root = maps_dir();
     // (yaml, W, H, free, occupied, unknown, resolution, origin)
     let table: [(&str, usize, usize, usize, usize, usize, f64, [f64; 2]); 5] = [
         (

@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use std::path::Path;
 use std::time::Instant;
 
-use common::shared_maps;
+use common::maps_dir;
 use rescue_sim::map::{load_map, LoadOptions, OccupancyGrid};
 use rescue_sim::mdp::analysis::{shortest_lengths, RolloutEnd, Rollouts};
 use rescue_sim::mdp::{ActionSet, GridMdp, Model, Policy, SolverOptions, ValueIteration};
@@ -137,7 +137,7 @@ const FILES: [(&str, usize, usize); 3] = [
 
 #[test]
 fn eight_action_rollouts_have_the_benchmark_optimal_lengths() {
-    let Some(dir) = shared_maps() else { return };
+    let dir = maps_dir();
     for (name, count, _) in FILES {
         let t = Instant::now();
         let grid = load_map(
@@ -198,7 +198,7 @@ fn eight_action_rollouts_have_the_benchmark_optimal_lengths() {
 
 #[test]
 fn four_action_rollouts_have_bfs_lengths() {
-    let Some(dir) = shared_maps() else { return };
+    let dir = maps_dir();
     for (name, _, goals) in FILES {
         let t = Instant::now();
         let grid = load_map(

@@ -7,7 +7,7 @@ mod common;
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use common::shared_maps;
+use common::maps_dir;
 use rescue_sim::map::{load_map, CellIndex, InflatedMap, LoadOptions, OccupancyGrid};
 use rescue_sim::scenario::{plan_goal, summarize, ModelKind, Plans, Scenario};
 
@@ -77,8 +77,8 @@ fn central_goal(grid: &OccupancyGrid, admissible: &[bool]) -> Option<[f64; 2]> {
 /// needs a cell centre at least 1.5 cells from every blocked centre at 1 m/cell: maze-128-128-2
 /// has 2-cell corridors, the TurtleBot3 world is a 4 m arena of pillars) have no admissible
 /// cell; they are said so and planned for a robot of radius 0.3 m instead.
-fn coverage_of(rel: &str, crash_cost: Option<f64>) -> Option<(f64, usize)> {
-    let dir = shared_maps()?;
+fn coverage_of(rel: &str, crash_cost: Option<f64>) -> (f64, usize) {
+    let dir = maps_dir();
     let path = dir.join(rel);
     let t = Instant::now();
     let grid = load_map(&path, &LoadOptions::default()).unwrap();
@@ -129,16 +129,15 @@ fn coverage_of(rel: &str, crash_cost: Option<f64>) -> Option<(f64, usize)> {
         println!("{rel}: SLOW: {total:.1} s (> 20 s)");
     }
     assert!(s.connected_cells > 0);
-    Some((s.coverage, s.connected_cells))
+    (s.coverage, s.connected_cells)
 }
 
 fn assert_full_coverage(rel: &str) {
-    if let Some((coverage, connected)) = coverage_of(rel, None) {
-        assert_eq!(
-            coverage, 1.0,
-            "{rel}: coverage {coverage} of {connected} connected cells with the default settings"
-        );
-    }
+    let (coverage, connected) = coverage_of(rel, None);
+    assert_eq!(
+        coverage, 1.0,
+        "{rel}: coverage {coverage} of {connected} connected cells with the default settings"
+    );
 }
 
 /// brc202d (and maze-128-128-2 at radius 0.3 m, 0.959) with the defaults falls short of coverage 1 (0.9105 measured): the default crash
@@ -148,12 +147,11 @@ fn assert_full_coverage(rel: &str) {
 #[test]
 fn long_maps_are_covered_with_a_crash_cost_above_every_path() {
     for rel in ["movingai/brc202d.map", "movingai/maze-128-128-2.map"] {
-        if let Some((coverage, connected)) = coverage_of(rel, Some(1e6)) {
-            assert_eq!(
-                coverage, 1.0,
-                "{rel}: coverage {coverage} of {connected} cells"
-            );
-        }
+        let (coverage, connected) = coverage_of(rel, Some(1e6));
+        assert_eq!(
+            coverage, 1.0,
+            "{rel}: coverage {coverage} of {connected} cells"
+        );
     }
 }
 

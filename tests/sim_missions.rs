@@ -150,9 +150,7 @@ fn same_door_from_both_sides() {
 
 #[test]
 fn four_robots_on_a_real_office_map() {
-    let Some(dir) = common::shared_maps() else {
-        return;
-    };
+    let dir = common::maps_dir();
     let map = dir.join("ros/fetch_4_26_15/4_26_15.yaml");
     let tmp = tempfile::tempdir().unwrap();
     let toml = auto_scenario_toml(

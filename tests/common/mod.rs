@@ -3,21 +3,18 @@
 
 use std::path::PathBuf;
 
-/// The shared map collection: `$RESCUE_SIM_MAPS`, or `CARGO_MANIFEST_DIR/../shared/maps`.
+/// The vendored public test maps (`tests/data/maps`, see its PROVENANCE.md).
 ///
-/// Returns `None` (after printing why) when the folder does not exist, so that a test that
-/// needs it passes as skipped on a machine without the collection.
-pub fn shared_maps() -> Option<PathBuf> {
-    let dir = match std::env::var_os("RESCUE_SIM_MAPS") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/maps"),
-    };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        println!("skipped: shared maps not found at {}", dir.display());
-        None
-    }
+/// Always the repository's own copy: no environment variable changes it, and a missing folder
+/// fails the test that asked for it.
+pub fn maps_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/maps");
+    assert!(
+        dir.is_dir(),
+        "the vendored test maps are missing: {} (see tests/data/maps/PROVENANCE.md)",
+        dir.display()
+    );
+    dir
 }
 
 /// A tiny deterministic PRNG (xorshift64*), so the tests need no seeding crate.
