@@ -273,11 +273,9 @@ fn write_text(path: &Path, text: &str) -> Result<(), DemoError> {
 }
 
 fn check_time_limit(t: Option<f64>) -> Result<(), DemoError> {
-    match t {
-        Some(t) if !(t.is_finite() && t > 0.0) => Err(DemoError::Invalid(format!(
-            "the time limit must be a positive number of seconds, got {t}"
-        ))),
-        _ => Ok(()),
+    match t.and_then(crate::scenario::defaults::time_limit_problem) {
+        Some(m) => Err(DemoError::Invalid(format!("the time limit {m}"))),
+        None => Ok(()),
     }
 }
 
@@ -495,10 +493,6 @@ fn yes(b: bool) -> &'static str {
     }
 }
 
-fn opt_s(v: Option<f64>) -> String {
-    v.map_or("-".into(), |t| format!("{t:.1} s"))
-}
-
 /// A plain-text mission report (what `rescue-sim run` prints, in short).
 pub fn report_text(scn: &Scenario, r: &MissionReport) -> String {
     let mut s = String::new();
@@ -530,8 +524,8 @@ pub fn report_text(scn: &Scenario, r: &MissionReport) -> String {
             x.name,
             victim,
             yes(x.rescued),
-            opt_s(x.pickup_time_s),
-            opt_s(x.exit_time_s),
+            crate::text::opt_seconds(x.pickup_time_s),
+            crate::text::opt_seconds(x.exit_time_s),
             x.path_length_m,
             x.wall_contacts,
             x.min_wall_clearance_m,
@@ -971,9 +965,9 @@ fn models_md(scn: &Scenario, rows: &[ModelRow], opts: &DemoOptions) -> String {
             r.model,
             b.runs,
             100.0 * b.success_rate,
-            opt_s(b.mission_time_p50_s),
-            opt_s(b.mission_time_p95_s),
-            opt_s(b.mission_time_max_s),
+            crate::text::opt_seconds(b.mission_time_p50_s),
+            crate::text::opt_seconds(b.mission_time_p95_s),
+            crate::text::opt_seconds(b.mission_time_max_s),
             b.wall_contacts,
             b.robot_contacts,
             b.deadlocks
@@ -1079,7 +1073,7 @@ fn summary_md(scn: &Scenario, d: &DemoSummary) -> String {
                 100.0 * cov,
                 100.0 * m.batch.success_rate,
                 m.batch.runs,
-                opt_s(m.batch.mission_time_p50_s)
+                crate::text::opt_seconds(m.batch.mission_time_p50_s)
             );
         }
     }

@@ -31,8 +31,10 @@
 #![warn(missing_docs)]
 
 pub mod demo;
+pub mod geom;
 pub mod map;
 pub mod mdp;
 pub mod scenario;
 pub mod sim;
+pub mod text;
 pub mod viz;

@@ -1,4 +1,6 @@
 //! Smoke tests of the demos: every expected file exists, is non-empty, and PNGs decode.
+mod common;
+
 use std::path::Path;
 
 use rescue_sim::demo::{paper_demo, showcase, DemoOptions, ShowcaseOptions};
@@ -19,7 +21,7 @@ fn assert_files(dir: &Path, names: &[&str]) {
 
 #[test]
 fn paper_demo_quick_writes_every_file() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     let s = paper_demo(
         tmp.path(),
         &DemoOptions {
@@ -49,7 +51,7 @@ fn paper_demo_quick_writes_every_file() {
 
 #[test]
 fn showcase_office_writes_every_file() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     let s = showcase(
         tmp.path(),
         &ShowcaseOptions {
@@ -65,7 +67,7 @@ fn showcase_office_writes_every_file() {
 #[test]
 fn showcase_on_a_map_writes_an_editable_scenario() {
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.txt");
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     let s = showcase(
         tmp.path(),
         &ShowcaseOptions {
@@ -84,7 +86,7 @@ fn showcase_on_a_map_writes_an_editable_scenario() {
 
 #[test]
 fn bad_time_limit_is_an_error_not_a_panic() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     let e = paper_demo(
         tmp.path(),
         &DemoOptions {

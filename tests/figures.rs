@@ -1,6 +1,7 @@
 //! Rendering tests for `rescue_sim::viz::figures`: every figure kind is rendered to a temporary
 //! directory, decoded again with `image`, and checked for size and for pixel colours at known
 //! places. Set `FIGURES_SAMPLE_DIR=/tmp/figs` to also write sample figures there for inspection.
+mod common;
 
 use std::path::{Path, PathBuf};
 
@@ -82,7 +83,7 @@ fn small_classes_map() -> MapFigure {
 
 #[test]
 fn classes_map_renders_palette_colours_with_row_zero_at_the_bottom() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = dir.path().join("classes.png");
     let fig = small_classes_map();
     fig.render_png(&path).unwrap();
@@ -175,7 +176,7 @@ fn dist(a: Rgb, b: Rgb) -> i32 {
 
 #[test]
 fn values_heatmap_draws_masked_cells_dark_grey_and_arrows() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = dir.path().join("values.png");
     let fig = values_map(30, 20, [0.0, 0.0, 30.0, 20.0]);
     fig.render_png(&path).unwrap();
@@ -196,7 +197,7 @@ fn values_heatmap_draws_masked_cells_dark_grey_and_arrows() {
 
 #[test]
 fn large_heatmap_renders() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = dir.path().join("large.png");
     let fig = values_map(1024, 1024, [0.0, 0.0, 51.2, 51.2]);
     let t = std::time::Instant::now();
@@ -232,7 +233,7 @@ fn line_chart() -> LineChart {
 
 #[test]
 fn line_chart_with_log_x_renders_series_colours() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = dir.path().join("chart.png");
     line_chart().render_png(&path).unwrap();
     let img = decode(&path);
@@ -245,7 +246,7 @@ fn line_chart_with_log_x_renders_series_colours() {
 
 #[test]
 fn unwritable_path_is_an_io_error() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let bad: PathBuf = dir.path().join("missing-dir").join("x.png");
     match small_classes_map().render_png(&bad) {
         Err(FigureError::Io { path, .. }) => assert_eq!(path, bad),
@@ -259,7 +260,7 @@ fn unwritable_path_is_an_io_error() {
 
 #[test]
 fn inconsistent_input_is_an_error_not_a_panic() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let mut fig = small_classes_map();
     if let Background::Classes { classes, .. } = &mut fig.background {
         classes.pop();
@@ -446,7 +447,7 @@ fn building_map() -> MapFigure {
 
 #[test]
 fn building_map_renders() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let out = std::env::var_os("FIGURES_SAMPLE_DIR").map(PathBuf::from);
     let base = out.as_deref().unwrap_or(dir.path());
     std::fs::create_dir_all(base).unwrap();

@@ -87,6 +87,7 @@ fn movingai_shared_maps_match_provenance() {
     let opts = LoadOptions {
         resolution: 0.25,
         origin: [-3.0, 7.5],
+        ..Default::default()
     };
     for (name, w, h, free) in table {
         let p = root.join("movingai").join(name);
@@ -198,6 +199,7 @@ fn ros_shared_maps_match_provenance() {
     let opts = LoadOptions {
         resolution: 9.0,
         origin: [100.0, 100.0],
+        ..Default::default()
     };
     for (name, w, h, free, occ, unk, res, origin) in table {
         let g = load_map(&root.join("ros").join(name), &opts).unwrap_or_else(|e| panic!("{e}"));
@@ -213,10 +215,11 @@ fn ros_shared_maps_match_provenance() {
 
 #[test]
 fn ascii_orientation_geometry_crlf_and_trailing_lines() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let opts = LoadOptions {
         resolution: 0.5,
         origin: [1.0, -2.0],
+        ..Default::default()
     };
     for (name, text) in [
         ("lf.txt", "#..\n.@.\n...\n.#.\n"),
@@ -253,7 +256,7 @@ fn ascii_orientation_geometry_crlf_and_trailing_lines() {
 
 #[test]
 fn ascii_bad_character_names_line_and_column() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(
         dir.path(),
         "paper.txt",
@@ -287,7 +290,7 @@ fn ascii_bad_character_names_line_and_column() {
 
 #[test]
 fn ascii_ragged_rows_and_empty_files() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "short.txt", "....\n....\n..\n....\n");
     let e = err_msg(&p, &["short.txt:3:3:", "row has 2 cells, expected 4"]);
     assert_eq!(parse_pos(&e), (3, 3));
@@ -306,7 +309,7 @@ fn ascii_ragged_rows_and_empty_files() {
 
 #[test]
 fn unknown_extension_missing_file_and_bad_options() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     for name in ["map.pgm", "map.png", "map", "map.json"] {
         let p = write(dir.path(), name, "...\n");
         assert!(
@@ -334,14 +337,17 @@ fn unknown_extension_missing_file_and_bad_options() {
         LoadOptions {
             resolution: 0.0,
             origin: [0.0, 0.0],
+            ..Default::default()
         },
         LoadOptions {
             resolution: f64::NAN,
             origin: [0.0, 0.0],
+            ..Default::default()
         },
         LoadOptions {
             resolution: 1.0,
             origin: [f64::INFINITY, 0.0],
+            ..Default::default()
         },
     ] {
         let e = load_map(&p, &opts).unwrap_err();
@@ -358,7 +364,7 @@ fn octile(h: usize, w: usize, rows: &str) -> String {
 
 #[test]
 fn movingai_characters_orientation_and_header_order() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "all.map", octile(2, 7, ".GS@OTW\n@......\n"));
     let g = load(&p).unwrap();
     assert_eq!((g.width(), g.height()), (7, 2));
@@ -379,7 +385,7 @@ fn movingai_characters_orientation_and_header_order() {
 
 #[test]
 fn movingai_header_errors_name_the_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let cases: [(&str, String, (usize, usize), &str); 11] = [
         ("empty.map", String::new(), (1, 1), "empty"),
         (
@@ -452,7 +458,7 @@ fn movingai_header_errors_name_the_line() {
 
 #[test]
 fn movingai_row_count_width_and_character_errors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "few.map", octile(3, 2, "..\n..\n"));
     let e = err_msg(&p, &["few.map:7:1:", "2 rows", "height 3"]);
     assert_eq!(parse_pos(&e), (7, 1));
@@ -472,9 +478,19 @@ fn movingai_row_count_width_and_character_errors() {
         "huge_w.map",
         octile(1, 999_999_999_999_999, ".\n"),
     );
-    err_msg(&p, &["huge_w.map:5:2:", "row has 1 cells"]);
+    err_msg(
+        &p,
+        &[
+            "huge_w.map:2:1:",
+            "exceeds the cell budget",
+            "999999999999999 x 1",
+        ],
+    );
     let p = write(dir.path(), "overflow.map", octile(1 << 40, 1 << 40, ".\n"));
-    err_msg(&p, &["overflow.map:2:1:", "too large"]);
+    err_msg(&p, &["overflow.map:2:1:", "exceeds the cell budget"]);
+    // Within the budget, a header that the rows contradict names the row.
+    let p = write(dir.path(), "wide.map", octile(1, 1000, ".\n"));
+    err_msg(&p, &["wide.map:5:2:", "row has 1 cells"]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -499,7 +515,7 @@ const PX: [u8; 6] = [0, 254, 205, 254, 254, 254];
 
 #[test]
 fn ros_yaml_pgm_trinary_geometry_and_orientation() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     write(dir.path(), "a.pgm", p5(3, 2, 255, &PX));
     let p = write(dir.path(), "a.yaml", yaml("./a.pgm", ""));
     let g = load_map(
@@ -507,6 +523,7 @@ fn ros_yaml_pgm_trinary_geometry_and_orientation() {
         &LoadOptions {
             resolution: 7.0,
             origin: [3.0, 3.0],
+            ..Default::default()
         },
     )
     .unwrap();
@@ -534,7 +551,7 @@ fn ros_yaml_pgm_trinary_geometry_and_orientation() {
 
 #[test]
 fn ros_negate_scale_and_raw_modes() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     write(dir.path(), "a.pgm", p5(3, 2, 255, &PX));
     // negate: p = v / 255: 0 is free, 254 occupied, 205 (p = 0.804) occupied.
     let p = write(
@@ -566,7 +583,7 @@ fn ros_negate_scale_and_raw_modes() {
 
 #[test]
 fn ros_yaml_errors_name_key_and_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     write(dir.path(), "a.pgm", p5(3, 2, 255, &PX));
     let base = "image: a.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n";
     let cases: Vec<(&str, String, &[&str])> = vec![
@@ -734,28 +751,38 @@ fn ros_yaml_errors_name_key_and_line() {
 
 #[test]
 fn ros_missing_image_is_io_error_naming_image_and_yaml() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "lost.yaml", yaml("nowhere.pgm", ""));
     match load(&p) {
-        Err(e @ MapError::Io { .. }) => {
-            let MapError::Io { path, source } = &e else {
+        Err(e @ MapError::Image { .. }) => {
+            let MapError::Image {
+                yaml, line, source, ..
+            } = &e
+            else {
                 unreachable!()
+            };
+            assert_eq!(yaml, &p);
+            assert_eq!(*line, 1);
+            let MapError::Io { path, source } = source.as_ref() else {
+                panic!("expected an Io error inside, got {source:?}")
             };
             assert_eq!(path, &dir.path().join("nowhere.pgm"));
             assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
             let msg = e.to_string();
             assert!(
-                msg.contains("nowhere.pgm") && msg.contains("lost.yaml"),
+                msg.contains("nowhere.pgm") && msg.contains("lost.yaml:1:"),
                 "{msg}"
             );
+            // The OS error appears once, even through the whole source chain.
+            assert_eq!(msg.matches("os error").count(), 1, "{msg}");
         }
-        other => panic!("expected an Io error, got {other:?}"),
+        other => panic!("expected an Image error, got {other:?}"),
     }
 }
 
 #[test]
 fn pgm_header_payload_and_maxval_errors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let cases: Vec<(&str, Vec<u8>, &[&str])> = vec![
         (
             "short.pgm",
@@ -812,7 +839,7 @@ fn pgm_header_payload_and_maxval_errors() {
         (
             "huge.pgm",
             b"P5 99999999999 99999999999 255\n".to_vec(),
-            &["too large"],
+            &["huge.pgm:1:4:", "exceeds the cell budget"],
         ),
         (
             "p2short.pgm",
@@ -855,7 +882,7 @@ fn pgm_header_payload_and_maxval_errors() {
 
 #[test]
 fn pgm_comments_and_plain_p2() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     // Comments between every header field, including right after the magic number.
     let mut bytes = b"P5# magic\n# c1\n3 # width\n# c2\n 2\n#c3\n255\n".to_vec();
     bytes.extend_from_slice(&PX);
@@ -887,7 +914,7 @@ fn pgm_comments_and_plain_p2() {
 
 #[test]
 fn png_grey_rgb_and_rgba() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let grey = image::GrayImage::from_raw(3, 2, PX.to_vec()).unwrap();
     grey.save(dir.path().join("g.png")).unwrap();
     let p = write(dir.path(), "g.yaml", yaml("g.png", ""));

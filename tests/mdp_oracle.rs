@@ -1,10 +1,9 @@
 //! Value iteration against an exact oracle: on small random grids, the fixed policy's Bellman
 //! equation is built independently from `GridMdp::outcomes` and `paper_payoff` and solved
-//! exactly with nalgebra's LU; policy iteration on the same equations gives the exact optimum.
+//! exactly by LU decomposition with partial pivoting (written here, below); policy iteration on the same equations gives the exact optimum.
 //! Also: the stopping rules stop at exactly the first sweep below their threshold, the sweep
 //! cap is an error, and greedy ties go to the first action in `Action::ALL` order.
 
-use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rescue_sim::mdp::{
@@ -84,11 +83,11 @@ fn best(m: &GridMdp, v: &[f64], i: usize) -> (f64, Action) {
 /// The linear system of policy `pi` (one action per non-fixed cell): `A v = b`. With
 /// `steps = true` the right-hand side counts (discounted) moves until the goal or a crash
 /// instead of payoffs, giving the expected number of moves before termination.
-fn policy_system(m: &GridMdp, pi: &[Action], steps: bool) -> (DMatrix<f64>, DVector<f64>) {
+fn policy_system(m: &GridMdp, pi: &[Action], steps: bool) -> (Dense, Vec<f64>) {
     let n = m.num_states();
     let g = m.gamma();
-    let mut a = DMatrix::<f64>::zeros(n, n);
-    let mut b = DVector::<f64>::zeros(n);
+    let mut a = Dense::zeros(n);
+    let mut b = vec![0.0; n];
     for i in 0..n {
         a[(i, i)] = 1.0;
         if fixed(m, i) {
@@ -137,9 +136,75 @@ fn policy_system(m: &GridMdp, pi: &[Action], steps: bool) -> (DMatrix<f64>, DVec
     (a, b)
 }
 
-fn solve_exact(a: DMatrix<f64>, b: DVector<f64>) -> Vec<f64> {
-    let x = a.lu().solve(&b).expect("the policy's system is singular");
-    x.iter().copied().collect()
+/// A dense row-major `n x n` matrix, indexed `a[(row, col)]`.
+struct Dense {
+    n: usize,
+    v: Vec<f64>,
+}
+
+impl Dense {
+    fn zeros(n: usize) -> Self {
+        Self {
+            n,
+            v: vec![0.0; n * n],
+        }
+    }
+}
+
+impl std::ops::Index<(usize, usize)> for Dense {
+    type Output = f64;
+    fn index(&self, (r, c): (usize, usize)) -> &f64 {
+        &self.v[r * self.n + c]
+    }
+}
+
+impl std::ops::IndexMut<(usize, usize)> for Dense {
+    fn index_mut(&mut self, (r, c): (usize, usize)) -> &mut f64 {
+        &mut self.v[r * self.n + c]
+    }
+}
+
+/// Solves `a x = b` by Gaussian elimination (LU) with partial pivoting. The systems here are
+/// `I - gamma P` for a policy's transition matrix `P`, at most a few hundred unknowns; a pivot
+/// below 1e-12 means the policy's system is singular, which fails the test.
+fn solve_exact(mut a: Dense, mut b: Vec<f64>) -> Vec<f64> {
+    let n = a.n;
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[(i, k)].abs().total_cmp(&a[(j, k)].abs()))
+            .unwrap();
+        assert!(
+            a[(p, k)].abs() > 1e-12,
+            "the policy's system is singular (column {k})"
+        );
+        if p != k {
+            for c in 0..n {
+                a.v.swap(k * n + c, p * n + c);
+            }
+            b.swap(k, p);
+        }
+        let pivot = a[(k, k)];
+        for i in k + 1..n {
+            let f = a[(i, k)] / pivot;
+            if f != 0.0 {
+                a[(i, k)] = 0.0;
+                for c in k + 1..n {
+                    let akc = a[(k, c)];
+                    a[(i, c)] -= f * akc;
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for k in (0..n).rev() {
+        let mut s = b[k];
+        for c in k + 1..n {
+            s -= a[(k, c)] * x[c];
+        }
+        x[k] = s / a[(k, k)];
+    }
+    x
 }
 
 fn policy_value(m: &GridMdp, pi: &[Action]) -> Vec<f64> {

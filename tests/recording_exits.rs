@@ -1,5 +1,6 @@
 //! The .rrd is complete however the program ends: success, a failed mission, Ctrl-C.
 //! Needs `rerun` 0.36.3 on PATH (`scripts/ensure-rerun-cli.sh`, which CI runs).
+mod common;
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -26,7 +27,7 @@ fn verify(path: &std::path::Path) -> String {
 
 #[test]
 fn failed_mission_still_writes_a_complete_recording() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let rrd = dir.path().join("short.rrd");
     let out = Command::new(env!("CARGO_BIN_EXE_rescue-sim"))
         .args(["run", "--time-limit", "20", "--save"])
@@ -53,7 +54,7 @@ fn failed_mission_still_writes_a_complete_recording() {
 
 #[test]
 fn ctrl_c_ends_the_run_and_finishes_the_recording() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let rrd = dir.path().join("interrupted.rrd");
     // Paced at 20x, the paper mission takes about 6 s of wall time: interrupt it after 1.5 s.
     let child = Command::new(env!("CARGO_BIN_EXE_rescue-sim"))

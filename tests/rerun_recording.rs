@@ -3,6 +3,7 @@
 //!
 //! Needs `rerun` 0.36.3 on PATH: run `scripts/ensure-rerun-cli.sh` (CI does). The test fails,
 //! never skips, without it. Set `RESCUE_SIM_RRD_OUT=/some/file.rrd` to keep the recording.
+mod common;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -86,7 +87,7 @@ fn paper_mission_rrd() {
     let mut mem = MemoryRecorder::default();
     let mem_report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut mem);
 
-    let dir = tempfile::tempdir().expect("tempdir");
+    let dir = common::tempdir().expect("tempdir");
     let file = dir.path().join("paper.rrd");
     let report = {
         let rec = rerun::RecordingStreamBuilder::new("rescue-sim")

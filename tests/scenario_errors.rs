@@ -1,6 +1,7 @@
 //! Every validation error of a scenario file is a clear message (file, key, `:line:col` where
 //! the value has a span, the specific problem), never a panic; the binary exits with code 2
 //! and a one-line `error: ...`.
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -52,12 +53,12 @@ position = [2.5, 6.5]
 "#;
 
 struct Dir {
-    _tmp: tempfile::TempDir,
+    _tmp: common::TempDir,
     path: PathBuf,
 }
 
 fn dir() -> Dir {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     let path = tmp.path().to_path_buf();
     std::fs::write(path.join("rooms.txt"), MAP).unwrap();
     Dir { _tmp: tmp, path }

@@ -152,7 +152,7 @@ fn same_door_from_both_sides() {
 fn four_robots_on_a_real_office_map() {
     let dir = common::maps_dir();
     let map = dir.join("ros/fetch_4_26_15/4_26_15.yaml");
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     let toml = auto_scenario_toml(
         &map,
         &map.display().to_string(),
@@ -297,7 +297,7 @@ fn clearing_the_way_moves_on_a_fine_grid() {
     // Regression: on a 0.1 m grid the way out's first waypoint lies 0.1 m away, and the robot
     // making way stood still instead of following it. The corridor map at 0.1 m per cell.
     let text = std::fs::read_to_string(maps_dir().join("corridor.toml")).unwrap();
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = common::tempdir().unwrap();
     // Upsample corridor.txt tenfold.
     let src = std::fs::read_to_string(maps_dir().join("corridor.txt")).unwrap();
     let mut fine = String::new();

@@ -1,20 +1,29 @@
 //! A counting global allocator, so that `rescue-sim bench` can report peak heap use.
+//!
+//! Counting is off until [`enable`] is called (only `bench` does): every other command, batch
+//! threads included, pays one relaxed load of a flag that is never written, not two contended
+//! atomic read-modify-writes per allocation.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
 
-/// The system allocator, counting live and peak bytes.
+/// The system allocator, counting live and peak bytes once [`enable`]d.
 pub struct Counting;
 
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
+static ENABLED: AtomicBool = AtomicBool::new(false);
+// Signed: a block allocated before counting began may be freed after, taking LIVE below its
+// starting value; peaks are measured from the live bytes at `reset_peak`, so that is harmless.
+static LIVE: AtomicIsize = AtomicIsize::new(0);
+static PEAK: AtomicIsize = AtomicIsize::new(0);
+static BASE: AtomicIsize = AtomicIsize::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         // SAFETY: forwarded to the system allocator with the caller's layout.
         let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            let now = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+        if !p.is_null() && ENABLED.load(Ordering::Relaxed) {
+            let size = layout.size() as isize;
+            let now = LIVE.fetch_add(size, Ordering::Relaxed) + size;
             PEAK.fetch_max(now, Ordering::Relaxed);
         }
         p
@@ -22,18 +31,27 @@ unsafe impl GlobalAlloc for Counting {
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         // SAFETY: `ptr` was allocated by `alloc` above with this layout.
         unsafe { System.dealloc(ptr, layout) };
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
+        if ENABLED.load(Ordering::Relaxed) {
+            LIVE.fetch_sub(layout.size() as isize, Ordering::Relaxed);
+        }
     }
 }
 
-/// Starts a new peak measurement; returns the live bytes at the start.
-pub fn reset_peak() -> usize {
-    let now = LIVE.load(Ordering::Relaxed);
-    PEAK.store(now, Ordering::Relaxed);
-    now
+/// Turns counting on for the rest of the process (`bench` calls it first).
+pub fn enable() {
+    ENABLED.store(true, Ordering::Relaxed);
 }
 
-/// Peak heap bytes since the last [`reset_peak`].
+/// Starts a new peak measurement. Returns the baseline to subtract from [`peak`], which is 0:
+/// `peak` already counts from the moment of this call.
+pub fn reset_peak() -> usize {
+    let now = LIVE.load(Ordering::Relaxed);
+    BASE.store(now, Ordering::Relaxed);
+    PEAK.store(now, Ordering::Relaxed);
+    0
+}
+
+/// Peak heap bytes above the live bytes at the last [`reset_peak`] (0 while counting is off).
 pub fn peak() -> usize {
-    PEAK.load(Ordering::Relaxed)
+    (PEAK.load(Ordering::Relaxed) - BASE.load(Ordering::Relaxed)).max(0) as usize
 }

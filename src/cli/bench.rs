@@ -162,6 +162,7 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
                 &LoadOptions {
                     resolution: 0.25,
                     origin: [0.0, 0.0],
+                    ..Default::default()
                 },
             )?;
             let name = p

@@ -8,12 +8,15 @@ use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+use rescue_sim::map::formats::DEFAULT_MAX_CELLS;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
 use rescue_sim::mdp::ActionSet;
+use rescue_sim::scenario::defaults::{self, SPEED_RANGE};
 use rescue_sim::scenario::{
-    plan_goal, summarize, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
+    plan_goal, summarize, BareMap, ModelKind, NoiseConfig, PlanSummary, Plans, Scenario,
 };
 use rescue_sim::sim::{BatchReport, Mission, MissionOptions, MissionReport};
+use rescue_sim::text::opt_seconds;
 use rescue_sim::viz::{NoopRecorder, Recorder};
 
 use super::{BatchArgs, CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
@@ -24,23 +27,18 @@ fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
         NoiseArg::None => NoiseConfig::None,
         NoiseArg::Gaussian => match base {
             g @ NoiseConfig::Gaussian { .. } => g,
-            _ => NoiseConfig::Gaussian {
-                speed_sigma: 0.1,
-                heading_sigma_deg: 8.0,
-            },
+            _ => NoiseConfig::GAUSSIAN,
         },
         NoiseArg::Slip => match base {
             s @ NoiseConfig::Slip { .. } => s,
-            _ => NoiseConfig::Slip { p: 0.1 },
+            _ => NoiseConfig::SLIP,
         },
     })
 }
 
 fn check_time_limit(t: Option<f64>) -> anyhow::Result<()> {
-    if let Some(t) = t {
-        if !(t.is_finite() && t > 0.0) {
-            bail!("--time-limit must be a positive number of seconds, got {t}");
-        }
+    if let Some(m) = t.and_then(defaults::time_limit_problem) {
+        bail!("--time-limit {m}");
     }
     Ok(())
 }
@@ -70,13 +68,14 @@ pub fn solve_plans(scn: &Scenario) -> anyhow::Result<Plans> {
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     check_time_limit(a.time_limit)?;
-    let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
-    let plans = solve_plans(&scn)?;
     if let Some(x) = a.speed {
-        if !(x.is_finite() && x > 0.0) {
-            bail!("--speed must be a positive number (simulated seconds per second), got {x}");
+        let (lo, hi) = SPEED_RANGE;
+        if !(x.is_finite() && (lo..=hi).contains(&x)) {
+            bail!("--speed must be in [{lo}, {hi}] simulated seconds per second, got {x}");
         }
     }
+    let scn = Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?;
+    let plans = solve_plans(&scn)?;
     // Ctrl-C ends the mission early as a failure, so the recording is still finished.
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     {
@@ -155,10 +154,6 @@ impl Recorder for EventPrinter<'_> {
     }
 }
 
-fn opt_s(v: Option<f64>) -> String {
-    v.map_or("-".into(), |t| format!("{t:.1} s"))
-}
-
 fn print_mission(scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
     println!(
         "rescue-sim: scenario '{}', seed {}, noise {}",
@@ -194,8 +189,8 @@ fn print_mission(scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
             } else {
                 "no".into()
             },
-            opt_s(x.pickup_time_s),
-            opt_s(x.exit_time_s),
+            opt_seconds(x.pickup_time_s),
+            opt_seconds(x.exit_time_s),
             x.path_length_m,
             x.wall_contacts,
             x.min_wall_clearance_m,
@@ -216,12 +211,21 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
     if a.seeds == 0 {
         bail!("--seeds must be at least 1");
     }
-    let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
-    let plans = solve_plans(&scn)?;
-    let noise = noise_of(&scn, a.noise);
+    let Some(last_seed) = a.first_seed.checked_add(a.seeds - 1) else {
+        bail!(
+            "--first-seed {} --seeds {}: the last seed would pass {} (the largest seed)",
+            a.first_seed,
+            a.seeds,
+            u64::MAX
+        );
+    };
+    // One pool for planning and missions, so that --jobs caps both.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.unwrap_or(0))
         .build()?;
+    let scn = Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?;
+    let plans = pool.install(|| solve_plans(&scn))?;
+    let noise = noise_of(&scn, a.noise);
     let pb = if std::io::stderr().is_terminal() {
         ProgressBar::new(a.seeds)
     } else {
@@ -233,7 +237,7 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
     );
     let start = Instant::now();
     let reports: Vec<MissionReport> = pool.install(|| {
-        (a.first_seed..a.first_seed + a.seeds)
+        (a.first_seed..=last_seed)
             .into_par_iter()
             .map(|seed| {
                 let r = Mission::new(
@@ -260,7 +264,7 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
             "rescue-sim batch: scenario '{}', seeds {}..={}, noise {}",
             b.scenario,
             a.first_seed,
-            a.first_seed + a.seeds - 1,
+            last_seed,
             noise.unwrap_or(scn.sim.noise).name()
         );
         println!(
@@ -275,9 +279,9 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
         );
         println!(
             "  mission time p50 {}, p95 {}, max {}",
-            opt_s(b.mission_time_p50_s),
-            opt_s(b.mission_time_p95_s),
-            opt_s(b.mission_time_max_s)
+            opt_seconds(b.mission_time_p50_s),
+            opt_seconds(b.mission_time_p95_s),
+            opt_seconds(b.mission_time_max_s)
         );
         println!(
             "  smallest wall clearance {:.2} m, smallest robot separation {}",
@@ -298,7 +302,7 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
-    let scn = Scenario::load_or_paper(a.scenario.as_deref())?;
+    let scn = Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?;
     let g = &scn.grid;
     let n = g.counts();
     println!("scenario '{}' ({}) is valid", scn.name, scn.source);
@@ -388,6 +392,7 @@ pub fn map_info(a: MapInfoArgs) -> anyhow::Result<ExitCode> {
         &LoadOptions {
             resolution: a.resolution,
             origin: [0.0, 0.0],
+            max_cells: a.budget.max_cells.unwrap_or(DEFAULT_MAX_CELLS),
         },
     )?;
     let admissible = match a.inflate {
@@ -434,16 +439,20 @@ pub fn map_info(a: MapInfoArgs) -> anyhow::Result<ExitCode> {
 pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
     let scn = match &a.map {
         Some(map) => {
-            let goal = a.goal_at.expect("clap requires --goal-at with --map");
-            Scenario::bare_map(
+            let goal = a.goal_at.context("--map needs --goal-at X,Y")?;
+            Scenario::bare_map_with(
                 map,
-                a.resolution,
-                a.radius,
-                0.2,
                 &[("goal".to_string(), goal)],
+                &BareMap {
+                    resolution: a.resolution,
+                    radius: a.radius,
+                    max_cells: a.budget.max_cells.unwrap_or(DEFAULT_MAX_CELLS),
+                    inflate: !a.no_inflate,
+                    ..BareMap::default()
+                },
             )?
         }
-        None => Scenario::load_or_paper(a.scenario.as_deref())?,
+        None => Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?,
     };
     let mut cfg = scn.planner.clone();
     if let Some(m) = a.model {
@@ -480,7 +489,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         }
         cfg.gamma = g;
         if cfg.model == ModelKind::Paper && g < 1.0 {
-            cfg.goal_reward = 1000.0 / (1.0 - g);
+            cfg.goal_reward = defaults::goal_reward(g);
         }
     }
     if let Some(c) = a.crash_cost {
@@ -492,6 +501,11 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
     if a.no_inflate {
         cfg.inflate = false;
     }
+    // Starts and goals are checked against the map that is planned on: the raw one with
+    // --no-inflate.
+    let mut scn = scn;
+    scn.planner = cfg.clone();
+    let scn = scn;
     let goals: Vec<(String, [f64; 2])> = match &a.goal {
         Some(name) => {
             let g = scn.goals().find(|g| &g.name == name).with_context(|| {
@@ -579,7 +593,27 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
             print_plan(s);
         }
     }
-    Ok(ExitCode::SUCCESS)
+    // Exit 1 (as a failed mission does) when the plan falls short: a start that does not reach
+    // its goal, or a goal whose policy does not bring every connected cell to it.
+    let short: Vec<String> = summaries
+        .iter()
+        .flat_map(|s| {
+            let starts = s
+                .starts
+                .iter()
+                .filter(|st| !st.reached)
+                .map(move |st| format!("goal {}: start {} is not reached", s.goal, st.name));
+            let cover = (s.coverage < 1.0)
+                .then(|| format!("goal {}: coverage {:.4} < 1", s.goal, s.coverage));
+            starts.chain(cover)
+        })
+        .collect();
+    if short.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!("plan falls short (exit code 1): {}", short.join("; "));
+        Ok(ExitCode::from(1))
+    }
 }
 
 fn print_plan(s: &PlanSummary) {

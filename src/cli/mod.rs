@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use rescue_sim::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
 
 pub use viewer::ViewerArgs;
 
@@ -62,7 +63,7 @@ pub struct MapInfoArgs {
     #[arg(long, value_name = "RADIUS")]
     pub inflate: Option<f64>,
     /// Safety margin added to the radius when inflating, metres.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = INFLATION_MARGIN)]
     pub margin: f64,
     /// Treat unknown cells as free when inflating (default: blocked).
     #[arg(long)]
@@ -70,12 +71,25 @@ pub struct MapInfoArgs {
     /// Print JSON (keys width, height, resolution, free, occupied, unknown, admissible).
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
+}
+
+/// The cell budget of map loading.
+#[derive(Debug, Clone, Copy, Default, Args)]
+pub struct BudgetArgs {
+    /// Refuse maps of more cells than this (default 67108864 = 64 Mi; overrides the scenario's
+    /// map.max_cells).
+    #[arg(long, value_name = "CELLS", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_cells: Option<u64>,
 }
 
 #[derive(Debug, Args)]
 pub struct CheckArgs {
     /// Scenario file (TOML); the embedded paper scenario when omitted.
     pub scenario: Option<PathBuf>,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -110,26 +124,28 @@ pub struct RunArgs {
     /// Print the event log (pick-ups, yields, contacts, exits) as the mission runs.
     #[arg(long)]
     pub events: bool,
-    /// Pace the mission: simulated seconds per wall-clock second (default: as fast as it goes;
-    /// 1 with --spawn or --connect, so a live viewer shows it in real time).
+    /// Pace the mission: simulated seconds per wall-clock second, in [0.001, 1e6] (default:
+    /// as fast as it goes; 1 with --spawn or --connect, so a live viewer shows it in real time).
     #[arg(long, value_name = "FACTOR")]
     pub speed: Option<f64>,
     #[command(flatten)]
     pub viewer: ViewerArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 #[derive(Debug, Args)]
 pub struct BatchArgs {
     /// Scenario file (TOML); the embedded paper scenario when omitted.
     pub scenario: Option<PathBuf>,
-    /// Number of seeds to run.
-    #[arg(long, default_value_t = 100)]
+    /// Number of seeds to run (at least 1).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
     pub seeds: u64,
-    /// First seed (seeds are first, first+1, ...).
+    /// First seed (seeds are first, first+1, ..., all at most 18446744073709551615).
     #[arg(long, default_value_t = 1)]
     pub first_seed: u64,
-    /// Parallel jobs (default: one per core).
-    #[arg(long)]
+    /// Parallel jobs, planning included (default: one per core).
+    #[arg(long, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
     /// Actuation noise model (overrides sim.noise).
     #[arg(long, value_enum)]
@@ -137,6 +153,8 @@ pub struct BatchArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -159,7 +177,7 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 1.0, requires = "map")]
     pub resolution: f64,
     /// With --map: robot radius for inflation, metres.
-    #[arg(long, default_value_t = 0.8, requires = "map")]
+    #[arg(long, default_value_t = ROBOT_RADIUS, requires = "map")]
     pub radius: f64,
     /// With --map: the goal, world metres "X,Y".
     #[arg(long, value_name = "X,Y", value_parser = parse_point, requires = "map")]
@@ -188,7 +206,8 @@ pub struct PlanArgs {
     /// Shortest model: cost of a crash into a blocked cell (overrides planner.crash_cost).
     #[arg(long)]
     pub crash_cost: Option<f64>,
-    /// Plan on the raw map instead of the inflated one.
+    /// Plan on the raw map instead of the inflated one (starts and goals are then checked
+    /// against the raw map).
     #[arg(long)]
     pub no_inflate: bool,
     /// Print JSON (one object per goal, in a list).
@@ -199,6 +218,8 @@ pub struct PlanArgs {
     pub png: Option<PathBuf>,
     #[command(flatten)]
     pub viewer: ViewerArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 #[derive(Debug, Args)]
@@ -215,6 +236,15 @@ pub struct DemoArgs {
     /// Skip the epsilon study and model comparison (faster).
     #[arg(long)]
     pub quick: bool,
+}
+
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=1024).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "expected a number of threads in 1..=1024, got '{s}'"
+        )),
+    }
 }
 
 fn parse_point(s: &str) -> Result<[f64; 2], String> {
@@ -247,6 +277,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             events: false,
             speed: None,
             viewer: ViewerArgs::default(),
+            budget: BudgetArgs::default(),
         }),
         Some(Command::Run(a)) => commands::run(a),
         Some(Command::Batch(a)) => commands::batch(a),
@@ -255,7 +286,11 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Map {
             command: MapCommand::Info(a),
         }) => commands::map_info(a),
-        Some(Command::Bench(a)) => bench::bench(a),
+        Some(Command::Bench(a)) => {
+            // Peak-memory figures need the counting allocator; no other command pays for it.
+            alloc::enable();
+            bench::bench(a)
+        }
         Some(Command::Demo(a)) => commands::demo(a),
     }
 }

@@ -33,6 +33,43 @@ pub enum MapError {
         /// What is wrong.
         message: String,
     },
+    /// The file declares (or holds) a map of more cells than the cell budget allows; nothing
+    /// of that size was allocated.
+    #[error("{}: map of {width} x {height} cells exceeds the cell budget of {limit} cells (raise it with --max-cells or the scenario key map.max_cells)", at(path, *line, *column))]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the size in a text header (0 when not tied to a line).
+        line: usize,
+        /// 1-based column (0 when not tied to a column).
+        column: usize,
+        /// Columns the file claims.
+        width: u64,
+        /// Rows the file claims (for a text map without a header: the rows read so far).
+        height: u64,
+        /// The budget, in cells.
+        limit: u64,
+    },
+    /// `width * height` does not fit in `usize` (a grid built in code).
+    #[error("grid of {width} x {height} cells is too large: width x height overflows")]
+    SizeOverflow {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+    },
+    /// The image that a ROS yaml names could not be read or decoded; `source` names the image.
+    #[error("{}: image: {source}", at(yaml, *line, *column))]
+    Image {
+        /// The yaml file.
+        yaml: PathBuf,
+        /// 1-based line of its `image` key.
+        line: usize,
+        /// 1-based column of the value.
+        column: usize,
+        /// What went wrong with the image (an [`MapError::Io`], a parse error, ...).
+        source: Box<MapError>,
+    },
     /// The extension names no format this crate reads.
     #[error("{path}: unknown map format (expected .txt, .map or .yaml)")]
     UnknownFormat {
@@ -58,4 +95,13 @@ pub enum MapError {
     /// A parameter given in code is out of range (resolution <= 0, non-finite origin, ...).
     #[error("{0}")]
     BadParameter(String),
+}
+
+/// `path`, `path:line` or `path:line:column`, as far as they are known (0 = unknown).
+fn at(path: &std::path::Path, line: usize, column: usize) -> String {
+    match (line, column) {
+        (0, _) => path.display().to_string(),
+        (l, 0) => format!("{}:{l}", path.display()),
+        (l, c) => format!("{}:{l}:{c}", path.display()),
+    }
 }

@@ -48,7 +48,8 @@ pub struct OccupancyGrid {
 impl OccupancyGrid {
     /// Builds a grid from cells stored bottom row first.
     ///
-    /// Fails when `cells.len() != width * height`, the grid is empty, the resolution is not a
+    /// Fails when `width * height` overflows ([`MapError::SizeOverflow`]),
+    /// `cells.len() != width * height`, the grid is empty, the resolution is not a
     /// positive finite number or the origin is not finite.
     pub fn new(
         width: usize,
@@ -57,16 +58,18 @@ impl OccupancyGrid {
         origin: [f64; 2],
         cells: Vec<Cell>,
     ) -> Result<Self, MapError> {
+        let Some(n) = width.checked_mul(height) else {
+            return Err(MapError::SizeOverflow { width, height });
+        };
         if width == 0 || height == 0 {
             return Err(MapError::BadParameter(format!(
                 "map is empty ({width} x {height} cells)"
             )));
         }
-        if cells.len() != width * height {
+        if cells.len() != n {
             return Err(MapError::BadParameter(format!(
-                "map has {} cells, expected {width} x {height} = {}",
-                cells.len(),
-                width * height
+                "map has {} cells, expected {width} x {height} = {n}",
+                cells.len()
             )));
         }
         if !(resolution.is_finite() && resolution > 0.0) {

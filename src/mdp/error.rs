@@ -4,6 +4,14 @@ pub enum PlanError {
     /// A parameter is out of range.
     #[error("{0}")]
     BadParameter(String),
+    /// `width * height` does not fit in `usize`.
+    #[error("grid of {width} x {height} cells is too large: width x height overflows")]
+    SizeOverflow {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+    },
     /// The goal is not a cell the robot may be in.
     #[error("goal '{goal}' at cell ({col}, {row}) is not admissible: {why}")]
     GoalBlocked {

@@ -204,7 +204,8 @@ pub const PAPER_STEP_PAYOFF: f64 = 3.0;
 impl GridMdp {
     /// Builds the problem.
     ///
-    /// Errors: empty grid or mask of the wrong size, goal off the grid or blocked, slip outside
+    /// Errors: `width * height` overflowing ([`PlanError::SizeOverflow`]), empty grid or mask
+    /// of the wrong size, goal off the grid or blocked, slip outside
     /// [0, 0.5], gamma outside (0, 1] (and gamma = 1 with the paper model, whose discounting
     /// needs gamma < 1), non-finite model numbers.
     #[allow(clippy::too_many_arguments)]
@@ -220,7 +221,10 @@ impl GridMdp {
         gamma: f64,
     ) -> Result<Self, PlanError> {
         let bad = |m: String| Err(PlanError::BadParameter(m));
-        if width == 0 || height == 0 || blocked.len() != width * height {
+        let Some(cells) = width.checked_mul(height) else {
+            return Err(PlanError::SizeOverflow { width, height });
+        };
+        if width == 0 || height == 0 || blocked.len() != cells {
             return bad(format!(
                 "grid of {width} x {height} cells with a mask of {} cells",
                 blocked.len()

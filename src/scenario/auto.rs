@@ -5,7 +5,9 @@ use std::collections::VecDeque;
 use std::fmt::Write;
 use std::path::Path;
 
+use super::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
 use super::ScenarioError;
+use crate::geom::dist;
 use crate::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
 
 /// What [`auto_scenario_toml`] lays out.
@@ -36,7 +38,7 @@ impl Default for AutoLayout {
 }
 
 /// Writes a scenario (TOML text) for the map at `map`: on the largest connected admissible area
-/// (robot radius 0.8 m + margin 0.2 m), the first exit is the most open spot (largest clearance,
+/// (robot radius [`ROBOT_RADIUS`] + margin [`INFLATION_MARGIN`]), the first exit is the most open spot (largest clearance,
 /// ties to the area's centre), the robots wait near it at least 3 m apart, a second exit (if asked) is the
 /// point farthest from the first, and the victims are spread by farthest-point sampling of path
 /// distance. Deterministic: the same map gives the same scenario. `map_ref` is the path written
@@ -62,14 +64,15 @@ pub fn auto_scenario_toml(
         &LoadOptions {
             resolution: layout.resolution,
             origin: [0.0, 0.0],
+            ..Default::default()
         },
     )?;
-    let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
+    let inflated = InflatedMap::new(&grid, ROBOT_RADIUS, INFLATION_MARGIN, false);
     let comp = largest_component(&grid, &inflated.admissible);
     if comp.is_empty() {
-        return Err(bad(
-            "the map has no admissible cell for a 0.8 m robot".into()
-        ));
+        return Err(bad(format!(
+            "the map has no admissible cell for a {ROBOT_RADIUS} m robot"
+        )));
     }
     let res = grid.resolution();
     let centroid = {
@@ -212,10 +215,6 @@ pub fn auto_scenario_toml(
         );
     }
     Ok(t)
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
 fn argmax(cells: &[usize], d: &[u32]) -> usize {

@@ -35,6 +35,14 @@ pub enum ScenarioError {
     /// The map could not be loaded.
     #[error(transparent)]
     Map(#[from] MapError),
+    /// The map that the scenario's `map.file` names could not be loaded.
+    #[error("{location}: map.file: {source}")]
+    MapFile {
+        /// `file:line:column` of the `map.file` value.
+        location: String,
+        /// Why (the error names the map file).
+        source: MapError,
+    },
     /// Planning failed.
     #[error("{source_name}: planning for goal '{goal}': {source}")]
     Plan {

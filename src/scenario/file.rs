@@ -25,11 +25,12 @@ pub(crate) struct RawScenario {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawMap {
-    pub file: String,
+    pub file: Spanned<String>,
     pub resolution: Option<f64>,
     pub origin: Option<[f64; 2]>,
     pub unknown_is_free: Option<bool>,
     pub inflation_margin: Option<f64>,
+    pub max_cells: Option<u64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

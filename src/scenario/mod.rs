@@ -4,6 +4,7 @@
 //! every robot, victim and exit against it, so that a [`Scenario`] value is always runnable.
 
 pub mod auto;
+pub mod defaults;
 mod error;
 mod file;
 mod plan;
@@ -70,21 +71,14 @@ impl PlannerConfig {
     /// stopping rule, the sweep and the goal reward (actions, slip, crash cost, inflation and the
     /// sweep cap are kept).
     pub fn with_model(&self, model: ModelKind) -> Self {
-        let (gamma, epsilon, stop, sweep) = match model {
-            ModelKind::Paper => (0.9, 0.01, StopRule::Span, Sweep::Jacobi),
-            ModelKind::Shortest => (1.0, 1e-6, StopRule::MaxChange, Sweep::Ordered),
-        };
+        let (gamma, epsilon, stop, sweep) = defaults::model_defaults(model);
         Self {
             model,
             gamma,
             epsilon,
             stop,
             sweep,
-            goal_reward: if gamma < 1.0 {
-                1000.0 / (1.0 - gamma)
-            } else {
-                0.0
-            },
+            goal_reward: defaults::goal_reward(gamma),
             ..self.clone()
         }
     }
@@ -190,6 +184,33 @@ impl std::fmt::Display for Source {
     }
 }
 
+/// Options of [`Scenario::bare_map_with`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BareMap {
+    /// Metres per cell for formats that carry none.
+    pub resolution: f64,
+    /// Robot radius for inflation, metres.
+    pub radius: f64,
+    /// Safety margin on top of the radius, metres.
+    pub margin: f64,
+    /// The cell budget of the map.
+    pub max_cells: u64,
+    /// Plan on the inflated map (true) or the raw one.
+    pub inflate: bool,
+}
+
+impl Default for BareMap {
+    fn default() -> Self {
+        Self {
+            resolution: 1.0,
+            radius: defaults::ROBOT_RADIUS,
+            margin: defaults::INFLATION_MARGIN,
+            max_cells: crate::map::formats::DEFAULT_MAX_CELLS,
+            inflate: true,
+        }
+    }
+}
+
 /// A validated scenario: its map is loaded and inflated, every position is admissible and
 /// every goal reachable.
 #[derive(Debug, Clone)]
@@ -228,6 +249,7 @@ impl Scenario {
             &crate::map::LoadOptions {
                 resolution: raw.map.resolution.unwrap_or(1.0),
                 origin: raw.map.origin.unwrap_or([0.0, 0.0]),
+                ..Default::default()
             },
         )?;
         validate::validate(
@@ -241,32 +263,64 @@ impl Scenario {
 
     /// Loads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        Self::load_with(path, None)
+    }
+
+    /// Loads and validates a scenario file; `max_cells`, when given, overrides the scenario's
+    /// `map.max_cells` (the command line's `--max-cells`).
+    pub fn load_with(path: &Path, max_cells: Option<u64>) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
             path: path.to_path_buf(),
             source: e,
         })?;
-        Self::from_toml(&text, path)
+        Self::from_toml_with(&text, path, max_cells)
     }
 
     /// Parses and validates scenario text that lives at `path` (map paths are relative to it).
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        Self::from_toml_with(text, path, None)
+    }
+
+    /// [`Scenario::from_toml`] with `max_cells` overriding the scenario's `map.max_cells`.
+    pub fn from_toml_with(
+        text: &str,
+        path: &Path,
+        max_cells: Option<u64>,
+    ) -> Result<Self, ScenarioError> {
         let source = Source::File(path.to_path_buf());
         let raw = file::parse(text, &source)?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let map_file = dir.join(&raw.map.file);
+        let map_file = dir.join(raw.map.file.get_ref());
+        validate::check_map_numbers(&raw, &source)?;
         let opts = crate::map::LoadOptions {
             resolution: raw.map.resolution.unwrap_or(1.0),
             origin: raw.map.origin.unwrap_or([0.0, 0.0]),
+            max_cells: max_cells
+                .or(raw.map.max_cells)
+                .unwrap_or(crate::map::formats::DEFAULT_MAX_CELLS),
         };
-        validate::check_map_numbers(&raw, &source)?;
-        let grid = crate::map::load_map(&map_file, &opts)?;
+        let grid = crate::map::load_map(&map_file, &opts).map_err(|e| {
+            let (l, c) = file::line_col(text, raw.map.file.span().start);
+            ScenarioError::MapFile {
+                location: format!("{source}:{l}:{c}"),
+                source: e,
+            }
+        })?;
         validate::validate(raw, source, map_file, grid, text)
     }
 
     /// The loaded scenario, or the embedded paper one when `path` is `None`.
     pub fn load_or_paper(path: Option<&Path>) -> Result<Self, ScenarioError> {
+        Self::load_or_paper_with(path, None)
+    }
+
+    /// [`Scenario::load_or_paper`] with `max_cells` overriding the scenario's `map.max_cells`.
+    pub fn load_or_paper_with(
+        path: Option<&Path>,
+        max_cells: Option<u64>,
+    ) -> Result<Self, ScenarioError> {
         match path {
-            Some(p) => Self::load(p),
+            Some(p) => Self::load_with(p, max_cells),
             None => Self::paper(),
         }
     }
@@ -280,6 +334,32 @@ impl Scenario {
         margin: f64,
         goals: &[(String, [f64; 2])],
     ) -> Result<Self, ScenarioError> {
+        Self::bare_map_with(
+            path,
+            goals,
+            &BareMap {
+                resolution,
+                radius,
+                margin,
+                ..BareMap::default()
+            },
+        )
+    }
+
+    /// [`Scenario::bare_map`] with every option: the cell budget, and planning (and checking
+    /// the goals) on the raw map when `inflate` is false.
+    pub fn bare_map_with(
+        path: &Path,
+        goals: &[(String, [f64; 2])],
+        o: &BareMap,
+    ) -> Result<Self, ScenarioError> {
+        let BareMap {
+            resolution,
+            radius,
+            margin,
+            max_cells,
+            inflate,
+        } = *o;
         let source = Source::File(path.to_path_buf());
         let bad = |key: &str, message: String| ScenarioError::Invalid {
             location: path.display().to_string(),
@@ -298,17 +378,28 @@ impl Scenario {
                 format!("must be a positive number, got {radius}"),
             ));
         }
+        if !(margin.is_finite() && margin >= 0.0) {
+            return Err(bad(
+                "margin",
+                format!("must be a finite number >= 0, got {margin}"),
+            ));
+        }
         let grid = crate::map::load_map(
             path,
             &crate::map::LoadOptions {
                 resolution,
                 origin: [0.0, 0.0],
+                max_cells,
             },
         )?;
         let inflated = InflatedMap::new(&grid, radius, margin, false);
+        let admissible: Vec<bool> = plan::planning_mask(&grid, &inflated, false, inflate)
+            .iter()
+            .map(|b| !b)
+            .collect();
         let mut exits = Vec::new();
         for (name, p) in goals {
-            validate::point_cell(&grid, &inflated.admissible, &inflated, false, *p)
+            validate::point_cell(&grid, &admissible, &inflated, false, *p)
                 .map_err(|m| bad(&format!("goal '{name}'"), m))?;
             exits.push(GoalSpec {
                 name: name.clone(),
@@ -316,31 +407,12 @@ impl Scenario {
             });
         }
         let planner = PlannerConfig {
-            model: ModelKind::Shortest,
-            gamma: 1.0,
-            epsilon: 1e-6,
-            stop: StopRule::MaxChange,
-            actions: ActionSet::Four,
-            slip: 0.1,
-            goal_reward: 0.0,
-            crash_cost: validate::default_crash_cost(&grid),
-            slip_crash: false,
-            sweep: Sweep::Ordered,
-            max_sweeps: 100_000,
-            inflate: true,
+            inflate,
+            ..PlannerConfig::defaults(ModelKind::Shortest, &grid)
         };
         let sim = SimConfig {
-            seed: 1,
-            yield_distance: 5.0,
-            time_limit: 900.0,
-            dt: 1.0 / 60.0,
-            control_rate: 10.0,
-            max_speed: 1.0,
             noise: NoiseConfig::None,
-            priority: Vec::new(),
-            pickup_radius: 1.0,
-            exit_radius: 1.0,
-            watchdog: 30.0,
+            ..SimConfig::default()
         };
         let name = path
             .file_stem()

@@ -1,14 +1,9 @@
 //! ASCII art maps (`.txt`): `#`/`@` walls, `.` free, first line at the top.
 use std::path::Path;
 
-use super::text::{lines, read_text};
-use super::{build_grid, parse_err, quote_char, LoadOptions, MapError};
+use super::text::lines;
+use super::{build_grid, check_budget, parse_err, quote_char, LoadOptions, MapError};
 use crate::map::{Cell, OccupancyGrid};
-
-pub(super) fn load(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
-    let text = read_text(path)?;
-    parse(&text, path, opts)
-}
 
 /// Parses ASCII map text; `path` names it in errors.
 pub(super) fn parse(
@@ -22,7 +17,10 @@ pub(super) fn parse(
     }
     let mut width = None;
     let mut cells = Vec::new();
-    for &(line, row) in &rows {
+    for (r, &(line, row)) in rows.iter().enumerate() {
+        if let Some(w) = width {
+            check_budget(path, line, 1, w as u64, r as u64 + 1, opts.max_cells)?;
+        }
         let mut n = 0usize;
         for (i, ch) in row.chars().enumerate() {
             cells.push(match ch {
@@ -45,7 +43,10 @@ pub(super) fn parse(
         }
         match width {
             None if n == 0 => return Err(parse_err(path, line, 1, "empty first row")),
-            None => width = Some(n),
+            None => {
+                check_budget(path, line, 1, n as u64, 1, opts.max_cells)?;
+                width = Some(n)
+            }
             Some(w) if w != n => {
                 return Err(parse_err(
                     path,

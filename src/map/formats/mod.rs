@@ -56,7 +56,8 @@
 //!   `v <= free_thresh * 100` is free, anything else (including 255, map_server's -1) is
 //!   unknown.
 //!
-//! A missing image is a [`MapError::Io`] naming the image path; its message names the yaml.
+//! An image that is missing or malformed is a [`MapError::Image`] naming the yaml and the line
+//! of its `image` key, around the image's own error (which names the image).
 
 mod ascii;
 mod movingai;
@@ -68,13 +69,21 @@ use std::path::Path;
 
 use super::{MapError, OccupancyGrid};
 
-/// Options for formats that do not carry their own geometry.
+/// The default cell budget: maps of more cells are refused before anything of their size is
+/// allocated (64 Mi cells: 64 MiB for the grid, about 1.5 GiB for a plan of one goal).
+pub const DEFAULT_MAX_CELLS: u64 = 64 * 1024 * 1024;
+
+/// Options for loading a map: geometry for formats that carry none, and the cell budget.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadOptions {
     /// Metres per cell for `.txt` and `.map` files (a ROS yaml sets its own).
     pub resolution: f64,
     /// World position of the lower-left corner for `.txt` and `.map` files.
     pub origin: [f64; 2],
+    /// The most cells a map may have, for every format ([`MapError::TooLarge`] otherwise). The
+    /// size is checked from the header (MovingAI, PGM, PNG) or row by row (ASCII) before the
+    /// cells are allocated.
+    pub max_cells: u64,
 }
 
 impl Default for LoadOptions {
@@ -82,7 +91,30 @@ impl Default for LoadOptions {
         Self {
             resolution: 1.0,
             origin: [0.0, 0.0],
+            max_cells: DEFAULT_MAX_CELLS,
         }
+    }
+}
+
+/// [`MapError::TooLarge`] unless `width * height <= limit`.
+fn check_budget(
+    path: &Path,
+    line: usize,
+    column: usize,
+    width: u64,
+    height: u64,
+    limit: u64,
+) -> Result<(), MapError> {
+    match width.checked_mul(height) {
+        Some(n) if n <= limit => Ok(()),
+        _ => Err(MapError::TooLarge {
+            path: path.to_path_buf(),
+            line,
+            column,
+            width,
+            height,
+            limit,
+        }),
     }
 }
 
@@ -92,18 +124,56 @@ impl Default for LoadOptions {
 /// [module documentation](self) for the exact rules. Any other extension is
 /// [`MapError::UnknownFormat`]; a file that cannot be read is [`MapError::Io`].
 pub fn load_map(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
+    // The extension is checked before the file is read.
+    format_of(path)?;
+    parse_map_bytes(path, &read_bytes(path)?, opts)
+}
+
+/// The text formats, by extension.
+enum Format {
+    Ascii,
+    MovingAi,
+    Ros,
+}
+
+/// The format that `path`'s extension (case-insensitive) names.
+fn format_of(path: &Path) -> Result<Format, MapError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
-        Some("txt") => ascii::load(path, opts),
-        Some("map") => movingai::load(path, opts),
-        Some("yaml") | Some("yml") => ros::load(path),
+        Some("txt") => Ok(Format::Ascii),
+        Some("map") => Ok(Format::MovingAi),
+        Some("yaml") | Some("yml") => Ok(Format::Ros),
         _ => Err(MapError::UnknownFormat {
             path: path.to_path_buf(),
         }),
     }
+}
+
+/// Parses the content of a map file that is already in memory, `bytes` standing for the file
+/// at `path`: the format is chosen by `path`'s extension as in [`load_map`]. A ROS yaml's image
+/// is still read from disk, relative to `path`. For fuzzing and tests.
+pub fn parse_map_bytes(
+    path: &Path,
+    bytes: &[u8],
+    opts: &LoadOptions,
+) -> Result<OccupancyGrid, MapError> {
+    let format = format_of(path)?;
+    let text = text::utf8(path, bytes.to_vec())?;
+    match format {
+        Format::Ascii => ascii::parse(&text, path, opts),
+        Format::MovingAi => movingai::parse(&text, path, opts),
+        Format::Ros => ros::parse(&text, path, opts.max_cells),
+    }
+}
+
+/// Decodes a ROS map image (PGM `P5`/`P2` or PNG, by content) that `path` names, and returns
+/// its width and height in pixels. For fuzzing and tests.
+pub fn decode_image(path: &Path, bytes: &[u8], max_cells: u64) -> Result<(usize, usize), MapError> {
+    let g = raster::decode(path, bytes, max_cells)?;
+    Ok((g.width, g.height))
 }
 
 /// Parses ASCII map text (`#`/`@` walls, `.` free, first line on top) that did not come from

@@ -1,13 +1,17 @@
 //! MovingAI benchmark maps (`.map`).
 use std::path::Path;
 
-use super::text::{lines, read_text};
-use super::{build_grid, parse_err, quote_char, LoadOptions, MapError};
+use super::text::lines;
+use super::{build_grid, check_budget, parse_err, quote_char, LoadOptions, MapError};
 use crate::map::{Cell, OccupancyGrid};
 
-pub(super) fn load(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
-    let text = read_text(path)?;
-    let all = lines(&text);
+/// Parses MovingAI map text; `path` names it in errors.
+pub(super) fn parse(
+    text: &str,
+    path: &Path,
+    opts: &LoadOptions,
+) -> Result<OccupancyGrid, MapError> {
+    let all = lines(text);
     if all.is_empty() {
         return Err(parse_err(
             path,
@@ -109,14 +113,7 @@ pub(super) fn load(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, Map
     }
 
     let rows = &all[4..];
-    if width.checked_mul(height).is_none() {
-        return Err(parse_err(
-            path,
-            hline,
-            1,
-            format!("map of {width} x {height} cells is too large"),
-        ));
-    }
+    check_budget(path, hline, 1, width as u64, height as u64, opts.max_cells)?;
     let mut cells =
         Vec::with_capacity(width.saturating_mul(rows.len().min(height)).min(text.len()));
     for (r, &(line, row)) in rows.iter().enumerate() {

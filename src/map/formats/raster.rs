@@ -1,7 +1,7 @@
 //! Grey images referenced by ROS yaml files: PGM (`P5`, `P2`) and PNG, recognised by content.
 use std::path::Path;
 
-use super::{invalid, parse_err, MapError};
+use super::{check_budget, invalid, parse_err, MapError};
 
 /// An 8-bit grey image, top row first.
 pub(super) struct Gray {
@@ -13,10 +13,11 @@ pub(super) struct Gray {
     pub pixels: Vec<u8>,
 }
 
-/// Decodes `bytes`, read from `path`, by their magic number.
-pub(super) fn decode(path: &Path, bytes: &[u8]) -> Result<Gray, MapError> {
+/// Decodes `bytes`, read from `path`, by their magic number; an image of more than `max_cells`
+/// pixels is refused from its header, before its pixels are allocated.
+pub(super) fn decode(path: &Path, bytes: &[u8], max_cells: u64) -> Result<Gray, MapError> {
     match bytes {
-        [b'P', b'5', ..] | [b'P', b'2', ..] => decode_pgm(path, bytes),
+        [b'P', b'5', ..] | [b'P', b'2', ..] => decode_pgm(path, bytes, max_cells),
         [b'P', m @ (b'1' | b'3' | b'4' | b'6' | b'7'), ..] => Err(parse_err(
             path,
             1,
@@ -26,7 +27,7 @@ pub(super) fn decode(path: &Path, bytes: &[u8]) -> Result<Gray, MapError> {
                 *m as char
             ),
         )),
-        [0x89, b'P', b'N', b'G', ..] => decode_png(path, bytes),
+        [0x89, b'P', b'N', b'G', ..] => decode_png(path, bytes, max_cells),
         _ => Err(invalid(
             path,
             "unrecognised image format (expected PGM P5/P2 or PNG)",
@@ -34,9 +35,15 @@ pub(super) fn decode(path: &Path, bytes: &[u8]) -> Result<Gray, MapError> {
     }
 }
 
-fn decode_png(path: &Path, bytes: &[u8]) -> Result<Gray, MapError> {
-    let img = ::image::load_from_memory_with_format(bytes, ::image::ImageFormat::Png)
-        .map_err(|e| invalid(path, format!("cannot decode PNG: {e}")))?;
+fn decode_png(path: &Path, bytes: &[u8], max_cells: u64) -> Result<Gray, MapError> {
+    use ::image::ImageDecoder;
+    let bad = |e: ::image::ImageError| invalid(path, format!("cannot decode PNG: {e}"));
+    let decoder =
+        ::image::codecs::png::PngDecoder::new(std::io::Cursor::new(bytes)).map_err(bad)?;
+    // The header's size, checked before the pixels are decoded.
+    let (w, h) = decoder.dimensions();
+    check_budget(path, 0, 0, w as u64, h as u64, max_cells)?;
+    let img = ::image::DynamicImage::from_decoder(decoder).map_err(bad)?;
     // Alpha is dropped here: see the module documentation.
     let luma = img.to_luma8();
     let (w, h) = (luma.width() as usize, luma.height() as usize);
@@ -125,7 +132,7 @@ impl<'a> Cursor<'a> {
     }
 }
 
-fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Gray, MapError> {
+fn decode_pgm(path: &Path, bytes: &[u8], max_cells: u64) -> Result<Gray, MapError> {
     let plain = bytes[1] == b'2';
     let mut c = Cursor {
         bytes,
@@ -168,6 +175,7 @@ fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Gray, MapError> {
         };
         return Err(parse_err(path, ml, mc, msg));
     }
+    check_budget(path, wl, wc, w, h, max_cells)?;
     let n = usize::try_from(w)
         .ok()
         .zip(usize::try_from(h).ok())

@@ -2,7 +2,7 @@
 use std::path::{Path, PathBuf};
 
 use super::raster::{decode, Gray};
-use super::text::{lines, read_text};
+use super::text::lines;
 use super::{build_grid, invalid, parse_err, MapError};
 use crate::map::{Cell, OccupancyGrid};
 
@@ -51,6 +51,8 @@ enum Mode {
 #[derive(Debug, Clone)]
 struct MapYaml {
     image: PathBuf,
+    /// Line and column of the `image` value.
+    image_at: (usize, usize),
     resolution: f64,
     origin: [f64; 2],
     negate: bool,
@@ -59,17 +61,17 @@ struct MapYaml {
     mode: Mode,
 }
 
-pub(super) fn load(path: &Path) -> Result<OccupancyGrid, MapError> {
-    let text = read_text(path)?;
-    let y = parse_yaml(path, &text)?;
-    let bytes = std::fs::read(&y.image).map_err(|e| MapError::Io {
-        path: y.image.clone(),
-        source: std::io::Error::new(
-            e.kind(),
-            format!("{e} (image named by 'image' in {})", path.display()),
-        ),
-    })?;
-    let img = decode(&y.image, &bytes)?;
+/// Parses yaml text that lives at `path` (the image is read relative to it).
+pub(super) fn parse(text: &str, path: &Path, max_cells: u64) -> Result<OccupancyGrid, MapError> {
+    let y = parse_yaml(path, text)?;
+    let in_image = |e: MapError| MapError::Image {
+        yaml: path.to_path_buf(),
+        line: y.image_at.0,
+        column: y.image_at.1,
+        source: Box::new(e),
+    };
+    let bytes = super::read_bytes(&y.image).map_err(in_image)?;
+    let img = decode(&y.image, &bytes, max_cells).map_err(in_image)?;
     let cells = classify(&img, &y);
     build_grid(path, img.width, img.height, y.resolution, y.origin, cells)
 }
@@ -322,6 +324,7 @@ fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, MapError> {
     }
     let dir = path.parent().unwrap_or(Path::new(""));
     let image = dir.join(&s.text);
+    let (e_image_line, e_image_col) = (e.line, s.column);
 
     // resolution
     let e = require("resolution")?;
@@ -442,6 +445,7 @@ fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, MapError> {
 
     Ok(MapYaml {
         image,
+        image_at: (e_image_line, e_image_col),
         resolution,
         origin: [x, y],
         negate,

@@ -1,11 +1,11 @@
 //! Line handling shared by the text formats.
 use std::path::Path;
 
-use super::{parse_err, read_bytes, MapError};
+use super::{parse_err, MapError};
 
-/// Reads a file as UTF-8 text; invalid UTF-8 is a parse error at its line and column.
-pub(super) fn read_text(path: &Path) -> Result<String, MapError> {
-    let bytes = read_bytes(path)?;
+/// `bytes` (the content of `path`) as UTF-8 text; invalid UTF-8 is a parse error at its line
+/// and column.
+pub(super) fn utf8(path: &Path, bytes: Vec<u8>) -> Result<String, MapError> {
     match String::from_utf8(bytes) {
         Ok(s) => Ok(s),
         Err(e) => {
