@@ -171,7 +171,7 @@ pub struct DemoSummary {
 }
 
 /// Options of [`showcase`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ShowcaseOptions {
     /// The scenario to run (default `maps/office.toml` of this crate); ignored with `map`.
     pub scenario: Option<PathBuf>,
@@ -183,18 +183,6 @@ pub struct ShowcaseOptions {
     pub seed: Option<u64>,
     /// Simulated seconds before the mission stops.
     pub time_limit: Option<f64>,
-}
-
-impl Default for ShowcaseOptions {
-    fn default() -> Self {
-        Self {
-            scenario: None,
-            map: None,
-            layout: AutoLayout::default(),
-            seed: None,
-            time_limit: None,
-        }
-    }
 }
 
 /// What [`showcase`] wrote and measured.

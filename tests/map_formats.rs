@@ -115,11 +115,22 @@ fn movingai_shared_maps_match_provenance() {
     }
 }
 
+/// (yaml, W, H, free, occupied, unknown, resolution, origin) of a ROS map.
+type RosRow = (
+    &'static str,
+    usize,
+    usize,
+    usize,
+    usize,
+    usize,
+    f64,
+    [f64; 2],
+);
+
 #[test]
 fn ros_shared_maps_match_provenance() {
     let root = maps_dir();
-    // (yaml, W, H, free, occupied, unknown, resolution, origin)
-    let table: [(&str, usize, usize, usize, usize, usize, f64, [f64; 2]); 5] = [
+    let table: [RosRow; 5] = [
         (
             "turtlebot3_world/map.yaml",
             384,

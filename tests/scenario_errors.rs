@@ -160,10 +160,13 @@ fn missing_map_file_names_the_map() {
     println!("missing map: {msg}");
     let map = d.path.join("nope.txt").display().to_string();
     assert!(msg.contains(&map) && msg.contains("cannot read"), "{msg}");
-    println!(
-        "missing map: names the scenario too: {}",
-        msg.contains(&p.display().to_string())
+    // The scenario file, the line and column of the value, and the key that named the map.
+    let at = format!(
+        "{}:{}: map.file:",
+        p.display(),
+        line_col(BASE, "\"rooms.txt\"", 0)
     );
+    assert!(msg.starts_with(&at), "{msg}");
 }
 
 #[test]
@@ -501,4 +504,222 @@ fn binary_check_unknown_key() {
     assert!(err.contains("bogus_key"), "{err}");
     // TOML errors are deliberately continued on indented lines (the problem itself).
     println!("check key.toml: {} stderr lines", err.lines().count());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Range checks of the simulation numbers.
+
+#[test]
+fn physics_step_time_limit_and_control_rate_ranges() {
+    for dt in ["1e-6", "0.0", "0.5"] {
+        fails(
+            "dt.toml",
+            &edit("seed = 3", &format!("seed = 3\ndt = {dt}")),
+            &["sim.dt", "must be a physics step in [0.0001, 0.1] s"],
+        );
+    }
+    fails(
+        "tl.toml",
+        &edit("time_limit = 100.0", "time_limit = 1e7"),
+        &["sim.time_limit", "at most 86400 s"],
+    );
+    let msg = fails(
+        "rate.toml",
+        &edit("seed = 3", "seed = 3\ncontrol_rate = 7.0"),
+        &[
+            "sim.control_rate",
+            "does not divide the physics rate 60.00 Hz",
+            "6.67 Hz",
+        ],
+    );
+    assert!(!msg.contains("faster"), "{msg}");
+    fails(
+        "fast.toml",
+        &edit("seed = 3", "seed = 3\ncontrol_rate = 120.0"),
+        &["sim.control_rate", "faster than the physics rate"],
+    );
+    // Rates that divide the physics rate are fine, also with another step.
+    let d = dir();
+    for (dt, rate) in [
+        ("0.01", "20.0"),
+        ("0.02", "50.0"),
+        ("0.016666666666666666", "12.0"),
+    ] {
+        let p = write(
+            &d,
+            "ok.toml",
+            &edit(
+                "seed = 3",
+                &format!("seed = 3\ndt = {dt}\ncontrol_rate = {rate}"),
+            ),
+        );
+        let s = Scenario::load(&p).unwrap_or_else(|e| panic!("dt {dt}, rate {rate}: {e}"));
+        assert_eq!(s.sim.control_rate.to_string(), rate.trim_end_matches(".0"));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The binary: defects found in use.
+
+#[test]
+fn binary_check_missing_map_names_scenario_key_and_map_once() {
+    let d = dir();
+    let p = write(
+        &d,
+        "lost.toml",
+        &edit("file = \"rooms.txt\"", "file = \"nope.txt\""),
+    );
+    let (code, _, err) = run(&["check", p.to_str().unwrap()]);
+    one_line_error("check lost.toml", code, &err, &p);
+    assert!(err.contains("lost.toml:4:8: map.file:"), "{err}");
+    assert!(
+        err.contains(&d.path.join("nope.txt").display().to_string()),
+        "{err}"
+    );
+    assert_eq!(
+        err.matches("os error").count(),
+        1,
+        "the OS error twice: {err}"
+    );
+}
+
+#[test]
+fn binary_map_info_truncated_ros_image_names_yaml_and_image() {
+    let d = dir();
+    std::fs::write(d.path.join("cut.pgm"), b"P5\n4 4\n255\n\x00\x00").unwrap();
+    let y = write(
+        &d,
+        "cut.yaml",
+        "image: cut.pgm\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\n",
+    );
+    let (code, _, err) = run(&["map", "info", y.to_str().unwrap()]);
+    one_line_error("map info cut.yaml", code, &err, &y);
+    assert!(
+        err.contains("cut.yaml:1:8: image:") && err.contains("cut.pgm"),
+        "{err}"
+    );
+    assert!(
+        err.contains("pixel data has 2 bytes, expected 4 x 4 = 16"),
+        "{err}"
+    );
+}
+
+#[test]
+fn binary_max_cells_is_applied_to_scenarios_and_maps() {
+    let d = dir();
+    let p = write(&d, "ok.toml", BASE);
+    let (code, _, err) = run(&["check", p.to_str().unwrap(), "--max-cells", "100"]);
+    one_line_error("check --max-cells 100", code, &err, &p);
+    assert!(
+        err.contains("map.file:") && err.contains("exceeds the cell budget of 100"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["check", p.to_str().unwrap(), "--max-cells", "200"]);
+    assert_eq!(code, 0, "{err}");
+    let map = d.path.join("rooms.txt");
+    let (code, _, err) = run(&["map", "info", map.to_str().unwrap(), "--max-cells", "199"]);
+    one_line_error("map info --max-cells 199", code, &err, &map);
+    let (code, _, err) = run(&["check", p.to_str().unwrap(), "--max-cells", "0"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn binary_numeric_arguments_are_range_checked() {
+    let (code, _, err) = run(&["run", "--speed", "1e-30"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--speed must be in [0.001, 1000000]"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let (code, _, err) = run(&["run", "--time-limit", "1e9"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--time-limit must be at most 86400 s"),
+        "{err}"
+    );
+    let (code, out, err) = run(&[
+        "batch",
+        "--first-seed",
+        "18446744073709551615",
+        "--seeds",
+        "2",
+    ]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(
+        err.contains("the last seed would pass 18446744073709551615"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["batch", "--seeds", "0"]);
+    assert_eq!(code, 2, "{err}");
+    let (code, _, err) = run(&["batch", "--jobs", "0"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("1..=1024"), "{err}");
+}
+
+#[test]
+fn binary_plan_no_inflate_checks_starts_on_the_raw_map() {
+    let d = dir();
+    let map = d.path.join("rooms.txt");
+    let m = map.to_str().unwrap();
+    // [1.5, 1.5] is free but 0.5 m from the walls: inside the inflated zone.
+    let (code, _, err) = run(&[
+        "plan",
+        "--map",
+        m,
+        "--goal-at",
+        "4.5,4.5",
+        "--from",
+        "1.5,1.5",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("inside the inflated zone"), "{err}");
+    let (code, out, err) = run(&[
+        "plan",
+        "--map",
+        m,
+        "--goal-at",
+        "4.5,4.5",
+        "--from",
+        "1.5,1.5",
+        "--no-inflate",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("from from-1 [1.5, 1.5]: reached"), "{out}");
+    // The goal itself may be in the inflated zone with --no-inflate.
+    let (code, out, err) = run(&["plan", "--map", m, "--goal-at", "1.5,1.5", "--no-inflate"]);
+    assert_eq!(code, 0, "{out}{err}");
+}
+
+#[test]
+fn binary_plan_exits_1_when_a_start_does_not_reach_its_goal() {
+    let d = dir();
+    let map = d.path.join("rooms.txt");
+    let m = map.to_str().unwrap();
+    // The right room is walled off from the left one.
+    let (code, out, err) = run(&[
+        "plan",
+        "--map",
+        m,
+        "--goal-at",
+        "4.5,4.5",
+        "--from",
+        "14.5,4.5",
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        out.contains("from from-1 [14.5, 4.5]: NOT reached"),
+        "{out}"
+    );
+    assert!(
+        err.contains("plan falls short") && err.contains("from-1"),
+        "{err}"
+    );
+    let (code, out, err) = run(&[
+        "plan",
+        "--map",
+        m,
+        "--goal-at",
+        "4.5,4.5",
+        "--from",
+        "3.5,6.5",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
 }

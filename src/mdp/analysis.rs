@@ -238,15 +238,15 @@ impl Quality {
         let mut sum = 0.0;
         let mut max: f64 = 0.0;
         let mut traps: std::collections::HashMap<(usize, &'static str), usize> = Default::default();
-        for i in 0..n {
-            if mdp.is_blocked(i) || !shortest[i].is_finite() || i == mdp.goal() {
+        for (i, &best) in shortest.iter().enumerate().take(n) {
+            if mdp.is_blocked(i) || !best.is_finite() || i == mdp.goal() {
                 continue;
             }
             connected += 1;
             match rollouts.end[i] {
                 RolloutEnd::Goal => {
                     covered += 1;
-                    let ratio = rollouts.length_m[i] / shortest[i];
+                    let ratio = rollouts.length_m[i] / best;
                     sum += ratio;
                     max = max.max(ratio);
                 }

@@ -204,7 +204,7 @@ pub fn summarize(
     let mdp = &plan.mdp;
     let rollouts = Rollouts::compute(mdp, &plan.policy);
     let shortest = &plan.distances;
-    let quality = Quality::measure(mdp, &rollouts, &shortest);
+    let quality = Quality::measure(mdp, &rollouts, shortest);
     let (prob, _) = success_probability(mdp, &plan.policy, 1e-10, 200_000);
     let starts = starts
         .iter()
