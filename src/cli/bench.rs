@@ -39,7 +39,7 @@ pub struct BenchArgs {
     /// Fewer sizes and seeds (a quick look, not for BENCHMARKS.md).
     #[arg(long)]
     pub quick: bool,
-    /// Folder of the shared maps (default: $RESCUE_SIM_MAPS or ../shared/maps).
+    /// Folder of the shared maps (default: $RESCUE_SIM_MAPS or tests/data/maps, the vendored copy).
     #[arg(long)]
     pub maps: Option<PathBuf>,
 }
@@ -49,7 +49,7 @@ fn shared_maps(a: &BenchArgs) -> Option<PathBuf> {
         .maps
         .clone()
         .or_else(|| std::env::var_os("RESCUE_SIM_MAPS").map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("../shared/maps"));
+        .unwrap_or_else(|| PathBuf::from("tests/data/maps"));
     d.is_dir().then_some(d)
 }
 
