@@ -660,3 +660,15 @@ fn grid_and_mdp_constructors_refuse_overflowing_sizes() {
         "{e:?}"
     );
 }
+
+/// Deeply nested YAML is refused by the parser's recursion limit, not a stack overflow.
+#[test]
+fn deeply_nested_yaml_is_a_syntax_error() {
+    let text = format!("image: {}\n", "[".repeat(200_000));
+    let e = parse_map_bytes(Path::new("deep.yaml"), text.as_bytes(), &opts()).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("deep.yaml:1:") && msg.contains("YAML syntax"),
+        "{msg}"
+    );
+}

@@ -676,7 +676,7 @@ fn ros_yaml_errors_name_key_and_line() {
         (
             "originopen.yaml",
             "image: a.pgm\nresolution: 0.1\norigin: [0, 0, 0\n".into(),
-            &[":3:9:", "']'"],
+            &[":4:1:", "YAML syntax", "']'"],
         ),
         (
             "originnan.yaml",
@@ -716,27 +716,27 @@ fn ros_yaml_errors_name_key_and_line() {
         (
             "indent.yaml",
             format!("{base}  negate: 0\n"),
-            &[":4:1:", "indented"],
+            &[":4:9:", "YAML syntax"],
         ),
         (
             "nocolon.yaml",
             format!("{base}negate 0\n"),
-            &[":4:1:", "key: value"],
+            &[":5:1:", "YAML syntax", "':'"],
         ),
         (
             "nospace.yaml",
             format!("{base}negate:0\n"),
-            &[":4:8:", "space"],
+            &[":5:1:", "YAML syntax", "':'"],
         ),
         (
             "novalue.yaml",
             format!("{base}negate:\n"),
-            &[":4:8:", "no value"],
+            &[":4:1:", "no value"],
         ),
         (
             "quote.yaml",
             "image: \"a.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n".into(),
-            &[":1:8:", "unterminated"],
+            &[":1:8:", "YAML syntax", "quoted scalar"],
         ),
         (
             "emptyimage.yaml",
@@ -746,12 +746,32 @@ fn ros_yaml_errors_name_key_and_line() {
         (
             "nested.yaml",
             format!("{base}mode: {{a: b}}\n"),
-            &[":4:7:", "unsupported"],
+            &[":4:7:", "not a nested map"],
         ),
         (
             "empty.yaml",
             String::new(),
             &["missing required key 'image'"],
+        ),
+        (
+            "comments.yaml",
+            "# nothing but a comment\n\n".into(),
+            &["missing required key 'image'"],
+        ),
+        (
+            "toplist.yaml",
+            "- image\n- resolution\n".into(),
+            &[":1:1:", "mapping"],
+        ),
+        (
+            "anchor.yaml",
+            format!("{base}negate: &x 0\n"),
+            &[":4:12:", "anchors are not supported"],
+        ),
+        (
+            "negquoted.yaml",
+            format!("{base}negate: \"1\"\n"),
+            &[":4:9:", "0 or 1"],
         ),
     ];
     for (name, text, needles) in cases {

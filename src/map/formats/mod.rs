@@ -20,9 +20,9 @@
 //! come from [`LoadOptions`].
 //!
 //! # ROS map_server `.yaml`
-//! A flat YAML file of `key: value` lines with `#` comments, read by a small strict parser
-//! (no nesting, no multi-line values; values are bare or quoted strings without escapes,
-//! numbers, or inline lists `[a, b, c]`). Keys:
+//! A YAML mapping read by the `marked-yaml` crate (YAML 1.2 through yaml-rust2; every node keeps
+//! its line and column, duplicate keys are errors, anchors and tags are refused). Values are
+//! scalars or lists of scalars (`[x, y, yaw]` or a block list); numbers must be unquoted. Keys:
 //!
 //! | key | meaning | default |
 //! |---|---|---|

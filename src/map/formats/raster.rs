@@ -58,6 +58,13 @@ fn decode_png(path: &Path, bytes: &[u8], max_cells: u64) -> Result<Gray, MapErro
     })
 }
 
+// PGM is decoded here rather than by `image`'s `pnm` feature, which gets two cases wrong for
+// maps (image 0.25.10, `codecs/pnm/decoder.rs`, `read_image`): it rescales every sample of an
+// image whose maxval is not 255 to 0..=255 with `(v * 255 / maxval).round()`, which moves pixels
+// across map_server's thresholds (maxval 100, v = 35: p = 0.65 exactly, unknown; rescaled to 89,
+// p = 0.651, occupied) and destroys `mode: raw`, where the value itself is the occupancy in
+// percent; and its header errors carry no line or column. PNG does go through `image`.
+
 /// Cursor over a PGM file that tracks the line and column of text parts.
 struct Cursor<'a> {
     bytes: &'a [u8],

@@ -2,7 +2,6 @@
 use std::path::{Path, PathBuf};
 
 use super::raster::{decode, Gray};
-use super::text::lines;
 use super::{build_grid, invalid, parse_err, MapError};
 use crate::map::{Cell, OccupancyGrid};
 
@@ -117,196 +116,132 @@ fn classify(img: &Gray, y: &MapYaml) -> Vec<Cell> {
         .collect()
 }
 
-/// Splits off a trailing comment: `#` at the start or after whitespace, outside quotes.
-fn strip_comment(line: &str) -> &str {
-    let mut quote: Option<char> = None;
-    let mut prev_space = true;
-    for (i, ch) in line.char_indices() {
-        match quote {
-            Some(q) if ch == q => quote = None,
-            Some(_) => {}
-            None if ch == '#' && prev_space => return &line[..i],
-            None if ch == '"' || ch == '\'' => quote = Some(ch),
-            None => {}
-        }
-        prev_space = ch == ' ' || ch == '\t';
-    }
-    line
+/// 1-based line and column of a node's start (0, 0 when the parser gave none).
+fn at(span: &marked_yaml::Span) -> (usize, usize) {
+    span.start().map_or((0, 0), |m| (m.line(), m.column()))
 }
 
-/// Column (1-based, in characters) of byte offset `at` in `line`.
-fn col_of(line: &str, at: usize) -> usize {
-    line[..at].chars().count() + 1
-}
-
-/// Parses one scalar occupying `s` (already trimmed), which starts at byte `at` of `line`.
-fn scalar(path: &Path, ln: usize, line: &str, at: usize, s: &str) -> Result<Scalar, MapError> {
-    let column = col_of(line, at);
-    let first = s.chars().next();
-    match first {
-        None => Err(parse_err(path, ln, column, "missing value")),
-        Some(q @ ('"' | '\'')) => {
-            let body = &s[1..];
-            let Some(end) = body.find(q) else {
-                return Err(parse_err(
-                    path,
-                    ln,
-                    column,
-                    format!("unterminated {q}quoted{q} string"),
-                ));
-            };
-            if end + 2 != s.len() {
-                return Err(parse_err(
-                    path,
-                    ln,
-                    col_of(line, at + end + 2),
-                    "unexpected text after the closing quote",
-                ));
-            }
-            let text = &body[..end];
-            if q == '"' && text.contains('\\') {
-                return Err(parse_err(
-                    path,
-                    ln,
-                    column,
-                    "escape sequences are not supported",
-                ));
-            }
-            Ok(Scalar {
-                text: text.to_string(),
-                quoted: true,
-                column,
-            })
-        }
-        Some(c @ ('[' | ']' | '{' | '}' | '&' | '*' | '!' | '|' | '>' | '%' | '@' | '`')) => {
-            Err(parse_err(
-                path,
-                ln,
-                column,
-                format!("unsupported YAML syntax starting with '{c}'"),
-            ))
-        }
-        Some(_) => {
-            if let Some(i) = s.find(['"', '\'', '[', ']', '{', '}']) {
-                let c = s[i..].chars().next().unwrap_or('?');
-                return Err(parse_err(
-                    path,
-                    ln,
-                    col_of(line, at + i),
-                    format!("unexpected '{c}' in a bare value"),
-                ));
-            }
-            Ok(Scalar {
-                text: s.to_string(),
-                quoted: false,
-                column,
-            })
-        }
+/// A scalar node as a [`Scalar`] (`quoted` when YAML would not coerce it: a quoted string).
+fn scalar_of(n: &marked_yaml::types::MarkedScalarNode) -> Scalar {
+    Scalar {
+        text: n.as_str().to_string(),
+        quoted: !n.may_coerce(),
+        column: at(n.span()).1,
     }
 }
 
-/// Parses the value part `v` (trimmed) starting at byte `at` of `line`.
-fn value(path: &Path, ln: usize, line: &str, at: usize, v: &str) -> Result<Value, MapError> {
-    if let Some(inner) = v.strip_prefix('[') {
-        let Some(inner) = inner.strip_suffix(']') else {
-            return Err(parse_err(
-                path,
-                ln,
-                col_of(line, at),
-                "list is not closed by ']'",
-            ));
-        };
-        if inner.trim().is_empty() {
-            return Ok(Value::List(Vec::new()));
+/// The yaml parser's error at its line and column.
+fn load_error(path: &Path, e: marked_yaml::LoadError) -> MapError {
+    use marked_yaml::LoadError as L;
+    let m = |m: &marked_yaml::Marker| (m.line(), m.column());
+    let ((line, column), message) = match &e {
+        L::DuplicateKey(d) => {
+            let first = at(d.prev_key.span()).0;
+            (
+                at(d.key.span()),
+                format!(
+                    "duplicate key '{}' (first given on line {first})",
+                    d.key.as_str()
+                ),
+            )
         }
-        let mut items = Vec::new();
-        let mut off = at + 1;
-        for part in inner.split(',') {
-            let lead = part.len() - part.trim_start().len();
-            let item = scalar(path, ln, line, off + lead, part.trim())?;
-            items.push(item);
-            off += part.len() + 1;
-        }
-        Ok(Value::List(items))
-    } else {
-        Ok(Value::One(scalar(path, ln, line, at, v)?))
-    }
+        L::ScanError(mark, se) => (m(mark), format!("YAML syntax: {}", se.info())),
+        L::TopLevelMustBeMapping(mark) => (
+            m(mark),
+            "expected 'key: value' lines (a YAML mapping) at the top level".to_string(),
+        ),
+        L::MappingKeyMustBeScalar(mark) => (m(mark), "keys must be plain names".to_string()),
+        L::UnexpectedAnchor(mark) => (m(mark), "YAML anchors are not supported".to_string()),
+        L::UnexpectedTag(mark) => (m(mark), "YAML tags are not supported".to_string()),
+        other => ((0, 0), other.to_string()),
+    };
+    parse_err(path, line, column, message)
 }
 
 /// Parses and validates the yaml text of `path`.
+///
+/// The YAML itself is read by `marked-yaml` (YAML 1.2 via yaml-rust2, with the line and
+/// column of every node); this function checks the keys and values of map_server's schema.
 fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, MapError> {
+    let opts = marked_yaml::LoaderOptions::default()
+        .error_on_duplicate_keys(true)
+        // Marks quoted scalars as not coercible, so that a quoted number is told apart.
+        .prevent_coercion(true)
+        .toplevel_mapping();
+    // An empty file (or one of comments only) has no keys: the missing keys say so below.
+    let root = if text.lines().all(|l| {
+        let t = l.trim();
+        t.is_empty() || t.starts_with('#')
+    }) {
+        None
+    } else {
+        Some(marked_yaml::parse_yaml_with_options(0, text, opts).map_err(|e| load_error(path, e))?)
+    };
     let mut entries: Vec<Option<Entry>> = vec![None; KEYS.len()];
-    for (ln, raw) in lines(text) {
-        let line = strip_comment(raw);
-        if line.trim().is_empty() {
-            continue;
-        }
-        if line.starts_with([' ', '\t']) {
+    if let Some(root) = &root {
+        let Some(map) = root.as_mapping() else {
+            let (l, c) = at(root.span());
             return Err(parse_err(
                 path,
-                ln,
-                1,
-                "indented line: only flat 'key: value' lines are supported",
-            ));
-        }
-        let Some(colon) = line.find(':') else {
-            return Err(parse_err(
-                path,
-                ln,
-                1,
-                format!("expected 'key: value', got '{}'", line.trim()),
+                l,
+                c,
+                "expected 'key: value' lines (a YAML mapping)",
             ));
         };
-        let key = &line[..colon];
-        if key.is_empty() || !key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(parse_err(
-                path,
-                ln,
-                1,
-                format!("invalid key '{}'", key.trim()),
-            ));
+        for (key, node) in map.iter() {
+            let (line, key_col) = at(key.span());
+            let name = key.as_str();
+            let Some(k) = KEYS.iter().position(|&k| k == name) else {
+                return Err(parse_err(
+                    path,
+                    line,
+                    key_col,
+                    format!(
+                        "unknown key '{name}' (expected one of: {})",
+                        KEYS.join(", ")
+                    ),
+                ));
+            };
+            let (vl, vc) = at(node.span());
+            let value = if let Some(sc) = node.as_scalar() {
+                if sc.as_str().is_empty() && sc.may_coerce() {
+                    return Err(parse_err(
+                        path,
+                        line,
+                        key_col,
+                        format!("key '{name}' has no value"),
+                    ));
+                }
+                Value::One(scalar_of(sc))
+            } else if let Some(seq) = node.as_sequence() {
+                let mut items = Vec::new();
+                for item in seq.iter() {
+                    let Some(sc) = item.as_scalar() else {
+                        let (l, c) = at(item.span());
+                        return Err(parse_err(
+                            path,
+                            l,
+                            c,
+                            format!("'{name}' must be a list of numbers, not of lists or maps"),
+                        ));
+                    };
+                    items.push(scalar_of(sc));
+                }
+                Value::List(items)
+            } else {
+                return Err(parse_err(
+                    path,
+                    vl,
+                    vc,
+                    format!("'{name}' must be a value or a list, not a nested map"),
+                ));
+            };
+            entries[k] = Some(Entry {
+                value,
+                line: if vl == 0 { line } else { vl },
+                column: if vc == 0 { key_col } else { vc },
+            });
         }
-        let rest = &line[colon + 1..];
-        if !rest.is_empty() && !rest.starts_with([' ', '\t']) {
-            return Err(parse_err(
-                path,
-                ln,
-                col_of(line, colon + 1),
-                format!("expected a space after '{key}:'"),
-            ));
-        }
-        let Some(k) = KEYS.iter().position(|&k| k == key) else {
-            return Err(parse_err(
-                path,
-                ln,
-                1,
-                format!("unknown key '{key}' (expected one of: {})", KEYS.join(", ")),
-            ));
-        };
-        if let Some(prev) = &entries[k] {
-            return Err(parse_err(
-                path,
-                ln,
-                1,
-                format!("duplicate key '{key}' (first given on line {})", prev.line),
-            ));
-        }
-        let v = rest.trim();
-        let at = colon + 1 + (rest.len() - rest.trim_start().len());
-        if v.is_empty() {
-            return Err(parse_err(
-                path,
-                ln,
-                col_of(line, colon + 1),
-                format!("key '{key}' has no value"),
-            ));
-        }
-        let value = value(path, ln, line, at, v)?;
-        entries[k] = Some(Entry {
-            value,
-            line: ln,
-            column: col_of(line, at),
-        });
     }
     let get = |key: &str| {
         KEYS.iter()
