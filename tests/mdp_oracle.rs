@@ -424,7 +424,7 @@ fn paper_model_matches_exact_policy_values() {
 // ---------------------------------------------------------------------------------------------
 // Shortest model.
 
-/// The shortest model under the max-change rule, Jacobi and Gauss-Seidel.
+/// The shortest model under the max-change rule, Jacobi, Gauss-Seidel and ordered.
 ///
 /// Bound: a sweep (Jacobi or Gauss-Seidel: the backup is non-expansive in the max norm, and a
 /// Gauss-Seidel backup reads values at most one sweep's change from `V_k`) that changes no value
@@ -441,7 +441,9 @@ fn shortest_model_matches_exact_policy_values() {
     let mut worst = 0.0f64;
     for seed in 100..150u64 {
         let Case { mdp, label } = random_case(seed, false);
-        for sweep in [Sweep::Jacobi, Sweep::GaussSeidel] {
+        // Ordered (Gauss-Seidel in breadth-first order from the goal, self-loops eliminated) is
+        // the shortest model's default.
+        for sweep in [Sweep::Jacobi, Sweep::GaussSeidel, Sweep::Ordered] {
             let sol = ValueIteration::new(opts(epsilon, StopRule::MaxChange, sweep))
                 .solve(&mdp, |_, _| {})
                 .unwrap_or_else(|e| panic!("{label}: {e}"));

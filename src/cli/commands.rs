@@ -530,14 +530,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
     let mut summaries: Vec<PlanSummary> = Vec::new();
     let mut plans = Vec::new();
     for (name, pos) in &goals {
-        let pb = if std::io::stderr().is_terminal() {
-            ProgressBar::new_spinner()
-        } else {
-            ProgressBar::hidden()
-        };
-        pb.set_style(
-            ProgressStyle::with_template("{spinner} {msg} [{elapsed}]").expect("template"),
-        );
+        let pb = spinner(&format!("goal {name}"));
         let plan = plan_goal(&scn, &cfg, name, *pos, |sweep, res| {
             if sweep % 5 == 0 {
                 pb.set_message(format!("goal {name}: sweep {sweep}, residual {res:.3e}"));
