@@ -12,6 +12,7 @@ use rescue_sim::map::generate::rooms_and_doors;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
 use rescue_sim::mdp::{ActionSet, GridMdp, Model, SolverOptions, ValueIteration};
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
 use rescue_sim::scenario::{default_crash_cost, NoiseConfig, Plans, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions};
 use rescue_sim::viz::NoopRecorder;
@@ -76,7 +77,7 @@ fn solve_row(
     model: &str,
     opts: SolverOptions,
 ) -> anyhow::Result<()> {
-    let inflated = InflatedMap::new(grid, 0.8, 0.2, false);
+    let inflated = InflatedMap::new(grid, ROBOT_RADIUS, INFLATION_MARGIN, false);
     let blocked: Vec<bool> = inflated.admissible.iter().map(|a| !a).collect();
     // The goal: the admissible cell nearest the middle of the map.
     let (w, h) = (grid.width(), grid.height());
@@ -169,7 +170,7 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
                 .file_name()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if InflatedMap::new(&grid, 0.8, 0.2, false).admissible_count() == 0 {
+            if InflatedMap::new(&grid, ROBOT_RADIUS, INFLATION_MARGIN, false).admissible_count() == 0 {
                 continue;
             }
             solve_row(&name, &grid, "paper", SolverOptions::paper())?;
