@@ -252,6 +252,7 @@ fn small_png(color: image::ColorType) -> Vec<u8> {
 
 fn image_seeds() -> Vec<Vec<u8>> {
     vec![
+        read("tests/data/maps/ros/turtlebot3_world/map.pgm"),
         small_p5(),
         small_p2(),
         small_png(image::ColorType::L8),
@@ -306,7 +307,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_images_never_panic(seed in 0..5usize, ms in mutations()) {
+    fn mutated_images_never_panic(seed in 0..6usize, ms in mutations()) {
         let bytes = apply(&image_seeds()[seed], &ms);
         let path = Path::new("mutated.img");
         match decode_image(path, &bytes, BUDGET) {
@@ -317,7 +318,7 @@ proptest! {
 
     /// A mutated image behind a valid yaml: the error names the yaml and the image.
     #[test]
-    fn mutated_images_behind_a_yaml_never_panic(seed in 0..5usize, ms in mutations()) {
+    fn mutated_images_behind_a_yaml_never_panic(seed in 0..6usize, ms in mutations()) {
         let dir = common::tempdir().unwrap();
         std::fs::write(dir.path().join("small.pgm"), apply(&image_seeds()[seed], &ms)).unwrap();
         let path = dir.path().join("m.yaml");

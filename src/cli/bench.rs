@@ -170,7 +170,9 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
                 .file_name()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if InflatedMap::new(&grid, ROBOT_RADIUS, INFLATION_MARGIN, false).admissible_count() == 0 {
+            if InflatedMap::new(&grid, ROBOT_RADIUS, INFLATION_MARGIN, false).admissible_count()
+                == 0
+            {
                 continue;
             }
             solve_row(&name, &grid, "paper", SolverOptions::paper())?;
