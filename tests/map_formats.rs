@@ -769,6 +769,16 @@ fn ros_yaml_errors_name_key_and_line() {
             &[":4:12:", "anchors are not supported"],
         ),
         (
+            "blockorigin.yaml",
+            "image: a.pgm\nresolution: 0.1\norigin:\n  - 0\n  - zz\n  - 0\n".into(),
+            &[":5:5:", "origin y", "'zz'"],
+        ),
+        (
+            "blockyaw.yaml",
+            "image: a.pgm\nresolution: 0.1\norigin:\n  - 0\n  - 1.5\n  - 0.25\n".into(),
+            &[":6:5:", "yaw"],
+        ),
+        (
             "negquoted.yaml",
             format!("{base}negate: \"1\"\n"),
             &[":4:9:", "0 or 1"],

@@ -5,11 +5,12 @@ use super::raster::{decode, Gray};
 use super::{build_grid, invalid, parse_err, MapError};
 use crate::map::{Cell, OccupancyGrid};
 
-/// A scalar from the yaml file, with its 1-based column.
+/// A scalar from the yaml file, with its 1-based line and column.
 #[derive(Debug, Clone)]
 struct Scalar {
     text: String,
     quoted: bool,
+    line: usize,
     column: usize,
 }
 
@@ -123,10 +124,12 @@ fn at(span: &marked_yaml::Span) -> (usize, usize) {
 
 /// A scalar node as a [`Scalar`] (`quoted` when YAML would not coerce it: a quoted string).
 fn scalar_of(n: &marked_yaml::types::MarkedScalarNode) -> Scalar {
+    let (line, column) = at(n.span());
     Scalar {
         text: n.as_str().to_string(),
         quoted: !n.may_coerce(),
-        column: at(n.span()).1,
+        line,
+        column,
     }
 }
 
@@ -301,7 +304,7 @@ fn parse_yaml(path: &Path, text: &str) -> Result<MapYaml, MapError> {
     if yaw != 0.0 {
         return Err(parse_err(
             path,
-            e.line,
+            items[2].line,
             items[2].column,
             format!("origin yaw is {yaw} rad: rotated maps are not supported (yaw must be 0)"),
         ));
@@ -405,6 +408,8 @@ fn one(path: &Path, key: &str, e: &Entry) -> Result<Scalar, MapError> {
 
 /// A finite number from an unquoted scalar.
 fn number(path: &Path, what: &str, line: usize, s: &Scalar) -> Result<f64, MapError> {
+    // A list item's own line (a block list spans lines); the entry's line otherwise.
+    let line = if s.line > 0 { s.line } else { line };
     if s.quoted {
         return Err(parse_err(
             path,
