@@ -546,7 +546,7 @@ fn ascii_rows_beyond_the_budget_are_refused() {
         ),
         4,
         3,
-        "rows.txt:3:1",
+        "rows.txt:1:1",
     );
     assert!(parse_map_bytes(
         Path::new("rows.txt"),

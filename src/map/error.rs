@@ -45,7 +45,7 @@ pub enum MapError {
         column: usize,
         /// Columns the file claims.
         width: u64,
-        /// Rows the file claims (for a text map without a header: the rows read so far).
+        /// Rows the file claims (for an ASCII map: its number of lines).
         height: u64,
         /// The budget, in cells.
         limit: u64,

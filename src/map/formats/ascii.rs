@@ -15,12 +15,19 @@ pub(super) fn parse(
     if rows.is_empty() {
         return Err(parse_err(path, 1, 1, "empty map file (no rows)"));
     }
+    // The size is known before any cell is stored: the first row's width by the row count.
+    let (first_line, first) = rows[0];
+    check_budget(
+        path,
+        first_line,
+        1,
+        first.chars().count() as u64,
+        rows.len() as u64,
+        opts.max_cells,
+    )?;
     let mut width = None;
     let mut cells = Vec::new();
-    for (r, &(line, row)) in rows.iter().enumerate() {
-        if let Some(w) = width {
-            check_budget(path, line, 1, w as u64, r as u64 + 1, opts.max_cells)?;
-        }
+    for &(line, row) in &rows {
         let mut n = 0usize;
         for (i, ch) in row.chars().enumerate() {
             cells.push(match ch {
@@ -43,10 +50,7 @@ pub(super) fn parse(
         }
         match width {
             None if n == 0 => return Err(parse_err(path, line, 1, "empty first row")),
-            None => {
-                check_budget(path, line, 1, n as u64, 1, opts.max_cells)?;
-                width = Some(n)
-            }
+            None => width = Some(n),
             Some(w) if w != n => {
                 return Err(parse_err(
                     path,

@@ -81,8 +81,8 @@ pub struct LoadOptions {
     /// World position of the lower-left corner for `.txt` and `.map` files.
     pub origin: [f64; 2],
     /// The most cells a map may have, for every format ([`MapError::TooLarge`] otherwise). The
-    /// size is checked from the header (MovingAI, PGM, PNG) or row by row (ASCII) before the
-    /// cells are allocated.
+    /// size is checked from the header (MovingAI, PGM, PNG) or from the first row's width and
+    /// the number of rows (ASCII) before the cells are allocated.
     pub max_cells: u64,
 }
 
