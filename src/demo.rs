@@ -171,7 +171,7 @@ pub struct DemoSummary {
 }
 
 /// Options of [`showcase`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ShowcaseOptions {
     /// The scenario to run (default `maps/office.toml` of this crate); ignored with `map`.
     pub scenario: Option<PathBuf>,
@@ -183,18 +183,6 @@ pub struct ShowcaseOptions {
     pub seed: Option<u64>,
     /// Simulated seconds before the mission stops.
     pub time_limit: Option<f64>,
-}
-
-impl Default for ShowcaseOptions {
-    fn default() -> Self {
-        Self {
-            scenario: None,
-            map: None,
-            layout: AutoLayout::default(),
-            seed: None,
-            time_limit: None,
-        }
-    }
 }
 
 /// What [`showcase`] wrote and measured.
@@ -273,11 +261,9 @@ fn write_text(path: &Path, text: &str) -> Result<(), DemoError> {
 }
 
 fn check_time_limit(t: Option<f64>) -> Result<(), DemoError> {
-    match t {
-        Some(t) if !(t.is_finite() && t > 0.0) => Err(DemoError::Invalid(format!(
-            "the time limit must be a positive number of seconds, got {t}"
-        ))),
-        _ => Ok(()),
+    match t.and_then(crate::scenario::defaults::time_limit_problem) {
+        Some(m) => Err(DemoError::Invalid(format!("the time limit {m}"))),
+        None => Ok(()),
     }
 }
 
@@ -371,7 +357,11 @@ pub fn trajectory_figure(
         let t = rec.trajectory(k);
         if let Some(&last) = t.last() {
             f.markers.push(Marker {
-                label: if labelled { format!("{} last", r.name) } else { String::new() },
+                label: if labelled {
+                    format!("{} last", r.name)
+                } else {
+                    String::new()
+                },
                 pos: last,
                 color: palette(k),
                 shape: MarkerShape::Circle { radius_m: r.radius },
@@ -382,7 +372,10 @@ pub fn trajectory_figure(
             // Many robots: one legend row for all, not a row each.
             label: match (labelled, k) {
                 (true, _) => format!("{} trajectory", r.name),
-                (false, 0) => format!("trajectories of {} robots (a colour each)", scn.robots.len()),
+                (false, 0) => format!(
+                    "trajectories of {} robots (a colour each)",
+                    scn.robots.len()
+                ),
                 (false, _) => String::new(),
             },
             color: palette(k),
@@ -512,10 +505,6 @@ fn yes(b: bool) -> &'static str {
     }
 }
 
-fn opt_s(v: Option<f64>) -> String {
-    v.map_or("-".into(), |t| format!("{t:.1} s"))
-}
-
 /// A plain-text mission report (what `rescue-sim run` prints, in short).
 pub fn report_text(scn: &Scenario, r: &MissionReport) -> String {
     let mut s = String::new();
@@ -547,8 +536,8 @@ pub fn report_text(scn: &Scenario, r: &MissionReport) -> String {
             x.name,
             victim,
             yes(x.rescued),
-            opt_s(x.pickup_time_s),
-            opt_s(x.exit_time_s),
+            crate::text::opt_seconds(x.pickup_time_s),
+            crate::text::opt_seconds(x.exit_time_s),
             x.path_length_m,
             x.wall_contacts,
             x.min_wall_clearance_m,
@@ -988,9 +977,9 @@ fn models_md(scn: &Scenario, rows: &[ModelRow], opts: &DemoOptions) -> String {
             r.model,
             b.runs,
             100.0 * b.success_rate,
-            opt_s(b.mission_time_p50_s),
-            opt_s(b.mission_time_p95_s),
-            opt_s(b.mission_time_max_s),
+            crate::text::opt_seconds(b.mission_time_p50_s),
+            crate::text::opt_seconds(b.mission_time_p95_s),
+            crate::text::opt_seconds(b.mission_time_max_s),
             b.wall_contacts,
             b.robot_contacts,
             b.deadlocks
@@ -1096,7 +1085,7 @@ fn summary_md(scn: &Scenario, d: &DemoSummary) -> String {
                 100.0 * cov,
                 100.0 * m.batch.success_rate,
                 m.batch.runs,
-                opt_s(m.batch.mission_time_p50_s)
+                crate::text::opt_seconds(m.batch.mission_time_p50_s)
             );
         }
     }

@@ -32,8 +32,10 @@
 
 pub mod coord;
 pub mod demo;
+pub mod geom;
 pub mod map;
 pub mod mdp;
 pub mod scenario;
 pub mod sim;
+pub mod text;
 pub mod viz;

@@ -25,7 +25,9 @@ fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
         .clone();
     let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
     assert_eq!(
-        coord.schedule.check_pairwise(&coord.graph, &radii, coord.margin),
+        coord
+            .schedule
+            .check_pairwise(&coord.graph, &radii, coord.margin),
         None,
         "{}: two conflicting visits are not ordered by the schedule",
         scn.name
@@ -64,7 +66,12 @@ fn assert_clean(r: &MissionReport) {
 #[test]
 fn every_family_and_robot_count_completes_without_contact() {
     let mut cases = Vec::new();
-    for kind in [Family::Corridor, Family::Rooms, Family::Warehouse, Family::Crowd] {
+    for kind in [
+        Family::Corridor,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+    ] {
         for n in [2, 3, 4, 8, 16] {
             for floor in 0..3u64 {
                 cases.push((kind, n, 100 + floor * 7 + n as u64));
@@ -87,8 +94,13 @@ fn dead_end_head_on_is_reported_infeasible_before_and_during_the_mission() {
         let scn = scenario(Family::DeadEnd, seed, 2);
         let plans = Plans::solve(&scn).expect("plans");
         match plan_coordination(&scn, &plans) {
-            Err(CoordError::Infeasible { robots, exhausted, .. }) => {
-                assert!(exhausted, "seed {seed}: the search must prove it, not run out of budget");
+            Err(CoordError::Infeasible {
+                robots, exhausted, ..
+            }) => {
+                assert!(
+                    exhausted,
+                    "seed {seed}: the search must prove it, not run out of budget"
+                );
                 assert_eq!(robots, vec!["r1".to_string(), "r2".to_string()]);
             }
             other => panic!("seed {seed}: expected infeasible, got {other:?}"),
@@ -96,8 +108,14 @@ fn dead_end_head_on_is_reported_infeasible_before_and_during_the_mission() {
         let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder);
         let why = r.failure.clone().unwrap_or_default();
         assert!(!r.success && !r.deadlock, "seed {seed}: {r:?}");
-        assert!(why.starts_with("infeasible:") && why.contains("r1") && why.contains("r2"), "{why}");
-        assert!(r.sim_time_s < 1.0, "an infeasible mission ends at once, not by the watchdog");
+        assert!(
+            why.starts_with("infeasible:") && why.contains("r1") && why.contains("r2"),
+            "{why}"
+        );
+        assert!(
+            r.sim_time_s < 1.0,
+            "an infeasible mission ends at once, not by the watchdog"
+        );
     }
 }
 
@@ -136,9 +154,16 @@ fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots(
     // Move r2 next to r1: 1.9 m between centres, less than 0.8 + 0.8 + 0.4.
     let scn0 = Scenario::from_generated(&g).unwrap();
     let p = scn0.robots[0].start;
-    let old = format!("start = [{:.1}, {:.1}]", scn0.robots[1].start[0], scn0.robots[1].start[1]);
+    let old = format!(
+        "start = [{:.1}, {:.1}]",
+        scn0.robots[1].start[0], scn0.robots[1].start[1]
+    );
     let mut g2 = g.clone();
-    g2.toml = g.toml.replacen(&old, &format!("start = [{:.1}, {:.1}]", p[0] + 1.9, p[1]), 1);
+    g2.toml = g.toml.replacen(
+        &old,
+        &format!("start = [{:.1}, {:.1}]", p[0] + 1.9, p[1]),
+        1,
+    );
     let Ok(scn) = Scenario::from_generated(&g2) else {
         return; // the moved start fell outside the admissible area: nothing to check here
     };
@@ -146,7 +171,10 @@ fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots(
     match plan_coordination(&scn, &plans) {
         Err(e @ CoordError::StartsTooClose { .. }) => {
             let m = e.to_string();
-            assert!(m.contains("r1") && m.contains("r2") && m.contains("sim.coord_margin"), "{m}");
+            assert!(
+                m.contains("r1") && m.contains("r2") && m.contains("sim.coord_margin"),
+                "{m}"
+            );
         }
         other => panic!("expected StartsTooClose, got {other:?}"),
     }

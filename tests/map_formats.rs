@@ -4,7 +4,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{shared_maps, XorShift};
+use common::{maps_dir, XorShift};
 use rescue_sim::map::{
     load_map, Cell, CellCounts, CellIndex, LoadOptions, MapError, OccupancyGrid,
 };
@@ -59,7 +59,7 @@ fn counts(free: usize, occupied: usize, unknown: usize) -> CellCounts {
 
 #[test]
 fn movingai_shared_maps_match_provenance() {
-    let Some(root) = shared_maps() else { return };
+    let root = maps_dir();
     // (file, W, H, passable `.` count); the rest is blocked, nothing unknown.
     let table: [(&str, usize, usize, usize); 8] = [
         ("room-64-64-8.map", 64, 64, 3232),
@@ -87,6 +87,7 @@ fn movingai_shared_maps_match_provenance() {
     let opts = LoadOptions {
         resolution: 0.25,
         origin: [-3.0, 7.5],
+        ..Default::default()
     };
     for (name, w, h, free) in table {
         let p = root.join("movingai").join(name);
@@ -114,11 +115,22 @@ fn movingai_shared_maps_match_provenance() {
     }
 }
 
+/// (yaml, W, H, free, occupied, unknown, resolution, origin) of a ROS map.
+type RosRow = (
+    &'static str,
+    usize,
+    usize,
+    usize,
+    usize,
+    usize,
+    f64,
+    [f64; 2],
+);
+
 #[test]
 fn ros_shared_maps_match_provenance() {
-    let Some(root) = shared_maps() else { return };
-    // (yaml, W, H, free, occupied, unknown, resolution, origin)
-    let table: [(&str, usize, usize, usize, usize, usize, f64, [f64; 2]); 5] = [
+    let root = maps_dir();
+    let table: [RosRow; 5] = [
         (
             "turtlebot3_world/map.yaml",
             384,
@@ -198,6 +210,7 @@ fn ros_shared_maps_match_provenance() {
     let opts = LoadOptions {
         resolution: 9.0,
         origin: [100.0, 100.0],
+        ..Default::default()
     };
     for (name, w, h, free, occ, unk, res, origin) in table {
         let g = load_map(&root.join("ros").join(name), &opts).unwrap_or_else(|e| panic!("{e}"));
@@ -213,10 +226,11 @@ fn ros_shared_maps_match_provenance() {
 
 #[test]
 fn ascii_orientation_geometry_crlf_and_trailing_lines() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let opts = LoadOptions {
         resolution: 0.5,
         origin: [1.0, -2.0],
+        ..Default::default()
     };
     for (name, text) in [
         ("lf.txt", "#..\n.@.\n...\n.#.\n"),
@@ -253,7 +267,7 @@ fn ascii_orientation_geometry_crlf_and_trailing_lines() {
 
 #[test]
 fn ascii_bad_character_names_line_and_column() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(
         dir.path(),
         "paper.txt",
@@ -287,7 +301,7 @@ fn ascii_bad_character_names_line_and_column() {
 
 #[test]
 fn ascii_ragged_rows_and_empty_files() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "short.txt", "....\n....\n..\n....\n");
     let e = err_msg(&p, &["short.txt:3:3:", "row has 2 cells, expected 4"]);
     assert_eq!(parse_pos(&e), (3, 3));
@@ -306,7 +320,7 @@ fn ascii_ragged_rows_and_empty_files() {
 
 #[test]
 fn unknown_extension_missing_file_and_bad_options() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     for name in ["map.pgm", "map.png", "map", "map.json"] {
         let p = write(dir.path(), name, "...\n");
         assert!(
@@ -334,14 +348,17 @@ fn unknown_extension_missing_file_and_bad_options() {
         LoadOptions {
             resolution: 0.0,
             origin: [0.0, 0.0],
+            ..Default::default()
         },
         LoadOptions {
             resolution: f64::NAN,
             origin: [0.0, 0.0],
+            ..Default::default()
         },
         LoadOptions {
             resolution: 1.0,
             origin: [f64::INFINITY, 0.0],
+            ..Default::default()
         },
     ] {
         let e = load_map(&p, &opts).unwrap_err();
@@ -358,7 +375,7 @@ fn octile(h: usize, w: usize, rows: &str) -> String {
 
 #[test]
 fn movingai_characters_orientation_and_header_order() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "all.map", octile(2, 7, ".GS@OTW\n@......\n"));
     let g = load(&p).unwrap();
     assert_eq!((g.width(), g.height()), (7, 2));
@@ -379,7 +396,7 @@ fn movingai_characters_orientation_and_header_order() {
 
 #[test]
 fn movingai_header_errors_name_the_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let cases: [(&str, String, (usize, usize), &str); 11] = [
         ("empty.map", String::new(), (1, 1), "empty"),
         (
@@ -452,7 +469,7 @@ fn movingai_header_errors_name_the_line() {
 
 #[test]
 fn movingai_row_count_width_and_character_errors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "few.map", octile(3, 2, "..\n..\n"));
     let e = err_msg(&p, &["few.map:7:1:", "2 rows", "height 3"]);
     assert_eq!(parse_pos(&e), (7, 1));
@@ -472,9 +489,19 @@ fn movingai_row_count_width_and_character_errors() {
         "huge_w.map",
         octile(1, 999_999_999_999_999, ".\n"),
     );
-    err_msg(&p, &["huge_w.map:5:2:", "row has 1 cells"]);
+    err_msg(
+        &p,
+        &[
+            "huge_w.map:2:1:",
+            "exceeds the cell budget",
+            "999999999999999 x 1",
+        ],
+    );
     let p = write(dir.path(), "overflow.map", octile(1 << 40, 1 << 40, ".\n"));
-    err_msg(&p, &["overflow.map:2:1:", "too large"]);
+    err_msg(&p, &["overflow.map:2:1:", "exceeds the cell budget"]);
+    // Within the budget, a header that the rows contradict names the row.
+    let p = write(dir.path(), "wide.map", octile(1, 1000, ".\n"));
+    err_msg(&p, &["wide.map:5:2:", "row has 1 cells"]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -499,7 +526,7 @@ const PX: [u8; 6] = [0, 254, 205, 254, 254, 254];
 
 #[test]
 fn ros_yaml_pgm_trinary_geometry_and_orientation() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     write(dir.path(), "a.pgm", p5(3, 2, 255, &PX));
     let p = write(dir.path(), "a.yaml", yaml("./a.pgm", ""));
     let g = load_map(
@@ -507,6 +534,7 @@ fn ros_yaml_pgm_trinary_geometry_and_orientation() {
         &LoadOptions {
             resolution: 7.0,
             origin: [3.0, 3.0],
+            ..Default::default()
         },
     )
     .unwrap();
@@ -534,7 +562,7 @@ fn ros_yaml_pgm_trinary_geometry_and_orientation() {
 
 #[test]
 fn ros_negate_scale_and_raw_modes() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     write(dir.path(), "a.pgm", p5(3, 2, 255, &PX));
     // negate: p = v / 255: 0 is free, 254 occupied, 205 (p = 0.804) occupied.
     let p = write(
@@ -566,7 +594,7 @@ fn ros_negate_scale_and_raw_modes() {
 
 #[test]
 fn ros_yaml_errors_name_key_and_line() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     write(dir.path(), "a.pgm", p5(3, 2, 255, &PX));
     let base = "image: a.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n";
     let cases: Vec<(&str, String, &[&str])> = vec![
@@ -648,7 +676,7 @@ fn ros_yaml_errors_name_key_and_line() {
         (
             "originopen.yaml",
             "image: a.pgm\nresolution: 0.1\norigin: [0, 0, 0\n".into(),
-            &[":3:9:", "']'"],
+            &[":4:1:", "YAML syntax", "']'"],
         ),
         (
             "originnan.yaml",
@@ -688,27 +716,27 @@ fn ros_yaml_errors_name_key_and_line() {
         (
             "indent.yaml",
             format!("{base}  negate: 0\n"),
-            &[":4:1:", "indented"],
+            &[":4:9:", "YAML syntax"],
         ),
         (
             "nocolon.yaml",
             format!("{base}negate 0\n"),
-            &[":4:1:", "key: value"],
+            &[":5:1:", "YAML syntax", "':'"],
         ),
         (
             "nospace.yaml",
             format!("{base}negate:0\n"),
-            &[":4:8:", "space"],
+            &[":5:1:", "YAML syntax", "':'"],
         ),
         (
             "novalue.yaml",
             format!("{base}negate:\n"),
-            &[":4:8:", "no value"],
+            &[":4:1:", "no value"],
         ),
         (
             "quote.yaml",
             "image: \"a.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n".into(),
-            &[":1:8:", "unterminated"],
+            &[":1:8:", "YAML syntax", "quoted scalar"],
         ),
         (
             "emptyimage.yaml",
@@ -718,12 +746,42 @@ fn ros_yaml_errors_name_key_and_line() {
         (
             "nested.yaml",
             format!("{base}mode: {{a: b}}\n"),
-            &[":4:7:", "unsupported"],
+            &[":4:7:", "not a nested map"],
         ),
         (
             "empty.yaml",
             String::new(),
             &["missing required key 'image'"],
+        ),
+        (
+            "comments.yaml",
+            "# nothing but a comment\n\n".into(),
+            &["missing required key 'image'"],
+        ),
+        (
+            "toplist.yaml",
+            "- image\n- resolution\n".into(),
+            &[":1:1:", "mapping"],
+        ),
+        (
+            "anchor.yaml",
+            format!("{base}negate: &x 0\n"),
+            &[":4:12:", "anchors are not supported"],
+        ),
+        (
+            "blockorigin.yaml",
+            "image: a.pgm\nresolution: 0.1\norigin:\n  - 0\n  - zz\n  - 0\n".into(),
+            &[":5:5:", "origin y", "'zz'"],
+        ),
+        (
+            "blockyaw.yaml",
+            "image: a.pgm\nresolution: 0.1\norigin:\n  - 0\n  - 1.5\n  - 0.25\n".into(),
+            &[":6:5:", "yaw"],
+        ),
+        (
+            "negquoted.yaml",
+            format!("{base}negate: \"1\"\n"),
+            &[":4:9:", "0 or 1"],
         ),
     ];
     for (name, text, needles) in cases {
@@ -734,28 +792,38 @@ fn ros_yaml_errors_name_key_and_line() {
 
 #[test]
 fn ros_missing_image_is_io_error_naming_image_and_yaml() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let p = write(dir.path(), "lost.yaml", yaml("nowhere.pgm", ""));
     match load(&p) {
-        Err(e @ MapError::Io { .. }) => {
-            let MapError::Io { path, source } = &e else {
+        Err(e @ MapError::Image { .. }) => {
+            let MapError::Image {
+                yaml, line, source, ..
+            } = &e
+            else {
                 unreachable!()
+            };
+            assert_eq!(yaml, &p);
+            assert_eq!(*line, 1);
+            let MapError::Io { path, source } = source.as_ref() else {
+                panic!("expected an Io error inside, got {source:?}")
             };
             assert_eq!(path, &dir.path().join("nowhere.pgm"));
             assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
             let msg = e.to_string();
             assert!(
-                msg.contains("nowhere.pgm") && msg.contains("lost.yaml"),
+                msg.contains("nowhere.pgm") && msg.contains("lost.yaml:1:"),
                 "{msg}"
             );
+            // The OS error appears once, even through the whole source chain.
+            assert_eq!(msg.matches("os error").count(), 1, "{msg}");
         }
-        other => panic!("expected an Io error, got {other:?}"),
+        other => panic!("expected an Image error, got {other:?}"),
     }
 }
 
 #[test]
 fn pgm_header_payload_and_maxval_errors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let cases: Vec<(&str, Vec<u8>, &[&str])> = vec![
         (
             "short.pgm",
@@ -812,7 +880,7 @@ fn pgm_header_payload_and_maxval_errors() {
         (
             "huge.pgm",
             b"P5 99999999999 99999999999 255\n".to_vec(),
-            &["too large"],
+            &["huge.pgm:1:4:", "exceeds the cell budget"],
         ),
         (
             "p2short.pgm",
@@ -855,7 +923,7 @@ fn pgm_header_payload_and_maxval_errors() {
 
 #[test]
 fn pgm_comments_and_plain_p2() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     // Comments between every header field, including right after the magic number.
     let mut bytes = b"P5# magic\n# c1\n3 # width\n# c2\n 2\n#c3\n255\n".to_vec();
     bytes.extend_from_slice(&PX);
@@ -887,7 +955,7 @@ fn pgm_comments_and_plain_p2() {
 
 #[test]
 fn png_grey_rgb_and_rgba() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let grey = image::GrayImage::from_raw(3, 2, PX.to_vec()).unwrap();
     grey.save(dir.path().join("g.png")).unwrap();
     let p = write(dir.path(), "g.yaml", yaml("g.png", ""));

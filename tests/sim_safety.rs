@@ -26,7 +26,11 @@ fn contacts(noise: NoiseConfig, safety: bool, seeds: u64) -> (u32, u32, usize) {
             .run(&mut NoopRecorder)
         })
         .collect();
-    let walls = reports.iter().flat_map(|r| &r.robots).map(|x| x.wall_contacts).sum();
+    let walls = reports
+        .iter()
+        .flat_map(|r| &r.robots)
+        .map(|x| x.wall_contacts)
+        .sum();
     let robots = reports.iter().map(|r| r.robot_contacts).sum();
     let ok = reports.iter().filter(|r| r.success).count();
     (walls, robots, ok)

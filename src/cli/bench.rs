@@ -12,6 +12,7 @@ use rescue_sim::map::generate::rooms_and_doors;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
 use rescue_sim::mdp::{ActionSet, GridMdp, Model, SolverOptions, ValueIteration};
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
 use rescue_sim::scenario::{default_crash_cost, NoiseConfig, Plans, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions};
 use rescue_sim::viz::NoopRecorder;
@@ -41,7 +42,7 @@ pub struct BenchArgs {
     /// Fewer sizes and seeds (a quick look, not for BENCHMARKS.md).
     #[arg(long)]
     pub quick: bool,
-    /// Folder of the shared maps (default: $RESCUE_SIM_MAPS or ../shared/maps).
+    /// Folder of the shared maps (default: $RESCUE_SIM_MAPS or tests/data/maps, the vendored copy).
     #[arg(long)]
     pub maps: Option<PathBuf>,
 }
@@ -51,7 +52,7 @@ fn shared_maps(a: &BenchArgs) -> Option<PathBuf> {
         .maps
         .clone()
         .or_else(|| std::env::var_os("RESCUE_SIM_MAPS").map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("../shared/maps"));
+        .unwrap_or_else(|| PathBuf::from("tests/data/maps"));
     d.is_dir().then_some(d)
 }
 
@@ -87,7 +88,7 @@ struct Problem {
 
 impl Problem {
     fn new(name: &str, grid: OccupancyGrid) -> anyhow::Result<Self> {
-        let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
+        let inflated = InflatedMap::new(&grid, ROBOT_RADIUS, INFLATION_MARGIN, false);
         let blocked: Vec<bool> = inflated.admissible.iter().map(|a| !a).collect();
         let (w, h) = (grid.width(), grid.height());
         let goal = (0..grid.len())
@@ -413,13 +414,16 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
                 &LoadOptions {
                     resolution: 0.25,
                     origin: [0.0, 0.0],
+                    ..Default::default()
                 },
             )?;
             let name = path
                 .file_name()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if InflatedMap::new(&grid, 0.8, 0.2, false).admissible_count() == 0 {
+            if InflatedMap::new(&grid, ROBOT_RADIUS, INFLATION_MARGIN, false).admissible_count()
+                == 0
+            {
                 continue;
             }
             let p = Problem::new(&name, grid)?;
@@ -624,31 +628,31 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
     let seeds: u64 = if a.quick { 20 } else { 100 };
     let row = |label: String, noise: NoiseConfig| {
         for scn in [&on, &off] {
-        let reports: Vec<_> = (1..=seeds)
-            .into_par_iter()
-            .map(|s| {
-                Mission::new(
-                    scn,
-                    &plans,
-                    MissionOptions {
-                        seed: Some(s),
-                        noise: Some(noise),
-                        ..Default::default()
-                    },
-                )
-                .run(&mut NoopRecorder)
-            })
-            .collect();
-        let ok = reports.iter().filter(|r| r.success).count();
-        let walls: u32 = reports.iter().map(|r| r.wall_contacts()).sum();
-        let with_walls = reports.iter().filter(|r| r.wall_contacts() > 0).count();
-        let robots: u32 = reports.iter().map(|r| r.robot_contacts).sum();
-        let clear = reports
-            .iter()
-            .flat_map(|r| r.robots.iter().map(|x| x.min_wall_clearance_m))
-            .fold(f64::INFINITY, f64::min);
-        let monitor = if scn.sim.safety { "on" } else { "off" };
-        println!("| {label} | {monitor} | {ok}/{seeds} | {walls} | {with_walls} | {robots} | {clear:.2} |");
+            let reports: Vec<_> = (1..=seeds)
+                .into_par_iter()
+                .map(|s| {
+                    Mission::new(
+                        scn,
+                        &plans,
+                        MissionOptions {
+                            seed: Some(s),
+                            noise: Some(noise),
+                            ..Default::default()
+                        },
+                    )
+                    .run(&mut NoopRecorder)
+                })
+                .collect();
+            let ok = reports.iter().filter(|r| r.success).count();
+            let walls: u32 = reports.iter().map(|r| r.wall_contacts()).sum();
+            let with_walls = reports.iter().filter(|r| r.wall_contacts() > 0).count();
+            let robots: u32 = reports.iter().map(|r| r.robot_contacts).sum();
+            let clear = reports
+                .iter()
+                .flat_map(|r| r.robots.iter().map(|x| x.min_wall_clearance_m))
+                .fold(f64::INFINITY, f64::min);
+            let monitor = if scn.sim.safety { "on" } else { "off" };
+            println!("| {label} | {monitor} | {ok}/{seeds} | {walls} | {with_walls} | {robots} | {clear:.2} |");
         }
     };
     println!("## Noise robustness: the paper mission, {seeds} seeds per row, collision monitor (`sim.safety`) on and off\n");

@@ -28,7 +28,11 @@ fn lower_bound(scn: &Scenario, plans: &Plans) -> f64 {
                 },
             )
             .run(&mut NoopRecorder);
-            if r.success { r.sim_time_s } else { f64::NAN }
+            if r.success {
+                r.sim_time_s
+            } else {
+                f64::NAN
+            }
         })
         .reduce(|| 0.0, f64::max)
 }
@@ -104,7 +108,12 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
 }
 
 fn print_row(label: &str, n: usize, mut r: Row) {
-    let ratio: Vec<f64> = r.makespans.iter().zip(&r.bounds).map(|(m, b)| m / b).collect();
+    let ratio: Vec<f64> = r
+        .makespans
+        .iter()
+        .zip(&r.bounds)
+        .map(|(m, b)| m / b)
+        .collect();
     let mut ratio = ratio;
     println!(
         "| {label} | {n} | {} | {}/{} | {} | {} | {} | {:.0} | {:.0} | {:.2} | {:.1} | {:.0} |",
@@ -133,7 +142,12 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
     let (floors, seeds) = if quick { (2u64, 2u64) } else { (5, 4) };
     println!("## Coordination: planned, generated families ({floors} floors x {seeds} seeds per row, gaussian noise)\n");
     header();
-    for family in [Family::Corridor, Family::Rooms, Family::Warehouse, Family::Crowd] {
+    for family in [
+        Family::Corridor,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+    ] {
         for n in [2usize, 4, 8, 16, 32] {
             if quick && n > 8 {
                 continue;
@@ -143,7 +157,10 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
                 .map(|g| Scenario::from_generated(&g))
                 .collect::<Result<_, _>>()?;
             if scenarios.is_empty() {
-                println!("| {} | {n} | - | (no floor of this family fits {n} robots) | | | | | | | | |", family.name());
+                println!(
+                    "| {} | {n} | - | (no floor of this family fits {n} robots) | | | | | | | | |",
+                    family.name()
+                );
                 continue;
             }
             print_row(family.name(), n, measure(&scenarios, seeds)?);
@@ -163,7 +180,10 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
                     ..Default::default()
                 },
             )?;
-            let tmp = std::env::temp_dir().join(format!("rescue-sim-bench-coord-{}-{n}.toml", std::process::id()));
+            let tmp = std::env::temp_dir().join(format!(
+                "rescue-sim-bench-coord-{}-{n}.toml",
+                std::process::id()
+            ));
             std::fs::write(&tmp, toml)?;
             let scn = Scenario::load(&tmp);
             let _ = std::fs::remove_file(&tmp);

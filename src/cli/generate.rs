@@ -34,11 +34,14 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         }
     };
     // What is written must load: validate before writing.
-    Scenario::from_generated(&g).with_context(|| format!("generated scenario {} is invalid", g.name))?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    Scenario::from_generated(&g)
+        .with_context(|| format!("generated scenario {} is invalid", g.name))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
     let map = a.out.join(&g.map_file);
     let toml = a.out.join(format!("{}.toml", g.name));
-    std::fs::write(&map, &g.map_text).with_context(|| format!("{}: cannot write", map.display()))?;
+    std::fs::write(&map, &g.map_text)
+        .with_context(|| format!("{}: cannot write", map.display()))?;
     std::fs::write(&toml, &g.toml).with_context(|| format!("{}: cannot write", toml.display()))?;
     println!("{}", toml.display());
     Ok(ExitCode::SUCCESS)

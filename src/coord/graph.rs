@@ -72,7 +72,10 @@ impl CoordGraph {
             for bc in 0..cols {
                 let b = br * cols + bc;
                 let pick = anchor_of_block[b].or_else(|| {
-                    let centre = [(bc * k) as f64 + k as f64 / 2.0, (br * k) as f64 + k as f64 / 2.0];
+                    let centre = [
+                        (bc * k) as f64 + k as f64 / 2.0,
+                        (br * k) as f64 + k as f64 / 2.0,
+                    ];
                     let mut best: Option<(f64, usize)> = None;
                     for r in br * k..((br + 1) * k).min(h) {
                         for c in bc * k..((bc + 1) * k).min(w) {

@@ -213,7 +213,11 @@ fn new_node(
     parent: u32,
 ) -> u32 {
     let mut order: Vec<u32> = (0..config.len() as u32).collect();
-    order.sort_by(|&a, &b| prio[b as usize].total_cmp(&prio[a as usize]).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| {
+        prio[b as usize]
+            .total_cmp(&prio[a as usize])
+            .then(a.cmp(&b))
+    });
     let root = lnodes.len() as u32;
     lnodes.push(LNode {
         parent: NONE,
@@ -289,7 +293,12 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
     let n = p.agents.len();
     let mut pos: Vec<u32> = p.agents.iter().map(|a| a.start).collect();
     let mut left: Vec<usize> = (0..n).collect();
-    left.sort_by(|&a, &b| p.agents[b].priority.total_cmp(&p.agents[a].priority).then(a.cmp(&b)));
+    left.sort_by(|&a, &b| {
+        p.agents[b]
+            .priority
+            .total_cmp(&p.agents[a].priority)
+            .then(a.cmp(&b))
+    });
     let mut routes: Vec<Vec<Step>> = pos.iter().map(|&v| vec![Step { v, t: 0 }]).collect();
     let mut t = 0u32;
     while !left.is_empty() {
@@ -307,7 +316,11 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
             let a = &p.agents[i];
             let victim = p.goals[a.victim].vertex;
             let exit = p.goals[a.exit].vertex;
-            let mut path = if a.carrying { vec![pos[i]] } else { bfs_path(g, pos[i], victim, &free)? };
+            let mut path = if a.carrying {
+                vec![pos[i]]
+            } else {
+                bfs_path(g, pos[i], victim, &free)?
+            };
             let back = bfs_path(g, *path.last()?, exit, &free)?;
             path.extend(back.into_iter().skip(1));
             Some((slot, i, path))
@@ -474,11 +487,20 @@ impl<'p, 'a> Generator<'p, 'a> {
 
     /// The next configuration from `config`, with the robots of `cons` fixed to their vertices
     /// and the others chosen by PIBT in `order`; `None` when the constraints are invalid.
-    fn generate(&mut self, config: &[u32], order: &[u32], cons: &[(usize, u32)]) -> Option<Vec<u32>> {
+    fn generate(
+        &mut self,
+        config: &[u32],
+        order: &[u32],
+        cons: &[(usize, u32)],
+    ) -> Option<Vec<u32>> {
         let n = config.len();
         let g = self.p.graph;
         for i in 0..n {
-            self.cur[i] = if config[i] == EXITED { EXITED } else { config[i] & !LEG };
+            self.cur[i] = if config[i] == EXITED {
+                EXITED
+            } else {
+                config[i] & !LEG
+            };
             self.next[i] = NONE;
             if self.cur[i] != EXITED {
                 self.occ_cur[g.block(self.cur[i])] = i as u32;
@@ -552,7 +574,9 @@ impl<'p, 'a> Generator<'p, 'a> {
     fn candidates(&self, i: usize, s: u32) -> Vec<u32> {
         let v = s & !LEG;
         let goal = self.goal_of(i, s);
-        let mut c: Vec<u32> = std::iter::once(v).chain(self.p.graph.neighbors(v)).collect();
+        let mut c: Vec<u32> = std::iter::once(v)
+            .chain(self.p.graph.neighbors(v))
+            .collect();
         c.sort_by(|&a, &b| {
             goal.hops[a as usize]
                 .cmp(&goal.hops[b as usize])

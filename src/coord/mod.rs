@@ -122,7 +122,12 @@ pub enum CoordError {
     },
 }
 
-fn infeasible_message(robots: &[String], places: &[[f64; 2]], exhausted: bool, nodes: usize) -> String {
+fn infeasible_message(
+    robots: &[String],
+    places: &[[f64; 2]],
+    exhausted: bool,
+    nodes: usize,
+) -> String {
     let who: Vec<String> = robots
         .iter()
         .zip(places)
@@ -239,13 +244,19 @@ impl Coordination {
         };
         // LaCAM first; when its budget runs out, serve the robots one after another.
         let plan = lacam::solve(&problem)
-            .or_else(|f| if f.exhausted { Err(f) } else { lacam::sequential(&problem).ok_or(f) })
+            .or_else(|f| {
+                if f.exhausted {
+                    Err(f)
+                } else {
+                    lacam::sequential(&problem).ok_or(f)
+                }
+            })
             .map_err(|f| CoordError::Infeasible {
-            robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
-            places: f.at.iter().map(|&v| graph.point(v)).collect(),
-            exhausted: f.exhausted,
-            nodes: f.nodes,
-        })?;
+                robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
+                places: f.at.iter().map(|&v| graph.point(v)).collect(),
+                exhausted: f.exhausted,
+                nodes: f.nodes,
+            })?;
         let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
         let schedule = Schedule::new(&graph, &plan, &radii, cfg.margin);
         Ok(Self {
@@ -268,7 +279,11 @@ impl Coordination {
 
 /// PIBT's initial priorities: the scenario's priority list first, then the longest route first
 /// (the robot with most to do gets its way), ties by scenario order. Values in (0, 1), distinct.
-fn initial_priorities(robots: &[RobotInput], starts: &[u32], fields: &[GoalField]) -> Vec<AgentSpec> {
+fn initial_priorities(
+    robots: &[RobotInput],
+    starts: &[u32],
+    fields: &[GoalField],
+) -> Vec<AgentSpec> {
     let n = robots.len();
     let length = |i: usize| -> u64 {
         let r = &robots[i];

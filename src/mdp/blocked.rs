@@ -396,6 +396,9 @@ pub(super) fn row(
 /// (those rows only: `b[0..w]` is row `s0`), recomputing the rows of the other side that later sweeps need;
 /// returns each sweep's min and max change over rows `[s0, s1)`. `ring` is scratch of at least
 /// `3 * w * (sweeps - 1)` values.
+// The kernel's inputs are all distinct slices and counters of one tile; a struct would only
+// rename them.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn slab(
     x: &Ctx<'_>,
     simd: Simd,

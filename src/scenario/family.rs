@@ -65,7 +65,10 @@ impl std::str::FromStr for Family {
             .find(|f| f.name() == s)
             .ok_or_else(|| {
                 let names: Vec<&str> = Family::ALL.iter().map(|f| f.name()).collect();
-                format!("unknown family '{s}' (expected one of: {})", names.join(", "))
+                format!(
+                    "unknown family '{s}' (expected one of: {})",
+                    names.join(", ")
+                )
             })
     }
 }
@@ -203,9 +206,16 @@ fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layo
         family.name(),
         l.starts.len()
     );
-    let _ = writeln!(t, "name = {name:?}\n\n[map]\nfile = {map_file:?}\nresolution = 1.0\n");
+    let _ = writeln!(
+        t,
+        "name = {name:?}\n\n[map]\nfile = {map_file:?}\nresolution = 1.0\n"
+    );
     let _ = writeln!(t, "[planner]\nmodel = \"shortest\"\n");
-    let _ = writeln!(t, "[sim]\nseed = {seed}\ntime_limit = {:.0}\n", 1200.0 + 60.0 * l.starts.len() as f64);
+    let _ = writeln!(
+        t,
+        "[sim]\nseed = {seed}\ntime_limit = {:.0}\n",
+        1200.0 + 60.0 * l.starts.len() as f64
+    );
     for (k, p) in l.starts.iter().enumerate() {
         let _ = writeln!(
             t,
@@ -221,10 +231,20 @@ fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layo
         t.push('\n');
     }
     for (k, p) in l.victims.iter().enumerate() {
-        let _ = writeln!(t, "[[victims]]\nname = \"v{}\"\nposition = [{:.1}, {:.1}]\n", k + 1, p[0], p[1]);
+        let _ = writeln!(
+            t,
+            "[[victims]]\nname = \"v{}\"\nposition = [{:.1}, {:.1}]\n",
+            k + 1,
+            p[0],
+            p[1]
+        );
     }
     for (n, p) in &l.exits {
-        let _ = writeln!(t, "[[exits]]\nname = {n:?}\nposition = [{:.1}, {:.1}]\n", p[0], p[1]);
+        let _ = writeln!(
+            t,
+            "[[exits]]\nname = {n:?}\nposition = [{:.1}, {:.1}]\n",
+            p[0], p[1]
+        );
     }
     t
 }
@@ -237,18 +257,29 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
-/// `count` admissible cell centres of `region`, in random order, each at least `spacing` from
-/// the others and from `avoid`.
-fn pick(
+/// What to place: how many, how far apart, away from which points, and its name for errors.
+struct Ask<'a> {
+    count: usize,
+    spacing: f64,
+    avoid: &'a [[f64; 2]],
+    what: &'a str,
+}
+
+/// `ask.count` admissible cell centres of `region`, in random order, each at least
+/// `ask.spacing` from the others and from `ask.avoid`.
+fn pick_cells(
     grid: &OccupancyGrid,
     admissible: &[bool],
     rng: &mut ChaCha8Rng,
     region: Region,
-    count: usize,
-    spacing: f64,
-    avoid: &[[f64; 2]],
-    what: &str,
+    ask: Ask<'_>,
 ) -> Result<Vec<[f64; 2]>, String> {
+    let Ask {
+        count,
+        spacing,
+        avoid,
+        what,
+    } = ask;
     let w = grid.width();
     let mut cells: Vec<[f64; 2]> = Vec::new();
     for y in region[1]..region[3].min(grid.height()) {
@@ -324,10 +355,54 @@ fn corridor(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let plan: Planner = Box::new(move |grid, adm, rng| {
         let nw = n.div_ceil(2);
         let ne = n - nw;
-        let mut starts = pick(grid, adm, rng, west, nw, START_SPACING, &[], "robots in the west room")?;
-        starts.extend(pick(grid, adm, rng, east, ne, START_SPACING, &starts, "robots in the east room")?);
-        let mut victims = pick(grid, adm, rng, east, nw, VICTIM_SPACING, &starts, "victims in the east room")?;
-        victims.extend(pick(grid, adm, rng, west, ne, VICTIM_SPACING, &[starts.clone(), victims.clone()].concat(), "victims in the west room")?);
+        let mut starts = pick_cells(
+            grid,
+            adm,
+            rng,
+            west,
+            Ask {
+                count: nw,
+                spacing: START_SPACING,
+                avoid: &[],
+                what: "robots in the west room",
+            },
+        )?;
+        starts.extend(pick_cells(
+            grid,
+            adm,
+            rng,
+            east,
+            Ask {
+                count: ne,
+                spacing: START_SPACING,
+                avoid: &starts,
+                what: "robots in the east room",
+            },
+        )?);
+        let mut victims = pick_cells(
+            grid,
+            adm,
+            rng,
+            east,
+            Ask {
+                count: nw,
+                spacing: VICTIM_SPACING,
+                avoid: &starts,
+                what: "victims in the east room",
+            },
+        )?;
+        victims.extend(pick_cells(
+            grid,
+            adm,
+            rng,
+            west,
+            Ask {
+                count: ne,
+                spacing: VICTIM_SPACING,
+                avoid: &[starts.clone(), victims.clone()].concat(),
+                what: "victims in the west room",
+            },
+        )?);
         let exits = vec![
             ("west".to_string(), centre(wx0 + 1, h / 2)),
             ("east".to_string(), centre(ex0 + side - 2, h / 2)),
@@ -402,8 +477,30 @@ fn rooms(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let plan: Planner = Box::new(move |grid, adm, rng| {
         let nw = n.div_ceil(2);
         let ne = n - nw;
-        let mut starts = pick(grid, adm, rng, west, nw, START_SPACING, &[], "robots in the west hall")?;
-        starts.extend(pick(grid, adm, rng, east, ne, START_SPACING, &starts, "robots in the east hall")?);
+        let mut starts = pick_cells(
+            grid,
+            adm,
+            rng,
+            west,
+            Ask {
+                count: nw,
+                spacing: START_SPACING,
+                avoid: &[],
+                what: "robots in the west hall",
+            },
+        )?;
+        starts.extend(pick_cells(
+            grid,
+            adm,
+            rng,
+            east,
+            Ask {
+                count: ne,
+                spacing: START_SPACING,
+                avoid: &starts,
+                what: "robots in the east hall",
+            },
+        )?);
         let east_rooms: Vec<Region> = rooms.iter().copied().filter(|r| r[0] >= mid).collect();
         let west_rooms: Vec<Region> = rooms.iter().copied().filter(|r| r[2] <= mid).collect();
         let mut victims: Vec<[f64; 2]> = Vec::new();
@@ -412,11 +509,33 @@ fn rooms(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
             let set = if set.is_empty() { &rooms } else { set };
             let region = set[rng.random_range(0..set.len())];
             let avoid = [starts.clone(), victims.clone()].concat();
-            let v = pick(grid, adm, rng, region, 1, VICTIM_SPACING, &avoid, "victims in a room")
-                .or_else(|_| {
-                    let r = if k < nw { east } else { west };
-                    pick(grid, adm, rng, [mid.min(r[0]), 0, r[2], grid.height()], 1, VICTIM_SPACING, &avoid, "victims")
-                })?;
+            let v = pick_cells(
+                grid,
+                adm,
+                rng,
+                region,
+                Ask {
+                    count: 1,
+                    spacing: VICTIM_SPACING,
+                    avoid: &avoid,
+                    what: "victims in a room",
+                },
+            )
+            .or_else(|_| {
+                let r = if k < nw { east } else { west };
+                pick_cells(
+                    grid,
+                    adm,
+                    rng,
+                    [mid.min(r[0]), 0, r[2], grid.height()],
+                    Ask {
+                        count: 1,
+                        spacing: VICTIM_SPACING,
+                        avoid: &avoid,
+                        what: "victims",
+                    },
+                )
+            })?;
             victims.extend(v);
         }
         let exits = vec![
@@ -438,7 +557,7 @@ fn warehouse(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let shelf = 2;
     let aisles = rng.random_range(4..=8usize).max(n.div_ceil(3));
     let depth = rng.random_range(18..=30usize);
-    let front = room_side(n).min(12).max(8);
+    let front = room_side(n).clamp(8, 12);
     let w = aisles * (aisle + shelf) + shelf + 2;
     let h = front + depth + 6;
     let mut c = Canvas::new(w, h);
@@ -449,8 +568,30 @@ fn warehouse(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     }
     // Keep the outer wall closed.
     let plan: Planner = Box::new(move |grid, adm, rng| {
-        let starts = pick(grid, adm, rng, [1, 1, w - 1, front], n, START_SPACING, &[], "robots in the loading area")?;
-        let victims = pick(grid, adm, rng, [1, front + 1, w - 1, front + 1 + depth], n, VICTIM_SPACING, &starts, "victims in the aisles")?;
+        let starts = pick_cells(
+            grid,
+            adm,
+            rng,
+            [1, 1, w - 1, front],
+            Ask {
+                count: n,
+                spacing: START_SPACING,
+                avoid: &[],
+                what: "robots in the loading area",
+            },
+        )?;
+        let victims = pick_cells(
+            grid,
+            adm,
+            rng,
+            [1, front + 1, w - 1, front + 1 + depth],
+            Ask {
+                count: n,
+                spacing: VICTIM_SPACING,
+                avoid: &starts,
+                what: "victims in the aisles",
+            },
+        )?;
         let exits = vec![
             ("front-west".to_string(), centre(2, 2)),
             ("front-east".to_string(), centre(w - 3, 2)),
@@ -483,8 +624,30 @@ fn crowd(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     }
     let plan: Planner = Box::new(move |grid, adm, rng| {
         let exit = centre(2, 2);
-        let starts = pick(grid, adm, rng, [1, 1, corner + 1, corner + 1], n, START_SPACING, &[exit], "robots by the entrance")?;
-        let victims = pick(grid, adm, rng, [corner / 2, corner / 2, w - 1, h - 1], n, VICTIM_SPACING, &[starts.clone(), vec![exit]].concat(), "victims in the hall")?;
+        let starts = pick_cells(
+            grid,
+            adm,
+            rng,
+            [1, 1, corner + 1, corner + 1],
+            Ask {
+                count: n,
+                spacing: START_SPACING,
+                avoid: &[exit],
+                what: "robots by the entrance",
+            },
+        )?;
+        let victims = pick_cells(
+            grid,
+            adm,
+            rng,
+            [corner / 2, corner / 2, w - 1, h - 1],
+            Ask {
+                count: n,
+                spacing: VICTIM_SPACING,
+                avoid: &[starts.clone(), vec![exit]].concat(),
+                what: "victims in the hall",
+            },
+        )?;
         Ok(Layout {
             starts,
             victims,

@@ -17,8 +17,8 @@ use super::{Event, EventKind, Frame, MissionReport, Phase, RobotReport, RobotVie
 use crate::coord::Coordination;
 use crate::scenario::{planning_mask, CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
 
-pub use planned::{plan_coordination, CLEAR_GAP};
 use super::recorder::{Recorder, Scene};
+pub use planned::{plan_coordination, CLEAR_GAP};
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
 pub const YIELD_HYSTERESIS: f64 = 0.5;
@@ -70,7 +70,13 @@ impl std::fmt::Debug for Prepared {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Prepared")
             .field("walls", &self.walls.len())
-            .field("coordination", &self.coordination.as_ref().map(|c| c.as_ref().map(|p| p.plan.makespan)))
+            .field(
+                "coordination",
+                &self
+                    .coordination
+                    .as_ref()
+                    .map(|c| c.as_ref().map(|p| p.plan.makespan)),
+            )
             .finish()
     }
 }
@@ -111,7 +117,10 @@ impl Prepared {
 
     /// Why no joint plan could be made, if so.
     pub fn coordination_error(&self) -> Option<&str> {
-        self.coordination.as_ref().and_then(|c| c.as_ref().err()).map(|s| s.as_str())
+        self.coordination
+            .as_ref()
+            .and_then(|c| c.as_ref().err())
+            .map(|s| s.as_str())
     }
 }
 
@@ -467,7 +476,10 @@ impl<'a> Mission<'a> {
         let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
         for (k, r) in self.robots.iter().enumerate() {
             if r.phase != Phase::Exited {
-                let key = ((r.pos[0] / reach).floor() as i64, (r.pos[1] / reach).floor() as i64);
+                let key = (
+                    (r.pos[0] / reach).floor() as i64,
+                    (r.pos[1] / reach).floor() as i64,
+                );
                 cells.entry(key).or_default().push(k);
             }
         }
@@ -722,7 +734,8 @@ impl<'a> Mission<'a> {
                         let v = noisy[j];
                         Obstacle {
                             centre: self.robots[j].pos,
-                            radius: self.robots[j].radius + (v[0] * v[0] + v[1] * v[1]).sqrt() * tick,
+                            radius: self.robots[j].radius
+                                + (v[0] * v[0] + v[1] * v[1]).sqrt() * tick,
                         }
                     })
                     .collect();
@@ -905,7 +918,8 @@ impl<'a> Mission<'a> {
         let mut impassable = vec![false; self.scn.grid.len()];
         for (k, r) in self.robots.iter().enumerate() {
             if k != b && r.phase != Phase::Exited {
-                self.prep.nav
+                self.prep
+                    .nav
                     .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
             }
         }
@@ -946,15 +960,20 @@ impl<'a> Mission<'a> {
         let mut impassable = vec![false; n];
         for &a in blocking {
             let ra = &self.robots[a];
-            let full = self.prep.nav.predicted_path(ra.pos, self.plan_of(ra), ahead);
-            self.prep.nav
+            let full = self
+                .prep
+                .nav
+                .predicted_path(ra.pos, self.plan_of(ra), ahead);
+            self.prep
+                .nav
                 .stamp(&mut forbidden, &full, ra.radius + rb.radius + CLEAR_MARGIN);
         }
         for (k, r) in self.robots.iter().enumerate() {
             if k == b || r.phase == Phase::Exited {
                 continue;
             }
-            self.prep.nav
+            self.prep
+                .nav
                 .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
             self.prep.nav.stamp(
                 &mut forbidden,
@@ -963,7 +982,8 @@ impl<'a> Mission<'a> {
             );
         }
         let max_cells = (4.0 * CLEAR_AHEAD_M * CLEAR_AHEAD_M / (res * res)) as usize;
-        self.prep.nav
+        self.prep
+            .nav
             .search(rb.pos, |i| !impassable[i], |i| !forbidden[i], max_cells)
     }
 }

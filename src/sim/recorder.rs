@@ -3,10 +3,10 @@
 //! need no viewer. `crate::viz` implements it for Rerun and figures; the simulation never
 //! imports a viewer.
 
-use crate::coord::Coordination;
-use crate::scenario::{Plans, Scenario};
 use super::world::Rect;
 use super::{Event, Frame, MissionReport};
+use crate::coord::Coordination;
+use crate::scenario::{Plans, Scenario};
 
 /// The static scene of a mission, handed to [`Recorder::scene`] once.
 pub struct Scene<'a> {

@@ -38,7 +38,14 @@ fn options(max_toi: f64, target: f64) -> ShapeCastOptions {
 
 /// The command `v` (m/s) of a disc of `radius` at `pos`, limited for a tick of `tick` seconds
 /// so that the disc neither touches a wall collider nor comes within [`BUFFER`] of `others`.
-pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, others: &[Obstacle]) -> [f64; 2] {
+pub fn limit(
+    world: &World,
+    pos: [f64; 2],
+    radius: f64,
+    v: [f64; 2],
+    tick: f64,
+    others: &[Obstacle],
+) -> [f64; 2] {
     let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
     if speed < 1e-9 {
         return v;
@@ -50,10 +57,13 @@ pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, 
     // most (a corner), then scale what is left to stop short of the next one.
     for _ in 0..2 {
         let vel = Vector::new(v[0] as Real, v[1] as Real);
-        match world
-            .physics
-            .cast_shape(&pose, vel, &ball, options(tick, BUFFER), QueryFilter::only_fixed())
-        {
+        match world.physics.cast_shape(
+            &pose,
+            vel,
+            &ball,
+            options(tick, BUFFER),
+            QueryFilter::only_fixed(),
+        ) {
             Some((_, hit)) => {
                 // The pipeline's `normal1` is the wall's, pointing at the robot.
                 let n = -hit.normal1;
@@ -74,7 +84,9 @@ pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, 
     // and the cast repeated.
     let mut skip: Vec<rapier2d::prelude::ColliderHandle> = Vec::new();
     for _ in 0..4 {
-        let keep = |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| !skip.contains(&h);
+        let keep = |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| {
+            !skip.contains(&h)
+        };
         let filter = QueryFilter::only_fixed().predicate(&keep);
         let first = world
             .physics
@@ -89,10 +101,17 @@ pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, 
             continue;
         }
         let wall = |target: f64| {
-            let keep = |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| h == handle;
+            let keep =
+                |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| h == handle;
             world
                 .physics
-                .cast_shape(&pose, vel, &ball, options(tick, target), QueryFilter::only_fixed().predicate(&keep))
+                .cast_shape(
+                    &pose,
+                    vel,
+                    &ball,
+                    options(tick, target),
+                    QueryFilter::only_fixed().predicate(&keep),
+                )
                 .map(|(_, hit)| hit)
         };
         frac = frac.min(fraction(wall, v, tick, -1.0));
@@ -102,9 +121,17 @@ pub fn limit(world: &World, pos: [f64; 2], radius: f64, v: [f64; 2], tick: f64, 
         let other = Ball::new(o.radius as Real);
         let op = Pose::from_translation(Vector::new(o.centre[0] as Real, o.centre[1] as Real));
         let disc = |target: f64| {
-            query::cast_shapes(&pose, vel, &ball, &op, Vector::ZERO, &other, options(tick, target))
-                .ok()
-                .flatten()
+            query::cast_shapes(
+                &pose,
+                vel,
+                &ball,
+                &op,
+                Vector::ZERO,
+                &other,
+                options(tick, target),
+            )
+            .ok()
+            .flatten()
         };
         frac = frac.min(fraction(disc, v, tick, 1.0));
     }

@@ -170,10 +170,12 @@ impl World {
     /// infinity when no wall is within [`WALL_QUERY_RANGE`] (the query then prunes early).
     pub fn wall_distance(&self, p: [f64; 2]) -> f64 {
         let point = Vector::new(p[0] as Real, p[1] as Real);
-        match self
-            .physics
-            .project_point(point, WALL_QUERY_RANGE as Real, true, QueryFilter::only_fixed())
-        {
+        match self.physics.project_point(
+            point,
+            WALL_QUERY_RANGE as Real,
+            true,
+            QueryFilter::only_fixed(),
+        ) {
             Some((_, proj)) => {
                 let d = (proj.point - point).length() as f64;
                 if proj.is_inside {

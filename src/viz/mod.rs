@@ -6,4 +6,3 @@ pub mod plots;
 pub mod rerun_recorder;
 
 pub use crate::sim::recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
-

@@ -51,7 +51,11 @@ pub fn goal_markers(scn: &Scenario) -> Vec<Marker> {
         .victims
         .iter()
         .map(|v| Marker {
-            label: if labelled { format!("victim {}", v.name) } else { String::new() },
+            label: if labelled {
+                format!("victim {}", v.name)
+            } else {
+                String::new()
+            },
             pos: v.position,
             color: [220, 40, 40],
             shape: MarkerShape::Cross,
@@ -105,7 +109,11 @@ pub fn inflated_map_figure(scn: &Scenario, title: &str) -> MapFigure {
     let labelled = scn.robots.len() <= LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {
         f.markers.push(Marker {
-            label: if labelled { format!("{} start", r.name) } else { String::new() },
+            label: if labelled {
+                format!("{} start", r.name)
+            } else {
+                String::new()
+            },
             pos: r.start,
             color: palette(k),
             shape: MarkerShape::Circle { radius_m: r.radius },

@@ -1083,10 +1083,17 @@ impl RerunRecorder {
             let (reason, other) = match v.status {
                 YieldStatus::Driving => ("driving".to_string(), None),
                 YieldStatus::Waiting(j) => {
-                    let verb = if self.planned { "holds for" } else { "waits for" };
+                    let verb = if self.planned {
+                        "holds for"
+                    } else {
+                        "waits for"
+                    };
                     (format!("{verb} {}", self.robot_name(j)), Some(j))
                 }
-                YieldStatus::Clearing(j) => (format!("clears the way for {}", self.robot_name(j)), Some(j)),
+                YieldStatus::Clearing(j) => (
+                    format!("clears the way for {}", self.robot_name(j)),
+                    Some(j),
+                ),
             };
             self.rec
                 .log(format!("state/{name}/yield"), &StateChange::single(reason))?;

@@ -3,21 +3,18 @@
 
 use std::path::PathBuf;
 
-/// The shared map collection: `$RESCUE_SIM_MAPS`, or `CARGO_MANIFEST_DIR/../shared/maps`.
+/// The vendored public test maps (`tests/data/maps`, see its PROVENANCE.md).
 ///
-/// Returns `None` (after printing why) when the folder does not exist, so that a test that
-/// needs it passes as skipped on a machine without the collection.
-pub fn shared_maps() -> Option<PathBuf> {
-    let dir = match std::env::var_os("RESCUE_SIM_MAPS") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/maps"),
-    };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        println!("skipped: shared maps not found at {}", dir.display());
-        None
-    }
+/// Always the repository's own copy: no environment variable changes it, and a missing folder
+/// fails the test that asked for it.
+pub fn maps_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/maps");
+    assert!(
+        dir.is_dir(),
+        "the vendored test maps are missing: {} (see tests/data/maps/PROVENANCE.md)",
+        dir.display()
+    );
+    dir
 }
 
 /// A tiny deterministic PRNG (xorshift64*), so the tests need no seeding crate.
@@ -48,5 +45,44 @@ impl XorShift {
     /// Uniform in `[lo, hi)`.
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
+    }
+}
+
+/// A temporary folder, removed with everything in it when dropped (the tests' own small
+/// stand-in for the `tempfile` crate, which as a dev-dependency would change the features of
+/// crates shared with the binary and make `cargo test` rebuild them).
+pub struct TempDir(PathBuf);
+
+impl TempDir {
+    /// The folder.
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A new empty folder under the system's temporary folder, unique to this process and call.
+pub fn tempdir() -> std::io::Result<TempDir> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    loop {
+        let k = NEXT.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!(
+            "rescue-sim-test-{}-{nanos:09}-{k}",
+            std::process::id()
+        ));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(TempDir(dir)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
     }
 }

@@ -1,14 +1,9 @@
 //! ASCII art maps (`.txt`): `#`/`@` walls, `.` free, first line at the top.
 use std::path::Path;
 
-use super::text::{lines, read_text};
-use super::{build_grid, parse_err, quote_char, LoadOptions, MapError};
+use super::text::lines;
+use super::{build_grid, check_budget, parse_err, quote_char, LoadOptions, MapError};
 use crate::map::{Cell, OccupancyGrid};
-
-pub(super) fn load(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
-    let text = read_text(path)?;
-    parse(&text, path, opts)
-}
 
 /// Parses ASCII map text; `path` names it in errors.
 pub(super) fn parse(
@@ -20,6 +15,16 @@ pub(super) fn parse(
     if rows.is_empty() {
         return Err(parse_err(path, 1, 1, "empty map file (no rows)"));
     }
+    // The size is known before any cell is stored: the first row's width by the row count.
+    let (first_line, first) = rows[0];
+    check_budget(
+        path,
+        first_line,
+        1,
+        first.chars().count() as u64,
+        rows.len() as u64,
+        opts.max_cells,
+    )?;
     let mut width = None;
     let mut cells = Vec::new();
     for &(line, row) in &rows {

@@ -9,11 +9,11 @@ use parry2d::query;
 use parry2d::shape::Ball;
 
 use super::super::controller::dist;
+use super::super::recorder::Recorder;
 use super::super::{EventKind, Phase, YieldStatus};
 use super::{unit, Mission};
-use crate::coord::{Coordination, CoordError, GoalInput, RobotInput};
+use crate::coord::{CoordError, Coordination, GoalInput, RobotInput};
 use crate::scenario::{planning_mask, ModelKind, Plans, Scenario};
-use super::super::recorder::Recorder;
 
 /// Surface gap (metres) that parry must measure between a robot's disc at its next stop and the
 /// disc of every robot scheduled there before it, on top of the schedule's order.
@@ -116,7 +116,10 @@ impl Mission<'_> {
             if rj.phase == Phase::Exited {
                 continue;
             }
-            let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(q[0] as f32, q[1] as f32));
+            let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
+                q[0] as f32,
+                q[1] as f32,
+            ));
             let pb = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
                 rj.pos[0] as f32,
                 rj.pos[1] as f32,
@@ -192,9 +195,17 @@ impl Mission<'_> {
             };
             let r = &self.robots[i];
             let d = dist(r.pos, target);
-            let s = if full { speed } else { speed.min(1.5 * d + 0.05) };
+            let s = if full {
+                speed
+            } else {
+                speed.min(1.5 * d + 0.05)
+            };
             let u = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
-            let mut c = if d > 0.02 { [u[0] * s, u[1] * s] } else { [0.0, 0.0] };
+            let mut c = if d > 0.02 {
+                [u[0] * s, u[1] * s]
+            } else {
+                [0.0, 0.0]
+            };
             // Slip noise turns the command as it turns the policy's (a new cell, a new draw).
             if r.slip_turn != 0 {
                 let t = r.slip_turn as f64;
@@ -214,7 +225,14 @@ impl Mission<'_> {
                             self.robots[i].report.yield_events += 1;
                         }
                         let at = ex.coord.graph.point(route[p].v);
-                        self.emit(rec, EventKind::Hold { robot: i, other: j, at });
+                        self.emit(
+                            rec,
+                            EventKind::Hold {
+                                robot: i,
+                                other: j,
+                                at,
+                            },
+                        );
                     }
                     _ => self.emit(rec, EventKind::Resume { robot: i }),
                 }
