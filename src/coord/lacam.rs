@@ -47,6 +47,18 @@ pub struct AgentSpec {
     pub priority: f64,
 }
 
+/// How a robot asked to make room chooses its place (the configuration generator's heuristic;
+/// LaCAM is complete with either, they differ in which jams they resolve quickly).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PushMode {
+    /// Free places first, and steps that only move farther from the wanted place, so a robot in
+    /// a line can step aside over two steps (shorter plans in crowds).
+    StepAside,
+    /// Its candidates in its own order; each must clear the wanted place at once, directly or
+    /// after the robots in its way make room in turn (PIBT's inheritance, strictly).
+    Strict,
+}
+
 /// The joint problem.
 #[derive(Debug, Clone)]
 pub struct Problem<'a> {
@@ -60,6 +72,8 @@ pub struct Problem<'a> {
     pub margin: f64,
     /// Upper bound on the search's memory, bytes.
     pub memory_budget: usize,
+    /// The generator's push heuristic.
+    pub push: PushMode,
 }
 
 /// One stop of a robot's planned route: a vertex and the plan time it arrives there.
@@ -668,7 +682,14 @@ impl<'p, 'a> Generator<'p, 'a> {
                 (false, false) => {}
             }
         }
-        options.sort_by_key(|o| (o.0, o.1));
+        match self.p.push {
+            PushMode::StepAside => options.sort_by_key(|o| (o.0, o.1)),
+            // In candidate order, clearing places only (free or after a chain).
+            PushMode::Strict => {
+                options.retain(|o| o.0 != 1);
+                options.sort_by_key(|o| o.1);
+            }
+        }
         let mut moved = false;
         for (kind, _, v, chain) in options {
             if kind < 2 {

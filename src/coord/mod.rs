@@ -235,28 +235,43 @@ impl Coordination {
             }
         }
         let agents = initial_priorities(robots, &starts, &fields);
-        let problem = lacam::Problem {
+        let mut problem = lacam::Problem {
             graph: &graph,
             goals: &fields,
             agents,
             margin: cfg.margin,
             memory_budget: cfg.memory_budget,
+            push: lacam::PushMode::StepAside,
         };
-        // LaCAM first; when its budget runs out, serve the robots one after another.
-        let plan = lacam::solve(&problem)
-            .or_else(|f| {
-                if f.exhausted {
-                    Err(f)
-                } else {
-                    lacam::sequential(&problem).ok_or(f)
+        // LaCAM with each generator heuristic in turn; when neither finds a plan within the
+        // budget, serve the robots one after another. An exhausted search is a proof that no
+        // plan exists, and ends the attempts.
+        let mut failure = None;
+        let mut plan = None;
+        for push in [lacam::PushMode::StepAside, lacam::PushMode::Strict] {
+            problem.push = push;
+            match lacam::solve(&problem) {
+                Ok(p) => {
+                    plan = Some(p);
+                    break;
                 }
-            })
-            .map_err(|f| CoordError::Infeasible {
-                robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
-                places: f.at.iter().map(|&v| graph.point(v)).collect(),
-                exhausted: f.exhausted,
-                nodes: f.nodes,
-            })?;
+                Err(f) => {
+                    let proof = f.exhausted;
+                    failure = Some(f);
+                    if proof {
+                        break;
+                    }
+                }
+            }
+        }
+        let plan = match (plan, failure) {
+            (Some(p), _) => p,
+            (None, Some(f)) if f.exhausted => return Err(infeasible(&f, robots, &graph)),
+            (None, Some(f)) => {
+                lacam::sequential(&problem).ok_or_else(|| infeasible(&f, robots, &graph))?
+            }
+            (None, None) => unreachable!("at least one search ran"),
+        };
         let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
         let schedule = Schedule::new(&graph, &plan, &radii, cfg.margin);
         Ok(Self {
@@ -274,6 +289,15 @@ impl Coordination {
             .iter()
             .map(|s| self.graph.point(s.v))
             .collect()
+    }
+}
+
+fn infeasible(f: &SearchFailure, robots: &[RobotInput], graph: &CoordGraph) -> CoordError {
+    CoordError::Infeasible {
+        robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
+        places: f.at.iter().map(|&v| graph.point(v)).collect(),
+        exhausted: f.exhausted,
+        nodes: f.nodes,
     }
 }
 

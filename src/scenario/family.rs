@@ -11,6 +11,7 @@ use std::fmt::Write as _;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::geom::dist;
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
 
 /// The kinds of generated scenario.
@@ -251,10 +252,6 @@ fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layo
 
 fn centre(x: usize, y: usize) -> [f64; 2] {
     [x as f64 + 0.5, y as f64 + 0.5]
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
 /// What to place: how many, how far apart, away from which points, and its name for errors.

@@ -213,10 +213,7 @@ impl Navigator {
     }
 }
 
-/// Euclidean distance.
-pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
+pub use crate::geom::dist;
 
 /// Distance from point `p` to the polyline `path`.
 pub fn dist_to_path(p: [f64; 2], path: &[[f64; 2]]) -> f64 {
