@@ -7,7 +7,9 @@ use rayon::prelude::*;
 use rescue_sim::coord::CoordError;
 use rescue_sim::scenario::family::{generate, Family};
 use rescue_sim::scenario::{Plans, Scenario};
-use rescue_sim::sim::{plan_coordination, Mission, MissionOptions, MissionReport, Prepared};
+use rescue_sim::sim::{
+    plan_coordination, run_seeds, Mission, MissionOptions, MissionReport, Prepared,
+};
 use rescue_sim::viz::NoopRecorder;
 
 fn scenario(kind: Family, seed: u64, robots: usize) -> Scenario {
@@ -32,20 +34,7 @@ fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
         "{}: two conflicting visits are not ordered by the schedule",
         scn.name
     );
-    seeds
-        .map(|seed| {
-            Mission::new(
-                scn,
-                &plans,
-                MissionOptions {
-                    seed: Some(seed),
-                    prepared: Some(prepared.clone()),
-                    ..Default::default()
-                },
-            )
-            .run(&mut NoopRecorder)
-        })
-        .collect()
+    run_seeds(scn, &plans, &prepared, seeds, None)
 }
 
 fn assert_clean(r: &MissionReport) {

@@ -4,12 +4,9 @@
 
 mod common;
 
-use rayon::prelude::*;
-
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::scenario::{Plans, Scenario};
-use rescue_sim::sim::{Mission, MissionOptions, Prepared};
-use rescue_sim::viz::NoopRecorder;
+use rescue_sim::sim::{run_seeds, Prepared};
 
 fn auto(map: &str, robots: usize) -> Scenario {
     let path = common::maps_dir().join(map);
@@ -38,21 +35,7 @@ fn assert_completes(map: &str, robots: usize, seeds: u64) {
         "{map}: {:?}",
         prepared.coordination_error()
     );
-    let reports: Vec<_> = (1..=seeds)
-        .into_par_iter()
-        .map(|seed| {
-            Mission::new(
-                &scn,
-                &plans,
-                MissionOptions {
-                    seed: Some(seed),
-                    prepared: Some(prepared.clone()),
-                    ..Default::default()
-                },
-            )
-            .run(&mut NoopRecorder)
-        })
-        .collect();
+    let reports = run_seeds(&scn, &plans, &prepared, 1..=seeds, None);
     for r in reports {
         assert!(
             r.success && !r.deadlock && r.robot_contacts == 0 && r.wall_contacts() == 0,

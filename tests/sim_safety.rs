@@ -1,31 +1,15 @@
 //! The collision monitor: with it on (the default), actuation noise at the paper's slip figure
 //! doubled and heading noise of 90 degrees touch no wall and no robot on the paper map.
 
-use rayon::prelude::*;
-
 use rescue_sim::scenario::{NoiseConfig, Plans, Scenario};
-use rescue_sim::sim::{Mission, MissionOptions};
-use rescue_sim::viz::NoopRecorder;
+use rescue_sim::sim::{run_seeds, Prepared};
 
 fn contacts(noise: NoiseConfig, safety: bool, seeds: u64) -> (u32, u32, usize) {
     let mut scn = Scenario::paper().expect("paper");
     scn.sim.safety = safety;
     let plans = Plans::solve(&scn).expect("plans");
-    let reports: Vec<_> = (1..=seeds)
-        .into_par_iter()
-        .map(|seed| {
-            Mission::new(
-                &scn,
-                &plans,
-                MissionOptions {
-                    seed: Some(seed),
-                    noise: Some(noise),
-                    ..Default::default()
-                },
-            )
-            .run(&mut NoopRecorder)
-        })
-        .collect();
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    let reports = run_seeds(&scn, &plans, &prepared, 1..=seeds, Some(noise));
     let walls = reports
         .iter()
         .flat_map(|r| &r.robots)

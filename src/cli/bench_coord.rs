@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use rescue_sim::scenario::family::{generate, Family};
 use rescue_sim::scenario::{Plans, Scenario};
-use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Prepared};
+use rescue_sim::sim::{run_seeds, Mission, MissionOptions, MissionReport, Prepared};
 use rescue_sim::viz::NoopRecorder;
 
 /// The makespan's lower bound: the mission time of the slowest robot alone on the map, without
@@ -76,21 +76,7 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
         let prepared = Arc::new(Prepared::new(scn, &plans));
         row.plan_ms.push(1e3 * t.elapsed().as_secs_f64());
         let bound = lower_bound(scn, &plans);
-        let reports: Vec<MissionReport> = (1..=seeds)
-            .into_par_iter()
-            .map(|seed| {
-                Mission::new(
-                    scn,
-                    &plans,
-                    MissionOptions {
-                        seed: Some(seed),
-                        prepared: Some(prepared.clone()),
-                        ..Default::default()
-                    },
-                )
-                .run(&mut NoopRecorder)
-            })
-            .collect();
+        let reports: Vec<MissionReport> = run_seeds(scn, &plans, &prepared, 1..=seeds, None);
         for r in &reports {
             row.missions += 1;
             row.ok += r.success as usize;

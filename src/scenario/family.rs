@@ -306,6 +306,46 @@ fn pick_cells(
     Ok(out)
 }
 
+/// The starts of two-way traffic: `counts[0]` robots in the west region, then `counts[1]` in the
+/// east one (`place` names them in errors).
+fn two_way_starts(
+    grid: &OccupancyGrid,
+    admissible: &[bool],
+    rng: &mut ChaCha8Rng,
+    [west, east]: [Region; 2],
+    [nw, ne]: [usize; 2],
+    place: &str,
+) -> Result<Vec<[f64; 2]>, String> {
+    let what = format!("robots in the west {place}");
+    let mut starts = pick_cells(
+        grid,
+        admissible,
+        rng,
+        west,
+        Ask {
+            count: nw,
+            spacing: START_SPACING,
+            avoid: &[],
+            what: &what,
+        },
+    )?;
+    let what = format!("robots in the east {place}");
+    let east_starts = pick_cells(
+        grid,
+        admissible,
+        rng,
+        east,
+        Ask {
+            count: ne,
+            spacing: START_SPACING,
+            avoid: &starts,
+            what: &what,
+        },
+    )?;
+    starts.extend(east_starts);
+    Ok(starts)
+}
+
 /// Robots start this far apart (centres), victims this far from each other and from starts.
 const START_SPACING: f64 = 2.5;
 const VICTIM_SPACING: f64 = 2.5;
@@ -352,30 +392,7 @@ fn corridor(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let plan: Planner = Box::new(move |grid, adm, rng| {
         let nw = n.div_ceil(2);
         let ne = n - nw;
-        let mut starts = pick_cells(
-            grid,
-            adm,
-            rng,
-            west,
-            Ask {
-                count: nw,
-                spacing: START_SPACING,
-                avoid: &[],
-                what: "robots in the west room",
-            },
-        )?;
-        starts.extend(pick_cells(
-            grid,
-            adm,
-            rng,
-            east,
-            Ask {
-                count: ne,
-                spacing: START_SPACING,
-                avoid: &starts,
-                what: "robots in the east room",
-            },
-        )?);
+        let starts = two_way_starts(grid, adm, rng, [west, east], [nw, ne], "room")?;
         let mut victims = pick_cells(
             grid,
             adm,
@@ -474,30 +491,7 @@ fn rooms(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let plan: Planner = Box::new(move |grid, adm, rng| {
         let nw = n.div_ceil(2);
         let ne = n - nw;
-        let mut starts = pick_cells(
-            grid,
-            adm,
-            rng,
-            west,
-            Ask {
-                count: nw,
-                spacing: START_SPACING,
-                avoid: &[],
-                what: "robots in the west hall",
-            },
-        )?;
-        starts.extend(pick_cells(
-            grid,
-            adm,
-            rng,
-            east,
-            Ask {
-                count: ne,
-                spacing: START_SPACING,
-                avoid: &starts,
-                what: "robots in the east hall",
-            },
-        )?);
+        let starts = two_way_starts(grid, adm, rng, [west, east], [nw, ne], "hall")?;
         let east_rooms: Vec<Region> = rooms.iter().copied().filter(|r| r[0] >= mid).collect();
         let west_rooms: Vec<Region> = rooms.iter().copied().filter(|r| r[2] <= mid).collect();
         let mut victims: Vec<[f64; 2]> = Vec::new();

@@ -480,9 +480,10 @@ impl Scenario {
         })
     }
 
-    /// The flat cell of a point where a robot's centre may be, or a message saying why not.
-    pub fn admissible_cell(&self, p: [f64; 2]) -> Result<usize, String> {
-        let admissible: Vec<bool> = plan::planning_mask(
+    /// Where robot centres may stand, per cell: the planner's admissible cells (the inflated map,
+    /// or the raw map's free cells with `planner.inflate = false`).
+    pub fn admissible_mask(&self) -> Vec<bool> {
+        plan::planning_mask(
             &self.grid,
             &self.inflated,
             self.unknown_is_free,
@@ -490,7 +491,12 @@ impl Scenario {
         )
         .iter()
         .map(|b| !b)
-        .collect();
+        .collect()
+    }
+
+    /// The flat cell of a point where a robot's centre may be, or a message saying why not.
+    pub fn admissible_cell(&self, p: [f64; 2]) -> Result<usize, String> {
+        let admissible = self.admissible_mask();
         validate::point_cell(
             &self.grid,
             &admissible,

@@ -15,7 +15,7 @@ use super::safety::{self, Obstacle};
 use super::world::World;
 use super::{Event, EventKind, Frame, MissionReport, Phase, RobotReport, RobotView, YieldStatus};
 use crate::coord::Coordination;
-use crate::scenario::{planning_mask, CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
+use crate::scenario::{CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
 
 use super::recorder::{Recorder, Scene};
 pub use planned::{plan_coordination, CLEAR_GAP};
@@ -57,6 +57,34 @@ pub struct MissionOptions {
     pub prepared: Option<Arc<Prepared>>,
 }
 
+/// Runs one mission per seed in parallel (rayon), headless, all sharing `prepared`, with the
+/// noise model `noise` (`None`: the scenario's); reports in seed order.
+pub fn run_seeds(
+    scn: &Scenario,
+    plans: &Plans,
+    prepared: &Arc<Prepared>,
+    seeds: impl rayon::iter::IntoParallelIterator<Item = u64>,
+    noise: Option<NoiseConfig>,
+) -> Vec<MissionReport> {
+    use rayon::prelude::*;
+    seeds
+        .into_par_iter()
+        .map(|seed| {
+            Mission::new(
+                scn,
+                plans,
+                MissionOptions {
+                    seed: Some(seed),
+                    noise,
+                    prepared: Some(prepared.clone()),
+                    ..Default::default()
+                },
+            )
+            .run(&mut super::recorder::NoopRecorder)
+        })
+        .collect()
+}
+
 /// The parts of a mission that depend only on the scenario and its plans, not on the seed: the
 /// wall rectangles, the navigator (its flood fill to admissible cells) and, under planned
 /// coordination, the joint plan or why there is none. Build it once per batch.
@@ -86,15 +114,7 @@ impl Prepared {
     /// coordination.
     pub fn new(scn: &Scenario, plans: &Plans) -> Self {
         let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
-        let admissible: Vec<bool> = planning_mask(
-            &scn.grid,
-            &scn.inflated,
-            scn.unknown_is_free,
-            scn.planner.inflate,
-        )
-        .iter()
-        .map(|b| !b)
-        .collect();
+        let admissible = scn.admissible_mask();
         let coordination = match scn.sim.coordination {
             CoordinationMode::Reactive => None,
             CoordinationMode::Planned => Some(match plan_coordination(scn, plans) {

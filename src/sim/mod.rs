@@ -14,7 +14,7 @@ pub mod safety;
 pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
-pub use mission::{plan_coordination, Mission, MissionOptions, Prepared, CLEAR_GAP};
+pub use mission::{plan_coordination, run_seeds, Mission, MissionOptions, Prepared, CLEAR_GAP};
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{BatchReport, MissionReport, RobotReport};
 

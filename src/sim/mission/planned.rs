@@ -13,7 +13,7 @@ use super::super::recorder::Recorder;
 use super::super::{EventKind, Phase, YieldStatus};
 use super::{unit, Mission};
 use crate::coord::{CoordError, Coordination, GoalInput, RobotInput};
-use crate::scenario::{planning_mask, ModelKind, Plans, Scenario};
+use crate::scenario::{ModelKind, Plans, Scenario};
 
 /// Surface gap (metres) that parry must measure between a robot's disc at its next stop and the
 /// disc of every robot scheduled there before it, on top of the schedule's order.
@@ -41,15 +41,7 @@ impl Execution {
 
 /// Plans the scenario's robots together from their starts (see [`Coordination::plan`]).
 pub fn plan_coordination(scn: &Scenario, plans: &Plans) -> Result<Coordination, CoordError> {
-    let admissible: Vec<bool> = planning_mask(
-        &scn.grid,
-        &scn.inflated,
-        scn.unknown_is_free,
-        scn.planner.inflate,
-    )
-    .iter()
-    .map(|b| !b)
-    .collect();
+    let admissible = scn.admissible_mask();
     let sign = match scn.planner.model {
         ModelKind::Paper => -1.0,
         ModelKind::Shortest => 1.0,
