@@ -168,3 +168,34 @@ fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots(
         other => panic!("expected StartsTooClose, got {other:?}"),
     }
 }
+
+#[test]
+fn planned_missions_are_deterministic_bit_for_bit() {
+    let scn = scenario(Family::Crowd, 7, 8);
+    let plans = Plans::solve(&scn).expect("plans");
+    let run = || {
+        let mut rec = rescue_sim::viz::MemoryRecorder::default();
+        let r = Mission::new(
+            &scn,
+            &plans,
+            MissionOptions {
+                seed: Some(3),
+                ..Default::default()
+            },
+        )
+        .run(&mut rec);
+        let bits: Vec<u64> = rec
+            .frames
+            .iter()
+            .flat_map(|f| {
+                f.robots
+                    .iter()
+                    .flat_map(|r| [r.position[0].to_bits(), r.position[1].to_bits()])
+            })
+            .collect();
+        (r.sim_time_s.to_bits(), rec.events.len(), bits)
+    };
+    let (a, b) = (run(), run());
+    assert!(!a.2.is_empty());
+    assert_eq!(a, b, "same scenario and seed, same run");
+}

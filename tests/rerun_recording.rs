@@ -252,3 +252,66 @@ fn plans_and_blueprint_without_mission() {
     rec.flush_blocking().expect("flush");
     assert!(storage.take().len() > 3);
 }
+
+/// Planned coordination in the viewer: every robot's route in the joint plan is logged (static),
+/// and a line to the robot it holds for each time a robot starts holding.
+#[test]
+fn planned_mission_rrd_has_routes_and_hold_lines() {
+    let rerun = rerun_cli();
+    let scn =
+        Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.toml"))
+            .expect("office");
+    let plans = Plans::solve(&scn).expect("plans");
+    let mut mem = MemoryRecorder::default();
+    Mission::new(&scn, &plans, MissionOptions::default()).run(&mut mem);
+    let dir = common::tempdir().expect("tempdir");
+    let file = dir.path().join("office.rrd");
+    {
+        let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
+            .save(&file)
+            .expect("save stream");
+        let mut rr = RerunRecorder::new(rec);
+        Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rr);
+        if let Some(e) = rr.take_error() {
+            panic!("logging failed: {e}");
+        }
+    }
+    run(Command::new(rerun).args(["rrd", "verify"]).arg(&file));
+    let mut held = 0;
+    for (k, r) in scn.robots.iter().enumerate() {
+        let route = rows_with(
+            rerun,
+            &file,
+            &format!("world/routes/{}", r.name),
+            "LineStrips3D:strips",
+        );
+        assert_eq!(route, 1, "one static route of {}", r.name);
+        let holds = mem
+            .events
+            .iter()
+            .filter(
+                |e| matches!(e.kind, rescue_sim::sim::EventKind::Hold { robot, .. } if robot == k),
+            )
+            .count() as u64;
+        let lines = rows_with(
+            rerun,
+            &file,
+            &format!("world/robots/{}/yields_to", r.name),
+            "LineStrips3D:strips",
+        );
+        assert!(
+            lines <= holds,
+            "{}: {lines} hold lines for {holds} holds",
+            r.name
+        );
+        if holds > 0 {
+            assert!(
+                lines > 0,
+                "{} held {holds} times but no line was logged",
+                r.name
+            );
+        }
+        held += holds;
+    }
+    assert!(held > 0, "the office crossing makes some robot hold");
+}
