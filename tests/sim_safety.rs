@@ -43,3 +43,52 @@ fn without_the_monitor_slip_noise_does_touch_walls() {
     let (w, _, _) = contacts(NoiseConfig::Slip { p: 0.2 }, false, 30);
     assert!(w > 0);
 }
+
+fn rooms_with_heavy_noise(replan_deviation: f64) -> (Scenario, Plans) {
+    let g =
+        rescue_sim::scenario::family::generate(rescue_sim::scenario::family::Family::Rooms, 5, 8)
+            .expect("layout");
+    let mut scn = Scenario::from_generated(&g).expect("scenario");
+    scn.sim.noise = NoiseConfig::Gaussian {
+        speed_sigma: 0.1,
+        heading_sigma_deg: 90.0,
+    };
+    scn.sim.replan_deviation = replan_deviation;
+    let plans = Plans::solve(&scn).expect("plans");
+    (scn, plans)
+}
+
+/// Regression: the monitor let discs come within 0.02 m, where Rapier already reports a contact
+/// (its prediction distance); eight robots under 90-degree heading noise touched in 9 of 10 runs.
+#[test]
+fn heading_noise_of_90_degrees_on_a_crowded_floor_touches_nothing() {
+    let (scn, plans) = rooms_with_heavy_noise(1000.0);
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    for r in run_seeds(&scn, &plans, &prepared, 1..=6, None) {
+        assert!(r.success, "seed {}: {:?}", r.seed, r.failure);
+        assert_eq!(
+            (r.robot_contacts, r.wall_contacts()),
+            (0, 0),
+            "seed {}",
+            r.seed
+        );
+    }
+}
+
+/// Robots pushed off their routes make the coordinator plan them again from where they stand;
+/// with a 5 cm tolerance that happens all the time, and the missions still end without contact.
+#[test]
+fn robots_off_their_routes_are_planned_again() {
+    let (scn, plans) = rooms_with_heavy_noise(0.05);
+    let mut rec = rescue_sim::viz::MemoryRecorder::default();
+    let r = rescue_sim::sim::Mission::new(&scn, &plans, rescue_sim::sim::MissionOptions::default())
+        .run(&mut rec);
+    let replans = rec
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, rescue_sim::sim::EventKind::Replanned { .. }))
+        .count();
+    assert!(replans > 10, "only {replans} replans");
+    assert!(r.success, "{:?}", r.failure);
+    assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
+}

@@ -35,7 +35,7 @@ pub struct GoalField {
 pub struct AgentSpec {
     /// Disc radius, metres.
     pub radius: f64,
-    /// Start vertex.
+    /// Start vertex ([`NONE`]: it left the building already).
     pub start: u32,
     /// Index of its victim's field in [`Problem::goals`].
     pub victim: usize,
@@ -136,7 +136,13 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
         .agents
         .iter()
         .enumerate()
-        .map(|(i, a)| gen.arrive(i, a.start, a.carrying))
+        .map(|(i, a)| {
+            if a.start == NONE {
+                EXITED
+            } else {
+                gen.arrive(i, a.start, a.carrying)
+            }
+        })
         .collect();
     // Memory: a configuration node holds its configuration twice (node and explored set), its
     // priorities and order (about 24 bytes a robot, plus fixed overhead); a constraint node 16
@@ -306,14 +312,23 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
     let g = p.graph;
     let n = p.agents.len();
     let mut pos: Vec<u32> = p.agents.iter().map(|a| a.start).collect();
-    let mut left: Vec<usize> = (0..n).collect();
+    let mut left: Vec<usize> = (0..n).filter(|&i| pos[i] != NONE).collect();
     left.sort_by(|&a, &b| {
         p.agents[b]
             .priority
             .total_cmp(&p.agents[a].priority)
             .then(a.cmp(&b))
     });
-    let mut routes: Vec<Vec<Step>> = pos.iter().map(|&v| vec![Step { v, t: 0 }]).collect();
+    let mut routes: Vec<Vec<Step>> = pos
+        .iter()
+        .map(|&v| {
+            if v == NONE {
+                Vec::new()
+            } else {
+                vec![Step { v, t: 0 }]
+            }
+        })
+        .collect();
     let mut t = 0u32;
     while !left.is_empty() {
         let pick = left.iter().enumerate().find_map(|(slot, &i)| {

@@ -41,8 +41,8 @@ pub struct GoalInput<'a> {
 pub struct RobotInput {
     /// Name, for messages.
     pub name: String,
-    /// Where it stands now.
-    pub position: [f64; 2],
+    /// Where it stands now; `None` once it left the building (it takes no part in the plan).
+    pub position: Option<[f64; 2]>,
     /// Disc radius.
     pub radius: f64,
     /// Index of its victim in the goals.
@@ -174,7 +174,7 @@ impl Coordination {
         let anchors: Vec<[f64; 2]> = goals
             .iter()
             .map(|g| g.position)
-            .chain(robots.iter().map(|r| r.position))
+            .chain(robots.iter().filter_map(|r| r.position))
             .collect();
         let graph = CoordGraph::new(grid, admissible, &anchors);
         let off = |what: String, p: [f64; 2]| CoordError::OffGraph {
@@ -200,9 +200,13 @@ impl Coordination {
         }
         let mut starts = Vec::with_capacity(robots.len());
         for r in robots {
-            let v = graph.vertex_at(grid, r.position);
+            let Some(position) = r.position else {
+                starts.push(graph::NONE);
+                continue;
+            };
+            let v = graph.vertex_at(grid, position);
             if v == graph::NONE {
-                return Err(off(format!("robot {}", r.name), r.position));
+                return Err(off(format!("robot {}", r.name), position));
             }
             let unreachable = |goal: usize| CoordError::Unreachable {
                 robot: r.name.clone(),
@@ -221,6 +225,9 @@ impl Coordination {
         }
         for a in 0..robots.len() {
             for b in a + 1..robots.len() {
+                if starts[a] == graph::NONE || starts[b] == graph::NONE {
+                    continue;
+                }
                 let (pa, pb) = (graph.point(starts[a]), graph.point(starts[b]));
                 let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
                 let need = robots[a].radius + robots[b].radius + cfg.margin;
@@ -312,7 +319,9 @@ fn initial_priorities(
     let length = |i: usize| -> u64 {
         let r = &robots[i];
         let (vf, ef) = (&fields[r.victim], &fields[r.exit]);
-        if r.carrying {
+        if starts[i] == graph::NONE {
+            0
+        } else if r.carrying {
             ef.hops[starts[i] as usize] as u64
         } else {
             vf.hops[starts[i] as usize] as u64 + ef.hops[vf.vertex as usize] as u64

@@ -102,6 +102,7 @@ impl Default for SimConfig {
             coordination: super::CoordinationMode::Planned,
             coord_margin: crate::coord::DEFAULT_MARGIN,
             safety: true,
+            replan_deviation: 1.5,
         }
     }
 }

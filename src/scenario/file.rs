@@ -69,6 +69,7 @@ pub(crate) struct RawSim {
     pub watchdog: Option<f64>,
     pub coordination: Option<String>,
     pub coord_margin: Option<f64>,
+    pub replan_deviation: Option<f64>,
     pub safety: Option<bool>,
 }
 

@@ -169,6 +169,9 @@ pub struct SimConfig {
     pub coord_margin: f64,
     /// The collision monitor between command and body (shape casts against walls and robots).
     pub safety: bool,
+    /// Planned coordination: distance from its route (metres) beyond which a robot, for
+    /// `REPLAN_AFTER` seconds, makes the robots be planned again.
+    pub replan_deviation: f64,
 }
 
 /// A robot of the scenario.

@@ -372,6 +372,12 @@ fn sim_section(cx: &Ctx<'_>, s: &RawSim, robots: &[RobotSpec]) -> Result<SimConf
             5.0,
         )?,
         safety: s.safety.unwrap_or(d.safety),
+        replan_deviation: cx.in_range(
+            "sim.replan_deviation",
+            s.replan_deviation.unwrap_or(d.replan_deviation),
+            0.01,
+            1000.0,
+        )?,
     })
 }
 

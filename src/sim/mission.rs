@@ -18,7 +18,7 @@ use crate::coord::Coordination;
 use crate::scenario::{CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
 
 use super::recorder::{Recorder, Scene};
-pub use planned::{plan_coordination, CLEAR_GAP};
+pub use planned::{plan_coordination, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER};
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
 pub const YIELD_HYSTERESIS: f64 = 0.5;
@@ -197,6 +197,8 @@ pub struct Mission<'a> {
     unplannable: Option<String>,
     /// Pairs measured in the last physics step (the broad phase's survivors).
     measured: Vec<(usize, usize)>,
+    /// Robots set driving by a replan, whose `Resume` events are due.
+    pending_resumes: Vec<usize>,
 }
 
 impl<'a> Mission<'a> {
@@ -281,6 +283,7 @@ impl<'a> Mission<'a> {
             execution,
             unplannable,
             measured: Vec::new(),
+            pending_resumes: Vec::new(),
         }
     }
 

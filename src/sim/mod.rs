@@ -14,7 +14,10 @@ pub mod safety;
 pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
-pub use mission::{plan_coordination, run_seeds, Mission, MissionOptions, Prepared, CLEAR_GAP};
+pub use mission::{
+    plan_coordination, plan_from, run_seeds, Mission, MissionOptions, Prepared, RobotState,
+    CLEAR_GAP, REPLAN_AFTER,
+};
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{BatchReport, MissionReport, RobotReport};
 
@@ -141,6 +144,11 @@ pub enum EventKind {
         /// Where it holds, world metres.
         at: [f64; 2],
     },
+    /// Planned coordination: the robots were planned again because a robot left its route.
+    Replanned {
+        /// The robot that left its route.
+        robot: usize,
+    },
     /// A robot that was yielding drives on.
     Resume {
         /// Robot index.
@@ -226,6 +234,9 @@ impl Event {
                 at[0],
                 at[1]
             ),
+            EventKind::Replanned { robot } => {
+                format!("joint plan made again: {} left its route", r(*robot))
+            }
             EventKind::Resume { robot } => format!("{} drives on", r(*robot)),
             EventKind::WallContact { robot } => format!("{} touched a wall", r(*robot)),
             EventKind::RobotContact { a, b } => format!("{} and {} touched", r(*a), r(*b)),

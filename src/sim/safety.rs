@@ -15,8 +15,11 @@ use rapier2d::prelude::{QueryFilter, Real};
 
 use super::world::World;
 
-/// Gap the monitor keeps to walls and grown discs, metres.
-pub const BUFFER: f64 = 0.06;
+/// Gap the monitor keeps to walls and grown discs, metres. Rapier reports a contact once two
+/// surfaces come within its prediction distance (0.02 m at the default length unit: speculative
+/// contacts count as active), so the gap must stay above that: the buffer, and at least half
+/// of it for a disc already inside it.
+pub const BUFFER: f64 = 0.08;
 
 /// Another disc near the robot: centre, radius grown by its travel in this tick.
 #[derive(Debug, Clone, Copy)]
@@ -140,8 +143,8 @@ pub fn limit(
 
 /// The fraction of the command that keeps the disc [`BUFFER`] short of the obstacle `cast`
 /// (a shape cast for a target distance) within the tick. A disc already within the buffer (after
-/// noise pushed it there) may still move as long as it stays a third of the buffer away, so that
-/// it can slide along a wall or back away instead of freezing.
+/// noise pushed it there) may still move as long as it stays half the buffer away, so that it
+/// can slide along a wall or back away instead of freezing.
 /// `sign` orients the hit's `normal1` from the robot toward the obstacle (-1 for the pipeline's
 /// casts, whose first shape is the collider; +1 for a cast of the robot against a disc).
 fn fraction(cast: impl Fn(f64) -> Option<ShapeCastHit>, v: [f64; 2], tick: f64, sign: f64) -> f64 {
@@ -151,7 +154,7 @@ fn fraction(cast: impl Fn(f64) -> Option<ShapeCastHit>, v: [f64; 2], tick: f64, 
     if hit.status != ShapeCastStatus::PenetratingOrWithinTargetDist {
         return (hit.time_of_impact as f64 / tick).clamp(0.0, 1.0);
     }
-    match cast(BUFFER / 3.0) {
+    match cast(BUFFER / 2.0) {
         None => 1.0,
         Some(h) if h.status == ShapeCastStatus::PenetratingOrWithinTargetDist => {
             let n = h.normal1;

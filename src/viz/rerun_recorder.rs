@@ -1285,6 +1285,13 @@ impl RerunRecorder {
             EventKind::Resume { robot } => {
                 (format!("{} drives on", self.robot_name(*robot)), L::INFO)
             }
+            EventKind::Replanned { robot } => (
+                format!(
+                    "joint plan made again: {} left its route",
+                    self.robot_name(*robot)
+                ),
+                L::WARN,
+            ),
             EventKind::WallContact { robot } => (
                 format!("{} touched a wall", self.robot_name(*robot)),
                 L::WARN,

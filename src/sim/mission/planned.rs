@@ -8,7 +8,7 @@ use std::sync::Arc;
 use parry2d::query;
 use parry2d::shape::Ball;
 
-use super::super::controller::dist;
+use super::super::controller::{dist, dist_to_path};
 use super::super::recorder::Recorder;
 use super::super::{EventKind, Phase, YieldStatus};
 use super::{unit, Mission};
@@ -19,6 +19,10 @@ use crate::scenario::{ModelKind, Plans, Scenario};
 /// disc of every robot scheduled there before it, on top of the schedule's order.
 pub const CLEAR_GAP: f64 = 0.15;
 
+/// Seconds a robot must stay farther than `sim.replan_deviation` from its route before the
+/// robots are planned again.
+pub const REPLAN_AFTER: f64 = 2.0;
+
 /// The state of a plan's execution.
 pub(crate) struct Execution {
     pub coord: Arc<Coordination>,
@@ -26,6 +30,8 @@ pub(crate) struct Execution {
     pub progress: Vec<u32>,
     /// Per robot, whether it was allowed to head for its next stop and has not reached it yet.
     pub going: Vec<bool>,
+    /// Per robot, since when it has been off its route (see [`REPLAN_AFTER`]).
+    pub off_route_since: Vec<Option<f64>>,
 }
 
 impl Execution {
@@ -35,12 +41,40 @@ impl Execution {
             coord,
             progress: vec![0; n],
             going: vec![false; n],
+            off_route_since: vec![None; n],
         }
     }
 }
 
 /// Plans the scenario's robots together from their starts (see [`Coordination::plan`]).
 pub fn plan_coordination(scn: &Scenario, plans: &Plans) -> Result<Coordination, CoordError> {
+    let states: Vec<RobotState> = scn
+        .robots
+        .iter()
+        .map(|r| RobotState {
+            position: Some(r.start),
+            carrying: false,
+        })
+        .collect();
+    plan_from(scn, plans, &states)
+}
+
+/// Where a robot stands for planning (`None`: it left the building), and whether it carries its
+/// victim.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    /// Position, world metres.
+    pub position: Option<[f64; 2]>,
+    /// Carries its victim.
+    pub carrying: bool,
+}
+
+/// Plans the scenario's robots together from `states` (one per robot, in scenario order).
+pub fn plan_from(
+    scn: &Scenario,
+    plans: &Plans,
+    states: &[RobotState],
+) -> Result<Coordination, CoordError> {
     let admissible = scn.admissible_mask();
     let sign = match scn.planner.model {
         ModelKind::Paper => -1.0,
@@ -66,13 +100,14 @@ pub fn plan_coordination(scn: &Scenario, plans: &Plans) -> Result<Coordination, 
     let robots: Vec<RobotInput> = scn
         .robots
         .iter()
-        .map(|r| RobotInput {
+        .zip(states)
+        .map(|(r, st)| RobotInput {
             name: r.name.clone(),
-            position: r.start,
+            position: st.position,
             radius: r.radius,
             victim: r.victim,
             exit: scn.victims.len() + r.exit,
-            carrying: false,
+            carrying: st.carrying,
             rank: scn
                 .sim
                 .priority
@@ -230,6 +265,89 @@ impl Mission<'_> {
                 }
             }
         }
+        self.watch_routes(rec, &mut ex);
         self.execution = Some(ex);
+    }
+
+    /// Plans the robots again when one has been off its route (farther than
+    /// `sim.replan_deviation` from the segment between its last stop and the stop it heads for)
+    /// for [`REPLAN_AFTER`] seconds.
+    fn watch_routes(&mut self, rec: &mut dyn Recorder, ex: &mut Execution) {
+        let mut off = None;
+        for i in 0..self.robots.len() {
+            if self.robots[i].phase == Phase::Exited {
+                ex.off_route_since[i] = None;
+                continue;
+            }
+            let route = &ex.coord.schedule.routes[i];
+            let p = ex.progress[i] as usize;
+            let a = ex.coord.graph.point(route[p].v);
+            let b = if ex.going[i] && p + 1 < route.len() {
+                ex.coord.graph.point(route[p + 1].v)
+            } else {
+                a
+            };
+            if dist_to_path(self.robots[i].pos, &[a, b]) <= self.scn.sim.replan_deviation {
+                ex.off_route_since[i] = None;
+                continue;
+            }
+            let since = *ex.off_route_since[i].get_or_insert(self.time);
+            if off.is_none() && self.time - since >= REPLAN_AFTER {
+                off = Some(i);
+            }
+        }
+        if let Some(i) = off {
+            self.replan(rec, ex, i);
+        }
+    }
+
+    /// Plans every robot in the building again: each from its last stop (the stops reached form a
+    /// configuration the schedule keeps valid), the robot `who` that left its route from where
+    /// it is when that is admissible and clear of the others. When no plan comes out, the
+    /// current one goes on (it stays valid: `who` drives back to its stop).
+    fn replan(&mut self, rec: &mut dyn Recorder, ex: &mut Execution, who: usize) {
+        let margin = ex.coord.margin;
+        let mut states: Vec<RobotState> = (0..self.robots.len())
+            .map(|k| {
+                let r = &self.robots[k];
+                if r.phase == Phase::Exited {
+                    return RobotState {
+                        position: None,
+                        carrying: false,
+                    };
+                }
+                let stop = ex.coord.schedule.routes[k][ex.progress[k] as usize].v;
+                RobotState {
+                    position: Some(ex.coord.graph.point(stop)),
+                    carrying: r.phase == Phase::ToExit,
+                }
+            })
+            .collect();
+        let here = self.robots[who].pos;
+        let clear = states.iter().enumerate().all(|(k, s)| {
+            k == who
+                || s.position.is_none_or(|q| {
+                    dist(q, here) >= self.robots[who].radius + self.robots[k].radius + margin
+                })
+        });
+        if clear && self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
+            states[who].position = Some(here);
+        }
+        match plan_from(self.scn, self.plans, &states) {
+            Ok(c) => {
+                *ex = Execution::new(Arc::new(c));
+                for (k, r) in self.robots.iter_mut().enumerate() {
+                    if r.phase != Phase::Exited && r.status != YieldStatus::Driving {
+                        r.status = YieldStatus::Driving;
+                        self.pending_resumes.push(k);
+                    }
+                }
+                self.emit(rec, EventKind::Replanned { robot: who });
+                for k in std::mem::take(&mut self.pending_resumes) {
+                    self.emit(rec, EventKind::Resume { robot: k });
+                }
+            }
+            Err(_) => ex.off_route_since[who] = Some(self.time),
+        }
     }
 }
