@@ -253,7 +253,7 @@ fn plans_and_blueprint_without_mission() {
     assert!(storage.take().len() > 3);
 }
 
-/// Planned coordination in the viewer: every robot's route in the joint plan is logged (static),
+/// Planned coordination in the viewer: every robot's route in the joint plan is logged (at t = 0),
 /// and a line to the robot it holds for each time a robot starts holding.
 #[test]
 fn planned_mission_rrd_has_routes_and_hold_lines() {
@@ -285,7 +285,7 @@ fn planned_mission_rrd_has_routes_and_hold_lines() {
             &format!("world/routes/{}", r.name),
             "LineStrips3D:strips",
         );
-        assert_eq!(route, 1, "one static route of {}", r.name);
+        assert_eq!(route, 1, "one route of {} (no replan here)", r.name);
         let holds = mem
             .events
             .iter()

@@ -28,6 +28,9 @@ pub trait Recorder {
     fn frame(&mut self, _frame: &Frame) {}
     /// Something happened.
     fn event(&mut self, _event: &Event) {}
+    /// The robots were planned again (planned coordination): the new joint plan, at the time
+    /// of the [`super::EventKind::Replanned`] event just sent.
+    fn plan(&mut self, _coordination: &Coordination) {}
     /// The run ended.
     fn finish(&mut self, _report: &MissionReport) {}
 }

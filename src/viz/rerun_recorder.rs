@@ -16,7 +16,7 @@
 //! | `world/robots/<name>` | `Points3D` (radius = robot radius, colour = state, label) | every frame; one colour/label update when it exits |
 //! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
-//! | `world/routes/<name>` | `LineStrips3D` of the robot's route in the joint plan (planned coordination) | static |
+//! | `world/routes/<name>` | `LineStrips3D` of the robot's route in the joint plan (planned coordination) | at t = 0 and at every replan |
 //! | `world/robots/<name>/yields_to` | `LineStrips3D` from the robot to the robot it holds for / waits for / clears the way for | when it starts yielding; cleared when it drives on |
 //! | `events` | `TextLog` | every event |
 //! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` (`yield`: "driving", "holds for r3", "waits for r1", "clears the way for r1") | on change |
@@ -1332,6 +1332,31 @@ impl RerunRecorder {
             .log("events", &TextLog::new(text).with_level(level))
     }
 
+    /// The joint plan's routes, one thin line per robot in its trail colour, at `now` (on the
+    /// timeline, not static, so that a replan's routes replace them).
+    fn log_routes(&mut self, c: &crate::coord::Coordination) -> RecordingStreamResult<()> {
+        self.stamp();
+        for (k, r) in self.robots.iter().enumerate() {
+            let pts: Vec<[f32; 3]> = c
+                .route_points(k)
+                .into_iter()
+                .map(|q| p3(q, layer::TRAIL - 0.02))
+                .collect();
+            let path = format!("world/routes/{}", r.name);
+            if pts.len() >= 2 {
+                self.rec.log(
+                    path,
+                    &LineStrips3D::new([pts])
+                        .with_radii([0.07])
+                        .with_colors([rgba(TRAIL[k % TRAIL.len()], 90)]),
+                )?;
+            } else {
+                self.rec.log(path, &rerun::Clear::flat())?;
+            }
+        }
+        Ok(())
+    }
+
     fn log_scene(&mut self, scene: &Scene<'_>) -> RecordingStreamResult<()> {
         let scn = scene.scenario;
         self.robots = scn
@@ -1369,22 +1394,7 @@ impl RerunRecorder {
         log_layers(&self.rec, scn, scene.plans, false)?;
         self.planned = scene.coordination.is_some();
         if let Some(c) = scene.coordination {
-            // The joint plan's routes, one thin line per robot in its trail colour.
-            for (k, r) in self.robots.iter().enumerate() {
-                let pts: Vec<[f32; 3]> = c
-                    .route_points(k)
-                    .into_iter()
-                    .map(|q| p3(q, layer::TRAIL - 0.02))
-                    .collect();
-                if pts.len() >= 2 {
-                    self.rec.log_static(
-                        format!("world/routes/{}", r.name),
-                        &LineStrips3D::new([pts])
-                            .with_radii([0.07])
-                            .with_colors([rgba(TRAIL[k % TRAIL.len()], 90)]),
-                    )?;
-                }
-            }
+            self.log_routes(c)?;
         }
         // Series colours: each robot's trail colour, the separation of a pair in grey.
         for (k, r) in self.robots.iter().enumerate() {
@@ -1448,6 +1458,11 @@ impl Recorder for RerunRecorder {
 
     fn event(&mut self, event: &Event) {
         let r = self.log_event(event);
+        self.keep(r);
+    }
+
+    fn plan(&mut self, coordination: &crate::coord::Coordination) {
+        let r = self.log_routes(coordination);
         self.keep(r);
     }
 

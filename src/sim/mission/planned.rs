@@ -343,6 +343,7 @@ impl Mission<'_> {
                     }
                 }
                 self.emit(rec, EventKind::Replanned { robot: who });
+                rec.plan(&ex.coord);
                 for k in std::mem::take(&mut self.pending_resumes) {
                     self.emit(rec, EventKind::Resume { robot: k });
                 }
