@@ -255,8 +255,19 @@ impl Coordination {
         // plan exists, and ends the attempts.
         let mut failure = None;
         let mut plan = None;
-        for push in [lacam::PushMode::StepAside, lacam::PushMode::Strict] {
+        let forward: Vec<f64> = problem.agents.iter().map(|a| a.priority).collect();
+        let attempts = [
+            (lacam::PushMode::StepAside, false),
+            (lacam::PushMode::Strict, false),
+            (lacam::PushMode::StepAside, true),
+            (lacam::PushMode::Strict, true),
+        ];
+        for (push, reversed) in attempts {
             problem.push = push;
+            // The reversed attempts give way to the robots with the least to do first.
+            for (a, &p) in problem.agents.iter_mut().zip(&forward) {
+                a.priority = if reversed { 1.0 - p } else { p };
+            }
             match lacam::solve(&problem) {
                 Ok(p) => {
                     plan = Some(p);
