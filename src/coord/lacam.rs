@@ -202,6 +202,10 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
         let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &cons) else {
             continue;
         };
+        // The rule is checked on every step the search keeps, whatever the heuristics did.
+        if !gen.valid_step(&nodes[ni].config, &q) {
+            continue;
+        }
         if let Some(&known) = explored.get(&q) {
             open.push(known);
             continue;
@@ -507,6 +511,53 @@ impl<'p, 'a> Generator<'p, 'a> {
         }
     }
 
+    /// Whether the step from `from` to `to` keeps the transition rule: for every two robots in
+    /// the building, next against next, current against next and next against current at least
+    /// the coordination distance apart, and each robot staying or moving to a neighbour.
+    fn valid_step(&mut self, from: &[u32], to: &[u32]) -> bool {
+        let g = self.p.graph;
+        let n = from.len();
+        let pos = |s: u32| if s == EXITED { EXITED } else { s & !LEG };
+        for i in 0..n {
+            let (a, b) = (pos(from[i]), pos(to[i]));
+            if a != EXITED && b != EXITED && a != b && !g.adjacent(a, b) {
+                return false;
+            }
+            if a == EXITED && b != EXITED {
+                return false;
+            }
+        }
+        // Occupancy of the next configuration, then each robot's current and next place
+        // against it (the stencil covers every conflicting block).
+        for i in 0..n {
+            let b = pos(to[i]);
+            if b != EXITED {
+                self.occ_next[g.block(b)] = i as u32;
+            }
+        }
+        let mut buf = Vec::new();
+        let mut ok = true;
+        'check: for i in 0..n {
+            for v in [pos(from[i]), pos(to[i])] {
+                if v == EXITED {
+                    continue;
+                }
+                self.conflicts(&self.occ_next, i, v, &mut buf);
+                if !buf.is_empty() {
+                    ok = false;
+                    break 'check;
+                }
+            }
+        }
+        for i in 0..n {
+            let b = pos(to[i]);
+            if b != EXITED {
+                self.occ_next[g.block(b)] = NONE;
+            }
+        }
+        ok
+    }
+
     fn assign(&mut self, i: usize, v: u32) {
         self.next[i] = v;
         if v != EXITED {
@@ -708,6 +759,12 @@ impl<'p, 'a> Generator<'p, 'a> {
         let mut moved = false;
         for (kind, _, v, chain) in options {
             if kind < 2 {
+                // A chain tried for an earlier option may have taken places since the options
+                // were listed: check again.
+                self.conflicts(&self.occ_next, j, v, &mut buf);
+                if !buf.is_empty() {
+                    continue;
+                }
                 self.assign(j, v);
                 moved = true;
                 break;

@@ -96,6 +96,12 @@ pub enum CoordError {
         /// Block size, metres.
         cell: f64,
     },
+    /// The graph has more vertices than a configuration can encode (2^31 - 1).
+    #[error("the coordination graph has {vertices} vertices, more than the 2^31 - 1 a joint plan can address")]
+    TooLarge {
+        /// Vertices.
+        vertices: usize,
+    },
     /// Two robots start closer than the coordination distance.
     #[error("robots {a} and {b} start {distance:.2} m apart (centres), closer than the {required:.2} m that coordination keeps (radii + sim.coord_margin)")]
     StartsTooClose {
@@ -159,6 +165,8 @@ pub struct Coordination {
     pub margin: f64,
     /// Radii of the robots.
     pub radii: Vec<f64>,
+    /// Per robot, the vertex of its victim ([`graph::NONE`] when it carries it already or left).
+    pub victim_vertex: Vec<u32>,
 }
 
 impl Coordination {
@@ -177,6 +185,11 @@ impl Coordination {
             .chain(robots.iter().filter_map(|r| r.position))
             .collect();
         let graph = CoordGraph::new(grid, admissible, &anchors);
+        if graph.len() >= lacam::EXITED as usize >> 1 {
+            return Err(CoordError::TooLarge {
+                vertices: graph.len(),
+            });
+        }
         let off = |what: String, p: [f64; 2]| CoordError::OffGraph {
             what,
             x: p[0],
@@ -292,7 +305,18 @@ impl Coordination {
         };
         let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
         let schedule = Schedule::new(&graph, &plan, &radii, cfg.margin);
+        let victim_vertex = robots
+            .iter()
+            .map(|r| {
+                if r.carrying || r.position.is_none() {
+                    graph::NONE
+                } else {
+                    fields[r.victim].vertex
+                }
+            })
+            .collect();
         Ok(Self {
+            victim_vertex,
             graph,
             plan,
             schedule,

@@ -18,7 +18,9 @@ use crate::coord::Coordination;
 use crate::scenario::{CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
 
 use super::recorder::{Recorder, Scene};
-pub use planned::{plan_coordination, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER};
+pub use planned::{
+    plan_coordination, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
+};
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
 pub const YIELD_HYSTERESIS: f64 = 0.5;

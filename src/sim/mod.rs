@@ -16,7 +16,7 @@ pub mod world;
 pub use controller::{dist, dist_to_path, Navigator};
 pub use mission::{
     plan_coordination, plan_from, run_seeds, Mission, MissionOptions, Prepared, RobotState,
-    CLEAR_GAP, REPLAN_AFTER,
+    CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{BatchReport, MissionReport, RobotReport};

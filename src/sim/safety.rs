@@ -97,8 +97,9 @@ pub fn limit(
         let Some((handle, hit)) = first else {
             break;
         };
+        // Rounding: a slid command is only about 1e-9 off the wall's plane either way.
         let sliding = hit.status == ShapeCastStatus::PenetratingOrWithinTargetDist
-            && v[0] * hit.normal1.x as f64 + v[1] * hit.normal1.y as f64 >= 0.0;
+            && v[0] * hit.normal1.x as f64 + v[1] * hit.normal1.y as f64 >= -1e-6 * speed;
         if sliding {
             skip.push(handle);
             continue;
@@ -158,7 +159,8 @@ fn fraction(cast: impl Fn(f64) -> Option<ShapeCastHit>, v: [f64; 2], tick: f64, 
         None => 1.0,
         Some(h) if h.status == ShapeCastStatus::PenetratingOrWithinTargetDist => {
             let n = h.normal1;
-            if sign * (v[0] * n.x as f64 + v[1] * n.y as f64) > 0.0 {
+            let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            if sign * (v[0] * n.x as f64 + v[1] * n.y as f64) > 1e-6 * speed {
                 0.0
             } else {
                 1.0

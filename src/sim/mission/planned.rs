@@ -23,6 +23,13 @@ pub const CLEAR_GAP: f64 = 0.15;
 /// robots are planned again.
 pub const REPLAN_AFTER: f64 = 2.0;
 
+/// Seconds a pending replan waits for every robot to stand at a stop before it plans anyway.
+pub const REPLAN_WAIT: f64 = 10.0;
+
+/// Memory bound of a replan's search, bytes (smaller than the first plan's: it runs inside a
+/// control tick).
+pub const REPLAN_MEMORY: usize = 32 << 20;
+
 /// The state of a plan's execution.
 pub(crate) struct Execution {
     pub coord: Arc<Coordination>,
@@ -32,16 +39,35 @@ pub(crate) struct Execution {
     pub going: Vec<bool>,
     /// Per robot, since when it has been off its route (see [`REPLAN_AFTER`]).
     pub off_route_since: Vec<Option<f64>>,
+    /// Per robot, the index of its victim's stop while it has not picked the victim up.
+    pub victim_stop: Vec<Option<usize>>,
+    /// A robot left its route: `(robot, since)`; no robot sets off for a new stop until every
+    /// robot stands at one, then the robots are planned again.
+    pub replan_pending: Option<(usize, f64)>,
+    /// Replans that produced no plan in a row (each doubles the wait before the next).
+    pub replan_failures: u32,
+    /// No replan before this time.
+    pub next_replan_at: f64,
 }
 
 impl Execution {
     pub fn new(coord: Arc<Coordination>) -> Self {
         let n = coord.schedule.routes.len();
+        let victim_stop = (0..n)
+            .map(|i| {
+                let v = coord.victim_vertex[i];
+                coord.schedule.routes[i].iter().position(|s| s.v == v)
+            })
+            .collect();
         Self {
             coord,
             progress: vec![0; n],
             going: vec![false; n],
             off_route_since: vec![None; n],
+            victim_stop,
+            replan_pending: None,
+            replan_failures: 0,
+            next_replan_at: 0.0,
         }
     }
 }
@@ -56,7 +82,7 @@ pub fn plan_coordination(scn: &Scenario, plans: &Plans) -> Result<Coordination, 
             carrying: false,
         })
         .collect();
-    plan_from(scn, plans, &states)
+    plan_from(scn, plans, &states, crate::coord::DEFAULT_MEMORY_BUDGET)
 }
 
 /// Where a robot stands for planning (`None`: it left the building), and whether it carries its
@@ -74,6 +100,7 @@ pub fn plan_from(
     scn: &Scenario,
     plans: &Plans,
     states: &[RobotState],
+    memory_budget: usize,
 ) -> Result<Coordination, CoordError> {
     let admissible = scn.admissible_mask();
     let sign = match scn.planner.model {
@@ -118,12 +145,27 @@ pub fn plan_from(
         .collect();
     let cfg = crate::coord::CoordConfig {
         margin: scn.sim.coord_margin,
-        ..Default::default()
+        memory_budget,
     };
     Coordination::plan(&scn.grid, &admissible, &goals, &robots, cfg)
 }
 
 impl Mission<'_> {
+    /// Where robot `i` holds while it may not go on: its victim's or its exit's exact position
+    /// at those stops (so the pick-up and the exit happen whatever their radius), else its stop.
+    fn holding_point(&self, ex: &Execution, i: usize) -> [f64; 2] {
+        let route = &ex.coord.schedule.routes[i];
+        let p = ex.progress[i] as usize;
+        let r = &self.robots[i];
+        if ex.victim_stop[i] == Some(p) && r.phase == Phase::ToVictim {
+            self.scn.victims[r.victim].position
+        } else if p + 1 >= route.len() && r.phase == Phase::ToExit {
+            self.scn.exits[r.exit].position
+        } else {
+            ex.coord.graph.point(route[p].v)
+        }
+    }
+
     /// Arrival tolerance at a stop, metres.
     fn stop_tolerance(&self, ex: &Execution) -> f64 {
         (0.6 * ex.coord.graph.cell).min(0.3)
@@ -195,6 +237,12 @@ impl Mission<'_> {
                     break;
                 }
                 if !ex.going[i] {
+                    // Not on before the victim is picked up, nor while a replan waits.
+                    let picking_up =
+                        ex.victim_stop[i] == Some(p) && self.robots[i].phase == Phase::ToVictim;
+                    if picking_up || ex.replan_pending.is_some() {
+                        break;
+                    }
                     match self.blocker(&ex, i, p + 1) {
                         Some(j) => {
                             waiting_for = Some(j);
@@ -215,10 +263,12 @@ impl Mission<'_> {
             let p = ex.progress[i] as usize;
             let route = &ex.coord.schedule.routes[i];
             let (target, full) = if ex.going[i] {
-                let next_free = p + 2 < route.len() && self.blocker(&ex, i, p + 2).is_none();
+                let next_free = p + 2 < route.len()
+                    && ex.victim_stop[i] != Some(p + 1)
+                    && self.blocker(&ex, i, p + 2).is_none();
                 (ex.coord.graph.point(route[p + 1].v), next_free)
             } else {
-                (ex.coord.graph.point(route[p].v), false)
+                (self.holding_point(&ex, i), false)
             };
             let r = &self.robots[i];
             let d = dist(r.pos, target);
@@ -292,12 +342,25 @@ impl Mission<'_> {
                 continue;
             }
             let since = *ex.off_route_since[i].get_or_insert(self.time);
-            if off.is_none() && self.time - since >= REPLAN_AFTER {
+            if off.is_none() && self.time - since >= REPLAN_AFTER && self.time >= ex.next_replan_at
+            {
                 off = Some(i);
             }
         }
-        if let Some(i) = off {
-            self.replan(rec, ex, i);
+        if ex.replan_pending.is_none() {
+            if let Some(i) = off {
+                ex.replan_pending = Some((i, self.time));
+            }
+        }
+        // Plan once every other robot stands at a stop (then their stops are where they are),
+        // or after REPLAN_WAIT at the latest.
+        if let Some((who, since)) = ex.replan_pending {
+            let settled = (0..self.robots.len())
+                .all(|k| k == who || !ex.going[k] || self.robots[k].phase == Phase::Exited);
+            if settled || self.time - since >= REPLAN_WAIT {
+                ex.replan_pending = None;
+                self.replan(rec, ex, who);
+            }
         }
     }
 
@@ -333,7 +396,7 @@ impl Mission<'_> {
         if clear && self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
             states[who].position = Some(here);
         }
-        match plan_from(self.scn, self.plans, &states) {
+        match plan_from(self.scn, self.plans, &states, REPLAN_MEMORY) {
             Ok(c) => {
                 *ex = Execution::new(Arc::new(c));
                 for (k, r) in self.robots.iter_mut().enumerate() {
@@ -348,7 +411,13 @@ impl Mission<'_> {
                     self.emit(rec, EventKind::Resume { robot: k });
                 }
             }
-            Err(_) => ex.off_route_since[who] = Some(self.time),
+            Err(_) => {
+                // The current plan goes on (it stays valid); try again later, backing off.
+                ex.replan_failures += 1;
+                ex.next_replan_at =
+                    self.time + REPLAN_AFTER * f64::powi(2.0, ex.replan_failures.min(6) as i32);
+                ex.off_route_since[who] = None;
+            }
         }
     }
 }
