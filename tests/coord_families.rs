@@ -199,3 +199,86 @@ fn planned_missions_are_deterministic_bit_for_bit() {
     assert!(!a.2.is_empty());
     assert_eq!(a, b, "same scenario and seed, same run");
 }
+
+/// Regression (review B1): the `Strict` push heuristic, run by itself on crowded floors, gives
+/// plans whose every pair of conflicting visits is ordered.
+#[test]
+fn the_strict_heuristic_alone_keeps_the_transition_rule() {
+    use rescue_sim::coord::lacam::{solve, AgentSpec, GoalField, Problem, PushMode};
+    use rescue_sim::coord::{CoordGraph, Schedule};
+    for (kind, seed, n) in [
+        (Family::Crowd, 3, 16),
+        (Family::Rooms, 4, 12),
+        (Family::Corridor, 6, 8),
+    ] {
+        let scn = scenario(kind, seed, n);
+        let adm = scn.admissible_mask();
+        let goals: Vec<[f64; 2]> = scn
+            .victims
+            .iter()
+            .map(|v| v.position)
+            .chain(scn.exits.iter().map(|e| e.position))
+            .collect();
+        let anchors: Vec<[f64; 2]> = goals
+            .iter()
+            .copied()
+            .chain(scn.robots.iter().map(|r| r.start))
+            .collect();
+        let graph = CoordGraph::new(&scn.grid, &adm, &anchors);
+        let fields: Vec<GoalField> = goals
+            .iter()
+            .map(|&g| {
+                let v = graph.vertex_at(&scn.grid, g);
+                GoalField {
+                    vertex: v,
+                    hops: graph.hops_to(v),
+                    tie: vec![0.0; graph.len()],
+                }
+            })
+            .collect();
+        let agents: Vec<AgentSpec> = scn
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(k, r)| AgentSpec {
+                radius: r.radius,
+                start: graph.vertex_at(&scn.grid, r.start),
+                victim: r.victim,
+                exit: scn.victims.len() + r.exit,
+                carrying: false,
+                priority: (n - k) as f64 / (n + 1) as f64,
+            })
+            .collect();
+        let problem = Problem {
+            graph: &graph,
+            goals: &fields,
+            agents,
+            margin: 0.4,
+            memory_budget: 64 << 20,
+            push: PushMode::Strict,
+        };
+        if let Ok(plan) = solve(&problem) {
+            let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
+            let sched = Schedule::new(&graph, &plan, &radii, 0.4);
+            assert_eq!(
+                sched.check_pairwise(&graph, &radii, 0.4),
+                None,
+                "{}",
+                scn.name
+            );
+        }
+    }
+}
+
+/// Regression (review B2): with pick-up and exit radii below the stop tolerance, robots hold on
+/// the exact victim and exit positions instead of driving past them.
+#[test]
+fn tiny_pickup_and_exit_radii_still_complete() {
+    let mut scn = scenario(Family::Rooms, 2, 4);
+    scn.sim.pickup_radius = 0.05;
+    scn.sim.exit_radius = 0.05;
+    let reports = missions(&scn, 1..3);
+    for r in &reports {
+        assert_clean(r);
+    }
+}
