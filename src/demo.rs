@@ -872,6 +872,7 @@ fn write_epsilon(out: &Path, scn: &Scenario, rows: &[EpsilonRow]) -> Result<(), 
                         .filter(|r| r.stop == *stop)
                         .map(|r| (r.epsilon, f(&r.goals[k])))
                         .collect(),
+                    intervals: Vec::new(),
                 });
             }
         }

@@ -10,6 +10,7 @@
 //! - [`mdp`]: the grid MDP problem, the value-iteration solver, and the policy.
 //! - [`scenario`]: typed, validated scenarios (TOML) with the embedded paper scenario.
 //! - [`sim`]: the Rapier world, controller, noise, yielding and mission logic.
+//! - [`study`]: overrides by TOML path, sweeps, per-run records, shards and merges.
 //! - [`viz`]: the recorder trait (Rerun, in-memory, no-op) and PNG figures.
 //! - [`demo`]: the paper demo and the showcase (recordings, figures, reports).
 //!
@@ -37,5 +38,6 @@ pub mod map;
 pub mod mdp;
 pub mod scenario;
 pub mod sim;
+pub mod study;
 pub mod text;
 pub mod viz;

@@ -225,6 +225,7 @@ fn line_chart() -> LineChart {
                     .map(|&x: &f64| (x, 10.0 / (1.0 + x.powf(0.5 + 0.2 * k as f64))))
                     .chain(std::iter::once((0.0, 1.0))) // x <= 0 is skipped on a log axis
                     .collect(),
+                intervals: Vec::new(),
             })
             .collect(),
         y_range: None,

@@ -9,6 +9,7 @@ mod error;
 pub mod family;
 mod file;
 mod plan;
+mod plans_io;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -18,6 +19,7 @@ pub use plan::{
     build_mdp, plan_goal, planning_mask, solver_options, summarize, GoalPlan, PlanSummary, Plans,
     StartReport,
 };
+pub use plans_io::{fingerprint, PlansFileError};
 pub use validate::default_crash_cost;
 
 use crate::map::{InflatedMap, OccupancyGrid};
@@ -271,7 +273,17 @@ pub struct Scenario {
 impl Scenario {
     /// The embedded paper scenario.
     pub fn paper() -> Result<Self, ScenarioError> {
-        let raw = file::parse(PAPER_TOML, &Source::Embedded)?;
+        Self::paper_from_toml(PAPER_TOML)
+    }
+
+    /// The embedded paper scenario from edited text of its TOML (`--set` overrides): the
+    /// embedded map while `map.file` is `paper.txt`, else that file relative to the current
+    /// folder.
+    pub fn paper_from_toml(text: &str) -> Result<Self, ScenarioError> {
+        let raw = file::parse(text, &Source::Embedded)?;
+        if raw.map.file.get_ref() != "paper.txt" {
+            return Self::from_toml(text, Path::new("paper.toml"));
+        }
         let grid = crate::map::formats::parse_ascii(
             PAPER_MAP,
             Path::new("paper.txt"),
@@ -286,7 +298,7 @@ impl Scenario {
             Source::Embedded,
             PathBuf::from("paper.txt"),
             grid,
-            PAPER_TOML,
+            text,
         )
     }
 
@@ -306,6 +318,12 @@ impl Scenario {
             },
         )?;
         validate::validate(raw, source, PathBuf::from(&g.map_file), grid, &g.toml)
+    }
+
+    /// Parses scenario text against the schema only (unknown keys, wrong types), without
+    /// loading the map or validating values.
+    pub fn check_schema(text: &str, source: &Source) -> Result<(), ScenarioError> {
+        file::parse(text, source).map(|_| ())
     }
 
     /// Loads and validates a scenario file.

@@ -1,9 +1,9 @@
 //! Mission and batch reports (the JSON of `run` and `batch`).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Per-robot results of a mission.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotReport {
     /// Robot name.
     pub name: String,
@@ -26,7 +26,7 @@ pub struct RobotReport {
 }
 
 /// Results of one mission.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MissionReport {
     /// Scenario name.
     pub scenario: String,

@@ -1123,6 +1123,8 @@ pub struct Series {
     pub color: Rgb,
     /// Data points `(x, y)`; non-finite points (and x <= 0 on a log axis) are skipped.
     pub points: Vec<(f64, f64)>,
+    /// Vertical error bars `(x, low, high)` (confidence intervals), drawn in the line's colour.
+    pub intervals: Vec<(f64, f64, f64)>,
 }
 
 /// A line chart (markers + lines per series) of [`LINE_CHART_SIZE`] pixels, legend at the right.
@@ -1316,6 +1318,19 @@ impl LineChart {
                 .map_err(render_err)?;
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, sz.px(5.0), c.filled())))
+                .map_err(render_err)?;
+            let bars: Vec<(f64, f64, f64)> = s
+                .intervals
+                .iter()
+                .copied()
+                .filter(|(x, lo, hi)| {
+                    x.is_finite() && lo.is_finite() && hi.is_finite() && (!self.log_x || *x > 0.0)
+                })
+                .collect();
+            chart
+                .draw_series(bars.iter().map(|&(x, lo, hi)| {
+                    ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, c.stroke_width(2), sz.px(12.0).max(1) as u32)
+                }))
                 .map_err(render_err)?;
         }
         Ok(())

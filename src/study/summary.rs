@@ -1,0 +1,325 @@
+//! Summaries computed from records: per point, the batch statistics and Wilson intervals;
+//! tables (markdown, CSV) and the merge of shards.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::records::{Meta, Param, Record, RecordsFile};
+use super::StudyError;
+use crate::sim::BatchReport;
+
+/// The Wilson score interval of `k` successes in `n` trials at 95 % (z = 1.96).
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (k, n) = (k as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// One point of a study, summarised.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PointSummary {
+    /// Point index.
+    pub point: usize,
+    /// Its parameters.
+    pub params: Vec<Param>,
+    /// The keys of `batch --json`.
+    #[serde(flatten)]
+    pub batch: BatchReport,
+    /// Successful runs.
+    pub successes: usize,
+    /// 95 % Wilson interval of the success rate.
+    pub success_rate_ci95: [f64; 2],
+    /// Runs with a wall or robot contact.
+    pub runs_with_contact: usize,
+    /// Runs with a wall contact.
+    pub runs_with_wall_contact: usize,
+    /// Share of runs with a contact.
+    pub contact_rate: f64,
+    /// 95 % Wilson interval of the contact rate.
+    pub contact_rate_ci95: [f64; 2],
+}
+
+/// Summaries of every point that has records (`records` in any order).
+pub fn summarize(meta: &Meta, records: &[Record]) -> Vec<PointSummary> {
+    let mut by_point: BTreeMap<usize, Vec<&Record>> = BTreeMap::new();
+    for r in records {
+        by_point.entry(r.point).or_default().push(r);
+    }
+    by_point
+        .into_iter()
+        .map(|(p, mut rs)| {
+            rs.sort_by_key(|r| r.report.seed);
+            let reports: Vec<_> = rs.iter().map(|r| r.report.clone()).collect();
+            let scenario = reports
+                .first()
+                .map_or(meta.study.clone(), |r| r.scenario.clone());
+            let batch = BatchReport::from_reports(&scenario, &reports);
+            let n = rs.len();
+            let successes = rs.iter().filter(|r| r.report.success).count();
+            let contact = rs
+                .iter()
+                .filter(|r| r.wall_contacts > 0 || r.report.robot_contacts > 0)
+                .count();
+            let wall = rs.iter().filter(|r| r.wall_contacts > 0).count();
+            let (a, b) = wilson(successes, n);
+            let (c, d) = wilson(contact, n);
+            PointSummary {
+                point: p,
+                params: meta.points[p].clone(),
+                batch,
+                successes,
+                success_rate_ci95: [a, b],
+                runs_with_contact: contact,
+                runs_with_wall_contact: wall,
+                contact_rate: contact as f64 / n as f64,
+                contact_rate_ci95: [c, d],
+            }
+        })
+        .collect()
+}
+
+fn secs(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.1}"))
+}
+
+/// The summary table's columns after the parameters, and a row's cells.
+fn row(s: &PointSummary) -> Vec<String> {
+    let b = &s.batch;
+    vec![
+        b.runs.to_string(),
+        s.successes.to_string(),
+        format!("{:.3}", b.success_rate),
+        format!("{:.3}", s.success_rate_ci95[0]),
+        format!("{:.3}", s.success_rate_ci95[1]),
+        s.runs_with_contact.to_string(),
+        format!("{:.3}", s.contact_rate),
+        format!("{:.3}", s.contact_rate_ci95[0]),
+        format!("{:.3}", s.contact_rate_ci95[1]),
+        b.wall_contacts.to_string(),
+        s.runs_with_wall_contact.to_string(),
+        b.robot_contacts.to_string(),
+        b.deadlocks.to_string(),
+        secs(b.mission_time_p50_s),
+        secs(b.mission_time_p95_s),
+        secs(b.mission_time_max_s),
+        format!("{:.2}", b.min_wall_clearance_m),
+        b.min_separation_m.map_or("-".into(), |x| format!("{x:.2}")),
+    ]
+}
+
+const COLUMNS: [&str; 18] = [
+    "runs",
+    "successes",
+    "success rate",
+    "success ci95 low",
+    "success ci95 high",
+    "runs with a contact",
+    "contact rate",
+    "contact ci95 low",
+    "contact ci95 high",
+    "wall contacts",
+    "runs with a wall contact",
+    "robot contacts",
+    "deadlocks",
+    "time p50 s",
+    "time p95 s",
+    "time max s",
+    "smallest wall clearance m",
+    "smallest separation m",
+];
+
+fn param_cells(keys: &[String], s: &PointSummary) -> Vec<String> {
+    keys.iter()
+        .map(|k| {
+            s.params
+                .iter()
+                .find(|p| &p.key == k)
+                .map_or("-".into(), |p| p.value.clone())
+        })
+        .collect()
+}
+
+/// The summary as a markdown table (rates with their 95 % Wilson intervals in brackets).
+pub fn markdown(meta: &Meta, sums: &[PointSummary]) -> String {
+    let keys = meta.param_keys();
+    let mut head: Vec<String> = keys.iter().map(|k| format!("`{k}`")).collect();
+    head.extend(
+        [
+            "runs",
+            "success rate [95 % CI]",
+            "runs with a contact [95 % CI]",
+            "wall contacts",
+            "runs with a wall contact",
+            "robot contacts",
+            "deadlocks",
+            "time p50 s",
+            "time p95 s",
+            "smallest wall clearance m",
+        ]
+        .map(String::from),
+    );
+    let mut s = format!("| {} |\n|{}\n", head.join(" | "), "---|".repeat(head.len()));
+    for p in sums {
+        let b = &p.batch;
+        let mut cells = param_cells(&keys, p);
+        cells.extend([
+            b.runs.to_string(),
+            format!(
+                "{}/{} = {:.3} [{:.3}, {:.3}]",
+                p.successes, b.runs, b.success_rate, p.success_rate_ci95[0], p.success_rate_ci95[1]
+            ),
+            format!(
+                "{}/{} = {:.3} [{:.3}, {:.3}]",
+                p.runs_with_contact,
+                b.runs,
+                p.contact_rate,
+                p.contact_rate_ci95[0],
+                p.contact_rate_ci95[1]
+            ),
+            b.wall_contacts.to_string(),
+            p.runs_with_wall_contact.to_string(),
+            b.robot_contacts.to_string(),
+            b.deadlocks.to_string(),
+            secs(b.mission_time_p50_s),
+            secs(b.mission_time_p95_s),
+            format!("{:.2}", b.min_wall_clearance_m),
+        ]);
+        s.push_str(&format!("| {} |\n", cells.join(" | ")));
+    }
+    s
+}
+
+/// The summary as CSV (one row per point).
+pub fn csv_table(meta: &Meta, sums: &[PointSummary]) -> String {
+    let keys = meta.param_keys();
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    let mut head = vec!["point".to_string()];
+    head.extend(keys.iter().cloned());
+    head.extend(COLUMNS.iter().map(|c| c.to_string()));
+    w.write_record(&head).expect("csv in memory");
+    for p in sums {
+        let mut cells = vec![p.point.to_string()];
+        cells.extend(param_cells(&keys, p));
+        cells.extend(row(p));
+        w.write_record(&cells).expect("csv in memory");
+    }
+    String::from_utf8(w.into_inner().expect("csv in memory")).expect("utf-8")
+}
+
+/// Records of several shards put together.
+#[derive(Debug, Clone)]
+pub struct Merged {
+    /// The study (the first file's header, shard 0/1).
+    pub meta: Meta,
+    /// Every record, sorted by point and seed.
+    pub records: Vec<Record>,
+    /// Their lines as written, in the same order.
+    pub lines: Vec<String>,
+    /// Runs of the study that no file holds: (point, seed).
+    pub missing: Vec<(usize, u64)>,
+}
+
+/// Puts shards together: refuses files of different studies and runs held twice, lists the
+/// runs held by none.
+pub fn merge(files: Vec<RecordsFile>) -> Result<Merged, StudyError> {
+    let Some(first) = files.first() else {
+        return Err(StudyError::Records {
+            file: "merge".into(),
+            line: 0,
+            message: "no records files".into(),
+        });
+    };
+    let meta = Meta {
+        shard: super::records::Shard::ALL,
+        ..first.meta.clone()
+    };
+    for f in &files {
+        if !f.meta.same_study(&first.meta) {
+            return Err(StudyError::Records {
+                file: f.name.clone(),
+                line: 1,
+                message: format!(
+                    "belongs to another study than {} (header differs: points, seeds, name or plots)",
+                    first.name
+                ),
+            });
+        }
+    }
+    let mut seen: BTreeMap<(usize, u64), (String, Record)> = BTreeMap::new();
+    let mut where_from: BTreeMap<(usize, u64), String> = BTreeMap::new();
+    for f in files {
+        for (_, line, r) in f.records {
+            let key = (r.point, r.report.seed);
+            if let Some(prev) = where_from.get(&key) {
+                return Err(StudyError::Duplicate {
+                    point: key.0,
+                    seed: key.1,
+                    first: prev.clone(),
+                    second: f.name.clone(),
+                });
+            }
+            where_from.insert(key, f.name.clone());
+            seen.insert(key, (line, r));
+        }
+    }
+    let mut missing = Vec::new();
+    for p in 0..meta.points.len() {
+        for k in 0..meta.seeds {
+            let seed = meta.first_seed + k;
+            if !seen.contains_key(&(p, seed)) {
+                missing.push((p, seed));
+            }
+        }
+    }
+    let (lines, records) = seen.into_values().unzip();
+    Ok(Merged {
+        meta,
+        records,
+        lines,
+        missing,
+    })
+}
+
+impl Merged {
+    /// The error listing the missing runs (and, with the shard count of the files, which
+    /// shards they belong to), if any are missing.
+    pub fn missing_error(&self, shards: Option<u64>) -> Option<StudyError> {
+        if self.missing.is_empty() {
+            return None;
+        }
+        let mut by_shard: BTreeMap<u64, usize> = BTreeMap::new();
+        if let Some(n) = shards {
+            for &(p, s) in &self.missing {
+                *by_shard.entry(self.meta.run_index(p, s) % n).or_default() += 1;
+            }
+        }
+        let mut first: Vec<String> = self
+            .missing
+            .iter()
+            .take(5)
+            .map(|(p, s)| format!("point {p} seed {s}"))
+            .collect();
+        if let Some(n) = shards {
+            let list: Vec<String> = by_shard
+                .iter()
+                .map(|(i, k)| format!("{i}/{n} ({k} runs)"))
+                .collect();
+            first.push(format!("shards missing runs: {}", list.join(", ")));
+        }
+        Some(StudyError::Missing {
+            missing: self.missing.len(),
+            total: self.meta.total() as usize,
+            first: first.join("; "),
+        })
+    }
+}
