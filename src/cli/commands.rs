@@ -2,12 +2,9 @@
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::time::Instant;
 
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 
 use rescue_sim::map::formats::DEFAULT_MAX_CELLS;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
@@ -18,12 +15,12 @@ use rescue_sim::scenario::{
     Scenario,
 };
 use rescue_sim::sim::{
-    plan_coordination, BatchReport, Mission, MissionOptions, MissionReport, Prepared,
+    plan_coordination, Mission, MissionOptions, MissionReport,
 };
 use rescue_sim::text::opt_seconds;
-use rescue_sim::viz::{NoopRecorder, Recorder};
+use rescue_sim::viz::Recorder;
 
-use super::{BatchArgs, CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
+use super::{CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
 
 fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
     let base = scn.sim.noise;
@@ -78,8 +75,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             bail!("--speed must be in [{lo}, {hi}] simulated seconds per second, got {x}");
         }
     }
-    let scn = Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?;
-    let plans = solve_plans(&scn)?;
+    let scn = super::study::load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
+    let plans = super::study::plans_for(&scn, a.plans.as_deref())?;
     // Ctrl-C ends the mission early as a failure, so the recording is still finished.
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     {
@@ -212,106 +209,8 @@ fn print_mission(scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
     }
 }
 
-pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
-    if a.seeds == 0 {
-        bail!("--seeds must be at least 1");
-    }
-    let Some(last_seed) = a.first_seed.checked_add(a.seeds - 1) else {
-        bail!(
-            "--first-seed {} --seeds {}: the last seed would pass {} (the largest seed)",
-            a.first_seed,
-            a.seeds,
-            u64::MAX
-        );
-    };
-    // One pool for planning and missions, so that --jobs caps both.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.jobs.unwrap_or(0))
-        .build()?;
-    let scn = Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?;
-    let plans = pool.install(|| solve_plans(&scn))?;
-    let noise = noise_of(&scn, a.noise);
-    // Walls, navigator and joint plan depend on the scenario only: built once for every seed (a
-    // joint plan that cannot be made is left to each mission, whose report then says why).
-    let prepared = Arc::new(pool.install(|| Prepared::new(&scn, &plans)));
-    let pb = if std::io::stderr().is_terminal() {
-        ProgressBar::new(a.seeds)
-    } else {
-        ProgressBar::hidden()
-    };
-    pb.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} runs [{elapsed}<{eta}]")
-            .expect("template"),
-    );
-    let start = Instant::now();
-    let reports: Vec<MissionReport> = pool.install(|| {
-        (a.first_seed..=last_seed)
-            .into_par_iter()
-            .map(|seed| {
-                let r = Mission::new(
-                    &scn,
-                    &plans,
-                    MissionOptions {
-                        seed: Some(seed),
-                        noise,
-                        prepared: Some(prepared.clone()),
-                        ..Default::default()
-                    },
-                )
-                .run(&mut NoopRecorder);
-                pb.inc(1);
-                r
-            })
-            .collect()
-    });
-    pb.finish_and_clear();
-    let b = BatchReport::from_reports(&scn.name, &reports);
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&b)?);
-    } else {
-        println!(
-            "rescue-sim batch: scenario '{}', seeds {}..={}, noise {}",
-            b.scenario,
-            a.first_seed,
-            last_seed,
-            noise.unwrap_or(scn.sim.noise).name()
-        );
-        println!(
-            "  runs {}, success rate {:.1} %, deadlocks {}",
-            b.runs,
-            100.0 * b.success_rate,
-            b.deadlocks
-        );
-        println!(
-            "  wall contacts {}, robot contacts {}",
-            b.wall_contacts, b.robot_contacts
-        );
-        println!(
-            "  mission time p50 {}, p95 {}, max {}",
-            opt_seconds(b.mission_time_p50_s),
-            opt_seconds(b.mission_time_p95_s),
-            opt_seconds(b.mission_time_max_s)
-        );
-        println!(
-            "  smallest wall clearance {:.2} m, smallest robot separation {}",
-            b.min_wall_clearance_m,
-            b.min_separation_m
-                .map_or("-".into(), |s| format!("{s:.2} m"))
-        );
-        println!("  wall time {:.1} s", start.elapsed().as_secs_f64());
-        for f in b.failures.iter().take(20) {
-            println!("  failure: seed {}: {}", f.seed, f.reason);
-        }
-    }
-    Ok(if b.failures.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
-}
-
 pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
-    let scn = Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?;
+    let scn = super::study::load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
     let g = &scn.grid;
     let n = g.counts();
     println!("scenario '{}' ({}) is valid", scn.name, scn.source);
@@ -483,8 +382,11 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
                 },
             )?
         }
-        None => Scenario::load_or_paper_with(a.scenario.as_deref(), a.budget.max_cells)?,
+        None => super::study::load_scenario(a.scenario.as_deref(), &a.set, a.budget)?,
     };
+    if a.map.is_some() && !a.set.sets.is_empty() {
+        bail!("--set applies to a scenario, not to --map");
+    }
     let mut cfg = scn.planner.clone();
     if let Some(m) = a.model {
         let kind = match m {
@@ -587,6 +489,14 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         }
         summaries.push(summarize(&scn.grid, &plan, &starts));
         plans.push(plan);
+    }
+    if let Some(path) = &a.save_plans {
+        let mut victims = plans;
+        let exits = victims.split_off(scn.victims.len());
+        let all = Plans { victims, exits };
+        all.save(&scn, path)?;
+        eprintln!("wrote {} ({} goals)", path.display(), goals.len());
+        plans = all.victims.into_iter().chain(all.exits).collect();
     }
     if let Some(dir) = &a.png {
         std::fs::create_dir_all(dir)

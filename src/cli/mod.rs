@@ -6,6 +6,7 @@ mod bench_coord;
 mod commands;
 mod demo;
 mod generate;
+mod study;
 mod viewer;
 
 use std::path::PathBuf;
@@ -46,6 +47,12 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Write the paper demo: a recording and the paper's figures from our own run.
     Demo(DemoArgs),
+    /// Run a study: a grid or list of parameter points, seeds per point; writes per-run
+    /// records, summary tables (markdown, CSV) and plots.
+    Sweep(study::SweepArgs),
+    /// Put records of shards (of `batch --records` or `sweep --shard`) together: summary,
+    /// tables, plots; refuses duplicates, reports missing runs.
+    Merge(study::MergeArgs),
     /// Generate a scenario of a family (corridor, rooms, warehouse, crowd, dead-end): a map
     /// and a scenario file to run, check or edit.
     Generate(generate::GenerateArgs),
@@ -94,6 +101,8 @@ pub struct CheckArgs {
     /// Scenario file (TOML); the embedded paper scenario when omitted.
     pub scenario: Option<PathBuf>,
     #[command(flatten)]
+    pub set: study::SetArgs,
+    #[command(flatten)]
     pub budget: BudgetArgs,
 }
 
@@ -133,6 +142,11 @@ pub struct RunArgs {
     /// as fast as it goes; 1 with --spawn or --connect, so a live viewer shows it in real time).
     #[arg(long, value_name = "FACTOR")]
     pub speed: Option<f64>,
+    /// Load the plans from this file (`plan --save-plans`) instead of solving them.
+    #[arg(long, value_name = "FILE")]
+    pub plans: Option<PathBuf>,
+    #[command(flatten)]
+    pub set: study::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -158,6 +172,13 @@ pub struct BatchArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write one record per mission to this file as it finishes (see --format).
+    #[arg(long, value_name = "FILE")]
+    pub records: Option<PathBuf>,
+    #[command(flatten)]
+    pub runs: study::RunsArgs,
+    #[command(flatten)]
+    pub set: study::SetArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
 }
@@ -221,6 +242,11 @@ pub struct PlanArgs {
     /// Write value-function heatmaps with policy arrows into this folder.
     #[arg(long, value_name = "DIR")]
     pub png: Option<PathBuf>,
+    /// Save the plans of every goal to this file (for `run`, `batch` and `sweep --plans`).
+    #[arg(long, value_name = "FILE", conflicts_with = "goal")]
+    pub save_plans: Option<PathBuf>,
+    #[command(flatten)]
+    pub set: study::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -243,7 +269,7 @@ pub struct DemoArgs {
     pub quick: bool,
 }
 
-fn parse_jobs(s: &str) -> Result<usize, String> {
+pub(crate) fn parse_jobs(s: &str) -> Result<usize, String> {
     match s.parse::<usize>() {
         Ok(n) if (1..=1024).contains(&n) => Ok(n),
         _ => Err(format!(
@@ -281,11 +307,15 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             report: None,
             events: false,
             speed: None,
+            plans: None,
+            set: study::SetArgs::default(),
             viewer: ViewerArgs::default(),
             budget: BudgetArgs::default(),
         }),
         Some(Command::Run(a)) => commands::run(a),
-        Some(Command::Batch(a)) => commands::batch(a),
+        Some(Command::Batch(a)) => study::batch(a),
+        Some(Command::Sweep(a)) => study::sweep(a),
+        Some(Command::Merge(a)) => study::merge(a),
         Some(Command::Check(a)) => commands::check(a),
         Some(Command::Plan(a)) => commands::plan(a),
         Some(Command::Map {

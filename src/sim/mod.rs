@@ -16,7 +16,7 @@ pub mod world;
 pub use controller::{dist, dist_to_path, Navigator};
 pub use mission::{plan_coordination, Mission, MissionOptions, Prepared, CLEAR_GAP};
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
-pub use report::{BatchReport, MissionReport, RobotReport};
+pub use report::{f64_or_infinity, BatchReport, MissionReport, RobotReport};
 
 /// A robot's phase in the mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

@@ -2,6 +2,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// A number that JSON may hold as null: serde_json writes infinities as null.
+pub fn f64_or_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+}
+
 /// Per-robot results of a mission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotReport {
@@ -17,7 +22,9 @@ pub struct RobotReport {
     pub path_length_m: f64,
     /// Collision events against walls.
     pub wall_contacts: u32,
-    /// Smallest distance between its disc and a wall, metres (exact, against the colliders).
+    /// Smallest distance between its disc and a wall, metres (exact, against the colliders);
+    /// infinite (JSON null) before the first measurement.
+    #[serde(deserialize_with = "f64_or_infinity")]
     pub min_wall_clearance_m: f64,
     /// Times it started yielding (waiting or clearing the way).
     pub yield_events: u32,

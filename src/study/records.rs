@@ -162,7 +162,8 @@ pub struct Record {
     pub report: MissionReport,
     /// Wall contacts over robots.
     pub wall_contacts: u32,
-    /// Smallest wall clearance over robots, metres.
+    /// Smallest wall clearance over robots, metres (JSON null: none measured).
+    #[serde(deserialize_with = "crate::sim::f64_or_infinity")]
     pub min_wall_clearance_m: f64,
 }
 
@@ -210,7 +211,7 @@ fn opt_f64(v: Option<f64>) -> String {
 
 /// Writes records as they come: the header line first, then one line per record.
 pub struct RecordWriter {
-    out: Box<dyn Write + Send>,
+    out: Box<dyn Write + Send + Sync>,
     format: Format,
     params: Vec<String>,
     path: String,
@@ -234,7 +235,7 @@ impl RecordWriter {
 
     /// A writer to any stream.
     pub fn new(
-        out: Box<dyn Write + Send>,
+        out: Box<dyn Write + Send + Sync>,
         format: Format,
         meta: &Meta,
         name: String,
