@@ -94,15 +94,15 @@ pub fn write_plots(
             .flat_map(|g| g.pts.iter().map(|&(_, i)| (sums[i].batch.runs, 0)))
             .collect();
         let runs_text = if runs.len() == 1 {
-            format!("{} runs a point", runs.keys().next().copied().unwrap_or(0))
+            format!("{} seeds a point", runs.keys().next().copied().unwrap_or(0))
         } else {
-            "runs a point vary".to_string()
+            "seeds a point vary".to_string()
         };
         let filter = if spec.filter.is_empty() {
             String::new()
         } else {
             format!(
-                " ({})",
+                ", {}",
                 spec.filter
                     .iter()
                     .map(|f| format!("{} = {}", f.key, f.value))
@@ -111,9 +111,9 @@ pub fn write_plots(
             )
         };
         let rate = |title: &str, f: &dyn Fn(&PointSummary) -> (f64, [f64; 2])| LineChart {
-            title: format!("{}: {title}{filter}, {runs_text}, 95 % Wilson intervals", meta.study),
+            title: format!("{}: {title}{filter}, {runs_text}", meta.study),
             x_label: spec.x.clone(),
-            y_label: title.to_string(),
+            y_label: format!("{title} (95 % Wilson interval)"),
             log_x: false,
             series: groups
                 .iter()
@@ -141,7 +141,7 @@ pub fn write_plots(
             ),
             (
                 "contact",
-                rate("share of runs with a contact", &|s| {
+                rate("runs with a contact", &|s| {
                     (s.contact_rate, s.contact_rate_ci95)
                 }),
             ),
@@ -149,11 +149,11 @@ pub fn write_plots(
                 "time",
                 LineChart {
                     title: format!(
-                        "{}: mission time of successful runs{filter}, p50 (dots) and p95",
+                        "{}: mission time of successful runs{filter}",
                         meta.study
                     ),
                     x_label: spec.x.clone(),
-                    y_label: "mission time, s".into(),
+                    y_label: "mission time p50 and p95, s".into(),
                     log_x: false,
                     series: groups
                         .iter()

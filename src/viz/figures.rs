@@ -1329,7 +1329,12 @@ impl LineChart {
                 .collect();
             chart
                 .draw_series(bars.iter().map(|&(x, lo, hi)| {
-                    ErrorBar::new_vertical(x, lo, (lo + hi) / 2.0, hi, c.stroke_width(2), sz.px(12.0).max(1) as u32)
+                    // The middle mark sits on the data point (plotters draws one there).
+                    let y = pts
+                        .iter()
+                        .find(|p| p.0 == x)
+                        .map_or((lo + hi) / 2.0, |p| p.1);
+                    ErrorBar::new_vertical(x, lo, y, hi, c.stroke_width(2), sz.px(12.0).max(1) as u32)
                 }))
                 .map_err(render_err)?;
         }
