@@ -27,6 +27,8 @@ pub enum Suite {
     Sim,
     /// Contacts as actuation noise grows, with the collision monitor on and off.
     Noise,
+    /// Missions per second of the paper scenario, one thread against all cores.
+    Throughput,
     /// Planned coordination on generated families and on den520d with 16 to 64 robots.
     Coord,
     /// Everything.
@@ -69,6 +71,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if matches!(a.suite, Suite::Noise | Suite::All) {
         noise(&a)?;
+    }
+    if matches!(a.suite, Suite::Throughput | Suite::All) {
+        throughput(if a.quick { 40 } else { 400 })?;
     }
     if matches!(a.suite, Suite::Coord | Suite::All) {
         let den = shared_maps(&a).map(|d| d.join("movingai/den520d.map"));
@@ -617,6 +622,44 @@ fn sim(a: &BenchArgs) -> anyhow::Result<()> {
         }
     }
     println!();
+    Ok(())
+}
+
+/// Missions per second of the paper scenario: one after another on one thread, then in
+/// parallel on every core (as `batch` and `sweep` run them: one `Prepared` for all seeds).
+fn throughput(seeds: u64) -> anyhow::Result<()> {
+    use rescue_sim::sim::Prepared;
+    let scn = Scenario::paper()?;
+    let plans = Plans::solve(&scn)?;
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    let run = |s: u64| {
+        Mission::new(
+            &scn,
+            &plans,
+            MissionOptions {
+                seed: Some(s),
+                prepared: Some(prepared.clone()),
+                ..Default::default()
+            },
+        )
+        .run(&mut NoopRecorder)
+        .success
+    };
+    let t = Instant::now();
+    let ok1 = (1..=seeds).filter(|&s| run(s)).count();
+    let single = seeds as f64 / t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let ok2 = (1..=seeds).into_par_iter().filter(|&s| run(s)).count();
+    let parallel = seeds as f64 / t.elapsed().as_secs_f64();
+    let cores = rayon::current_num_threads();
+    println!("## Throughput: the paper mission, {seeds} seeds, headless\n");
+    println!("| one thread, missions/s | {cores} threads, missions/s | single rate x {cores} | parallel / (single x cores) | successes |");
+    println!("|---|---|---|---|---|");
+    println!(
+        "| {single:.1} | {parallel:.1} | {:.1} | {:.0} % | {ok1}/{seeds}, {ok2}/{seeds} |\n",
+        single * cores as f64,
+        100.0 * parallel / (single * cores as f64)
+    );
     Ok(())
 }
 
