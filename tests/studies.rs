@@ -16,7 +16,11 @@ fn bin() -> Command {
 }
 
 fn run(args: &[&str], dir: &Path) -> Output {
-    bin().args(args).current_dir(dir).output().expect("the binary runs")
+    bin()
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
 }
 
 fn text(b: &[u8]) -> String {
@@ -38,42 +42,75 @@ fn set_errors_name_the_key_and_exit_2() {
     let cases: &[(&[&str], &str)] = &[
         (&["check", "--set", "sim.no_such_key=1"], "sim.no_such_key"),
         (&["check", "--set", "nosection.key=1"], "nosection"),
-        (&["check", "--set", "sim.heading_sigma_deg=-5"], "sim.heading_sigma_deg"),
-        (&["check", "--set", "sim.heading_sigma_deg=fast"], "sim.heading_sigma_deg"),
+        (
+            &["check", "--set", "sim.heading_sigma_deg=-5"],
+            "sim.heading_sigma_deg",
+        ),
+        (
+            &["check", "--set", "sim.heading_sigma_deg=fast"],
+            "sim.heading_sigma_deg",
+        ),
         (&["check", "--set", "planner.model=best"], "planner.model"),
         (&["check", "--set", "robots[7].start=[1, 2]"], "robots[7]"),
         (&["check", "--set", "no-equals-sign"], "KEY=VALUE"),
         (&["run", "--set", "sim.dt=5"], "sim.dt"),
         (&["plan", "--set", "planner.gamma=2"], "planner.gamma"),
-        (&["batch", "--seeds", "1", "--set", "sim.yield_distance=-1"], "sim.yield_distance"),
+        (
+            &["batch", "--seeds", "1", "--set", "sim.yield_distance=-1"],
+            "sim.yield_distance",
+        ),
     ];
     for (args, key) in cases {
         let out = run(args, d.path());
         let err = text(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(key), "{args:?}: the error should name {key}: {err}");
+        assert!(
+            err.contains(key),
+            "{args:?}: the error should name {key}: {err}"
+        );
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
     // A good override changes the scenario and is validated as the file would be.
     let out = run(
-        &["check", "--set", "sim.heading_sigma_deg=30", "--set", "planner.model=shortest"],
+        &[
+            "check",
+            "--set",
+            "sim.heading_sigma_deg=30",
+            "--set",
+            "planner.model=shortest",
+        ],
         d.path(),
     );
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert!(text(&out.stdout).contains("shortest model"), "{}", text(&out.stdout));
+    assert!(
+        text(&out.stdout).contains("shortest model"),
+        "{}",
+        text(&out.stdout)
+    );
 }
 
 #[test]
 fn shards_as_processes_merge_to_the_unsharded_batch() {
     let d = common::tempdir().unwrap();
     let p = d.path();
-    let common_args = ["batch", "--seeds", "7", "--no-wall-time", "--set", "sim.heading_sigma_deg=20"];
+    let common_args = [
+        "batch",
+        "--seeds",
+        "7",
+        "--no-wall-time",
+        "--set",
+        "sim.heading_sigma_deg=20",
+    ];
     let mut whole = common_args.to_vec();
     whole.extend(["--records", "whole.jsonl", "--json"]);
     let one = run(&whole, p);
     assert_eq!(one.status.code(), Some(0), "{}", text(&one.stderr));
     // The log line off a terminal.
-    assert!(text(&one.stderr).contains("missions/s"), "{}", text(&one.stderr));
+    assert!(
+        text(&one.stderr).contains("missions/s"),
+        "{}",
+        text(&one.stderr)
+    );
     let n = 3;
     let children: Vec<_> = (0..n)
         .map(|i| {
@@ -105,36 +142,78 @@ fn shards_as_processes_merge_to_the_unsharded_batch() {
     assert_eq!(a, b);
     assert_eq!(a["runs"], 7);
     // Byte-identical records after sorting.
-    let mut all: Vec<String> = shards.iter().flat_map(|s| sorted_lines(&p.join(s))).collect();
+    let mut all: Vec<String> = shards
+        .iter()
+        .flat_map(|s| sorted_lines(&p.join(s)))
+        .collect();
     all.sort();
     assert_eq!(all, sorted_lines(&p.join("whole.jsonl")));
     assert_eq!(all, sorted_lines(&p.join("merged/records.jsonl")));
     assert_eq!(all.len(), 7);
     // Each shard holds its share (runs 0..7 modulo 3: 3, 2, 2).
-    let sizes: Vec<usize> = shards.iter().map(|s| sorted_lines(&p.join(s)).len()).collect();
+    let sizes: Vec<usize> = shards
+        .iter()
+        .map(|s| sorted_lines(&p.join(s)).len())
+        .collect();
     assert_eq!(sizes, [3, 2, 2]);
 
     // A missing shard is reported with the shard it belongs to.
     let out = run(&["merge", "shard0.jsonl", "shard2.jsonl"], p);
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("2 of 7 runs are missing") && err.contains("1/3"), "{err}");
+    assert!(
+        err.contains("2 of 7 runs are missing") && err.contains("1/3"),
+        "{err}"
+    );
     // With --allow-missing: a summary of what is there, exit 1.
-    let out = run(&["merge", "--allow-missing", "--json", "shard0.jsonl", "shard2.jsonl"], p);
+    let out = run(
+        &[
+            "merge",
+            "--allow-missing",
+            "--json",
+            "shard0.jsonl",
+            "shard2.jsonl",
+        ],
+        p,
+    );
     assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["runs"], 5);
     // A shard given twice is refused.
-    let out = run(&["merge", "shard0.jsonl", "shard1.jsonl", "shard2.jsonl", "shard1.jsonl"], p);
+    let out = run(
+        &[
+            "merge",
+            "shard0.jsonl",
+            "shard1.jsonl",
+            "shard2.jsonl",
+            "shard1.jsonl",
+        ],
+        p,
+    );
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("duplicate run"), "{err}");
     // Records of another study are refused.
-    let other = run(&["batch", "--seeds", "2", "--records", "other.jsonl", "--shard", "1/3"], p);
+    let other = run(
+        &[
+            "batch",
+            "--seeds",
+            "2",
+            "--records",
+            "other.jsonl",
+            "--shard",
+            "1/3",
+        ],
+        p,
+    );
     assert_eq!(other.status.code(), Some(0), "{}", text(&other.stderr));
     let out = run(&["merge", "shard0.jsonl", "other.jsonl"], p);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("another study"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("another study"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
@@ -143,14 +222,28 @@ fn csv_and_jsonl_records_have_their_schema_and_the_same_summary() {
     let p = d.path();
     for (f, fmt) in [("r.jsonl", "jsonl"), ("r.csv", "csv")] {
         let out = run(
-            &["batch", "--seeds", "3", "--no-wall-time", "--set", "sim.safety=false", "--records", f, "--format", fmt],
+            &[
+                "batch",
+                "--seeds",
+                "3",
+                "--no-wall-time",
+                "--set",
+                "sim.safety=false",
+                "--records",
+                f,
+                "--format",
+                fmt,
+            ],
             p,
         );
         assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     }
     let csv = std::fs::read_to_string(p.join("r.csv")).unwrap();
     let mut lines = csv.lines();
-    assert!(lines.next().unwrap().starts_with("# {\"rescue_sim_records\":1"));
+    assert!(lines
+        .next()
+        .unwrap()
+        .starts_with("# {\"rescue_sim_records\":1"));
     assert_eq!(
         lines.next().unwrap(),
         "point,sim.safety,scenario,seed,success,sim_time_s,wall_time_s,robot_contacts,\
@@ -160,21 +253,49 @@ fn csv_and_jsonl_records_have_their_schema_and_the_same_summary() {
     assert!(lines.next().unwrap().starts_with("0,false,paper,"));
     let jsonl = std::fs::read_to_string(p.join("r.jsonl")).unwrap();
     let head: serde_json::Value = serde_json::from_str(jsonl.lines().next().unwrap()).unwrap();
-    for k in ["rescue_sim_records", "kind", "study", "points", "seeds", "first_seed", "shard"] {
+    for k in [
+        "rescue_sim_records",
+        "kind",
+        "study",
+        "points",
+        "seeds",
+        "first_seed",
+        "shard",
+    ] {
         assert!(head.get(k).is_some(), "header key {k}: {head}");
     }
     let rec: serde_json::Value = serde_json::from_str(jsonl.lines().nth(1).unwrap()).unwrap();
     for k in [
-        "point", "params", "scenario", "seed", "success", "sim_time_s", "wall_time_s",
-        "robot_contacts", "min_separation_m", "deadlock", "failure", "robots", "wall_contacts",
+        "point",
+        "params",
+        "scenario",
+        "seed",
+        "success",
+        "sim_time_s",
+        "wall_time_s",
+        "robot_contacts",
+        "min_separation_m",
+        "deadlock",
+        "failure",
+        "robots",
+        "wall_contacts",
         "min_wall_clearance_m",
     ] {
         assert!(rec.get(k).is_some(), "record key {k}: {rec}");
     }
     assert_eq!(rec["params"][0]["key"], "sim.safety");
     assert_eq!(rec["wall_time_s"], 0.0);
-    for k in ["name", "rescued", "pickup_time_s", "exit_time_s", "path_length_m", "wall_contacts",
-        "min_wall_clearance_m", "yield_events", "yield_time_s"] {
+    for k in [
+        "name",
+        "rescued",
+        "pickup_time_s",
+        "exit_time_s",
+        "path_length_m",
+        "wall_contacts",
+        "min_wall_clearance_m",
+        "yield_events",
+        "yield_time_s",
+    ] {
         assert!(rec["robots"][0].get(k).is_some(), "robot key {k}");
     }
     // Both read back to the same records and the same summary.
@@ -192,24 +313,35 @@ fn csv_and_jsonl_records_have_their_schema_and_the_same_summary() {
     // may be off in the last bit, so the two agree to 1e-14 relative.
     let close = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-14 * a.abs().max(b.abs());
     for (x, y) in ra.iter().zip(&rb) {
-        assert_eq!((x.point, &x.params, x.report.seed), (y.point, &y.params, y.report.seed));
+        assert_eq!(
+            (x.point, &x.params, x.report.seed),
+            (y.point, &y.params, y.report.seed)
+        );
         assert!(close(x.report.sim_time_s, y.report.sim_time_s));
         assert_eq!(x.report.success, y.report.success);
         assert_eq!(x.wall_contacts, y.wall_contacts);
         assert!(close(x.min_wall_clearance_m, y.min_wall_clearance_m));
         assert_eq!(x.report.robots.len(), y.report.robots.len());
         for (u, v) in x.report.robots.iter().zip(&y.report.robots) {
-            assert_eq!((&u.name, u.rescued, u.yield_events), (&v.name, v.rescued, v.yield_events));
+            assert_eq!(
+                (&u.name, u.rescued, u.yield_events),
+                (&v.name, v.rescued, v.yield_events)
+            );
             assert!(close(u.path_length_m, v.path_length_m));
         }
     }
     let csv_back = records::read(&p.join("r.csv")).unwrap();
     let lines_back: Vec<String> = csv_back.records.iter().map(|r| r.1.clone()).collect();
-    assert_eq!(lines_back, csv.lines().skip(2).map(str::to_string).collect::<Vec<_>>());
+    assert_eq!(
+        lines_back,
+        csv.lines().skip(2).map(str::to_string).collect::<Vec<_>>()
+    );
     let ja = run(&["merge", "--json", "r.jsonl"], p);
     let jb = run(&["merge", "--json", "r.csv"], p);
-    let (ja, jb): (serde_json::Value, serde_json::Value) =
-        (serde_json::from_slice(&ja.stdout).unwrap(), serde_json::from_slice(&jb.stdout).unwrap());
+    let (ja, jb): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_slice(&ja.stdout).unwrap(),
+        serde_json::from_slice(&jb.stdout).unwrap(),
+    );
     assert_eq!(ja["runs"], jb["runs"]);
     assert_eq!(ja["success_rate"], jb["success_rate"]);
     assert_eq!(ja["failures"], jb["failures"]);
@@ -217,7 +349,11 @@ fn csv_and_jsonl_records_have_their_schema_and_the_same_summary() {
     std::fs::write(p.join("bad.jsonl"), format!("{}{{\"point\": 0}}\n", jsonl)).unwrap();
     let out = run(&["merge", "bad.jsonl"], p);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("bad.jsonl:5:"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("bad.jsonl:5:"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
@@ -246,26 +382,66 @@ series = "sim.safety"
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let md = std::fs::read_to_string(p.join("o/summary.md")).unwrap();
     assert_eq!(md.lines().count(), 2 + 4, "{md}");
-    assert!(md.contains("`sim.heading_sigma_deg`") && md.contains("[0.342, 1.000]"), "{md}");
+    assert!(
+        md.contains("`sim.heading_sigma_deg`") && md.contains("[0.342, 1.000]"),
+        "{md}"
+    );
     let csv = std::fs::read_to_string(p.join("o/summary.csv")).unwrap();
-    assert!(csv.starts_with("point,sim.heading_sigma_deg,sim.safety,runs,successes,"), "{csv}");
-    for f in ["sim_heading_sigma_deg_success", "sim_heading_sigma_deg_contact", "sim_heading_sigma_deg_time"] {
+    assert!(
+        csv.starts_with("point,sim.heading_sigma_deg,sim.safety,runs,successes,"),
+        "{csv}"
+    );
+    for f in [
+        "sim_heading_sigma_deg_success",
+        "sim_heading_sigma_deg_contact",
+        "sim_heading_sigma_deg_time",
+    ] {
         let png = std::fs::read(p.join(format!("o/{f}.png"))).unwrap();
         assert!(png.starts_with(b"\x89PNG"), "{f}");
     }
     for i in 0..2 {
         let shard = format!("{i}/2");
-        let out = run(&["sweep", "study.toml", "--out", "s", "--no-wall-time", "--shard", &shard, "--format", "csv"], p);
+        let out = run(
+            &[
+                "sweep",
+                "study.toml",
+                "--out",
+                "s",
+                "--no-wall-time",
+                "--shard",
+                &shard,
+                "--format",
+                "csv",
+            ],
+            p,
+        );
         assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     }
-    let out = run(&["merge", "--out", "m", "s/records-0-of-2.csv", "s/records-1-of-2.csv"], p);
+    let out = run(
+        &[
+            "merge",
+            "--out",
+            "m",
+            "s/records-0-of-2.csv",
+            "s/records-1-of-2.csv",
+        ],
+        p,
+    );
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     assert_eq!(std::fs::read_to_string(p.join("m/summary.md")).unwrap(), md);
     // Unknown keys of the study file are errors naming them.
-    std::fs::write(p.join("bad.toml"), "seeds = 1\n[scenario]\npaper = true\n[grid]\nsim.nope = [1]\n").unwrap();
+    std::fs::write(
+        p.join("bad.toml"),
+        "seeds = 1\n[scenario]\npaper = true\n[grid]\nsim.nope = [1]\n",
+    )
+    .unwrap();
     let out = run(&["sweep", "bad.toml", "--out", "b"], p);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("sim.nope"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("sim.nope"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
@@ -276,7 +452,12 @@ fn saved_plans_round_trip_exactly_and_are_refused_for_another_scenario() {
     let f = d.path().join("paper.plans");
     plans.save(&scn, &f).unwrap();
     let back = Plans::load(&scn, &f).unwrap();
-    for (a, b) in plans.victims.iter().chain(&plans.exits).zip(back.victims.iter().chain(&back.exits)) {
+    for (a, b) in plans
+        .victims
+        .iter()
+        .chain(&plans.exits)
+        .zip(back.victims.iter().chain(&back.exits))
+    {
         assert_eq!(a.name, b.name);
         assert_eq!(a.position, b.position);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -294,7 +475,10 @@ fn saved_plans_round_trip_exactly_and_are_refused_for_another_scenario() {
     // A truncated file.
     let bytes = std::fs::read(&f).unwrap();
     std::fs::write(&f, &bytes[..bytes.len() / 2]).unwrap();
-    assert!(Plans::load(&scn, &f).unwrap_err().to_string().contains("truncated"));
+    assert!(Plans::load(&scn, &f)
+        .unwrap_err()
+        .to_string()
+        .contains("truncated"));
 
     // Through the command line: the same records with saved plans as with solved ones.
     let p = d.path();
@@ -312,8 +496,26 @@ fn saved_plans_round_trip_exactly_and_are_refused_for_another_scenario() {
         std::fs::read(p.join("solved.jsonl")).unwrap().len(),
         std::fs::read(p.join("loaded.jsonl")).unwrap().len()
     );
-    assert_eq!(sorted_lines(&p.join("solved.jsonl")), sorted_lines(&p.join("loaded.jsonl")));
-    let out = run(&["batch", "--seeds", "1", "--plans", "p.plans", "--set", "planner.epsilon=0.1"], p);
+    assert_eq!(
+        sorted_lines(&p.join("solved.jsonl")),
+        sorted_lines(&p.join("loaded.jsonl"))
+    );
+    let out = run(
+        &[
+            "batch",
+            "--seeds",
+            "1",
+            "--plans",
+            "p.plans",
+            "--set",
+            "planner.epsilon=0.1",
+        ],
+        p,
+    );
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("p.plans"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("p.plans"),
+        "{}",
+        text(&out.stderr)
+    );
 }

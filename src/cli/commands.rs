@@ -14,9 +14,7 @@ use rescue_sim::scenario::{
     plan_goal, summarize, BareMap, CoordinationMode, ModelKind, NoiseConfig, PlanSummary, Plans,
     Scenario,
 };
-use rescue_sim::sim::{
-    plan_coordination, Mission, MissionOptions, MissionReport,
-};
+use rescue_sim::sim::{plan_coordination, Mission, MissionOptions, MissionReport};
 use rescue_sim::text::opt_seconds;
 use rescue_sim::viz::Recorder;
 

@@ -233,17 +233,22 @@ fn run_study(
     let write_error: Mutex<Option<StudyError>> = Mutex::new(None);
     let progress = Progress::new(label, runs.len() as u64);
     pool.install(|| {
-        run_missions(&variants, &runs, runs_args.no_wall_time, &|p, r: MissionReport| {
-            let rec = Record::new(p, meta.points[p].clone(), r);
-            let line = encoder.encode(&rec);
-            if let Some(f) = &file {
-                if let Err(e) = f.lock().expect("records lock").write_line(&line) {
-                    write_error.lock().expect("error lock").get_or_insert(e);
+        run_missions(
+            &variants,
+            &runs,
+            runs_args.no_wall_time,
+            &|p, r: MissionReport| {
+                let rec = Record::new(p, meta.points[p].clone(), r);
+                let line = encoder.encode(&rec);
+                if let Some(f) = &file {
+                    if let Err(e) = f.lock().expect("records lock").write_line(&line) {
+                        write_error.lock().expect("error lock").get_or_insert(e);
+                    }
                 }
-            }
-            progress.inc(rec.is_failure());
-            lines.lock().expect("lines lock").push(line);
-        })
+                progress.inc(rec.is_failure());
+                lines.lock().expect("lines lock").push(line);
+            },
+        )
     });
     progress.finish();
     if let Some(e) = write_error.into_inner().expect("error lock") {
@@ -255,7 +260,12 @@ fn run_study(
         text.push_str(&l);
         text.push('\n');
     }
-    let parsed = records::parse(records_path.map_or("records".into(), |p| p.display().to_string()).as_str(), &text)?;
+    let parsed = records::parse(
+        records_path
+            .map_or("records".into(), |p| p.display().to_string())
+            .as_str(),
+        &text,
+    )?;
     Ok(parsed.records.into_iter().map(|(_, _, r)| r).collect())
 }
 
@@ -346,7 +356,10 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
             super::NoiseArg::Slip => "slip",
             super::NoiseArg::None => "none",
         };
-        sets.push(Override::new("sim.noise", toml::Value::String(name.into()))?);
+        sets.push(Override::new(
+            "sim.noise",
+            toml::Value::String(name.into()),
+        )?);
     }
     sets.extend(a.set.parse()?);
     let input = ScenarioInput::load(a.scenario.as_deref())?;
@@ -478,7 +491,10 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
         if shard == Shard::ALL {
             String::new()
         } else {
-            format!(", shard {shard}: {} of them", shard_runs(&meta, shard).len())
+            format!(
+                ", shard {shard}: {} of them",
+                shard_runs(&meta, shard).len()
+            )
         }
     );
     let records = run_study(

@@ -103,7 +103,10 @@ pub fn fingerprint(mdp: &GridMdp, o: &SolverOptions) -> String {
 fn goal_mdp(scn: &Scenario, position: [f64; 2]) -> Result<GridMdp, String> {
     let cfg = &scn.planner;
     let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
-    let cell = scn.grid.world_to_cell(position).map_err(|e| e.to_string())?;
+    let cell = scn
+        .grid
+        .world_to_cell(position)
+        .map_err(|e| e.to_string())?;
     build_mdp(&scn.grid, blocked, (cell.col, cell.row), cfg).map_err(|e| e.to_string())
 }
 
@@ -181,7 +184,9 @@ impl Plans {
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
         if version != VERSION {
-            return Err(fmt(&format!("version {version}, this build reads {VERSION}")));
+            return Err(fmt(&format!(
+                "version {version}, this build reads {VERSION}"
+            )));
         }
         let hlen = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
         let head = bytes
@@ -233,7 +238,8 @@ impl Plans {
                     g.name, position[0], position[1], spec.position[0], spec.position[1]
                 )));
             }
-            let mdp = goal_mdp(scn, position).map_err(|m| mismatch(format!("goal {}: {m}", g.name)))?;
+            let mdp =
+                goal_mdp(scn, position).map_err(|m| mismatch(format!("goal {}: {m}", g.name)))?;
             if g.cells != mdp.num_states() || g.fingerprint != fingerprint(&mdp, &opts) {
                 return Err(mismatch(format!(
                     "goal {} was solved for another map or planner settings (fingerprint {}, this scenario {})",

@@ -29,12 +29,11 @@ impl ScenarioInput {
         match path {
             None => Ok(ScenarioInput::Paper),
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|e| {
-                    crate::scenario::ScenarioError::Io {
+                let text =
+                    std::fs::read_to_string(p).map_err(|e| crate::scenario::ScenarioError::Io {
                         path: p.to_path_buf(),
                         source: e,
-                    }
-                })?;
+                    })?;
                 Ok(ScenarioInput::File {
                     path: p.to_path_buf(),
                     text,

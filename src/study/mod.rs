@@ -24,7 +24,7 @@ pub use input::ScenarioInput;
 pub use overrides::Override;
 pub use records::{Format, Meta, Param, PlotSpec, Record, Shard};
 pub use spec::Study;
-pub use summary::{PointSummary, wilson};
+pub use summary::{wilson, PointSummary};
 
 use crate::scenario::{Plans, Scenario};
 use crate::sim::{Mission, MissionOptions, MissionReport, Prepared};

@@ -141,7 +141,9 @@ pub fn apply(doc: &mut Table, o: &Override) -> Result<(), StudyError> {
                 };
                 let n = arr.len();
                 let item = arr.get_mut(*i).ok_or_else(|| {
-                    bad(format!("{path}[{i}]: the scenario has {n} (indices from 0)"))
+                    bad(format!(
+                        "{path}[{i}]: the scenario has {n} (indices from 0)"
+                    ))
                 })?;
                 path.push_str(&format!("[{i}]"));
                 if last {

@@ -137,7 +137,9 @@ pub fn write_plots(
         let charts = [
             (
                 "success",
-                rate("success rate", &|s| (s.batch.success_rate, s.success_rate_ci95)),
+                rate("success rate", &|s| {
+                    (s.batch.success_rate, s.success_rate_ci95)
+                }),
             ),
             (
                 "contact",
@@ -148,10 +150,7 @@ pub fn write_plots(
             (
                 "time",
                 LineChart {
-                    title: format!(
-                        "{}: mission time of successful runs{filter}",
-                        meta.study
-                    ),
+                    title: format!("{}: mission time of successful runs{filter}", meta.study),
                     x_label: spec.x.clone(),
                     y_label: "mission time p50 and p95, s".into(),
                     log_x: false,

@@ -122,12 +122,8 @@ impl Study {
             key: key.to_string(),
             message,
         };
-        let raw: RawStudy = toml::from_str(text).map_err(|e| {
-            bad(
-                "toml",
-                e.to_string().trim_end().replace('\n', "\n  "),
-            )
-        })?;
+        let raw: RawStudy = toml::from_str(text)
+            .map_err(|e| bad("toml", e.to_string().trim_end().replace('\n', "\n  ")))?;
         if raw.seeds == 0 {
             return Err(bad("seeds", "must be at least 1".into()));
         }

@@ -1334,7 +1334,14 @@ impl LineChart {
                         .iter()
                         .find(|p| p.0 == x)
                         .map_or((lo + hi) / 2.0, |p| p.1);
-                    ErrorBar::new_vertical(x, lo, y, hi, c.stroke_width(2), sz.px(12.0).max(1) as u32)
+                    ErrorBar::new_vertical(
+                        x,
+                        lo,
+                        y,
+                        hi,
+                        c.stroke_width(2),
+                        sz.px(12.0).max(1) as u32,
+                    )
                 }))
                 .map_err(render_err)?;
         }
