@@ -42,6 +42,12 @@ pub fn enable() {
     ENABLED.store(true, Ordering::Relaxed);
 }
 
+/// Stops counting (a benchmark of parallel throughput: the shared counters would make the
+/// threads contend on every allocation).
+pub fn disable() {
+    ENABLED.store(false, Ordering::Relaxed);
+}
+
 /// Starts a new peak measurement. Returns the baseline to subtract from [`peak`], which is 0:
 /// `peak` already counts from the moment of this call.
 pub fn reset_peak() -> usize {

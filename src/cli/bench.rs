@@ -73,7 +73,11 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         noise(&a)?;
     }
     if matches!(a.suite, Suite::Throughput | Suite::All) {
+        // Without the counting allocator, whose shared counters make threads contend (as
+        // `batch` and `sweep` run: they never count).
+        alloc::disable();
         throughput(if a.quick { 40 } else { 400 })?;
+        alloc::enable();
     }
     if matches!(a.suite, Suite::Coord | Suite::All) {
         let den = shared_maps(&a).map(|d| d.join("movingai/den520d.map"));
