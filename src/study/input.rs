@@ -77,13 +77,33 @@ impl ScenarioInput {
         max_cells: Option<u64>,
     ) -> Result<Scenario, StudyError> {
         let text = self.variant_text(sets)?;
-        Ok(match self {
-            ScenarioInput::Paper => Scenario::paper_from_toml(&text)?,
-            ScenarioInput::File { path, .. } => Scenario::from_toml_with(&text, path, max_cells)?,
+        let r = match self {
+            ScenarioInput::Paper => Scenario::paper_from_toml(&text),
+            ScenarioInput::File { path, .. } => Scenario::from_toml_with(&text, path, max_cells),
             ScenarioInput::Family(g) => Scenario::from_generated(&Generated {
                 toml: text,
                 ..(**g).clone()
-            })?,
+            }),
+        };
+        r.map_err(|e| match e {
+            // The line and column would be those of the edited document, not of the file:
+            // name the file and the overrides instead (the key names the culprit).
+            crate::scenario::ScenarioError::Invalid { key, message, .. } if !sets.is_empty() => {
+                crate::scenario::ScenarioError::Invalid {
+                    location: format!(
+                        "{} with --set {}",
+                        self.source(),
+                        sets.iter()
+                            .map(|o| o.text())
+                            .collect::<Vec<_>>()
+                            .join(" --set ")
+                    ),
+                    key,
+                    message,
+                }
+                .into()
+            }
+            e => e.into(),
         })
     }
 
