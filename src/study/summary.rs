@@ -323,3 +323,22 @@ impl Merged {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::wilson;
+
+    #[test]
+    fn wilson_intervals_match_the_textbook_values() {
+        let close = |a: f64, b: f64| (a - b).abs() < 5e-4;
+        let (lo, hi) = wilson(0, 100);
+        assert!(close(lo, 0.0) && close(hi, 0.0370), "{lo} {hi}");
+        let (lo, hi) = wilson(59, 100);
+        assert!(close(lo, 0.4921) && close(hi, 0.6806), "{lo} {hi}");
+        let (lo, hi) = wilson(100, 100);
+        assert!(close(lo, 0.9630) && close(hi, 1.0), "{lo} {hi}");
+        let (lo, hi) = wilson(2, 2);
+        assert!(close(lo, 0.3424) && close(hi, 1.0), "{lo} {hi}");
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
+}
