@@ -334,7 +334,7 @@ mod tests {
         let (lo, hi) = wilson(0, 100);
         assert!(close(lo, 0.0) && close(hi, 0.0370), "{lo} {hi}");
         let (lo, hi) = wilson(59, 100);
-        assert!(close(lo, 0.4921) && close(hi, 0.6806), "{lo} {hi}");
+        assert!(close(lo, 0.4920) && close(hi, 0.6813), "{lo} {hi}");
         let (lo, hi) = wilson(100, 100);
         assert!(close(lo, 0.9630) && close(hi, 1.0), "{lo} {hi}");
         let (lo, hi) = wilson(2, 2);
