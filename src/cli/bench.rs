@@ -13,7 +13,7 @@ use rescue_sim::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
 use rescue_sim::mdp::{ActionSet, GridMdp, Model, SolverOptions, ValueIteration};
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
-use rescue_sim::scenario::{default_crash_cost, NoiseConfig, Plans, Scenario};
+use rescue_sim::scenario::{default_crash_cost, Plans, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions};
 use rescue_sim::viz::NoopRecorder;
 
@@ -667,68 +667,84 @@ fn throughput(seeds: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The noise-robustness table: the points of `studies/noise.toml` (embedded), run as `sweep`
+/// runs them, printed in BENCHMARKS.md's layout.
 fn noise(a: &BenchArgs) -> anyhow::Result<()> {
-    let on = Scenario::paper()?;
-    let plans = Plans::solve(&on)?;
-    let mut off = on.clone();
-    off.sim.safety = false;
-    let seeds: u64 = if a.quick { 20 } else { 100 };
-    let row = |label: String, noise: NoiseConfig| {
-        for scn in [&on, &off] {
-            let reports: Vec<_> = (1..=seeds)
-                .into_par_iter()
-                .map(|s| {
-                    Mission::new(
-                        scn,
-                        &plans,
-                        MissionOptions {
-                            seed: Some(s),
-                            noise: Some(noise),
-                            ..Default::default()
-                        },
-                    )
-                    .run(&mut NoopRecorder)
-                })
-                .collect();
-            let ok = reports.iter().filter(|r| r.success).count();
-            let walls: u32 = reports.iter().map(|r| r.wall_contacts()).sum();
-            let with_walls = reports.iter().filter(|r| r.wall_contacts() > 0).count();
-            let robots: u32 = reports.iter().map(|r| r.robot_contacts).sum();
-            let clear = reports
-                .iter()
-                .flat_map(|r| r.robots.iter().map(|x| x.min_wall_clearance_m))
-                .fold(f64::INFINITY, f64::min);
-            let monitor = if scn.sim.safety { "on" } else { "off" };
-            println!("| {label} | {monitor} | {ok}/{seeds} | {walls} | {with_walls} | {robots} | {clear:.2} |");
-        }
+    use rescue_sim::study::{prepare_variants, run_missions, summary, Meta, Shard, Study};
+    const STUDY: &str = include_str!("../../studies/noise.toml");
+    let mut study = Study::parse(STUDY, std::path::Path::new("studies/noise.toml"))?;
+    if a.quick {
+        study.seeds = 20;
+    }
+    let meta = Meta {
+        rescue_sim_records: rescue_sim::study::records::RECORDS_VERSION,
+        kind: "sweep".into(),
+        study: study.name.clone(),
+        points: study
+            .points
+            .iter()
+            .map(|p| rescue_sim::study::spec::params(p))
+            .collect(),
+        seeds: study.seeds,
+        first_seed: study.first_seed,
+        shard: Shard::ALL,
+        plots: Vec::new(),
     };
-    println!("## Noise robustness: the paper mission, {seeds} seeds per row, collision monitor (`sim.safety`) on and off\n");
+    let needed = vec![true; study.points.len()];
+    let variants = prepare_variants(
+        &study.input,
+        &study.base,
+        &study.points,
+        &needed,
+        None,
+        &|scn| Ok(Plans::solve(scn)?),
+    )?;
+    let runs = rescue_sim::study::shard_runs(&meta, Shard::ALL);
+    let records = std::sync::Mutex::new(Vec::new());
+    run_missions(&variants, &runs, false, &|p, r| {
+        let rec = rescue_sim::study::Record::new(p, meta.points[p].clone(), r);
+        records.lock().expect("records").push(rec);
+    });
+    let sums = summary::summarize(&meta, &records.into_inner().expect("records"));
+    let seeds = study.seeds;
+    println!("## Noise robustness: the paper mission, {seeds} seeds per row, collision monitor (`sim.safety`) on and off (`studies/noise.toml`)\n");
     println!("| noise | monitor | successes | wall contacts | runs with a wall contact | robot contacts | smallest wall clearance m |");
     println!("|---|---|---|---|---|---|---|");
-    for (ss, hs) in [
-        (0.0, 0.0),
-        (0.1, 8.0),
-        (0.2, 8.0),
-        (0.4, 8.0),
-        (0.1, 15.0),
-        (0.1, 25.0),
-        (0.1, 40.0),
-        (0.4, 40.0),
-        (0.1, 60.0),
-        (0.1, 90.0),
-        (0.4, 60.0),
-        (0.8, 90.0),
-    ] {
-        row(
-            format!("gaussian speed_sigma {ss}, heading_sigma {hs} deg"),
-            NoiseConfig::Gaussian {
-                speed_sigma: ss,
-                heading_sigma_deg: hs,
-            },
+    for s in &sums {
+        let v = |k: &str| {
+            s.params
+                .iter()
+                .find(|p| p.key == k)
+                .map_or("-".to_string(), |p| {
+                    p.value
+                        .parse::<f64>()
+                        .map_or(p.value.clone(), |x| format!("{x}"))
+                })
+        };
+        let label = if v("sim.noise") == "slip" {
+            format!("slip p {}", v("sim.slip_probability"))
+        } else {
+            format!(
+                "gaussian speed_sigma {}, heading_sigma {} deg",
+                v("sim.speed_sigma"),
+                v("sim.heading_sigma_deg")
+            )
+        };
+        let monitor = if v("sim.safety") == "true" {
+            "on"
+        } else {
+            "off"
+        };
+        let b = &s.batch;
+        println!(
+            "| {label} | {monitor} | {}/{} | {} | {} | {} | {:.2} |",
+            s.successes,
+            b.runs,
+            b.wall_contacts,
+            s.runs_with_wall_contact,
+            b.robot_contacts,
+            b.min_wall_clearance_m
         );
-    }
-    for p in [0.02, 0.05, 0.1, 0.2] {
-        row(format!("slip p {p}"), NoiseConfig::Slip { p });
     }
     println!();
     Ok(())
