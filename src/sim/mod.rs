@@ -19,7 +19,7 @@ pub use mission::{
     CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
-pub use report::{BatchReport, MissionReport, RobotReport};
+pub use report::{f64_or_infinity, BatchReport, MissionReport, RobotReport};
 
 /// A robot's phase in the mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
