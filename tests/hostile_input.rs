@@ -673,3 +673,25 @@ fn deeply_nested_yaml_is_a_syntax_error() {
         "{msg}"
     );
 }
+
+/// A map file larger than any map within the cell budget can need is refused before it is
+/// read (the budget protects memory for the text formats too, not only the cells).
+#[test]
+fn a_file_beyond_the_budget_is_refused_unread() {
+    let dir = common::tempdir().unwrap();
+    let path = dir.path().join("big.txt");
+    // 100 cells of budget allow 4 * 100 + 1 MiB bytes; write a sparse file of 8 MiB.
+    let f = std::fs::File::create(&path).unwrap();
+    f.set_len(8 << 20).unwrap();
+    let opts = LoadOptions {
+        max_cells: 100,
+        ..LoadOptions::default()
+    };
+    match rescue_sim::map::load_map(&path, &opts) {
+        Err(e @ MapError::FileTooLarge { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("big.txt") && m.contains("max-cells"), "{m}");
+        }
+        other => panic!("expected FileTooLarge, got {other:?}"),
+    }
+}

@@ -5,31 +5,18 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::scenario::{CoordinationMode, Plans, Scenario};
 use rescue_sim::sim::{EventKind, Mission, MissionOptions, MissionReport};
-use rescue_sim::viz::{MemoryRecorder, NoopRecorder};
+use rescue_sim::viz::MemoryRecorder;
 
 fn maps_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps")
 }
 
 fn run_seeds(scn: &Scenario, plans: &Plans, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
-    seeds
-        .into_par_iter()
-        .map(|seed| {
-            Mission::new(
-                scn,
-                plans,
-                MissionOptions {
-                    seed: Some(seed),
-                    ..Default::default()
-                },
-            )
-            .run(&mut NoopRecorder)
-        })
-        .collect()
+    let prepared = std::sync::Arc::new(rescue_sim::sim::Prepared::new(scn, plans));
+    rescue_sim::sim::run_seeds(scn, plans, &prepared, seeds, None)
 }
 
 fn assert_clean(name: &str, reports: &[MissionReport]) {

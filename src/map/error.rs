@@ -33,6 +33,16 @@ pub enum MapError {
         /// What is wrong.
         message: String,
     },
+    /// A map file is larger than any map within the cell budget can need (refused unread).
+    #[error("{path}: the file has {bytes} bytes, more than the {limit} a map within the cell budget can need (raise the budget with --max-cells or map.max_cells)", path = .path.display())]
+    FileTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        bytes: u64,
+        /// The most a map within the budget can need.
+        limit: u64,
+    },
     /// The file declares (or holds) a map of more cells than the cell budget allows; nothing
     /// of that size was allocated.
     #[error("{}: map of {width} x {height} cells exceeds the cell budget of {limit} cells (raise it with --max-cells or the scenario key map.max_cells)", at(path, *line, *column))]

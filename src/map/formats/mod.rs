@@ -126,7 +126,7 @@ fn check_budget(
 pub fn load_map(path: &Path, opts: &LoadOptions) -> Result<OccupancyGrid, MapError> {
     // The extension is checked before the file is read.
     format_of(path)?;
-    parse_map_bytes(path, &read_bytes(path)?, opts)
+    parse_map_bytes(path, &read_bytes(path, opts.max_cells)?, opts)
 }
 
 /// The text formats, by extension.
@@ -182,12 +182,30 @@ pub fn parse_ascii(text: &str, path: &Path, opts: &LoadOptions) -> Result<Occupa
     ascii::parse(text, path, opts)
 }
 
-/// Reads a whole file, mapping failures to [`MapError::Io`] with the path.
-fn read_bytes(path: &Path) -> Result<Vec<u8>, MapError> {
-    std::fs::read(path).map_err(|source| MapError::Io {
+/// Bytes a map file of at most `max_cells` cells can need in any format (an ASCII `P2` PGM
+/// writes up to 4 characters a cell; text maps one a cell plus line ends), plus a margin for
+/// headers: larger files are refused before they are read.
+pub fn max_file_bytes(max_cells: u64) -> u64 {
+    max_cells.saturating_mul(4).saturating_add(1 << 20)
+}
+
+/// Reads a whole file, mapping failures to [`MapError::Io`] with the path; a file larger than
+/// [`max_file_bytes`] of the cell budget is refused unread ([`MapError::FileTooLarge`]).
+fn read_bytes(path: &Path, max_cells: u64) -> Result<Vec<u8>, MapError> {
+    let io = |source| MapError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    let limit = max_file_bytes(max_cells);
+    if len > limit {
+        return Err(MapError::FileTooLarge {
+            path: path.to_path_buf(),
+            bytes: len,
+            limit,
+        });
+    }
+    std::fs::read(path).map_err(io)
 }
 
 /// A parse error at a 1-based line and column.

@@ -70,7 +70,7 @@ pub(super) fn parse(text: &str, path: &Path, max_cells: u64) -> Result<Occupancy
         column: y.image_at.1,
         source: Box::new(e),
     };
-    let bytes = super::read_bytes(&y.image).map_err(in_image)?;
+    let bytes = super::read_bytes(&y.image, max_cells).map_err(in_image)?;
     let img = decode(&y.image, &bytes, max_cells).map_err(in_image)?;
     let cells = classify(&img, &y);
     build_grid(path, img.width, img.height, y.resolution, y.origin, cells)
