@@ -139,8 +139,9 @@ fn generated_scenarios_are_the_same_for_the_same_seed_and_differ_across_seeds() 
 
 #[test]
 fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots() {
-    let g = generate(Family::Crowd, 2, 2).unwrap();
-    // Move r2 next to r1: 1.9 m between centres, less than 0.8 + 0.8 + 0.4.
+    // The dead-end family is a straight one-lane corridor along y = 2.5 (r1 at x = 6.5): moving
+    // r2 to x = 8.4 puts it on an admissible cell, 1.9 m from r1, less than 0.8 + 0.8 + 0.4.
+    let g = generate(Family::DeadEnd, 2, 2).unwrap();
     let scn0 = Scenario::from_generated(&g).unwrap();
     let p = scn0.robots[0].start;
     let old = format!(
@@ -153,9 +154,7 @@ fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots(
         &format!("start = [{:.1}, {:.1}]", p[0] + 1.9, p[1]),
         1,
     );
-    let Ok(scn) = Scenario::from_generated(&g2) else {
-        return; // the moved start fell outside the admissible area: nothing to check here
-    };
+    let scn = Scenario::from_generated(&g2).expect("the moved start is admissible");
     let plans = Plans::solve(&scn).expect("plans");
     match plan_coordination(&scn, &plans) {
         Err(e @ CoordError::StartsTooClose { .. }) => {
