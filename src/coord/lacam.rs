@@ -11,6 +11,7 @@
 //! every conflict between two visits strictly ordered in time, which the execution layer
 //! ([`super::tpg`]) relies on.
 
+use crate::geom::dist;
 use std::collections::{HashMap, VecDeque};
 
 use super::graph::{CoordGraph, NONE};
@@ -341,7 +342,7 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
                 left.iter().all(|&j| {
                     j == i || {
                         let q = g.point(pos[j]);
-                        let d = ((pu[0] - q[0]).powi(2) + (pu[1] - q[1]).powi(2)).sqrt();
+                        let d = dist(pu, q);
                         d >= p.agents[i].radius + p.agents[j].radius + p.margin
                     }
                 })
@@ -504,7 +505,7 @@ impl<'p, 'a> Generator<'p, 'a> {
                 continue;
             }
             let pu = g.point(u);
-            let d = ((pu[0] - pv[0]).powi(2) + (pu[1] - pv[1]).powi(2)).sqrt();
+            let d = dist(pu, pv);
             if d < self.d_min(i, j as usize) {
                 out.push(j as usize);
             }
@@ -720,7 +721,7 @@ impl<'p, 'a> Generator<'p, 'a> {
         self.in_push[j] = true;
         let cur = self.cur[j];
         let pw = self.p.graph.point(want);
-        let d_to = |q: [f64; 2]| ((q[0] - pw[0]).powi(2) + (q[1] - pw[1]).powi(2)).sqrt();
+        let d_to = |q: [f64; 2]| dist(q, pw);
         let here = d_to(self.p.graph.point(cur));
         let dmin = self.d_min(j, by);
         let mut buf = Vec::new();

@@ -18,6 +18,7 @@ pub use graph::CoordGraph;
 pub use lacam::{AgentSpec, GoalField, JointPlan, SearchFailure, Step};
 pub use tpg::Schedule;
 
+use crate::geom::dist;
 use crate::map::OccupancyGrid;
 
 /// Default extra gap kept between two discs' surfaces at their planned standing points, metres.
@@ -242,7 +243,7 @@ impl Coordination {
                     continue;
                 }
                 let (pa, pb) = (graph.point(starts[a]), graph.point(starts[b]));
-                let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+                let d = dist(pa, pb);
                 let need = robots[a].radius + robots[b].radius + cfg.margin;
                 if d < need {
                     return Err(CoordError::StartsTooClose {

@@ -11,6 +11,7 @@
 
 use super::graph::CoordGraph;
 use super::lacam::{JointPlan, Step};
+use crate::geom::dist;
 
 /// The order of visits of a joint plan, for execution.
 #[derive(Debug, Clone)]
@@ -59,7 +60,7 @@ impl Schedule {
                         continue;
                     }
                     let pu = graph.point(u);
-                    let d = ((pu[0] - pv[0]).powi(2) + (pu[1] - pv[1]).powi(2)).sqrt();
+                    let d = dist(pu, pv);
                     for &(j, m) in &visits[graph.block(u)] {
                         if j != i && d < radii[i as usize] + radii[j as usize] + margin {
                             need[j as usize] = need[j as usize].max(m + 1);
@@ -124,7 +125,7 @@ impl Schedule {
                 for (k, a) in ri.iter().enumerate() {
                     for (m, b) in rj.iter().enumerate() {
                         let (pa, pb) = (graph.point(a.v), graph.point(b.v));
-                        let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+                        let d = dist(pa, pb);
                         if d >= radii[i] + radii[j] + margin {
                             continue;
                         }

@@ -199,8 +199,6 @@ pub struct Mission<'a> {
     unplannable: Option<String>,
     /// Pairs measured in the last physics step (the broad phase's survivors).
     measured: Vec<(usize, usize)>,
-    /// Robots set driving by a replan, whose `Resume` events are due.
-    pending_resumes: Vec<usize>,
 }
 
 impl<'a> Mission<'a> {
@@ -285,7 +283,6 @@ impl<'a> Mission<'a> {
             execution,
             unplannable,
             measured: Vec::new(),
-            pending_resumes: Vec::new(),
         }
     }
 
@@ -708,18 +705,16 @@ impl<'a> Mission<'a> {
                 .collect();
             self.yielding(rec, b, &higher, &paths, commands);
         }
-        // The safety stop of the reactive rule: never drive into another robot.
-        for k in 0..n {
-            if self.robots[k].phase == Phase::Exited {
-                continue;
-            }
-            let c = commands[k];
-            let cu = unit(c);
-            for j in 0..n {
-                if j == k || self.robots[j].phase == Phase::Exited {
+        // The safety stop of the reactive rule: never drive into another robot (pairs closer
+        // than the safety stop are among the broad phase's measured pairs).
+        let before: Vec<[f64; 2]> = commands.to_vec();
+        for &(a, b) in &self.measured {
+            for (k, j) in [(a, b), (b, a)] {
+                if self.robots[k].phase == Phase::Exited || self.robots[j].phase == Phase::Exited {
                     continue;
                 }
                 if let Some(d) = self.separation(k, j) {
+                    let cu = unit(before[k]);
                     let u = unit([
                         self.robots[j].pos[0] - self.robots[k].pos[0],
                         self.robots[j].pos[1] - self.robots[k].pos[1],

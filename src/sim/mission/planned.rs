@@ -399,15 +399,16 @@ impl Mission<'_> {
         match plan_from(self.scn, self.plans, &states, REPLAN_MEMORY) {
             Ok(c) => {
                 *ex = Execution::new(Arc::new(c));
+                let mut resumed = Vec::new();
                 for (k, r) in self.robots.iter_mut().enumerate() {
                     if r.phase != Phase::Exited && r.status != YieldStatus::Driving {
                         r.status = YieldStatus::Driving;
-                        self.pending_resumes.push(k);
+                        resumed.push(k);
                     }
                 }
                 self.emit(rec, EventKind::Replanned { robot: who });
                 rec.plan(&ex.coord);
-                for k in std::mem::take(&mut self.pending_resumes) {
+                for k in resumed {
                     self.emit(rec, EventKind::Resume { robot: k });
                 }
             }
