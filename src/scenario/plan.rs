@@ -25,6 +25,14 @@ pub struct GoalPlan {
     pub distances: Vec<f64>,
 }
 
+impl GoalPlan {
+    /// Shortest path length in metres from flat cell `i` to the goal (infinite where the goal
+    /// cannot be reached); see [`GoalPlan::distances`].
+    pub fn distance(&self, i: usize) -> f64 {
+        self.distances[i] as f64
+    }
+}
+
 /// Plans of all goals of a scenario.
 #[derive(Debug, Clone)]
 pub struct Plans {
