@@ -29,7 +29,7 @@ impl GoalPlan {
     /// Shortest path length in metres from flat cell `i` to the goal (infinite where the goal
     /// cannot be reached); see [`GoalPlan::distances`].
     pub fn distance(&self, i: usize) -> f64 {
-        self.distances[i] as f64
+        self.distances[i]
     }
 }
 
