@@ -506,7 +506,7 @@ fn yes(b: bool) -> &'static str {
 }
 
 /// A plain-text mission report (what `rescue-sim run` prints, in short).
-pub fn report_text(scn: &Scenario, r: &MissionReport) -> String {
+pub fn report_text(_scn: &Scenario, r: &MissionReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -525,11 +525,12 @@ pub fn report_text(scn: &Scenario, r: &MissionReport) -> String {
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for (k, x) in r.robots.iter().enumerate() {
-        let victim = scn
-            .robots
-            .get(k)
-            .and_then(|rb| scn.victims.get(rb.victim))
-            .map_or("?", |v| v.name.as_str());
+        let _ = k;
+        let victim = if x.victims.is_empty() {
+            "-".to_string()
+        } else {
+            x.victims.join(", ")
+        };
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {:.1} m | {} | {:.2} m | {} | {:.1} s |",

@@ -39,5 +39,6 @@ pub mod mdp;
 pub mod scenario;
 pub mod sim;
 pub mod study;
+pub mod tasks;
 pub mod text;
 pub mod viz;

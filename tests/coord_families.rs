@@ -235,17 +235,21 @@ fn the_strict_heuristic_alone_keeps_the_transition_rule() {
                 }
             })
             .collect();
+        let plans = rescue_sim::scenario::Plans::solve(&scn).expect("plans");
+        let trips = rescue_sim::tasks::initial_trips(&scn, &plans);
         let agents: Vec<AgentSpec> = scn
             .robots
             .iter()
             .enumerate()
-            .map(|(k, r)| AgentSpec {
-                radius: r.radius,
-                start: graph.vertex_at(&scn.grid, r.start),
-                victim: r.victim,
-                exit: scn.victims.len() + r.exit,
-                carrying: false,
-                priority: (n - k) as f64 / (n + 1) as f64,
+            .map(|(k, r)| {
+                let t = trips[k].as_ref().expect("a family gives every robot a victim");
+                AgentSpec {
+                    radius: r.radius,
+                    start: graph.vertex_at(&scn.grid, r.start),
+                    victims: t.victims.clone(),
+                    exit: scn.victims.len() + t.exit,
+                    priority: (n - k) as f64 / (n + 1) as f64,
+                }
             })
             .collect();
         let problem = Problem {

@@ -214,7 +214,7 @@ fn paper_model_brings_the_paper_starts_to_their_victims() {
     for plan in plans.victims.iter().chain(&plans.exits) {
         let mut starts: Vec<(String, [f64; 2])> = Vec::new();
         for r in &scn.robots {
-            if scn.victims[r.victim].name == plan.name {
+            if r.victim.is_some_and(|v| scn.victims[v].name == plan.name) {
                 starts.push((r.name.clone(), r.start));
             }
         }

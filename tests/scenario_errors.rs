@@ -37,6 +37,9 @@ model = "shortest"
 seed = 3
 time_limit = 100.0
 
+[tasks]
+assignment = "manual"
+
 [[robots]]
 name = "r1"
 start = [3.5, 3.5]

@@ -14,7 +14,7 @@ use rescue_sim::scenario::{
     plan_goal, summarize, BareMap, CoordinationMode, ModelKind, NoiseConfig, PlanSummary, Plans,
     Scenario,
 };
-use rescue_sim::sim::{plan_coordination, Mission, MissionOptions, MissionReport};
+use rescue_sim::sim::{Mission, MissionOptions, MissionReport};
 use rescue_sim::text::opt_seconds;
 use rescue_sim::viz::Recorder;
 
@@ -154,7 +154,7 @@ impl Recorder for EventPrinter<'_> {
     }
 }
 
-fn print_mission(scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
+fn print_mission(_scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
     println!(
         "rescue-sim: scenario '{}', seed {}, noise {}",
         r.scenario,
@@ -179,8 +179,8 @@ fn print_mission(scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
         "  {:<8} {:<8} {:>9} {:>9} {:>9} {:>6} {:>10} {:>7} {:>9}",
         "robot", "rescued", "pick-up", "exit", "path", "walls", "clearance", "yields", "yielding"
     );
-    for (k, x) in r.robots.iter().enumerate() {
-        let victim = &scn.victims[scn.robots[k].victim].name;
+    for x in &r.robots {
+        let victim = x.victims.join(", ");
         println!(
             "  {:<8} {:<8} {:>9} {:>9} {:>7.1} m {:>6} {:>8.2} m {:>7} {:>7.1} s",
             x.name,
@@ -234,19 +234,14 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
     );
     for r in &scn.robots {
         println!(
-            "  robot {} (radius {} m) at [{}, {}] -> victim {} -> exit {}",
-            r.name,
-            r.radius,
-            r.start[0],
-            r.start[1],
-            scn.victims[r.victim].name,
-            scn.exits[r.exit].name
+            "  robot {} (radius {} m, capacity {}) at [{}, {}]",
+            r.name, r.radius, r.capacity, r.start[0], r.start[1],
         );
     }
     for v in &scn.victims {
         println!(
-            "  victim {} at [{}, {}]",
-            v.name, v.position[0], v.position[1]
+            "  victim {} at [{}, {}], priority {}",
+            v.name, v.position[0], v.position[1], v.priority
         );
     }
     for e in &scn.exits {
@@ -282,9 +277,33 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
         scn.sim.coordination.name(),
         if scn.sim.safety { "on" } else { "off" }
     );
+    println!(
+        "  tasks: {} assignment, objective {}",
+        scn.tasks.assignment.name(),
+        scn.tasks.objective.name()
+    );
+    for e in &scn.events {
+        println!("  event at {} s: {}", e.time, describe_event(&scn, &e.kind));
+    }
+    let plans = solve_plans(&scn)?;
+    let trips = rescue_sim::tasks::initial_trips(&scn, &plans);
+    for (r, t) in scn.robots.iter().zip(&trips) {
+        match t {
+            Some(t) => println!(
+                "  first trip of {}: {} -> exit {}",
+                r.name,
+                t.victims
+                    .iter()
+                    .map(|&v| scn.victims[v].name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                scn.exits[t.exit].name
+            ),
+            None => println!("  first trip of {}: none (it leaves by the nearest exit)", r.name),
+        }
+    }
     if scn.sim.coordination == CoordinationMode::Planned {
-        let plans = solve_plans(&scn)?;
-        match plan_coordination(&scn, &plans) {
+        match rescue_sim::sim::plan_coordination_with(&scn, &plans, &trips) {
             Ok(c) => println!(
                 "  joint plan ({}): {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
                 c.plan.method,
@@ -471,7 +490,9 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
         pb.finish_and_clear();
         let mut starts: Vec<(String, [f64; 2])> = Vec::new();
         for r in &scn.robots {
-            if scn.victims.get(r.victim).is_some_and(|v| &v.name == name)
+            if r.victim
+                .and_then(|v| scn.victims.get(v))
+                .is_none_or(|v| &v.name == name)
                 || scn.exits.iter().any(|e| &e.name == name)
             {
                 starts.push((r.name.clone(), r.start));
@@ -591,4 +612,21 @@ fn print_plan(s: &PlanSummary) {
 pub fn demo(a: DemoArgs) -> anyhow::Result<ExitCode> {
     super::demo::paper_demo(&a.out, a.seed, a.time_limit, a.quick)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// One line for a scenario event.
+fn describe_event(scn: &rescue_sim::scenario::Scenario, e: &rescue_sim::scenario::EventSpec) -> String {
+    use rescue_sim::scenario::EventSpec;
+    match e {
+        EventSpec::Collapse { cells } => format!("collapse of {} cells", cells.len()),
+        EventSpec::Clear { cells } => format!("clear of {} cells", cells.len()),
+        EventSpec::Victim {
+            victim,
+            report_delay,
+        } => format!(
+            "victim {} found at [{}, {}] (priority {}), reported after {report_delay} s",
+            victim.name, victim.position[0], victim.position[1], victim.priority
+        ),
+        EventSpec::RobotFailure { robot } => format!("robot {} fails", scn.robots[*robot].name),
+    }
 }

@@ -3,8 +3,8 @@
 //! to disc footprints. See `docs/coordination.md` for the transition rule and the completeness
 //! argument.
 //!
-//! A configuration gives every robot a vertex and a leg (to its victim, then to its exit), or
-//! "exited". A step from configuration `C` to `C'` is *valid* when, for every two robots `i, j`
+//! A configuration gives every robot a vertex and a leg (to each victim of its trip in turn, then
+//! to its exit), or "exited". A step from configuration `C` to `C'` is *valid* when, for every two robots `i, j`
 //! still in the building, the points of `C'_i` and `C'_j`, of `C_i` and `C'_j`, and of `C'_i`
 //! and `C_j` are all at least `r_i + r_j + margin` apart. The last two conditions (no entering
 //! a place another robot is leaving in the same step) make staying put always valid, and make
@@ -16,9 +16,25 @@ use std::collections::{HashMap, VecDeque};
 
 use super::graph::{CoordGraph, NONE};
 
-const LEG: u32 = 1 << 31;
+/// A state is a vertex in the low bits and the leg (victims picked up so far) above them.
+const LEG_SHIFT: u32 = 28;
+const VERTEX_MASK: u32 = (1 << LEG_SHIFT) - 1;
+/// Most victims one trip may pick up (the leg has three bits).
+pub const MAX_TRIP: usize = 7;
+/// Vertices a configuration can address (the largest is reserved: `EXITED` has every bit set).
+pub const MAX_VERTICES: usize = VERTEX_MASK as usize;
 /// Encoded state of a robot that left the building.
 pub const EXITED: u32 = NONE;
+
+/// The vertex of an encoded state (not `EXITED`).
+fn vert(s: u32) -> u32 {
+    s & VERTEX_MASK
+}
+
+/// The leg of an encoded state: victims of its trip picked up so far.
+fn leg(s: u32) -> usize {
+    (s >> LEG_SHIFT) as usize
+}
 
 /// One goal's guidance field on the graph.
 #[derive(Debug, Clone)]
@@ -38,12 +54,11 @@ pub struct AgentSpec {
     pub radius: f64,
     /// Start vertex ([`NONE`]: it left the building already).
     pub start: u32,
-    /// Index of its victim's field in [`Problem::goals`].
-    pub victim: usize,
+    /// Indices of the fields of the victims it picks up, in order (at most [`MAX_TRIP`]; empty
+    /// when it carries what it carries straight to its exit).
+    pub victims: Vec<usize>,
     /// Index of its exit's field.
     pub exit: usize,
-    /// Whether it already carries its victim.
-    pub carrying: bool,
     /// Initial priority, larger first (distinct across robots).
     pub priority: f64,
 }
@@ -141,7 +156,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
             if a.start == NONE {
                 EXITED
             } else {
-                gen.arrive(i, a.start, a.carrying)
+                gen.arrive(i, a.start, 0)
             }
         })
         .collect();
@@ -225,7 +240,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
     Err(SearchFailure {
         exhausted,
         nodes: nodes.len(),
-        at: stuck.iter().map(|&i| cfg[i] & !LEG).collect(),
+        at: stuck.iter().map(|&i| vert(cfg[i])).collect(),
         stuck,
     })
 }
@@ -261,13 +276,13 @@ fn new_node(
 }
 
 /// PIBT's priorities: +1 per step for a robot still in the building, back to its initial
-/// value when it reaches its victim.
+/// value when it reaches a victim.
 fn next_priorities(p: &Problem<'_>, from: &[u32], to: &[u32], prio: &[f64]) -> Vec<f64> {
     (0..from.len())
         .map(|i| {
             if to[i] == EXITED {
                 prio[i]
-            } else if from[i] & LEG == 0 && to[i] & LEG != 0 {
+            } else if from[i] != EXITED && leg(to[i]) > leg(from[i]) {
                 p.agents[i].priority
             } else {
                 prio[i] + 1.0
@@ -291,7 +306,7 @@ fn backtrack(nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
             if s == EXITED {
                 continue;
             }
-            let v = s & !LEG;
+            let v = vert(s);
             if routes[i].last().is_none_or(|st| st.v != v) {
                 routes[i].push(Step { v, t: t as u32 });
             }
@@ -306,7 +321,7 @@ fn backtrack(nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
 }
 
 /// The plan that serves the robots one after another: in priority order, the first robot whose
-/// whole route (to its victim, then to its exit) exists on the graph without coming closer than
+/// whole route (to each victim of its trip, then to its exit) exists on the graph without coming closer than
 /// the coordination distance to any other robot still in the building drives it while the
 /// others stand still; then the next. Serving a robot only frees space, so this greedy choice
 /// finds such an order whenever one exists. `None` when at some point no robot can go.
@@ -348,15 +363,11 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
                 })
             };
             let a = &p.agents[i];
-            let victim = p.goals[a.victim].vertex;
-            let exit = p.goals[a.exit].vertex;
-            let mut path = if a.carrying {
-                vec![pos[i]]
-            } else {
-                bfs_path(g, pos[i], victim, &free)?
-            };
-            let back = bfs_path(g, *path.last()?, exit, &free)?;
-            path.extend(back.into_iter().skip(1));
+            let mut path = vec![pos[i]];
+            for &goal in a.victims.iter().chain(std::iter::once(&a.exit)) {
+                let leg = bfs_path(g, *path.last()?, p.goals[goal].vertex, &free)?;
+                path.extend(leg.into_iter().skip(1));
+            }
             Some((slot, i, path))
         });
         let (slot, i, path) = pick?;
@@ -431,28 +442,35 @@ impl<'p, 'a> Generator<'p, 'a> {
         }
     }
 
-    /// The encoded state of robot `i` arriving at `v` (the leg flips at its victim).
-    fn arrive(&self, i: usize, v: u32, carrying: bool) -> u32 {
+    /// The encoded state of robot `i` arriving at `v` on leg `leg` (the leg advances at each
+    /// victim of its trip it reaches, several at once where they share a vertex).
+    fn arrive(&self, i: usize, v: u32, mut leg: usize) -> u32 {
         let a = &self.p.agents[i];
-        let leg = carrying || v == self.p.goals[a.victim].vertex;
-        if leg {
-            v | LEG
-        } else {
-            v
+        while leg < a.victims.len() && v == self.p.goals[a.victims[leg]].vertex {
+            leg += 1;
         }
+        v | ((leg as u32) << LEG_SHIFT)
+    }
+
+    /// The field of the goal robot `i` heads for on leg `leg`.
+    fn goal_on(&self, i: usize, leg: usize) -> &GoalField {
+        let a = &self.p.agents[i];
+        &self.p.goals[a.victims.get(leg).copied().unwrap_or(a.exit)]
     }
 
     fn goal_of(&self, i: usize, s: u32) -> &GoalField {
-        let a = &self.p.agents[i];
-        &self.p.goals[if s & LEG != 0 { a.exit } else { a.victim }]
+        self.goal_on(i, leg(s))
     }
 
-    /// Whether robot `i` in state `s` must leave now (it stands on its exit, carrying).
+    /// Whether robot `i` in state `s` must leave now (it stands on its exit, its trip done).
     fn must_exit(&self, i: usize, s: u32) -> bool {
-        s != EXITED && s & LEG != 0 && (s & !LEG) == self.goal_of(i, s).vertex
+        s != EXITED
+            && leg(s) == self.p.agents[i].victims.len()
+            && vert(s) == self.goal_of(i, s).vertex
     }
 
-    /// Sum over robots of the hops left (victim leg counts the way on to the exit too).
+    /// Sum over robots of the hops left (a leg counts the way on through the rest of the trip
+    /// to the exit too).
     fn remaining(&self, cfg: &[u32]) -> u64 {
         cfg.iter()
             .enumerate()
@@ -460,15 +478,15 @@ impl<'p, 'a> Generator<'p, 'a> {
                 if s == EXITED {
                     return 0;
                 }
-                let v = (s & !LEG) as usize;
                 let a = &self.p.agents[i];
-                let ex = &self.p.goals[a.exit];
-                if s & LEG != 0 {
-                    ex.hops[v] as u64 + 1
-                } else {
-                    let vi = &self.p.goals[a.victim];
-                    vi.hops[v] as u64 + ex.hops[vi.vertex as usize] as u64 + 1
+                let mut at = vert(s);
+                let mut hops = 0u64;
+                for k in leg(s)..=a.victims.len() {
+                    let g = self.goal_on(i, k);
+                    hops += g.hops[at as usize] as u64;
+                    at = g.vertex;
                 }
+                hops + 1
             })
             .sum()
     }
@@ -479,7 +497,7 @@ impl<'p, 'a> Generator<'p, 'a> {
         if s == EXITED || self.must_exit(i, s) {
             return vec![EXITED];
         }
-        let v = s & !LEG;
+        let v = vert(s);
         let mut out = vec![v];
         out.extend(self.p.graph.neighbors(v));
         out
@@ -518,7 +536,7 @@ impl<'p, 'a> Generator<'p, 'a> {
     fn valid_step(&mut self, from: &[u32], to: &[u32]) -> bool {
         let g = self.p.graph;
         let n = from.len();
-        let pos = |s: u32| if s == EXITED { EXITED } else { s & !LEG };
+        let pos = |s: u32| if s == EXITED { EXITED } else { vert(s) };
         for i in 0..n {
             let (a, b) = (pos(from[i]), pos(to[i]));
             if a != EXITED && b != EXITED && a != b && !g.adjacent(a, b) {
@@ -580,7 +598,7 @@ impl<'p, 'a> Generator<'p, 'a> {
             self.cur[i] = if config[i] == EXITED {
                 EXITED
             } else {
-                config[i] & !LEG
+                vert(config[i])
             };
             self.next[i] = NONE;
             if self.cur[i] != EXITED {
@@ -595,7 +613,7 @@ impl<'p, 'a> Generator<'p, 'a> {
                     if v == EXITED {
                         EXITED
                     } else {
-                        self.arrive(i, v, config[i] & LEG != 0)
+                        self.arrive(i, v, leg(config[i]))
                     }
                 })
                 .collect()
@@ -653,7 +671,7 @@ impl<'p, 'a> Generator<'p, 'a> {
     /// Candidate vertices of robot `i` (state `s`), best first: fewer hops to its goal, then
     /// staying, then the lower MDP cost.
     fn candidates(&self, i: usize, s: u32) -> Vec<u32> {
-        let v = s & !LEG;
+        let v = vert(s);
         let goal = self.goal_of(i, s);
         let mut c: Vec<u32> = std::iter::once(v)
             .chain(self.p.graph.neighbors(v))

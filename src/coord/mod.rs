@@ -46,12 +46,11 @@ pub struct RobotInput {
     pub position: Option<[f64; 2]>,
     /// Disc radius.
     pub radius: f64,
-    /// Index of its victim in the goals.
-    pub victim: usize,
+    /// Indices in the goals of the victims it picks up, in order (at most [`lacam::MAX_TRIP`];
+    /// empty when it drives straight to its exit, carrying or not).
+    pub victims: Vec<usize>,
     /// Index of its exit in the goals.
     pub exit: usize,
-    /// Already carrying its victim.
-    pub carrying: bool,
     /// Rank in the scenario's priority list (`usize::MAX`: none given).
     pub rank: usize,
 }
@@ -97,11 +96,19 @@ pub enum CoordError {
         /// Block size, metres.
         cell: f64,
     },
-    /// The graph has more vertices than a configuration can encode (2^31 - 1).
-    #[error("the coordination graph has {vertices} vertices, more than the 2^31 - 1 a joint plan can address")]
+    /// The graph has more vertices than a configuration can encode (2^28 - 1).
+    #[error("the coordination graph has {vertices} vertices, more than the 2^28 - 1 a joint plan can address")]
     TooLarge {
         /// Vertices.
         vertices: usize,
+    },
+    /// A trip picks up more victims than a joint plan can encode.
+    #[error("robot {robot} is to pick up {victims} victims in one trip, more than the {} a joint plan can encode", lacam::MAX_TRIP)]
+    TripTooLong {
+        /// Robot name.
+        robot: String,
+        /// Victims of its trip.
+        victims: usize,
     },
     /// Two robots start closer than the coordination distance.
     #[error("robots {a} and {b} start {distance:.2} m apart (centres), closer than the {required:.2} m that coordination keeps (radii + sim.coord_margin)")]
@@ -166,8 +173,8 @@ pub struct Coordination {
     pub margin: f64,
     /// Radii of the robots.
     pub radii: Vec<f64>,
-    /// Per robot, the vertex of its victim ([`graph::NONE`] when it carries it already or left).
-    pub victim_vertex: Vec<u32>,
+    /// Per robot, the vertices of the victims it picks up, in order (empty when it left).
+    pub victim_vertices: Vec<Vec<u32>>,
 }
 
 impl Coordination {
@@ -186,7 +193,7 @@ impl Coordination {
             .chain(robots.iter().filter_map(|r| r.position))
             .collect();
         let graph = CoordGraph::new(grid, admissible, &anchors);
-        if graph.len() >= lacam::EXITED as usize >> 1 {
+        if graph.len() >= lacam::MAX_VERTICES {
             return Err(CoordError::TooLarge {
                 vertices: graph.len(),
             });
@@ -227,13 +234,18 @@ impl Coordination {
                 goal: goals[goal].name.to_string(),
                 cell: graph.cell,
             };
-            let (vf, ef) = (&fields[r.victim], &fields[r.exit]);
-            if !r.carrying && vf.hops[v as usize] == graph::NONE {
-                return Err(unreachable(r.victim));
+            if r.victims.len() > lacam::MAX_TRIP {
+                return Err(CoordError::TripTooLong {
+                    robot: r.name.clone(),
+                    victims: r.victims.len(),
+                });
             }
-            let from = if r.carrying { v } else { vf.vertex };
-            if ef.hops[from as usize] == graph::NONE {
-                return Err(unreachable(r.exit));
+            let mut from = v;
+            for &goal in r.victims.iter().chain(std::iter::once(&r.exit)) {
+                if fields[goal].hops[from as usize] == graph::NONE {
+                    return Err(unreachable(goal));
+                }
+                from = fields[goal].vertex;
             }
             starts.push(v);
         }
@@ -306,18 +318,18 @@ impl Coordination {
         };
         let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
         let schedule = Schedule::new(&graph, &plan, &radii, cfg.margin);
-        let victim_vertex = robots
+        let victim_vertices = robots
             .iter()
             .map(|r| {
-                if r.carrying || r.position.is_none() {
-                    graph::NONE
+                if r.position.is_none() {
+                    Vec::new()
                 } else {
-                    fields[r.victim].vertex
+                    r.victims.iter().map(|&g| fields[g].vertex).collect()
                 }
             })
             .collect();
         Ok(Self {
-            victim_vertex,
+            victim_vertices,
             graph,
             plan,
             schedule,
@@ -354,14 +366,16 @@ fn initial_priorities(
     let n = robots.len();
     let length = |i: usize| -> u64 {
         let r = &robots[i];
-        let (vf, ef) = (&fields[r.victim], &fields[r.exit]);
         if starts[i] == graph::NONE {
-            0
-        } else if r.carrying {
-            ef.hops[starts[i] as usize] as u64
-        } else {
-            vf.hops[starts[i] as usize] as u64 + ef.hops[vf.vertex as usize] as u64
+            return 0;
         }
+        let mut at = starts[i];
+        let mut hops = 0u64;
+        for &goal in r.victims.iter().chain(std::iter::once(&r.exit)) {
+            hops += fields[goal].hops[at as usize] as u64;
+            at = fields[goal].vertex;
+        }
+        hops
     };
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| {
@@ -381,9 +395,8 @@ fn initial_priorities(
         .map(|(i, r)| AgentSpec {
             radius: r.radius,
             start: starts[i],
-            victim: r.victim,
+            victims: r.victims.clone(),
             exit: r.exit,
-            carrying: r.carrying,
             priority: prio[i],
         })
         .collect()

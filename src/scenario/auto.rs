@@ -13,8 +13,11 @@ use crate::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
 /// What [`auto_scenario_toml`] lays out.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AutoLayout {
-    /// Number of robots (and victims).
+    /// Number of robots.
     pub robots: usize,
+    /// Number of victims: `None`, one per robot, each robot given its own
+    /// (`tasks.assignment = "manual"`); `Some(n)`, `n` victims assigned by the optimal rule.
+    pub victims: Option<usize>,
     /// Number of exits (1 or 2).
     pub exits: usize,
     /// Metres per cell for formats that carry none.
@@ -29,6 +32,7 @@ impl Default for AutoLayout {
     fn default() -> Self {
         Self {
             robots: 4,
+            victims: None,
             exits: 1,
             resolution: 1.0,
             model: "shortest".into(),
@@ -149,7 +153,7 @@ pub fn auto_scenario_toml(
         }
     }
     let mut victims = Vec::new();
-    for _ in 0..layout.robots {
+    for _ in 0..layout.victims.unwrap_or(layout.robots) {
         let v = argmax(&comp, &mind);
         victims.push(grid.cell_center(grid.cell_of(v)));
         let d = bfs(&grid, &inflated.admissible, v);
@@ -185,15 +189,24 @@ pub fn auto_scenario_toml(
                 * res
         )
     );
+    let manual = layout.victims.is_none();
+    let _ = writeln!(
+        t,
+        "[tasks]\nassignment = \"{}\"\n",
+        if manual { "manual" } else { "optimal" }
+    );
     for (k, p) in starts.iter().enumerate() {
         let _ = writeln!(
             t,
-            "[[robots]]\nname = \"r{}\"\nstart = [{:.3}, {:.3}]\nvictim = \"v{}\"\n",
+            "[[robots]]\nname = \"r{}\"\nstart = [{:.3}, {:.3}]",
             k + 1,
             p[0],
-            p[1],
-            k + 1
+            p[1]
         );
+        if manual {
+            let _ = writeln!(t, "victim = \"v{}\"", k + 1);
+        }
+        t.push('\n');
     }
     for (k, p) in victims.iter().enumerate() {
         let _ = writeln!(

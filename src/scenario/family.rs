@@ -212,6 +212,7 @@ fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layo
         "name = {name:?}\n\n[map]\nfile = {map_file:?}\nresolution = 1.0\n"
     );
     let _ = writeln!(t, "[planner]\nmodel = \"shortest\"\n");
+    let _ = writeln!(t, "[tasks]\nassignment = \"manual\"\n");
     let _ = writeln!(
         t,
         "[sim]\nseed = {seed}\ntime_limit = {:.0}\n",

@@ -15,11 +15,44 @@ pub(crate) struct RawScenario {
     #[serde(default)]
     pub sim: RawSim,
     #[serde(default)]
+    pub tasks: RawTasks,
+    #[serde(default)]
     pub robots: Vec<RawRobot>,
     #[serde(default)]
-    pub victims: Vec<RawGoal>,
+    pub victims: Vec<RawVictim>,
     #[serde(default)]
     pub exits: Vec<RawGoal>,
+    #[serde(default)]
+    pub events: Vec<Spanned<RawEvent>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTasks {
+    pub assignment: Option<Spanned<String>>,
+    pub objective: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawVictim {
+    pub name: String,
+    pub position: Spanned<[f64; 2]>,
+    pub priority: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawEvent {
+    pub time: Spanned<f64>,
+    pub kind: Spanned<String>,
+    pub rect: Option<Spanned<[f64; 4]>>,
+    pub cells: Option<Spanned<Vec<[f64; 2]>>>,
+    pub name: Option<Spanned<String>>,
+    pub position: Option<Spanned<[f64; 2]>>,
+    pub priority: Option<Spanned<i64>>,
+    pub report_delay: Option<Spanned<f64>>,
+    pub robot: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -79,8 +112,9 @@ pub(crate) struct RawRobot {
     pub name: String,
     pub start: Spanned<[f64; 2]>,
     pub radius: Option<f64>,
-    pub victim: String,
-    pub exit: Option<String>,
+    pub victim: Option<Spanned<String>>,
+    pub exit: Option<Spanned<String>>,
+    pub capacity: Option<Spanned<i64>>,
 }
 
 #[derive(Debug, Deserialize)]

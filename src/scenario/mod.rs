@@ -21,6 +21,9 @@ pub use plan::{
 };
 pub use plans_io::{fingerprint, PlansFileError};
 pub use validate::default_crash_cost;
+pub(crate) use validate::nearest_admissible;
+mod stub_change;
+pub use stub_change::ResolveStats;
 
 use crate::map::{InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
@@ -185,10 +188,13 @@ pub struct RobotSpec {
     pub start: [f64; 2],
     /// Disc radius, metres.
     pub radius: f64,
-    /// Index into [`Scenario::victims`].
-    pub victim: usize,
-    /// Index into [`Scenario::exits`].
-    pub exit: usize,
+    /// `tasks.assignment = "manual"`: its victim, an index into [`Scenario::victims`].
+    pub victim: Option<usize>,
+    /// `tasks.assignment = "manual"`: the exit of its first trip, an index into
+    /// [`Scenario::exits`] (`None`: the exit of lowest expected cost from its victim).
+    pub exit: Option<usize>,
+    /// Victims it carries at once (1 to [`crate::coord::lacam::MAX_TRIP`]).
+    pub capacity: usize,
 }
 
 /// A named point goal (a victim or an exit).
@@ -198,6 +204,120 @@ pub struct GoalSpec {
     pub name: String,
     /// World metres.
     pub position: [f64; 2],
+    /// Victims: higher is rescued first (default 0); exits: 0.
+    pub priority: i64,
+}
+
+/// How victims are given to robots (`[tasks] assignment`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssignmentRule {
+    /// Exact for each round (capacity 1): Kuhn–Munkres or a bottleneck matching on the
+    /// expected costs (see [`crate::tasks`]); the default.
+    Optimal,
+    /// Nearest free victim first.
+    Greedy,
+    /// Each robot's `victim = ...` for its first trip; later rounds (victims found during the
+    /// mission, victims a failed robot dropped) by the optimal rule.
+    Manual,
+}
+
+impl AssignmentRule {
+    /// The TOML name.
+    pub fn name(self) -> &'static str {
+        match self {
+            AssignmentRule::Optimal => "optimal",
+            AssignmentRule::Greedy => "greedy",
+            AssignmentRule::Manual => "manual",
+        }
+    }
+}
+
+/// What the optimal assignment minimises in each round (`[tasks] objective`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The time the round's last victim is out (the default).
+    Makespan,
+    /// The sum of the times the round's victims are out.
+    SumOfTimes,
+}
+
+impl Objective {
+    /// The TOML name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Makespan => "makespan",
+            Objective::SumOfTimes => "sum_of_times",
+        }
+    }
+}
+
+/// `[tasks]`, resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TaskConfig {
+    /// The rule.
+    pub assignment: AssignmentRule,
+    /// Its objective (optimal rule).
+    pub objective: Objective,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            assignment: AssignmentRule::Optimal,
+            objective: Objective::Makespan,
+        }
+    }
+}
+
+/// A change of the building or the team during the mission (`[[events]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioEvent {
+    /// Simulated seconds.
+    pub time: f64,
+    /// What happens.
+    pub kind: EventSpec,
+}
+
+/// What a [`ScenarioEvent`] does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventSpec {
+    /// These flat cells become blocked (rubble); cells a robot stands on close once it has left
+    /// them (see `docs/tasks.md`).
+    Collapse {
+        /// Flat cells.
+        cells: Vec<usize>,
+    },
+    /// These flat cells become free (a door forced open).
+    Clear {
+        /// Flat cells.
+        cells: Vec<usize>,
+    },
+    /// A victim is found.
+    Victim {
+        /// The victim.
+        victim: GoalSpec,
+        /// Seconds after the event before the robots are told.
+        report_delay: f64,
+    },
+    /// A robot stops for good.
+    RobotFailure {
+        /// Index into [`Scenario::robots`].
+        robot: usize,
+    },
+}
+
+impl EventSpec {
+    /// The TOML name of the kind.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventSpec::Collapse { .. } => "collapse",
+            EventSpec::Clear { .. } => "clear",
+            EventSpec::Victim { .. } => "victim",
+            EventSpec::RobotFailure { .. } => "robot_failure",
+        }
+    }
 }
 
 /// Where a scenario came from.
@@ -271,6 +391,10 @@ pub struct Scenario {
     pub victims: Vec<GoalSpec>,
     /// Exits.
     pub exits: Vec<GoalSpec>,
+    /// How victims are given to robots.
+    pub tasks: TaskConfig,
+    /// Changes during the mission, in time order.
+    pub events: Vec<ScenarioEvent>,
 }
 
 impl Scenario {
@@ -472,6 +596,7 @@ impl Scenario {
             exits.push(GoalSpec {
                 name: name.clone(),
                 position: *p,
+                priority: 0,
             });
         }
         let planner = PlannerConfig {
@@ -498,6 +623,8 @@ impl Scenario {
             robots: Vec::new(),
             victims: Vec::new(),
             exits,
+            tasks: TaskConfig::default(),
+            events: Vec::new(),
         })
     }
 

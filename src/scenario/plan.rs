@@ -31,6 +31,21 @@ impl GoalPlan {
     pub fn distance(&self, i: usize) -> f64 {
         self.distances[i]
     }
+
+    /// Expected cost in metres of reaching the goal from flat cell `i` under the plan: the
+    /// shortest model's value (its expected path length with slips and crashes), the paper
+    /// model's shortest-path length (its values are payoffs, not costs); infinite where the
+    /// goal cannot be reached.
+    pub fn cost_from(&self, i: usize) -> f64 {
+        let d = self.distance(i);
+        if !d.is_finite() {
+            return f64::INFINITY;
+        }
+        match self.mdp.model() {
+            crate::mdp::Model::Shortest { .. } => -self.solution.values[i],
+            crate::mdp::Model::Paper { .. } => d,
+        }
+    }
 }
 
 /// Plans of all goals of a scenario.

@@ -5,10 +5,12 @@ use std::ops::Range;
 use std::path::PathBuf;
 
 use super::defaults;
-use super::file::{line_col, RawGoal, RawMap, RawPlanner, RawRobot, RawScenario, RawSim};
+use super::file::{
+    line_col, RawEvent, RawGoal, RawMap, RawPlanner, RawRobot, RawScenario, RawSim, RawTasks,
+};
 use super::{
-    GoalSpec, ModelKind, NoiseConfig, PlannerConfig, RobotSpec, Scenario, ScenarioError, SimConfig,
-    Source,
+    AssignmentRule, EventSpec, GoalSpec, ModelKind, NoiseConfig, Objective, PlannerConfig,
+    RobotSpec, Scenario, ScenarioError, ScenarioEvent, SimConfig, Source, TaskConfig,
 };
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
@@ -125,10 +127,26 @@ pub(crate) fn validate(
         inflated: &inflated,
         unknown_is_free: map.unknown_is_free,
     };
-    let (victims, victim_cells) = places.goals("victims", &raw.victims)?;
-    let (exits, exit_cells) = places.goals("exits", &raw.exits)?;
-    let robots = places.robots(&raw, &victims, &victim_cells, &exits, &exit_cells)?;
+    let tasks = tasks_section(&cx, &raw.tasks)?;
+    let victim_goals: Vec<(&str, &toml::Spanned<[f64; 2]>)> = raw
+        .victims
+        .iter()
+        .map(|v| (v.name.as_str(), &v.position))
+        .collect();
+    let exit_goals: Vec<(&str, &toml::Spanned<[f64; 2]>)> = raw
+        .exits
+        .iter()
+        .map(|v: &RawGoal| (v.name.as_str(), &v.position))
+        .collect();
+    let (mut victims, victim_cells) = places.goals("victims", &victim_goals)?;
+    for (v, r) in victims.iter_mut().zip(&raw.victims) {
+        v.priority = r.priority.unwrap_or(0);
+    }
+    let (exits, exit_cells) = places.goals("exits", &exit_goals)?;
+    let robots = places.robots(&raw, &tasks, &victims, &victim_cells, &exits, &exit_cells)?;
     let sim = sim_section(&cx, &raw.sim, &robots)?;
+    let events = events_section(&cx, &raw, &grid, &sim, &robots, &victims)?;
+    check_reactive(&cx, &sim, &tasks, &robots, &victims, &events)?;
 
     let name = raw.name.clone().unwrap_or_else(|| match &source {
         Source::File(p) => p
@@ -149,7 +167,336 @@ pub(crate) fn validate(
         robots,
         victims,
         exits,
+        tasks,
+        events,
     })
+}
+
+/// `[tasks]`: the assignment rule and its objective.
+fn tasks_section(cx: &Ctx<'_>, t: &RawTasks) -> Result<TaskConfig, ScenarioError> {
+    let d = TaskConfig::default();
+    let assignment = match &t.assignment {
+        None => d.assignment,
+        Some(a) => match a.get_ref().as_str() {
+            "optimal" => AssignmentRule::Optimal,
+            "greedy" => AssignmentRule::Greedy,
+            "manual" => AssignmentRule::Manual,
+            other => {
+                return Err(cx.err(
+                    Some(a.span()),
+                    "tasks.assignment",
+                    format!(
+                        "unknown assignment '{other}' (expected \"optimal\", \"greedy\" or \"manual\")"
+                    ),
+                ))
+            }
+        },
+    };
+    let objective = match &t.objective {
+        None => d.objective,
+        Some(o) => match o.get_ref().as_str() {
+            "makespan" => Objective::Makespan,
+            "sum_of_times" => Objective::SumOfTimes,
+            other => {
+                return Err(cx.err(
+                    Some(o.span()),
+                    "tasks.objective",
+                    format!(
+                        "unknown objective '{other}' (expected \"makespan\" or \"sum_of_times\")"
+                    ),
+                ))
+            }
+        },
+    };
+    Ok(TaskConfig {
+        assignment,
+        objective,
+    })
+}
+
+/// The cells of a `collapse` or `clear` event: a rectangle in world metres (every cell it
+/// overlaps) or a list of world points (the cell of each); all inside the map.
+fn event_cells(
+    cx: &Ctx<'_>,
+    key: &str,
+    e: &RawEvent,
+    grid: &OccupancyGrid,
+) -> Result<Vec<usize>, ScenarioError> {
+    let [ox, oy] = grid.origin();
+    let res = grid.resolution();
+    let (w, h) = (grid.width() as f64, grid.height() as f64);
+    let ext = grid.extent();
+    match (&e.rect, &e.cells) {
+        (Some(_), Some(c)) => Err(cx.err(
+            Some(c.span()),
+            format!("{key}.cells"),
+            "give either rect or cells, not both",
+        )),
+        (None, None) => Err(cx.err(
+            Some(e.kind.span()),
+            key,
+            format!("a '{}' event needs rect = [x0, y0, x1, y1] or cells = [[x, y], ...]", e.kind.get_ref()),
+        )),
+        (Some(r), None) => {
+            let [x0, y0, x1, y1] = *r.get_ref();
+            let bad = |m: String| cx.err(Some(r.span()), format!("{key}.rect"), m);
+            if ![x0, y0, x1, y1].iter().all(|v| v.is_finite()) {
+                return Err(bad(format!("[{x0}, {y0}, {x1}, {y1}] has a number that is not finite")));
+            }
+            if !(x0 < x1 && y0 < y1) {
+                return Err(bad(format!(
+                    "[{x0}, {y0}, {x1}, {y1}] is empty: need x0 < x1 and y0 < y1"
+                )));
+            }
+            if x0 < ext[0] - 1e-9 || y0 < ext[1] - 1e-9 || x1 > ext[2] + 1e-9 || y1 > ext[3] + 1e-9 {
+                return Err(bad(format!(
+                    "[{x0}, {y0}, {x1}, {y1}] reaches outside the map, which spans [{}, {}, {}, {}]",
+                    ext[0], ext[1], ext[2], ext[3]
+                )));
+            }
+            let c0 = ((x0 - ox) / res + 1e-9).floor().clamp(0.0, w - 1.0) as usize;
+            let r0 = ((y0 - oy) / res + 1e-9).floor().clamp(0.0, h - 1.0) as usize;
+            let c1 = ((x1 - ox) / res - 1e-9).ceil().clamp(1.0, w) as usize;
+            let r1 = ((y1 - oy) / res - 1e-9).ceil().clamp(1.0, h) as usize;
+            let mut cells = Vec::new();
+            for row in r0..r1.max(r0 + 1) {
+                for col in c0..c1.max(c0 + 1) {
+                    cells.push(row * grid.width() + col);
+                }
+            }
+            Ok(cells)
+        }
+        (None, Some(c)) => {
+            if c.get_ref().is_empty() {
+                return Err(cx.err(Some(c.span()), format!("{key}.cells"), "is empty"));
+            }
+            let mut cells = Vec::new();
+            for (k, p) in c.get_ref().iter().enumerate() {
+                let cell = grid.world_to_cell(*p).map_err(|m| {
+                    cx.err(Some(c.span()), format!("{key}.cells[{k}]"), m.to_string())
+                })?;
+                cells.push(grid.index(cell));
+            }
+            cells.sort_unstable();
+            cells.dedup();
+            Ok(cells)
+        }
+    }
+}
+
+/// `[[events]]`: each time in [0, sim.time_limit], a known kind with exactly its keys, cells
+/// inside the map, victims with new names inside the map and not inside a wall that no earlier
+/// `clear` opens, robots by name. Sorted by time (stable).
+fn events_section(
+    cx: &Ctx<'_>,
+    raw: &RawScenario,
+    grid: &OccupancyGrid,
+    sim: &SimConfig,
+    robots: &[RobotSpec],
+    victims: &[GoalSpec],
+) -> Result<Vec<ScenarioEvent>, ScenarioError> {
+    let mut out: Vec<ScenarioEvent> = Vec::new();
+    let mut names: HashSet<String> = raw
+        .robots
+        .iter()
+        .map(|r| r.name.clone())
+        .chain(victims.iter().map(|v| v.name.clone()))
+        .chain(raw.exits.iter().map(|e| e.name.clone()))
+        .collect();
+    let mut failed: HashSet<usize> = HashSet::new();
+    // Cells opened by `clear` events so far, in file order of time (checked after sorting).
+    let mut order: Vec<usize> = (0..raw.events.len()).collect();
+    order.sort_by(|&a, &b| {
+        raw.events[a]
+            .get_ref()
+            .time
+            .get_ref()
+            .total_cmp(raw.events[b].get_ref().time.get_ref())
+            .then(a.cmp(&b))
+    });
+    let mut opened: HashSet<usize> = HashSet::new();
+    for i in order {
+        let e = raw.events[i].get_ref();
+        let key = format!("events[{i}]");
+        let t = *e.time.get_ref();
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(cx.err(
+                Some(e.time.span()),
+                format!("{key}.time"),
+                format!("must be a time >= 0 s, got {t}"),
+            ));
+        }
+        if t > sim.time_limit {
+            return Err(cx.err(
+                Some(e.time.span()),
+                format!("{key}.time"),
+                format!(
+                    "{t} s is past sim.time_limit ({} s): the event could never happen",
+                    sim.time_limit
+                ),
+            ));
+        }
+        let kind = e.kind.get_ref().as_str();
+        let allowed: &[&str] = match kind {
+            "collapse" | "clear" => &["rect", "cells"],
+            "victim" => &["name", "position", "priority", "report_delay"],
+            "robot_failure" => &["robot"],
+            other => {
+                return Err(cx.err(
+                    Some(e.kind.span()),
+                    format!("{key}.kind"),
+                    format!(
+                        "unknown kind '{other}' (expected \"collapse\", \"clear\", \"victim\" or \"robot_failure\")"
+                    ),
+                ))
+            }
+        };
+        let present: [(&str, Option<Range<usize>>); 7] = [
+            ("rect", e.rect.as_ref().map(|x| x.span())),
+            ("cells", e.cells.as_ref().map(|x| x.span())),
+            ("name", e.name.as_ref().map(|x| x.span())),
+            ("position", e.position.as_ref().map(|x| x.span())),
+            ("priority", e.priority.as_ref().map(|x| x.span())),
+            ("report_delay", e.report_delay.as_ref().map(|x| x.span())),
+            ("robot", e.robot.as_ref().map(|x| x.span())),
+        ];
+        for (k, span) in present {
+            if let Some(span) = span {
+                if !allowed.contains(&k) {
+                    return Err(cx.err(
+                        Some(span),
+                        format!("{key}.{k}"),
+                        format!("does not apply to a '{kind}' event (its keys: {})", allowed.join(", ")),
+                    ));
+                }
+            }
+        }
+        let spec = match kind {
+            "collapse" => {
+                let cells = event_cells(cx, &key, e, grid)?;
+                for c in &cells {
+                    opened.remove(c);
+                }
+                EventSpec::Collapse { cells }
+            }
+            "clear" => {
+                let cells = event_cells(cx, &key, e, grid)?;
+                opened.extend(cells.iter().copied());
+                EventSpec::Clear { cells }
+            }
+            "victim" => {
+                let name = e.name.as_ref().ok_or_else(|| {
+                    cx.err(Some(e.kind.span()), format!("{key}.name"), "a 'victim' event needs name")
+                })?;
+                let n = name.get_ref();
+                if n.is_empty()
+                    || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+                {
+                    return Err(cx.err(
+                        Some(name.span()),
+                        format!("{key}.name"),
+                        format!("'{n}': use letters, digits, '_' and '-' only (names become entity paths)"),
+                    ));
+                }
+                if !names.insert(n.clone()) {
+                    return Err(cx.err(Some(name.span()), format!("{key}.name"), format!("duplicate name '{n}'")));
+                }
+                let pos = e.position.as_ref().ok_or_else(|| {
+                    cx.err(Some(e.kind.span()), format!("{key}.position"), "a 'victim' event needs position = [x, y]")
+                })?;
+                let p = *pos.get_ref();
+                let cell = grid
+                    .world_to_cell(p)
+                    .map_err(|m| cx.err(Some(pos.span()), format!("{key}.position"), m.to_string()))?;
+                let flat = grid.index(cell);
+                if grid.cells()[flat] == Cell::Occupied && !opened.contains(&flat) {
+                    return Err(cx.err(
+                        Some(pos.span()),
+                        format!("{key}.position"),
+                        format!("[{}, {}] is inside a wall, and no earlier 'clear' event opens it", p[0], p[1]),
+                    ));
+                }
+                let report_delay = match &e.report_delay {
+                    None => 0.0,
+                    Some(d) => {
+                        let v = *d.get_ref();
+                        if !(v.is_finite() && v >= 0.0) {
+                            return Err(cx.err(
+                                Some(d.span()),
+                                format!("{key}.report_delay"),
+                                format!("must be a finite number of seconds >= 0, got {v}"),
+                            ));
+                        }
+                        v
+                    }
+                };
+                EventSpec::Victim {
+                    victim: GoalSpec {
+                        name: n.clone(),
+                        position: p,
+                        priority: e.priority.as_ref().map_or(0, |x| *x.get_ref()),
+                    },
+                    report_delay,
+                }
+            }
+            _ => {
+                let r = e.robot.as_ref().ok_or_else(|| {
+                    cx.err(Some(e.kind.span()), format!("{key}.robot"), "a 'robot_failure' event needs robot")
+                })?;
+                let robot = robots.iter().position(|x| &x.name == r.get_ref()).ok_or_else(|| {
+                    cx.err(
+                        Some(r.span()),
+                        format!("{key}.robot"),
+                        format!("'{}' is not a robot", r.get_ref()),
+                    )
+                })?;
+                if !failed.insert(robot) {
+                    return Err(cx.err(
+                        Some(r.span()),
+                        format!("{key}.robot"),
+                        format!("robot '{}' already fails in an earlier event", r.get_ref()),
+                    ));
+                }
+                EventSpec::RobotFailure { robot }
+            }
+        };
+        out.push(ScenarioEvent { time: t, kind: spec });
+    }
+    Ok(out)
+}
+
+/// The paper's reactive rule serves one victim per robot on an unchanging map.
+fn check_reactive(
+    cx: &Ctx<'_>,
+    sim: &SimConfig,
+    tasks: &TaskConfig,
+    robots: &[RobotSpec],
+    victims: &[GoalSpec],
+    events: &[ScenarioEvent],
+) -> Result<(), ScenarioError> {
+    if sim.coordination != super::CoordinationMode::Reactive {
+        return Ok(());
+    }
+    let why = if !events.is_empty() {
+        Some("[[events]]".to_string())
+    } else if victims.len() != robots.len() {
+        Some(format!("{} victims for {} robots", victims.len(), robots.len()))
+    } else if robots.iter().any(|r| r.capacity != 1) {
+        Some("a robot capacity above 1".to_string())
+    } else {
+        None
+    };
+    match why {
+        Some(w) => Err(cx.err(
+            None,
+            "sim.coordination",
+            format!(
+                "\"reactive\" (the paper's rule) serves exactly one victim per robot on a map that does not change; this scenario has {w}: use \"planned\" (tasks: {})",
+                tasks.assignment.name()
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// The `[map]` settings that validation needs beyond the loaded grid.
@@ -464,106 +811,90 @@ impl Places<'_> {
     fn goals(
         &self,
         table: &str,
-        raw: &[RawGoal],
+        raw: &[(&str, &toml::Spanned<[f64; 2]>)],
     ) -> Result<(Vec<GoalSpec>, Vec<usize>), ScenarioError> {
         let mut goals = Vec::new();
         let mut cells = Vec::new();
-        for (i, v) in raw.iter().enumerate() {
-            cells.push(self.cell(
-                &format!("{table}[{i}].position ('{}')", v.name),
-                &v.position,
-            )?);
+        for (i, (name, position)) in raw.iter().enumerate() {
+            cells.push(self.cell(&format!("{table}[{i}].position ('{name}')"), position)?);
             goals.push(GoalSpec {
-                name: v.name.clone(),
-                position: *v.position.get_ref(),
+                name: name.to_string(),
+                position: *position.get_ref(),
+                priority: 0,
             });
         }
         Ok((goals, cells))
     }
 
-    /// `[[robots]]`: starts admissible and apart, one robot per victim, victim and exit
-    /// reachable.
+    /// `[[robots]]`: starts admissible and apart; under manual assignment one victim per robot
+    /// and a robot per victim, else none named; every victim reachable from some start and some
+    /// exit reachable from it (from the robot's victim, under manual assignment).
     fn robots(
         &self,
         raw: &RawScenario,
+        tasks: &TaskConfig,
         victims: &[GoalSpec],
         victim_cells: &[usize],
         exits: &[GoalSpec],
         exit_cells: &[usize],
     ) -> Result<Vec<RobotSpec>, ScenarioError> {
         let cx = self.cx;
+        let manual = tasks.assignment == AssignmentRule::Manual;
         let mut robots: Vec<RobotSpec> = Vec::new();
         let mut claimed: Vec<Option<String>> = vec![None; victims.len()];
+        let mut reached = vec![false; victims.len()];
+        let victim_reach: Vec<Vec<u32>> = victim_cells
+            .iter()
+            .map(|&c| bfs(self.grid, self.admissible, c))
+            .collect();
         for (i, r) in raw.robots.iter().enumerate() {
             let key = format!("robots[{i}]");
             let start_cell = self.cell(&format!("{key}.start ('{}')", r.name), &r.start)?;
             let radius = r.radius.unwrap_or(defaults::ROBOT_RADIUS);
-            let victim = victims
-                .iter()
-                .position(|v| v.name == r.victim)
-                .ok_or_else(|| {
-                    cx.err(
-                        None,
-                        format!("{key}.victim"),
-                        format!(
-                            "'{}' is not a defined victim (victims: {})",
-                            r.victim,
-                            list(victims)
-                        ),
-                    )
-                })?;
-            if let Some(other) = &claimed[victim] {
-                return Err(cx.err(
-                    None,
-                    format!("{key}.victim"),
-                    format!(
-                        "victim '{}' is already assigned to robot '{other}'",
-                        r.victim
-                    ),
-                ));
-            }
-            claimed[victim] = Some(r.name.clone());
-            let reach = bfs(self.grid, self.admissible, start_cell);
-            if reach[victim_cells[victim]] == u32::MAX {
-                return Err(cx.err(
-                    Some(r.start.span()),
-                    format!("{key}.start ('{}')", r.name),
-                    format!(
-                        "victim '{}' at [{}, {}] cannot be reached from the start through \
-                         admissible cells",
-                        r.victim, victims[victim].position[0], victims[victim].position[1]
-                    ),
-                ));
-            }
-            let from_victim = bfs(self.grid, self.admissible, victim_cells[victim]);
-            let exit = match &r.exit {
-                Some(name) => {
-                    let e = exits.iter().position(|x| &x.name == name).ok_or_else(|| {
-                        cx.err(
-                            None,
-                            format!("{key}.exit"),
-                            format!("'{name}' is not a defined exit (exits: {})", list(exits)),
-                        )
-                    })?;
-                    if from_victim[exit_cells[e]] == u32::MAX {
+            let capacity = match &r.capacity {
+                None => 1,
+                Some(c) => {
+                    let v = *c.get_ref();
+                    let max = crate::coord::lacam::MAX_TRIP as i64;
+                    if !(1..=max).contains(&v) {
                         return Err(cx.err(
-                            None,
-                            format!("{key}.exit"),
-                            format!("exit '{name}' cannot be reached from victim '{}'", r.victim),
+                            Some(c.span()),
+                            format!("{key}.capacity"),
+                            format!("must be a number of victims from 1 to {max}, got {v}"),
                         ));
                     }
-                    e
+                    v as usize
                 }
-                None => (0..exits.len())
-                    .filter(|&e| from_victim[exit_cells[e]] != u32::MAX)
-                    .min_by_key(|&e| (from_victim[exit_cells[e]], e))
-                    .ok_or_else(|| {
-                        cx.err(
-                            None,
-                            format!("victims ('{}')", r.victim),
-                            "no exit can be reached from this victim through admissible cells",
-                        )
-                    })?,
+            };
+            for (v, reach) in victim_reach.iter().enumerate() {
+                reached[v] |= reach[start_cell] != u32::MAX;
+            }
+            let (victim, exit) = if manual {
+                let (victim, exit) = self.manual_task(&key, r, victims, victim_cells, exits, exit_cells, start_cell)?;
+                if let Some(other) = &claimed[victim] {
+                    return Err(cx.err(
+                        r.victim.as_ref().map(|v| v.span()),
+                        format!("{key}.victim"),
+                        format!("victim '{}' is already assigned to robot '{other}'", victims[victim].name),
+                    ));
+                }
+                claimed[victim] = Some(r.name.clone());
+                (Some(victim), exit)
+            } else {
+                for (k, v) in [("victim", &r.victim), ("exit", &r.exit)] {
+                    if let Some(v) = v {
+                        return Err(cx.err(
+                            Some(v.span()),
+                            format!("{key}.{k}"),
+                            format!(
+                                "'{}' is set, but tasks.assignment is \"{}\", which chooses victims and exits itself: set tasks.assignment = \"manual\" to keep hand-assigned victims, or remove this key",
+                                v.get_ref(),
+                                tasks.assignment.name()
+                            ),
+                        ));
+                    }
+                }
+                (None, None)
             };
             let start = *r.start.get_ref();
             for o in &robots {
@@ -586,16 +917,120 @@ impl Places<'_> {
                 radius,
                 victim,
                 exit,
+                capacity,
             });
         }
-        if let Some(v) = claimed.iter().position(|c| c.is_none()) {
+        if manual {
+            if let Some(v) = claimed.iter().position(|c| c.is_none()) {
+                return Err(cx.err(
+                    Some(raw.victims[v].position.span()),
+                    format!("victims[{v}] ('{}')", victims[v].name),
+                    "no robot is assigned to this victim (tasks.assignment = \"manual\"), so the mission could never succeed",
+                ));
+            }
+        }
+        for (v, from_victim) in victim_reach.iter().enumerate() {
+            if !exit_cells.iter().any(|&e| from_victim[e] != u32::MAX) {
+                return Err(cx.err(
+                    None,
+                    format!("victims[{v}] ('{}')", victims[v].name),
+                    "no exit can be reached from this victim through admissible cells",
+                ));
+            }
+        }
+        if let Some(v) = reached.iter().position(|r| !r) {
             return Err(cx.err(
                 Some(raw.victims[v].position.span()),
                 format!("victims[{v}] ('{}')", victims[v].name),
-                "no robot is assigned to this victim, so the mission could never succeed",
+                "no robot can reach this victim from its start through admissible cells",
             ));
         }
         Ok(robots)
+    }
+
+    /// A robot's hand-assigned victim and exit: the victim named and reachable from its start,
+    /// the exit named (or none) and reachable from the victim.
+    #[allow(clippy::too_many_arguments)]
+    fn manual_task(
+        &self,
+        key: &str,
+        r: &RawRobot,
+        victims: &[GoalSpec],
+        victim_cells: &[usize],
+        exits: &[GoalSpec],
+        exit_cells: &[usize],
+        start_cell: usize,
+    ) -> Result<(usize, Option<usize>), ScenarioError> {
+        let cx = self.cx;
+        let named = r.victim.as_ref().ok_or_else(|| {
+            cx.err(
+                Some(r.start.span()),
+                format!("{key}.victim"),
+                format!(
+                    "robot '{}' names no victim, which tasks.assignment = \"manual\" needs (victims: {})",
+                    r.name,
+                    list(victims)
+                ),
+            )
+        })?;
+        let victim = victims
+            .iter()
+            .position(|v| &v.name == named.get_ref())
+            .ok_or_else(|| {
+                cx.err(
+                    Some(named.span()),
+                    format!("{key}.victim"),
+                    format!(
+                        "'{}' is not a defined victim (victims: {})",
+                        named.get_ref(),
+                        list(victims)
+                    ),
+                )
+            })?;
+        let reach = bfs(self.grid, self.admissible, start_cell);
+        if reach[victim_cells[victim]] == u32::MAX {
+            return Err(cx.err(
+                Some(r.start.span()),
+                format!("{key}.start ('{}')", r.name),
+                format!(
+                    "victim '{}' at [{}, {}] cannot be reached from the start through \
+                     admissible cells",
+                    named.get_ref(),
+                    victims[victim].position[0],
+                    victims[victim].position[1]
+                ),
+            ));
+        }
+        let Some(name) = &r.exit else {
+            return Ok((victim, None));
+        };
+        let e = exits
+            .iter()
+            .position(|x| &x.name == name.get_ref())
+            .ok_or_else(|| {
+                cx.err(
+                    Some(name.span()),
+                    format!("{key}.exit"),
+                    format!(
+                        "'{}' is not a defined exit (exits: {})",
+                        name.get_ref(),
+                        list(exits)
+                    ),
+                )
+            })?;
+        let from_victim = bfs(self.grid, self.admissible, victim_cells[victim]);
+        if from_victim[exit_cells[e]] == u32::MAX {
+            return Err(cx.err(
+                Some(name.span()),
+                format!("{key}.exit"),
+                format!(
+                    "exit '{}' cannot be reached from victim '{}'",
+                    name.get_ref(),
+                    named.get_ref()
+                ),
+            ));
+        }
+        Ok((victim, Some(e)))
     }
 }
 

@@ -1,7 +1,10 @@
 //! The mission loop: control ticks (policy, yielding, noise) over fixed physics steps.
 
+mod changes;
 mod planned;
 
+use std::borrow::Cow;
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -15,11 +18,12 @@ use super::safety::{self, Obstacle};
 use super::world::World;
 use super::{Event, EventKind, Frame, MissionReport, Phase, RobotReport, RobotView, YieldStatus};
 use crate::coord::Coordination;
-use crate::scenario::{CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario};
+use crate::scenario::{CoordinationMode, GoalPlan, NoiseConfig, Plans, Scenario, ScenarioEvent};
+use crate::tasks::Trip;
 
 use super::recorder::{Recorder, Scene};
 pub use planned::{
-    plan_coordination, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
+    plan_coordination, plan_coordination_with, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
 };
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
@@ -94,6 +98,8 @@ pub struct Prepared {
     walls: Vec<super::world::Rect>,
     nav: Navigator,
     coordination: Option<Result<Arc<Coordination>, String>>,
+    /// Each robot's first trip ([`crate::tasks::initial_trips`]).
+    trips: Vec<Option<Trip>>,
 }
 
 impl std::fmt::Debug for Prepared {
@@ -115,21 +121,36 @@ impl Prepared {
     /// Builds the walls and the navigator, and plans the robots together under planned
     /// coordination.
     pub fn new(scn: &Scenario, plans: &Plans) -> Self {
-        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
-        let admissible = scn.admissible_mask();
+        let trips = crate::tasks::initial_trips(scn, plans);
         let coordination = match scn.sim.coordination {
             CoordinationMode::Reactive => None,
-            CoordinationMode::Planned => Some(match plan_coordination(scn, plans) {
+            CoordinationMode::Planned => Some(match plan_coordination_with(scn, plans, &trips) {
                 Ok(c) => Ok(Arc::new(c)),
                 Err(e @ crate::coord::CoordError::Infeasible { .. }) => Err(e.to_string()),
                 Err(e) => Err(format!("coordination: {e}")),
             }),
         };
+        let mut prep = Self::map_only(scn);
+        prep.coordination = coordination;
+        prep.trips = trips;
+        prep
+    }
+
+    /// The walls and the navigator of the scenario's map as it is now, without a plan (after
+    /// a map change during a mission).
+    fn map_only(scn: &Scenario) -> Self {
+        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
         Self {
             walls: super::world::wall_rects(&scn.grid, &blocked),
-            nav: Navigator::new(&scn.grid, admissible),
-            coordination,
+            nav: Navigator::new(&scn.grid, scn.admissible_mask()),
+            coordination: None,
+            trips: Vec::new(),
         }
+    }
+
+    /// Each robot's first trip.
+    pub fn trips(&self) -> &[Option<Trip>] {
+        &self.trips
     }
 
     /// The joint plan, if one was made.
@@ -153,8 +174,14 @@ struct Robot {
     body: RigidBodyHandle,
     collider: ColliderHandle,
     phase: Phase,
-    victim: usize,
+    /// Victims still to pick up on its trip, in order.
+    trip: Vec<usize>,
+    /// Victims it carries.
+    carrying: Vec<usize>,
+    /// The exit it heads for, or left by.
     exit: usize,
+    /// Victims it carries at once.
+    capacity: usize,
     pos: [f64; 2],
     vel: [f64; 2],
     desired: [f64; 2],
@@ -169,15 +196,40 @@ struct Robot {
     report: RobotReport,
 }
 
+/// What became of a victim.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum VictimStatus {
+    /// Waiting for a robot (or on a robot's trip).
+    Waiting,
+    /// Carried by this robot.
+    Carried(usize),
+    /// Out, by this robot, at this time.
+    Rescued(usize, f64),
+    /// No working robot can reach it (or no exit can be reached from it).
+    Unreachable,
+}
+
+/// A victim of the mission.
+#[derive(Debug, Clone)]
+struct Victim {
+    /// Where it is (where it was put down, or its carrier's position).
+    pos: [f64; 2],
+    status: VictimStatus,
+    /// When the robots were told of it.
+    found_at: f64,
+}
+
 /// A rescue mission in a Rapier world.
 pub struct Mission<'a> {
-    scn: &'a Scenario,
-    plans: &'a Plans,
+    /// The scenario; copied on the first change of map or victims (events).
+    scn: Cow<'a, Scenario>,
+    /// The plans; copied on the first change.
+    plans: Cow<'a, Plans>,
     world: World,
     prep: Arc<Prepared>,
     noise: Noise,
     robots: Vec<Robot>,
-    victims: Vec<Option<[f64; 2]>>,
+    victims: Vec<Victim>,
     time: f64,
     step: u64,
     steps_per_control: usize,
@@ -199,6 +251,18 @@ pub struct Mission<'a> {
     unplannable: Option<String>,
     /// Pairs measured in the last physics step (the broad phase's survivors).
     measured: Vec<(usize, usize)>,
+    /// Scenario events still to come, in time order.
+    pending: VecDeque<ScenarioEvent>,
+    /// Victims found and not yet reported to the robots: (time they are told, victim).
+    unreported: Vec<(f64, crate::scenario::GoalSpec)>,
+    /// Cells of collapses that wait for the robots near them to leave (one batch each).
+    deferred: Vec<Vec<usize>>,
+    /// A round of assignment is due (a robot dropped its victims, or something changed).
+    round_due: bool,
+    /// Description of each scenario event as it happened.
+    event_log: Vec<String>,
+    /// Why the mission cannot go on (the plans could not be solved again after a change).
+    abort: Option<String>,
 }
 
 impl<'a> Mission<'a> {
@@ -214,7 +278,8 @@ impl<'a> Mission<'a> {
         let robots = scn
             .robots
             .iter()
-            .map(|r| {
+            .enumerate()
+            .map(|(k, r)| {
                 let (body, collider) = world.add_robot(r.start, r.radius);
                 let rank = scn
                     .sim
@@ -222,15 +287,23 @@ impl<'a> Mission<'a> {
                     .iter()
                     .position(|n| n == &r.name)
                     .unwrap_or(usize::MAX);
+                let trip = prep.trips.get(k).cloned().flatten();
+                let exit = trip.as_ref().map_or_else(
+                    || crate::tasks::best_exit(&plans.exits, &[], crate::tasks::cell_of(scn, r.start)).map_or(0, |e| e.0),
+                    |t| t.exit,
+                );
+                let trip = trip.map(|t| t.victims).unwrap_or_default();
                 Robot {
                     name: r.name.clone(),
                     radius: r.radius,
                     rank,
                     body,
                     collider,
-                    phase: Phase::ToVictim,
-                    victim: r.victim,
-                    exit: r.exit,
+                    phase: if trip.is_empty() { Phase::ToExit } else { Phase::ToVictim },
+                    trip,
+                    carrying: Vec::new(),
+                    exit,
+                    capacity: r.capacity,
                     pos: r.start,
                     vel: [0.0, 0.0],
                     desired: [0.0, 0.0],
@@ -252,6 +325,8 @@ impl<'a> Mission<'a> {
                         min_wall_clearance_m: f64::INFINITY,
                         yield_events: 0,
                         yield_time_s: 0.0,
+                        victims: Vec::new(),
+                        failed_at_s: None,
                     },
                 }
             })
@@ -261,13 +336,21 @@ impl<'a> Mission<'a> {
         let execution = prep.coordination().cloned().map(planned::Execution::new);
         let unplannable = prep.coordination_error().map(str::to_string);
         Self {
-            scn,
-            plans,
+            scn: Cow::Borrowed(scn),
+            plans: Cow::Borrowed(plans),
             world,
             prep,
             noise,
             robots,
-            victims: scn.victims.iter().map(|v| Some(v.position)).collect(),
+            victims: scn
+                .victims
+                .iter()
+                .map(|v| Victim {
+                    pos: v.position,
+                    status: VictimStatus::Waiting,
+                    found_at: 0.0,
+                })
+                .collect(),
             time: 0.0,
             step: 0,
             steps_per_control,
@@ -283,6 +366,12 @@ impl<'a> Mission<'a> {
             execution,
             unplannable,
             measured: Vec::new(),
+            pending: scn.events.iter().cloned().collect(),
+            unreported: Vec::new(),
+            deferred: Vec::new(),
+            round_due: false,
+            event_log: Vec::new(),
+            abort: None,
         }
     }
 
@@ -291,16 +380,16 @@ impl<'a> Mission<'a> {
         &self.world.walls
     }
 
-    fn plan_of(&self, r: &Robot) -> &'a GoalPlan {
-        match r.phase {
-            Phase::ToVictim => &self.plans.victims[r.victim],
+    fn plan_of(&self, r: &Robot) -> &GoalPlan {
+        match (r.phase, r.trip.first()) {
+            (Phase::ToVictim, Some(&v)) => &self.plans.victims[v],
             _ => &self.plans.exits[r.exit],
         }
     }
 
     /// Shortest remaining path length to the robot's current goal (for the watchdog).
     fn remaining_of(&self, r: &Robot) -> f64 {
-        self.plan_of(r).distances[self.prep.nav.cell_at(r.pos)]
+        self.plan_of(r).distance(self.prep.nav.cell_at(r.pos))
     }
 
     fn emit(&mut self, rec: &mut dyn Recorder, kind: EventKind) {
@@ -316,8 +405,8 @@ impl<'a> Mission<'a> {
     pub fn run(mut self, rec: &mut dyn Recorder) -> MissionReport {
         let wall_start = Instant::now();
         rec.scene(&Scene {
-            scenario: self.scn,
-            plans: self.plans,
+            scenario: &self.scn,
+            plans: &self.plans,
             walls: &self.world.walls,
             coordination: self.execution.as_ref().map(|e| &*e.coord),
         });
@@ -330,12 +419,21 @@ impl<'a> Mission<'a> {
             self.emit(rec, EventKind::Failure { reason: why });
         }
         while failure.is_none() {
+            self.apply_events(rec);
             self.control(rec);
             let frame = self.frame();
             rec.frame(&frame);
-            if self.robots.iter().all(|r| r.phase == Phase::Exited) {
-                self.emit(rec, EventKind::Success);
-                break;
+            match self.outcome() {
+                Some(Ok(())) => {
+                    self.emit(rec, EventKind::Success);
+                    break;
+                }
+                Some(Err(why)) => {
+                    failure = Some(why.clone());
+                    self.emit(rec, EventKind::Failure { reason: why });
+                    break;
+                }
+                None => {}
             }
             if self
                 .cancel
@@ -357,10 +455,11 @@ impl<'a> Mission<'a> {
                 let why = format!(
                     "time limit of {:.0} s reached with {} victim(s) not out",
                     self.time_limit,
-                    self.robots
+                    self.victims
                         .iter()
-                        .filter(|r| r.phase != Phase::Exited)
+                        .filter(|v| !matches!(v.status, VictimStatus::Rescued(..)))
                         .count()
+                        + self.unreported.len()
                 );
                 failure = Some(why.clone());
                 self.emit(rec, EventKind::Failure { reason: why });
@@ -370,7 +469,7 @@ impl<'a> Mission<'a> {
                 let states: Vec<String> = self
                     .robots
                     .iter()
-                    .filter(|r| r.phase != Phase::Exited)
+                    .filter(|r| r.phase.active())
                     .map(|r| {
                         format!(
                             "{} {} {} at [{:.1}, {:.1}]",
@@ -402,7 +501,14 @@ impl<'a> Mission<'a> {
         }
         let success = failure.is_none();
         let robots = self.robots.iter().map(|r| r.report.clone()).collect();
+        let victims = self.victim_reports();
+        let rescued: Vec<f64> = victims.iter().filter_map(|v| v.rescue_time_s).collect();
+        let all_out = victims.iter().all(|v| v.rescued) && self.unreported.is_empty();
         let report = MissionReport {
+            makespan_s: if all_out { rescued.iter().copied().reduce(f64::max) } else { None },
+            sum_of_times_s: rescued.iter().sum(),
+            victims,
+            events: std::mem::take(&mut self.event_log),
             scenario: self.scn.name.clone(),
             seed: self.seed,
             success,
@@ -423,11 +529,11 @@ impl<'a> Mission<'a> {
             let ia = self
                 .robots
                 .iter()
-                .position(|r| r.collider == a && r.phase != Phase::Exited);
+                .position(|r| r.collider == a && r.phase.active());
             let ib = self
                 .robots
                 .iter()
-                .position(|r| r.collider == b && r.phase != Phase::Exited);
+                .position(|r| r.collider == b && r.phase.active());
             match (ia, ib) {
                 (Some(i), Some(j)) => {
                     self.robot_contacts += 1;
@@ -451,7 +557,7 @@ impl<'a> Mission<'a> {
     /// Reads positions and updates the per-step measures.
     fn measure(&mut self) {
         for k in 0..self.robots.len() {
-            if self.robots[k].phase == Phase::Exited {
+            if !self.robots[k].phase.active() {
                 continue;
             }
             let body = &self.world.physics.bodies[self.robots[k].body];
@@ -497,7 +603,7 @@ impl<'a> Mission<'a> {
         let reach = self.measure_range() + 2.0 * rmax;
         let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
         for (k, r) in self.robots.iter().enumerate() {
-            if r.phase != Phase::Exited {
+            if r.phase.active() {
                 let key = (
                     (r.pos[0] / reach).floor() as i64,
                     (r.pos[1] / reach).floor() as i64,
@@ -529,7 +635,7 @@ impl<'a> Mission<'a> {
     /// Surface-to-surface distance of two robots in the building, as measured after the last
     /// physics step (robots only move in physics steps).
     fn separation(&self, i: usize, j: usize) -> Option<f64> {
-        if self.robots[i].phase == Phase::Exited || self.robots[j].phase == Phase::Exited {
+        if !self.robots[i].phase.active() || !self.robots[j].phase.active() {
             return None;
         }
         self.separations[i * self.robots.len() + j]
@@ -538,7 +644,7 @@ impl<'a> Mission<'a> {
     /// Surface-to-surface distance of two robots in the building (parry's distance query).
     fn compute_separation(&self, i: usize, j: usize) -> Option<f64> {
         let (a, b) = (&self.robots[i], &self.robots[j]);
-        if a.phase == Phase::Exited || b.phase == Phase::Exited {
+        if !a.phase.active() || !b.phase.active() {
             return None;
         }
         let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
@@ -572,7 +678,7 @@ impl<'a> Mission<'a> {
                 .robots
                 .iter()
                 .enumerate()
-                .filter(|(_, r)| r.phase != Phase::Exited)
+                .filter(|(_, r)| r.phase.active() || r.phase == Phase::Failed)
                 .map(|(i, r)| RobotView {
                     index: i,
                     position: r.pos,
@@ -582,63 +688,104 @@ impl<'a> Mission<'a> {
                     wall_clearance: r.wall_clearance,
                 })
                 .collect(),
-            victims: self.victims.clone(),
+            victims: self
+                .victims
+                .iter()
+                .map(|v| match v.status {
+                    VictimStatus::Rescued(..) => None,
+                    _ => Some(v.pos),
+                })
+                .collect(),
             separations,
+        }
+    }
+
+    /// Robot `k` picks up the next victim of its trip when within the pick-up radius of it;
+    /// with its trip done it heads for its exit.
+    fn pick_up(&mut self, rec: &mut dyn Recorder, k: usize) {
+        let Some(&v) = self.robots[k].trip.first() else {
+            self.robots[k].phase = Phase::ToExit;
+            return;
+        };
+        if dist(self.robots[k].pos, self.victims[v].pos) > self.scn.sim.pickup_radius {
+            return;
+        }
+        let r = &mut self.robots[k];
+        r.trip.remove(0);
+        r.carrying.push(v);
+        r.report.pickup_time_s.get_or_insert(self.time);
+        r.best_remaining = f64::INFINITY;
+        if r.trip.is_empty() {
+            r.phase = Phase::ToExit;
+        }
+        self.victims[v].status = VictimStatus::Carried(k);
+        self.last_progress = self.time;
+        if let Some(ex) = self.execution.as_mut() {
+            ex.picked_up(k);
+        }
+        self.emit(
+            rec,
+            EventKind::PickedUp {
+                robot: k,
+                victim: v,
+            },
+        );
+    }
+
+    /// Robot `k` leaves the building when within the exit radius of its exit, with the victims
+    /// it carries: they are out. A round of assignment follows while victims wait.
+    fn drop_off(&mut self, rec: &mut dyn Recorder, k: usize) {
+        let r = &self.robots[k];
+        if dist(r.pos, self.scn.exits[r.exit].position) > self.scn.sim.exit_radius {
+            return;
+        }
+        let (e, body) = (r.exit, r.body);
+        let carried = std::mem::take(&mut self.robots[k].carrying);
+        let r = &mut self.robots[k];
+        r.phase = Phase::Exited;
+        r.status = YieldStatus::Driving;
+        r.trip.clear();
+        r.report.exit_time_s = Some(self.time);
+        self.last_progress = self.time;
+        self.world.physics.remove_body_with_colliders(body, true);
+        self.emit(rec, EventKind::Exited { robot: k, exit: e });
+        for v in carried {
+            self.victims[v].status = VictimStatus::Rescued(k, self.time);
+            let name = self.scn.victims[v].name.clone();
+            let r = &mut self.robots[k];
+            r.report.rescued = true;
+            r.report.victims.push(name);
+            self.emit(rec, EventKind::Rescued { victim: v, robot: k });
+        }
+        // A round when a victim waits that no robot is on its way to.
+        let on_trips: Vec<usize> = self.robots.iter().flat_map(|r| r.trip.clone()).collect();
+        if (0..self.victims.len())
+            .any(|v| self.victims[v].status == VictimStatus::Waiting && !on_trips.contains(&v))
+        {
+            self.round_due = true;
         }
     }
 
     /// One control tick.
     fn control(&mut self, rec: &mut dyn Recorder) {
         let n = self.robots.len();
-        // 1. Mission phases.
+        // 1. Mission phases: pick-ups and drops.
         for k in 0..n {
-            let r = &self.robots[k];
-            match r.phase {
-                Phase::ToVictim => {
-                    if dist(r.pos, self.scn.victims[r.victim].position)
-                        <= self.scn.sim.pickup_radius
-                    {
-                        let v = r.victim;
-                        let r = &mut self.robots[k];
-                        r.phase = Phase::ToExit;
-                        r.report.pickup_time_s = Some(self.time);
-                        r.best_remaining = f64::INFINITY;
-                        self.last_progress = self.time;
-                        self.emit(
-                            rec,
-                            EventKind::PickedUp {
-                                robot: k,
-                                victim: v,
-                            },
-                        );
-                    }
-                }
-                Phase::ToExit => {
-                    if dist(r.pos, self.scn.exits[r.exit].position) <= self.scn.sim.exit_radius {
-                        let (v, e, body) = (r.victim, r.exit, r.body);
-                        let r = &mut self.robots[k];
-                        r.phase = Phase::Exited;
-                        r.status = YieldStatus::Driving;
-                        r.report.exit_time_s = Some(self.time);
-                        r.report.rescued = true;
-                        self.victims[v] = None;
-                        self.last_progress = self.time;
-                        self.world.physics.remove_body_with_colliders(body, true);
-                        self.emit(rec, EventKind::Exited { robot: k, exit: e });
-                    }
-                }
-                Phase::Exited => {}
+            match self.robots[k].phase {
+                Phase::ToVictim => self.pick_up(rec, k),
+                Phase::ToExit => self.drop_off(rec, k),
+                Phase::Exited | Phase::Failed => {}
             }
         }
         for r in &self.robots {
-            if r.phase == Phase::ToExit {
-                self.victims[r.victim] = Some(r.pos);
+            for &v in &r.carrying {
+                self.victims[v].pos = r.pos;
             }
         }
         // 2. What each robot's policy wants (noise-free), and progress for the watchdog.
         let speed = self.scn.sim.max_speed;
         for k in 0..n {
-            if self.robots[k].phase == Phase::Exited {
+            if !self.robots[k].phase.active() {
                 continue;
             }
             let plan = self.plan_of(&self.robots[k]);
@@ -683,13 +830,13 @@ impl<'a> Mission<'a> {
     fn yield_reactive(&mut self, rec: &mut dyn Recorder, commands: &mut [[f64; 2]]) {
         let n = self.robots.len();
         let mut order: Vec<usize> = (0..n)
-            .filter(|&k| self.robots[k].phase != Phase::Exited)
+            .filter(|&k| self.robots[k].phase.active())
             .collect();
         order.sort_by_key(|&k| self.robots[k].rank);
         let paths: Vec<Vec<[f64; 2]>> = (0..n)
             .map(|k| {
                 let r = &self.robots[k];
-                if r.phase == Phase::Exited {
+                if !r.phase.active() {
                     Vec::new()
                 } else {
                     let cells = (LOOKAHEAD_M / self.scn.grid.resolution()).ceil() as usize;
@@ -710,7 +857,7 @@ impl<'a> Mission<'a> {
         let before: Vec<[f64; 2]> = commands.to_vec();
         for &(a, b) in &self.measured {
             for (k, j) in [(a, b), (b, a)] {
-                if self.robots[k].phase == Phase::Exited || self.robots[j].phase == Phase::Exited {
+                if !self.robots[k].phase.active() || !self.robots[j].phase.active() {
                     continue;
                 }
                 if let Some(d) = self.separation(k, j) {
@@ -733,7 +880,7 @@ impl<'a> Mission<'a> {
         let tick = self.steps_per_control as f64 * self.scn.sim.dt;
         let mut noisy: Vec<[f64; 2]> = vec![[0.0, 0.0]; n];
         for k in 0..n {
-            if self.robots[k].phase != Phase::Exited {
+            if self.robots[k].phase.active() {
                 noisy[k] = self.noise.perturb(commands[k]);
             }
         }
@@ -744,12 +891,12 @@ impl<'a> Mission<'a> {
                 near[j].push(i);
             }
             for k in 0..n {
-                if self.robots[k].phase == Phase::Exited {
+                if !self.robots[k].phase.active() {
                     continue;
                 }
                 let others: Vec<Obstacle> = near[k]
                     .iter()
-                    .filter(|&&j| self.robots[j].phase != Phase::Exited)
+                    .filter(|&&j| self.robots[j].phase.active())
                     .map(|&j| {
                         let v = noisy[j];
                         Obstacle {
@@ -771,7 +918,7 @@ impl<'a> Mission<'a> {
             }
         }
         for k in 0..n {
-            if self.robots[k].phase == Phase::Exited {
+            if !self.robots[k].phase.active() {
                 continue;
             }
             let v = noisy[k];
@@ -937,7 +1084,7 @@ impl<'a> Mission<'a> {
         let res = self.scn.grid.resolution();
         let mut impassable = vec![false; self.scn.grid.len()];
         for (k, r) in self.robots.iter().enumerate() {
-            if k != b && r.phase != Phase::Exited {
+            if k != b && r.phase.active() {
                 self.prep
                     .nav
                     .stamp(&mut impassable, &[r.pos], r.radius + rb.radius + 0.1);
@@ -989,7 +1136,7 @@ impl<'a> Mission<'a> {
                 .stamp(&mut forbidden, &full, ra.radius + rb.radius + CLEAR_MARGIN);
         }
         for (k, r) in self.robots.iter().enumerate() {
-            if k == b || r.phase == Phase::Exited {
+            if k == b || !r.phase.active() {
                 continue;
             }
             self.prep

@@ -15,22 +15,25 @@ pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
 pub use mission::{
-    plan_coordination, plan_from, run_seeds, Mission, MissionOptions, Prepared, RobotState,
+    plan_coordination, plan_coordination_with, plan_from, run_seeds, Mission, MissionOptions, Prepared, RobotState,
     CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
-pub use report::{f64_or_infinity, BatchReport, MissionReport, RobotReport};
+pub use report::{f64_or_infinity, BatchReport, MissionReport, RobotReport, VictimReport};
 
 /// A robot's phase in the mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
-    /// Driving to its victim.
+    /// Driving to the next victim of its trip.
     ToVictim,
-    /// Carrying its victim to the exit.
+    /// Driving to its exit (carrying its victims, or with nothing left to do).
     ToExit,
-    /// Left the building with its victim.
+    /// Outside the building (it may go back in for another trip).
     Exited,
+    /// Stopped for good inside the building (a `robot_failure` event, or cut off from every
+    /// exit by a collapse).
+    Failed,
 }
 
 impl Phase {
@@ -40,7 +43,13 @@ impl Phase {
             Phase::ToVictim => "to_victim",
             Phase::ToExit => "to_exit",
             Phase::Exited => "exited",
+            Phase::Failed => "failed",
         }
+    }
+
+    /// Driving in the building under control (to a victim or to an exit).
+    pub fn active(self) -> bool {
+        matches!(self, Phase::ToVictim | Phase::ToExit)
     }
 }
 
@@ -91,9 +100,10 @@ pub struct Frame {
     pub step: u64,
     /// Simulated time, seconds.
     pub time: f64,
-    /// Robots still in the building (exited robots are left out).
+    /// Robots in the building, failed ones included (robots outside are left out).
     pub robots: Vec<RobotView>,
-    /// Victim positions (carried victims move with their robot); `None` once rescued.
+    /// Victim positions (carried victims move with their robot); `None` once rescued. Victims
+    /// found during the mission are appended when the robots are told of them.
     pub victims: Vec<Option<[f64; 2]>>,
     /// Surface-to-surface distance of every pair of robots in the building: (i, j, metres).
     pub separations: Vec<(usize, usize, f64)>,
@@ -166,6 +176,74 @@ pub enum EventKind {
         /// The other.
         b: usize,
     },
+    /// A victim is out: its robot left through an exit with it.
+    Rescued {
+        /// Victim index.
+        victim: usize,
+        /// Robot index.
+        robot: usize,
+    },
+    /// A round of assignment gave a robot a new trip.
+    Assigned {
+        /// Robot index.
+        robot: usize,
+        /// Victims to pick up, in order.
+        victims: Vec<usize>,
+        /// Exit after them.
+        exit: usize,
+    },
+    /// A robot outside went back in through an exit for another trip.
+    Reentered {
+        /// Robot index.
+        robot: usize,
+        /// Exit index.
+        exit: usize,
+    },
+    /// A `collapse` event: cells became blocked (those a robot stood near close later).
+    Collapse {
+        /// Cells blocked now.
+        cells: usize,
+        /// Cells that close once the robots near them have left.
+        deferred: usize,
+    },
+    /// Cells of a collapse that waited for robots to leave them became blocked.
+    CellsClosed {
+        /// Cells.
+        cells: usize,
+    },
+    /// A `clear` event: cells became free.
+    Clear {
+        /// Cells.
+        cells: usize,
+    },
+    /// The robots were told of a victim found during the mission.
+    VictimFound {
+        /// Victim index.
+        victim: usize,
+        /// Its name.
+        name: String,
+        /// Where, world metres.
+        position: [f64; 2],
+    },
+    /// A robot stopped for good (`robot_failure`) or was cut off from every exit (`trapped`).
+    RobotFailed {
+        /// Robot index.
+        robot: usize,
+        /// "failure" or "trapped".
+        why: String,
+    },
+    /// No working robot can reach a victim, or no exit can be reached from it.
+    VictimUnreachable {
+        /// Victim index.
+        victim: usize,
+    },
+    /// The plans were solved again after a map change.
+    Resolved {
+        /// Goals solved again.
+        goals: usize,
+        /// Wall-clock milliseconds it took.
+        millis: f64,
+    },
     /// A robot left through its exit with its victim.
     Exited {
         /// Robot index.
@@ -198,6 +276,7 @@ impl Event {
     /// A one-line description with robot, victim and exit names.
     pub fn describe(&self, scn: &crate::scenario::Scenario) -> String {
         let r = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
+        let v = |i: usize| scn.victims.get(i).map_or("?", |v| v.name.as_str());
         let what = match &self.kind {
             EventKind::PickedUp { robot, victim } => {
                 format!(
@@ -246,6 +325,50 @@ impl Event {
                     r(*robot),
                     scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
                 )
+            }
+            EventKind::Rescued { victim, robot } => format!(
+                "victim {} is out with {}",
+                v(*victim),
+                r(*robot)
+            ),
+            EventKind::Assigned {
+                robot,
+                victims,
+                exit,
+            } => format!(
+                "{} is to rescue {} and leave by {}",
+                r(*robot),
+                victims.iter().map(|&k| v(k)).collect::<Vec<_>>().join(", "),
+                scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
+            ),
+            EventKind::Reentered { robot, exit } => format!(
+                "{} goes back in through {}",
+                r(*robot),
+                scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
+            ),
+            EventKind::Collapse { cells, deferred } => {
+                if *deferred > 0 {
+                    format!("collapse: {cells} cells blocked, {deferred} more once the robots near them have left")
+                } else {
+                    format!("collapse: {cells} cells blocked")
+                }
+            }
+            EventKind::CellsClosed { cells } => {
+                format!("collapse: {cells} cells blocked after the robots left them")
+            }
+            EventKind::Clear { cells } => format!("clear: {cells} cells opened"),
+            EventKind::VictimFound {
+                name, position, ..
+            } => format!(
+                "victim {name} found at [{:.1}, {:.1}]",
+                position[0], position[1]
+            ),
+            EventKind::RobotFailed { robot, why } => format!("{} stopped for good ({why})", r(*robot)),
+            EventKind::VictimUnreachable { victim } => {
+                format!("victim {} cannot be reached", v(*victim))
+            }
+            EventKind::Resolved { goals, millis } => {
+                format!("{goals} plans solved again in {millis:.1} ms")
             }
             EventKind::Success => "mission succeeded: every victim is out".to_string(),
             EventKind::Failure { reason } => format!("mission failed: {reason}"),

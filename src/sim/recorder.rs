@@ -31,6 +31,9 @@ pub trait Recorder {
     /// The robots were planned again (planned coordination): the new joint plan, at the time
     /// of the [`super::EventKind::Replanned`] event just sent.
     fn plan(&mut self, _coordination: &Coordination) {}
+    /// The map changed (a collapse, a clear, a failed robot's rubble) at `time` (control tick
+    /// `step`): `scenario` holds the new grid and inflation, `walls` the new wall colliders.
+    fn map_changed(&mut self, _scenario: &Scenario, _walls: &[Rect], _time: f64, _step: u64) {}
     /// The run ended.
     fn finish(&mut self, _report: &MissionReport) {}
 }

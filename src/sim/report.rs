@@ -30,6 +30,30 @@ pub struct RobotReport {
     pub yield_events: u32,
     /// Seconds spent yielding.
     pub yield_time_s: f64,
+    /// Names of the victims it brought out, in order.
+    #[serde(default)]
+    pub victims: Vec<String>,
+    /// When it stopped for good, if it did.
+    #[serde(default)]
+    pub failed_at_s: Option<f64>,
+}
+
+/// One victim's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VictimReport {
+    /// Name.
+    pub name: String,
+    /// Out of the building.
+    pub rescued: bool,
+    /// The robot that brought it out.
+    pub rescued_by: Option<String>,
+    /// When it was out, seconds.
+    pub rescue_time_s: Option<f64>,
+    /// "rescued", "unreachable" (no working robot could reach it, or no exit from it) or
+    /// "not_rescued" (the mission ended otherwise first).
+    pub status: String,
+    /// When the robots were told of it (0 for the scenario's victims).
+    pub found_at_s: f64,
 }
 
 /// Results of one mission.
@@ -55,6 +79,18 @@ pub struct MissionReport {
     pub failure: Option<String>,
     /// Per robot.
     pub robots: Vec<RobotReport>,
+    /// Per victim (the scenario's, then those found during the mission).
+    #[serde(default)]
+    pub victims: Vec<VictimReport>,
+    /// When the last victim was out, if every victim was.
+    #[serde(default)]
+    pub makespan_s: Option<f64>,
+    /// Sum of the rescued victims' rescue times, seconds.
+    #[serde(default)]
+    pub sum_of_times_s: f64,
+    /// The scenario's events as they happened (`[[events]]`), one line each.
+    #[serde(default)]
+    pub events: Vec<String>,
 }
 
 impl MissionReport {

@@ -113,6 +113,8 @@ pub struct World {
     /// The wall rectangles.
     pub walls: Vec<Rect>,
     pub(crate) events: EventSink,
+    /// The fixed body the wall colliders hang on.
+    ground: RigidBodyHandle,
 }
 
 impl World {
@@ -127,8 +129,26 @@ impl World {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::ZERO;
         physics.integration_parameters.dt = dt as Real;
+        let ground = Self::insert_walls(&mut physics, &walls);
+        Self {
+            physics,
+            walls,
+            events: EventSink::default(),
+            ground,
+        }
+    }
+
+    /// Replaces the wall colliders (after a collapse or a clear changed the map).
+    pub fn set_walls(&mut self, walls: Vec<Rect>) {
+        self.physics.remove_body_with_colliders(self.ground, true);
+        self.ground = Self::insert_walls(&mut self.physics, &walls);
+        self.walls = walls;
+    }
+
+    /// A fixed body with one cuboid collider per wall rectangle.
+    fn insert_walls(physics: &mut PhysicsWorld, walls: &[Rect]) -> RigidBodyHandle {
         let ground = physics.insert_body(RigidBodyBuilder::fixed());
-        for r in &walls {
+        for r in walls {
             let hx = ((r[2] - r[0]) / 2.0) as Real;
             let hy = ((r[3] - r[1]) / 2.0) as Real;
             let cx = ((r[0] + r[2]) / 2.0) as Real;
@@ -138,11 +158,7 @@ impl World {
                 .friction(0.0);
             physics.insert_collider(col, Some(ground));
         }
-        Self {
-            physics,
-            walls,
-            events: EventSink::default(),
-        }
+        ground
     }
 
     /// Adds a robot disc: a dynamic body with locked rotation and a ball collider that reports

@@ -488,6 +488,11 @@ fn csv_record(param_cols: &[String], f: &[String], n: usize) -> Result<Record, S
     let robots: Vec<RobotReport> =
         serde_json::from_str(c(11)).map_err(|e| format!("robots: {e}"))?;
     let report = MissionReport {
+        // CSV keeps the fixed columns only (JSONL keeps every field).
+        victims: Vec::new(),
+        makespan_s: None,
+        sum_of_times_s: 0.0,
+        events: Vec::new(),
         scenario: c(0).to_string(),
         seed: num("seed", c(1))?,
         success: num("success", c(2))?,

@@ -102,6 +102,7 @@ const C_TO_EXIT: Color = Color(rerun::datatypes::Rgba32::from_rgb(40, 200, 100))
 const C_WAITING: Color = Color(rerun::datatypes::Rgba32::from_rgb(245, 170, 0));
 const C_CLEARING: Color = Color(rerun::datatypes::Rgba32::from_rgb(220, 40, 160));
 const C_EXITED: Color = Color(rerun::datatypes::Rgba32::from_rgb(150, 150, 150));
+const C_FAILED: Color = Color(rerun::datatypes::Rgba32::from_rgb(90, 60, 60));
 const C_VICTIM: Color = Color(rerun::datatypes::Rgba32::from_rgb(255, 70, 80));
 const C_RESCUED: Color = Color(rerun::datatypes::Rgba32::from_rgb(0, 170, 90));
 const C_EXIT: Color = Color(rerun::datatypes::Rgba32::from_rgb(30, 200, 60));
@@ -132,6 +133,7 @@ fn rgba(c: [u8; 3], a: u8) -> Color {
 pub fn state_color(phase: Phase, status: YieldStatus) -> Color {
     match (phase, status) {
         (Phase::Exited, _) => C_EXITED,
+        (Phase::Failed, _) => C_FAILED,
         (_, YieldStatus::Waiting(_)) => C_WAITING,
         (_, YieldStatus::Clearing(_)) => C_CLEARING,
         (Phase::ToVictim, YieldStatus::Driving) => C_TO_VICTIM,
@@ -143,6 +145,7 @@ pub fn state_color(phase: Phase, status: YieldStatus) -> Color {
 pub fn state_name(phase: Phase, status: YieldStatus) -> &'static str {
     match (phase, status) {
         (Phase::Exited, _) => "exited",
+        (Phase::Failed, _) => "failed",
         (_, YieldStatus::Driving) => phase.name(),
         (_, s) => s.name(),
     }
@@ -199,7 +202,17 @@ fn grid_map(
         .with_translation([ox as f32, oy as f32, z])
 }
 
+/// Logs the map and its inflation: static, or on the timeline (at the stream's time) when the
+/// scenario has events that change it (static data cannot be overridden later).
 fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
+    let temporal = !scn.events.is_empty();
+    let put = |path: &str, m: GridMap| {
+        if temporal {
+            rec.log(path, &m)
+        } else {
+            rec.log_static(path, &m)
+        }
+    };
     let (w, h) = (scn.grid.width(), scn.grid.height());
     let cells = scn.grid.cells();
     let occ = top_first(w, h, |i| match cells[i] {
@@ -212,9 +225,9 @@ fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
         ColorModel::L,
         ChannelDatatype::U8,
     );
-    rec.log_static(
+    put(
         "world/map",
-        &grid_map(scn, occ, fmt, layer::MAP).with_colormap(rerun::components::Colormap::RvizMap),
+        grid_map(scn, occ, fmt, layer::MAP).with_colormap(rerun::components::Colormap::RvizMap),
     )?;
 
     // Cells a robot's centre may not enter although they are not walls: ROS costmap value 99
@@ -233,9 +246,9 @@ fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
         ColorModel::L,
         ChannelDatatype::U8,
     );
-    rec.log_static(
+    put(
         "world/map/inflated",
-        &grid_map(scn, inflated, fmt, layer::INFLATED)
+        grid_map(scn, inflated, fmt, layer::INFLATED)
             .with_colormap(rerun::components::Colormap::RvizCostmap)
             .with_opacity(0.45),
     )
@@ -1016,6 +1029,56 @@ impl RerunRecorder {
             .map_or_else(|| format!("robot {i}"), |r| r.name.clone())
     }
 
+    /// A victim found during the mission (index `i`, the next one) appears at `position`.
+    fn add_victim(&mut self, i: usize, name: &str, position: [f64; 2]) -> RecordingStreamResult<()> {
+        if i != self.victim_rows.len() {
+            return Ok(());
+        }
+        self.victim_names.push(name.to_string());
+        self.victims.push(Some(position));
+        let mut rows = VictimRows {
+            path: format!("world/victims/{name}").into(),
+            label: Text::from(name),
+            times: Times::default(),
+            positions: Vec::new(),
+            colors: Vec::new(),
+            labels: Vec::new(),
+            show: Vec::new(),
+        };
+        rows.push(self.now, position, Text::from(name), C_VICTIM, true);
+        self.victim_rows.push(rows);
+        Ok(())
+    }
+
+    /// Robot `k` went back in: it is drawn and its sensor ring shown again.
+    fn log_reentry(&mut self, k: usize) -> RecordingStreamResult<()> {
+        let Some(r) = self.robots.get_mut(k) else {
+            return Ok(());
+        };
+        r.exited = false;
+        r.phase = None;
+        r.status = None;
+        let (sensor, ring_r) = (r.sensor_path.clone(), r.ring);
+        self.carrier.retain(|_, c| *c != k);
+        self.stamp();
+        let ring: Vec<[f32; 3]> = (0..=RING_SEGMENTS)
+            .map(|j| {
+                let a = TAU * j as f64 / RING_SEGMENTS as f64;
+                [
+                    (ring_r * a.cos()) as f32,
+                    (ring_r * a.sin()) as f32,
+                    layer::SENSOR,
+                ]
+            })
+            .collect();
+        self.rec.log(
+            sensor,
+            &LineStrips3D::new([ring])
+                .with_radii([0.06])
+                .with_colors([rgba([90, 90, 90], 150)]),
+        )
+    }
+
     fn victim_name(&self, i: usize) -> String {
         self.victim_names
             .get(i)
@@ -1322,6 +1385,83 @@ impl RerunRecorder {
                     L::INFO,
                 )
             }
+            EventKind::Rescued { victim, robot } => (
+                format!(
+                    "{} is out with {}",
+                    self.victim_name(*victim),
+                    self.robot_name(*robot)
+                ),
+                L::INFO,
+            ),
+            EventKind::Assigned {
+                robot,
+                victims,
+                exit,
+            } => (
+                format!(
+                    "{} is to rescue {} and leave by {}",
+                    self.robot_name(*robot),
+                    victims
+                        .iter()
+                        .map(|&v| self.victim_name(v))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    self.exit_names
+                        .get(*exit)
+                        .cloned()
+                        .unwrap_or_else(|| format!("exit {exit}"))
+                ),
+                L::INFO,
+            ),
+            EventKind::Reentered { robot, exit } => {
+                self.log_reentry(*robot)?;
+                (
+                format!(
+                    "{} goes back in through {}",
+                    self.robot_name(*robot),
+                    self.exit_names
+                        .get(*exit)
+                        .cloned()
+                        .unwrap_or_else(|| format!("exit {exit}"))
+                ),
+                L::INFO,
+            )
+            }
+            EventKind::Collapse { cells, deferred } => (
+                format!("collapse: {cells} cells blocked, {deferred} once the robots near them have left"),
+                L::WARN,
+            ),
+            EventKind::CellsClosed { cells } => (
+                format!("collapse: {cells} cells blocked after the robots left them"),
+                L::WARN,
+            ),
+            EventKind::Clear { cells } => (format!("clear: {cells} cells opened"), L::INFO),
+            EventKind::VictimFound {
+                victim,
+                name,
+                position,
+            } => {
+                self.add_victim(*victim, name, *position)?;
+                (
+                    format!(
+                        "victim {name} found at [{:.1}, {:.1}]",
+                        position[0], position[1]
+                    ),
+                    L::WARN,
+                )
+            }
+            EventKind::RobotFailed { robot, why } => (
+                format!("{} stopped for good ({why})", self.robot_name(*robot)),
+                L::ERROR,
+            ),
+            EventKind::VictimUnreachable { victim } => (
+                format!("victim {} cannot be reached", self.victim_name(*victim)),
+                L::ERROR,
+            ),
+            EventKind::Resolved { goals, millis } => (
+                format!("{goals} plans solved again in {millis:.1} ms"),
+                L::INFO,
+            ),
             EventKind::Success => (
                 "mission succeeded: every victim is out".to_string(),
                 L::INFO,
@@ -1463,6 +1603,19 @@ impl Recorder for RerunRecorder {
 
     fn plan(&mut self, coordination: &crate::coord::Coordination) {
         let r = self.log_routes(coordination);
+        self.keep(r);
+    }
+
+    fn map_changed(
+        &mut self,
+        scenario: &Scenario,
+        _walls: &[crate::sim::world::Rect],
+        time: f64,
+        step: u64,
+    ) {
+        self.set_now(Stamp::new(step, time));
+        self.stamp();
+        let r = log_map(&self.rec, scenario);
         self.keep(r);
     }
 

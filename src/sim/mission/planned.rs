@@ -3,6 +3,7 @@
 //! (every robot planned near that stop before it has moved on) and parry's distance query
 //! finds the disc at that stop clear of those robots' discs.
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 
 use parry2d::query;
@@ -14,6 +15,7 @@ use super::super::{EventKind, Phase, YieldStatus};
 use super::{unit, Mission};
 use crate::coord::{CoordError, Coordination, GoalInput, RobotInput};
 use crate::scenario::{ModelKind, Plans, Scenario};
+use crate::tasks::Trip;
 
 /// Surface gap (metres) that parry must measure between a robot's disc at its next stop and the
 /// disc of every robot scheduled there before it, on top of the schedule's order.
@@ -39,11 +41,11 @@ pub(crate) struct Execution {
     pub going: Vec<bool>,
     /// Per robot, since when it has been off its route (see [`REPLAN_AFTER`]).
     pub off_route_since: Vec<Option<f64>>,
-    /// Per robot, the index of its victim's stop while it has not picked the victim up.
-    pub victim_stop: Vec<Option<usize>>,
-    /// A robot left its route: `(robot, since)`; no robot sets off for a new stop until every
-    /// robot stands at one, then the robots are planned again.
-    pub replan_pending: Option<(usize, f64)>,
+    /// Per robot, the indices of the stops of the victims it has not picked up yet, in order.
+    pub pickup_stops: Vec<VecDeque<usize>>,
+    /// The robots are to be planned again since this time: no robot sets off for a new stop
+    /// until every robot stands at one.
+    pub replan_pending: Option<(Replan, f64)>,
     /// Replans that produced no plan in a row (each doubles the wait before the next).
     pub replan_failures: u32,
     /// No replan before this time.
@@ -53,10 +55,19 @@ pub(crate) struct Execution {
 impl Execution {
     pub fn new(coord: Arc<Coordination>) -> Self {
         let n = coord.schedule.routes.len();
-        let victim_stop = (0..n)
+        let pickup_stops = (0..n)
             .map(|i| {
-                let v = coord.victim_vertex[i];
-                coord.schedule.routes[i].iter().position(|s| s.v == v)
+                // The leg advances at the first arrival at each victim's vertex in turn.
+                let route = &coord.schedule.routes[i];
+                let mut stops = VecDeque::new();
+                let mut at = 0;
+                for &v in &coord.victim_vertices[i] {
+                    while at < route.len() && route[at].v != v {
+                        at += 1;
+                    }
+                    stops.push_back(at.min(route.len().saturating_sub(1)));
+                }
+                stops
             })
             .collect();
         Self {
@@ -64,35 +75,78 @@ impl Execution {
             progress: vec![0; n],
             going: vec![false; n],
             off_route_since: vec![None; n],
-            victim_stop,
+            pickup_stops,
             replan_pending: None,
             replan_failures: 0,
             next_replan_at: 0.0,
         }
     }
+
+    /// Robot `i` picked up the next victim of its trip.
+    pub fn picked_up(&mut self, i: usize) {
+        self.pickup_stops[i].pop_front();
+    }
+
+    /// Whether robot `i` at stop `p` must still pick a victim up there.
+    fn picking_up(&self, i: usize, p: usize) -> bool {
+        self.pickup_stops[i].front() == Some(&p)
+    }
 }
 
-/// Plans the scenario's robots together from their starts (see [`Coordination::plan`]).
+/// Why the robots are planned again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Replan {
+    /// A robot left its route.
+    OffRoute(usize),
+    /// A new round of assignment (a drop, a victim found, a failure, a map change).
+    Round,
+}
+
+/// Plans the scenario's robots together from their starts on their first trips
+/// ([`crate::tasks::initial_trips`]; see [`Coordination::plan`]).
 pub fn plan_coordination(scn: &Scenario, plans: &Plans) -> Result<Coordination, CoordError> {
+    plan_coordination_with(scn, plans, &crate::tasks::initial_trips(scn, plans))
+}
+
+/// Plans the scenario's robots together from their starts on the trips `trips`; a robot
+/// without a trip drives to the exit of lowest cost.
+pub fn plan_coordination_with(
+    scn: &Scenario,
+    plans: &Plans,
+    trips: &[Option<Trip>],
+) -> Result<Coordination, CoordError> {
     let states: Vec<RobotState> = scn
         .robots
         .iter()
-        .map(|r| RobotState {
-            position: Some(r.start),
-            carrying: false,
+        .enumerate()
+        .map(|(k, r)| {
+            let trip = trips.get(k).cloned().flatten();
+            RobotState {
+                position: Some(r.start),
+                exit: trip.as_ref().map_or_else(
+                    || {
+                        crate::tasks::best_exit(&plans.exits, &[], crate::tasks::cell_of(scn, r.start))
+                            .map_or(0, |e| e.0)
+                    },
+                    |t| t.exit,
+                ),
+                trip: trip.map(|t| t.victims).unwrap_or_default(),
+            }
         })
         .collect();
     plan_from(scn, plans, &states, crate::coord::DEFAULT_MEMORY_BUDGET)
 }
 
-/// Where a robot stands for planning (`None`: it left the building), and whether it carries its
-/// victim.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Where a robot stands for planning (`None`: it is outside), the victims it is still to pick
+/// up and the exit it leaves by.
+#[derive(Debug, Clone, PartialEq)]
 pub struct RobotState {
     /// Position, world metres.
     pub position: Option<[f64; 2]>,
-    /// Carries its victim.
-    pub carrying: bool,
+    /// Victims (indices into the plans' victims) to pick up, in order.
+    pub trip: Vec<usize>,
+    /// Exit index.
+    pub exit: usize,
 }
 
 /// Plans the scenario's robots together from `states` (one per robot, in scenario order).
@@ -107,20 +161,29 @@ pub fn plan_from(
         ModelKind::Paper => -1.0,
         ModelKind::Shortest => 1.0,
     };
-    let costs: Vec<Vec<f64>> = plans
-        .victims
+    // Only the goals of robots in the building are anchors of the graph (a rescued or buried
+    // victim, or an exit a collapse closed, may stand on no admissible cell).
+    let nv = plans.victims.len();
+    let mut used: Vec<usize> = states
         .iter()
-        .chain(plans.exits.iter())
-        .map(|g| g.solution.values.iter().map(|v| sign * v).collect())
+        .filter(|st| st.position.is_some())
+        .flat_map(|st| st.trip.iter().copied().chain(std::iter::once(nv + st.exit)))
         .collect();
-    let goals: Vec<GoalInput<'_>> = plans
-        .victims
+    used.sort_unstable();
+    used.dedup();
+    let slot = |g: usize| used.binary_search(&g).expect("every goal of a trip is listed");
+    let all: Vec<&crate::scenario::GoalPlan> =
+        plans.victims.iter().chain(plans.exits.iter()).collect();
+    let costs: Vec<Vec<f64>> = used
         .iter()
-        .chain(plans.exits.iter())
+        .map(|&g| all[g].solution.values.iter().map(|v| sign * v).collect())
+        .collect();
+    let goals: Vec<GoalInput<'_>> = used
+        .iter()
         .zip(&costs)
-        .map(|(g, c)| GoalInput {
-            name: &g.name,
-            position: g.position,
+        .map(|(&g, c)| GoalInput {
+            name: &all[g].name,
+            position: all[g].position,
             cost: c,
         })
         .collect();
@@ -132,9 +195,16 @@ pub fn plan_from(
             name: r.name.clone(),
             position: st.position,
             radius: r.radius,
-            victim: r.victim,
-            exit: scn.victims.len() + r.exit,
-            carrying: st.carrying,
+            victims: if st.position.is_some() {
+                st.trip.iter().map(|&v| slot(v)).collect()
+            } else {
+                Vec::new()
+            },
+            exit: if st.position.is_some() {
+                slot(nv + st.exit)
+            } else {
+                0
+            },
             rank: scn
                 .sim
                 .priority
@@ -157,8 +227,8 @@ impl Mission<'_> {
         let route = &ex.coord.schedule.routes[i];
         let p = ex.progress[i] as usize;
         let r = &self.robots[i];
-        if ex.victim_stop[i] == Some(p) && r.phase == Phase::ToVictim {
-            self.scn.victims[r.victim].position
+        if ex.picking_up(i, p) && r.phase == Phase::ToVictim && !r.trip.is_empty() {
+            self.victims[r.trip[0]].pos
         } else if p + 1 >= route.len() && r.phase == Phase::ToExit {
             self.scn.exits[r.exit].position
         } else {
@@ -182,7 +252,7 @@ impl Mission<'_> {
                 return Some(j);
             }
             let rj = &self.robots[j];
-            if rj.phase == Phase::Exited {
+            if !rj.phase.active() {
                 continue;
             }
             let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
@@ -218,13 +288,13 @@ impl Mission<'_> {
         let speed = self.scn.sim.max_speed;
         for i in 0..n {
             let len = ex.coord.schedule.routes[i].len() as u32;
-            if self.robots[i].phase == Phase::Exited {
+            if !self.robots[i].phase.active() {
                 ex.progress[i] = len;
                 ex.going[i] = false;
             }
         }
         for i in 0..n {
-            if self.robots[i].phase == Phase::Exited {
+            if !self.robots[i].phase.active() {
                 continue;
             }
             let route_len = ex.coord.schedule.routes[i].len();
@@ -239,7 +309,7 @@ impl Mission<'_> {
                 if !ex.going[i] {
                     // Not on before the victim is picked up, nor while a replan waits.
                     let picking_up =
-                        ex.victim_stop[i] == Some(p) && self.robots[i].phase == Phase::ToVictim;
+                        ex.picking_up(i, p) && self.robots[i].phase == Phase::ToVictim;
                     if picking_up || ex.replan_pending.is_some() {
                         break;
                     }
@@ -264,7 +334,7 @@ impl Mission<'_> {
             let route = &ex.coord.schedule.routes[i];
             let (target, full) = if ex.going[i] {
                 let next_free = p + 2 < route.len()
-                    && ex.victim_stop[i] != Some(p + 1)
+                    && !ex.picking_up(i, p + 1)
                     && self.blocker(&ex, i, p + 2).is_none();
                 (ex.coord.graph.point(route[p + 1].v), next_free)
             } else {
@@ -325,7 +395,7 @@ impl Mission<'_> {
     fn watch_routes(&mut self, rec: &mut dyn Recorder, ex: &mut Execution) {
         let mut off = None;
         for i in 0..self.robots.len() {
-            if self.robots[i].phase == Phase::Exited {
+            if !self.robots[i].phase.active() {
                 ex.off_route_since[i] = None;
                 continue;
             }
@@ -347,77 +417,115 @@ impl Mission<'_> {
                 off = Some(i);
             }
         }
-        if ex.replan_pending.is_none() {
+        if self.round_due && self.time >= ex.next_replan_at {
+            // A round outranks a replan for a robot off its route (it plans every robot anyway).
+            let since = ex.replan_pending.map_or(self.time, |p| p.1);
+            ex.replan_pending = Some((Replan::Round, since));
+            self.round_due = false;
+        } else if ex.replan_pending.is_none() {
             if let Some(i) = off {
-                ex.replan_pending = Some((i, self.time));
+                ex.replan_pending = Some((Replan::OffRoute(i), self.time));
             }
         }
         // Plan once every other robot stands at a stop (then their stops are where they are),
         // or after REPLAN_WAIT at the latest.
-        if let Some((who, since)) = ex.replan_pending {
+        if let Some((why, since)) = ex.replan_pending {
+            let who = match why {
+                Replan::OffRoute(i) => Some(i),
+                Replan::Round => None,
+            };
             let settled = (0..self.robots.len())
-                .all(|k| k == who || !ex.going[k] || self.robots[k].phase == Phase::Exited);
+                .all(|k| Some(k) == who || !ex.going[k] || !self.robots[k].phase.active());
             if settled || self.time - since >= REPLAN_WAIT {
                 ex.replan_pending = None;
-                self.replan(rec, ex, who);
+                self.replan(rec, ex, why);
             }
         }
     }
 
+    /// Where robot `k` stands for a new plan: its last stop.
+    fn stop_point(&self, ex: &Execution, k: usize) -> [f64; 2] {
+        let route = &ex.coord.schedule.routes[k];
+        match route.get(ex.progress[k] as usize) {
+            Some(s) => ex.coord.graph.point(s.v),
+            None => self.robots[k].pos,
+        }
+    }
+
     /// Plans every robot in the building again: each from its last stop (the stops reached form a
-    /// configuration the schedule keeps valid), the robot `who` that left its route from where
-    /// it is when that is admissible and clear of the others. When no plan comes out, the
-    /// current one goes on (it stays valid: `who` drives back to its stop).
-    fn replan(&mut self, rec: &mut dyn Recorder, ex: &mut Execution, who: usize) {
+    /// configuration the schedule keeps valid), the robot that left its route from where it is
+    /// when that is admissible and clear of the others. A round first gives the free robots new
+    /// trips ([`crate::tasks`]), sending robots outside back in where their exit is clear. When
+    /// no plan comes out the current one goes on (it stays valid) and the robots keep their
+    /// trips; the replan is tried again later, backing off.
+    fn replan(&mut self, rec: &mut dyn Recorder, ex: &mut Execution, why: Replan) {
         let margin = ex.coord.margin;
-        let mut states: Vec<RobotState> = (0..self.robots.len())
+        let n = self.robots.len();
+        let mut states: Vec<RobotState> = (0..n)
             .map(|k| {
                 let r = &self.robots[k];
-                if r.phase == Phase::Exited {
-                    return RobotState {
-                        position: None,
-                        carrying: false,
-                    };
-                }
-                let stop = ex.coord.schedule.routes[k][ex.progress[k] as usize].v;
                 RobotState {
-                    position: Some(ex.coord.graph.point(stop)),
-                    carrying: r.phase == Phase::ToExit,
+                    position: r.phase.active().then(|| self.stop_point(ex, k)),
+                    trip: r.trip.clone(),
+                    exit: r.exit,
                 }
             })
             .collect();
-        let here = self.robots[who].pos;
-        let clear = states.iter().enumerate().all(|(k, s)| {
-            k == who
-                || s.position.is_none_or(|q| {
-                    dist(q, here) >= self.robots[who].radius + self.robots[k].radius + margin
-                })
-        });
-        if clear && self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
-            states[who].position = Some(here);
+        if let Replan::OffRoute(who) = why {
+            let here = self.robots[who].pos;
+            let clear = states.iter().enumerate().all(|(k, s)| {
+                k == who
+                    || s.position.is_none_or(|q| {
+                        dist(q, here) >= self.robots[who].radius + self.robots[k].radius + margin
+                    })
+            });
+            if clear && self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
+                states[who].position = Some(here);
+            }
         }
-        match plan_from(self.scn, self.plans, &states, REPLAN_MEMORY) {
+        let mut reenter = Vec::new();
+        if why == Replan::Round {
+            self.check_reachability(rec, &states);
+            for k in 0..n {
+                if self.robots[k].phase == Phase::Failed {
+                    states[k].position = None;
+                }
+            }
+            reenter = self.round(&mut states, margin);
+        }
+        if states.iter().all(|s| s.position.is_none()) {
+            self.commit_trips(rec, &states, &reenter);
+            return;
+        }
+        match plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY) {
             Ok(c) => {
+                self.commit_trips(rec, &states, &reenter);
                 *ex = Execution::new(Arc::new(c));
                 let mut resumed = Vec::new();
                 for (k, r) in self.robots.iter_mut().enumerate() {
-                    if r.phase != Phase::Exited && r.status != YieldStatus::Driving {
+                    if r.phase.active() && r.status != YieldStatus::Driving {
                         r.status = YieldStatus::Driving;
                         resumed.push(k);
                     }
                 }
-                self.emit(rec, EventKind::Replanned { robot: who });
+                if let Replan::OffRoute(who) = why {
+                    self.emit(rec, EventKind::Replanned { robot: who });
+                }
                 rec.plan(&ex.coord);
                 for k in resumed {
                     self.emit(rec, EventKind::Resume { robot: k });
                 }
+                ex.replan_failures = 0;
             }
             Err(_) => {
                 // The current plan goes on (it stays valid); try again later, backing off.
                 ex.replan_failures += 1;
                 ex.next_replan_at =
                     self.time + REPLAN_AFTER * f64::powi(2.0, ex.replan_failures.min(6) as i32);
-                ex.off_route_since[who] = None;
+                match why {
+                    Replan::OffRoute(who) => ex.off_route_since[who] = None,
+                    Replan::Round => self.round_due = true,
+                }
             }
         }
     }

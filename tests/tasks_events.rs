@@ -1,0 +1,355 @@
+//! Scenario events during a mission: a collapse on a route, a collapse that cuts a victim off,
+//! a failed robot whose victim another robot rescues, a victim found late, a door forced open,
+//! collapse cells under a robot, determinism, and `check`'s errors for malformed events.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::sim::{EventKind, MemoryRecorder, Mission, MissionOptions, MissionReport};
+
+/// A text map `w` x `h` (1 m cells) with walls around and the given blocked rectangles
+/// `[x0, y0, x1, y1)` in cells.
+fn map_text(w: usize, h: usize, blocks: &[[usize; 4]]) -> String {
+    let mut s = String::new();
+    for row in (0..h).rev() {
+        for col in 0..w {
+            let wall = col == 0
+                || row == 0
+                || col == w - 1
+                || row == h - 1
+                || blocks
+                    .iter()
+                    .any(|b| col >= b[0] && col < b[2] && row >= b[1] && row < b[3]);
+            s.push(if wall { '#' } else { '.' });
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A loop: a 44 x 24 floor with a block in the middle, corridors of 5 m below and above it.
+fn loop_map() -> String {
+    map_text(44, 24, &[[8, 6, 36, 18]])
+}
+
+/// A corridor along the bottom with a room above it, reached through a 4 m door.
+fn room_map() -> String {
+    // Corridor rows 1-6; wall rows 7-8 with a door at columns 30-33; room rows 9-18.
+    map_text(40, 20, &[[1, 7, 30, 9], [34, 7, 39, 9]])
+}
+
+struct Case {
+    _dir: common::TempDir,
+    path: PathBuf,
+}
+
+fn write(map: &str, toml: &str) -> Case {
+    let dir = common::tempdir().unwrap();
+    std::fs::write(dir.path().join("floor.txt"), map).unwrap();
+    let path = dir.path().join("scenario.toml");
+    std::fs::write(&path, toml).unwrap();
+    Case { _dir: dir, path }
+}
+
+const HEAD: &str = r#"
+[map]
+file = "floor.txt"
+resolution = 1.0
+
+[sim]
+seed = 4
+time_limit = 600.0
+noise = "none"
+"#;
+
+fn load(p: &Path) -> Scenario {
+    Scenario::load(p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(scn: &Scenario) -> (MissionReport, MemoryRecorder) {
+    let plans = Plans::solve(scn).unwrap();
+    let mut rec = MemoryRecorder::default();
+    let r = Mission::new(scn, &plans, MissionOptions::default()).run(&mut rec);
+    (r, rec)
+}
+
+fn loop_scenario(events: &str) -> String {
+    format!(
+        r#"{HEAD}
+[[robots]]
+name = "r1"
+start = [3.5, 12.5]
+
+[[victims]]
+name = "v1"
+position = [40.5, 3.5]
+
+[[exits]]
+name = "exit"
+position = [3.5, 20.5]
+{events}"#
+    )
+}
+
+#[test]
+fn a_collapse_on_the_route_makes_the_robot_take_another_way() {
+    let calm = write(&loop_map(), &loop_scenario(""));
+    let (base, _) = run(&load(&calm.path));
+    assert!(base.success, "{:?}", base.failure);
+    // Rubble across the lower corridor, which the robot takes to its victim.
+    let rect = [20.0, 1.0, 23.0, 6.0];
+    let ev = format!(
+        "\n[[events]]\ntime = 2.0\nkind = \"collapse\"\nrect = [{}, {}, {}, {}]\n",
+        rect[0], rect[1], rect[2], rect[3]
+    );
+    let c = write(&loop_map(), &loop_scenario(&ev));
+    let scn = load(&c.path);
+    let (r, rec) = run(&scn);
+    assert!(r.success, "{:?}", r.failure);
+    assert_eq!(r.robot_contacts + r.wall_contacts(), 0);
+    assert!(r.events.iter().any(|e| e.contains("collapse")), "{:?}", r.events);
+    // Never inside the rubble (grown by the disc) after it fell, and a longer way round.
+    let rr = 0.8;
+    for f in rec.frames.iter().filter(|f| f.time > 2.0) {
+        for v in &f.robots {
+            let p = v.position;
+            let inside = p[0] > rect[0] - rr
+                && p[0] < rect[2] + rr
+                && p[1] > rect[1] - rr
+                && p[1] < rect[3] + rr;
+            assert!(!inside, "robot at {p:?} at {} s, in the rubble", f.time);
+        }
+    }
+    assert!(
+        r.robots[0].path_length_m > base.robots[0].path_length_m + 10.0,
+        "{} vs {}",
+        r.robots[0].path_length_m,
+        base.robots[0].path_length_m
+    );
+    assert!(rec
+        .events
+        .iter()
+        .any(|e| matches!(e.kind, EventKind::Resolved { .. })));
+}
+
+fn room_scenario(events: &str) -> String {
+    format!(
+        r#"{HEAD}
+[[robots]]
+name = "r1"
+start = [3.5, 3.5]
+
+[[robots]]
+name = "r2"
+start = [3.5, 10.5]
+
+[[victims]]
+name = "v1"
+position = [20.5, 3.5]
+
+[[victims]]
+name = "v2"
+position = [20.5, 14.5]
+
+[[exits]]
+name = "exit"
+position = [2.5, 5.5]
+{events}"#
+    )
+}
+
+#[test]
+fn a_collapse_that_cuts_a_victim_off_is_reported_and_the_others_are_rescued() {
+    // r2 starts in the room? No: the room is above the wall rows 7-8, start r2 in the corridor.
+    let toml = room_scenario(
+        "\n[[events]]\ntime = 1.0\nkind = \"collapse\"\nrect = [30.0, 7.0, 34.0, 9.0]\n",
+    )
+    .replace("start = [3.5, 10.5]", "start = [8.5, 3.5]");
+    let c = write(&room_map(), &toml);
+    let scn = load(&c.path);
+    let (r, _) = run(&scn);
+    assert!(!r.success);
+    let why = r.failure.clone().unwrap();
+    assert!(why.starts_with("unreachable: v2"), "{why}");
+    assert!(!r.deadlock);
+    assert!(r.sim_time_s < 300.0, "ended at {} s", r.sim_time_s);
+    let v1 = r.victims.iter().find(|v| v.name == "v1").unwrap();
+    let v2 = r.victims.iter().find(|v| v.name == "v2").unwrap();
+    assert!(v1.rescued, "{v1:?}");
+    assert_eq!(v2.status, "unreachable");
+    assert_eq!(r.makespan_s, None);
+}
+
+#[test]
+fn a_failed_robots_victim_is_rescued_by_another() {
+    let base_toml = room_scenario("").replace("start = [3.5, 10.5]", "start = [8.5, 3.5]");
+    let calm = write(&room_map(), &base_toml);
+    let scn = load(&calm.path);
+    let (base, _) = run(&scn);
+    assert!(base.success, "{:?}", base.failure);
+    // The robot that goes into the room fails on its way out, carrying v2.
+    let carrier = base
+        .robots
+        .iter()
+        .find(|x| x.victims.contains(&"v2".to_string()))
+        .unwrap();
+    let t = carrier.pickup_time_s.unwrap() + 3.0;
+    let ev = format!(
+        "\n[[events]]\ntime = {t:.2}\nkind = \"robot_failure\"\nrobot = \"{}\"\n",
+        carrier.name
+    );
+    let c = write(&room_map(), &format!("{base_toml}{ev}"));
+    let scn = load(&c.path);
+    let (r, _) = run(&scn);
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+    assert_eq!(r.robot_contacts + r.wall_contacts(), 0);
+    let failed = r.robots.iter().find(|x| x.name == carrier.name).unwrap();
+    assert!(failed.failed_at_s.is_some());
+    let v2 = r.victims.iter().find(|v| v.name == "v2").unwrap();
+    assert!(v2.rescued);
+    assert_ne!(v2.rescued_by.as_deref(), Some(carrier.name.as_str()));
+}
+
+#[test]
+fn a_victim_found_late_is_rescued_after_its_report_delay() {
+    let ev = "\n[[events]]\ntime = 20.0\nkind = \"victim\"\nname = \"v9\"\nposition = [25.5, 12.5]\nreport_delay = 5.0\n";
+    let c = write(&room_map(), &room_scenario(ev).replace("start = [3.5, 10.5]", "start = [8.5, 3.5]"));
+    let scn = load(&c.path);
+    let (r, rec) = run(&scn);
+    assert!(r.success, "{:?}", r.failure);
+    let v9 = r.victims.iter().find(|v| v.name == "v9").unwrap();
+    assert!(v9.rescued);
+    assert!((v9.found_at_s - 25.0).abs() < 0.2, "{v9:?}");
+    assert!(v9.rescue_time_s.unwrap() > 25.0);
+    let found = rec
+        .events
+        .iter()
+        .find(|e| matches!(e.kind, EventKind::VictimFound { .. }))
+        .unwrap();
+    assert!((found.time - 25.0).abs() < 0.2);
+    // Its frames: absent before it was reported.
+    let before = rec.frames.iter().find(|f| f.time < 24.0).unwrap();
+    assert_eq!(before.victims.len(), 2);
+}
+
+#[test]
+fn a_door_forced_open_makes_a_victim_reachable() {
+    // A closed room (no door) holds a victim found at 1 s; the door is forced at 15 s.
+    let closed = map_text(40, 20, &[[1, 7, 39, 9]]);
+    let ev = "\n[[events]]\ntime = 1.0\nkind = \"victim\"\nname = \"v9\"\nposition = [25.5, 14.5]\n\n[[events]]\ntime = 15.0\nkind = \"clear\"\nrect = [30.0, 7.0, 34.0, 9.0]\n";
+    let c = write(&closed, &room_scenario(ev).replace(
+        "[[victims]]\nname = \"v2\"\nposition = [20.5, 14.5]\n",
+        "",
+    ).replace("start = [3.5, 10.5]", "start = [8.5, 3.5]"));
+    let scn = load(&c.path);
+    let (r, rec) = run(&scn);
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+    assert!(rec
+        .events
+        .iter()
+        .any(|e| matches!(e.kind, EventKind::VictimUnreachable { .. }) && e.time < 15.0));
+    let v9 = r.victims.iter().find(|v| v.name == "v9").unwrap();
+    assert!(v9.rescued && v9.rescue_time_s.unwrap() > 15.0);
+}
+
+#[test]
+fn collapse_cells_under_a_robot_close_once_it_has_left() {
+    // At 0.5 s the rubble falls on the robot's start area: those cells wait, then close.
+    let ev = "\n[[events]]\ntime = 0.5\nkind = \"collapse\"\nrect = [1.0, 9.0, 6.0, 16.0]\n";
+    let c = write(&loop_map(), &loop_scenario(ev));
+    let scn = load(&c.path);
+    let (r, rec) = run(&scn);
+    assert!(r.success, "{:?}", r.failure);
+    assert_eq!(r.robot_contacts + r.wall_contacts(), 0);
+    let collapse = rec
+        .events
+        .iter()
+        .find_map(|e| match e.kind {
+            EventKind::Collapse { cells, deferred } => Some((cells, deferred)),
+            _ => None,
+        })
+        .unwrap();
+    assert!(collapse.1 > 0, "some cells wait for the robot: {collapse:?}");
+    let closed = rec
+        .events
+        .iter()
+        .find(|e| matches!(e.kind, EventKind::CellsClosed { .. }))
+        .expect("the waiting cells close once the robot has left");
+    // When they closed, the robot was clear of every waiting cell by its radius plus the
+    // inflation distance.
+    let f = rec.frames.iter().find(|f| f.time >= closed.time).unwrap();
+    for v in &f.robots {
+        let p = v.position;
+        let dx = (p[0] - 6.0).max(1.0 - p[0]).max(0.0);
+        let dy = (p[1] - 16.0).max(9.0 - p[1]).max(0.0);
+        assert!(dx.hypot(dy) > 1.0, "robot at {p:?} when the cells closed");
+    }
+}
+
+#[test]
+fn the_same_events_and_seed_give_the_same_run() {
+    let ev = "\n[[events]]\ntime = 2.0\nkind = \"collapse\"\nrect = [20.0, 1.0, 23.0, 6.0]\n\n[[events]]\ntime = 4.0\nkind = \"victim\"\nname = \"v9\"\nposition = [30.5, 20.5]\n";
+    let c = write(&loop_map(), &loop_scenario(ev).replace("noise = \"none\"", "noise = \"gaussian\""));
+    let scn = load(&c.path);
+    let (mut a, _) = run(&scn);
+    let (mut b, _) = run(&scn);
+    a.wall_time_s = 0.0;
+    b.wall_time_s = 0.0;
+    assert_eq!(a, b);
+    assert!(a.success, "{:?}", a.failure);
+}
+
+fn check_error(events: &str, wanted: &[&str]) {
+    let c = write(&loop_map(), &loop_scenario(events));
+    let e = Scenario::load(&c.path).expect_err("malformed event accepted").to_string();
+    assert!(e.contains("scenario.toml:"), "{e}");
+    for w in wanted {
+        assert!(e.contains(w), "'{w}' not in: {e}");
+    }
+}
+
+#[test]
+fn check_rejects_malformed_events_with_place_and_problem() {
+    check_error(
+        "\n[[events]]\ntime = -1.0\nkind = \"collapse\"\nrect = [1.0, 1.0, 2.0, 2.0]\n",
+        &["events[0].time", "must be a time >= 0", "scenario.toml:24:8"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 700.0\nkind = \"collapse\"\nrect = [1.0, 1.0, 2.0, 2.0]\n",
+        &["events[0].time", "past sim.time_limit"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"collapse\"\nrect = [40.0, 1.0, 50.0, 2.0]\n",
+        &["events[0].rect", "outside the map"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"clear\"\ncells = [[3.5, 3.5], [99.0, 3.5]]\n",
+        &["events[0].cells[1]"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"earthquake\"\n",
+        &["events[0].kind", "unknown kind 'earthquake'"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"collapse\"\nrect = [1.0, 1.0, 2.0, 2.0]\nrobot = \"r1\"\n",
+        &["events[0].robot", "does not apply to a 'collapse' event"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"robot_failure\"\nrobot = \"r7\"\n",
+        &["events[0].robot", "'r7' is not a robot"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"victim\"\nname = \"v1\"\nposition = [5.5, 3.5]\n",
+        &["events[0].name", "duplicate name 'v1'"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"victim\"\nname = \"v9\"\nposition = [20.5, 10.5]\n",
+        &["events[0].position", "inside a wall"],
+    );
+    check_error(
+        "\n[[events]]\ntime = 1.0\nkind = \"collapse\"\nrect = [1.0, 1.0, 2.0, 2.0]\nsize = 3\n",
+        &["unknown field `size`"],
+    );
+}
