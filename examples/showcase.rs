@@ -25,9 +25,13 @@ struct Args {
     /// With --map: metres per cell for formats that carry none.
     #[arg(long, default_value_t = 1.0)]
     resolution: f64,
-    /// With --map: number of robots (and victims).
+    /// With --map: number of robots.
     #[arg(long, default_value_t = 4)]
     robots: usize,
+    /// With --map: number of victims, assigned to the robots by the optimal rule (default: one
+    /// per robot, each robot given its own).
+    #[arg(long)]
+    victims: Option<usize>,
     /// With --map: number of exits (1 or 2).
     #[arg(long, default_value_t = 1)]
     exits: usize,
@@ -46,6 +50,7 @@ fn main() -> ExitCode {
         map: a.map,
         layout: AutoLayout {
             robots: a.robots,
+            victims: a.victims,
             exits: a.exits,
             resolution: a.resolution,
             ..Default::default()

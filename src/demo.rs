@@ -243,6 +243,20 @@ impl Recorder for Tee<'_> {
         self.a.event(e);
         self.b.event(e);
     }
+    fn plan(&mut self, c: &crate::coord::Coordination) {
+        self.a.plan(c);
+        self.b.plan(c);
+    }
+    fn map_changed(
+        &mut self,
+        scenario: &Scenario,
+        walls: &[crate::sim::world::Rect],
+        time: f64,
+        step: u64,
+    ) {
+        self.a.map_changed(scenario, walls, time, step);
+        self.b.map_changed(scenario, walls, time, step);
+    }
     fn finish(&mut self, r: &MissionReport) {
         self.a.finish(r);
         self.b.finish(r);
@@ -351,16 +365,36 @@ pub fn trajectory_figure(
     yields: &[YieldPoint],
     title: &str,
 ) -> MapFigure {
-    let mut f = plots::inflated_map_figure(scn, title);
+    // The building as it ended (rubble drawn as walls) with the victims found on the way.
+    let mut after = scn.clone();
+    if let Some((grid, inflated)) = &rec.final_map {
+        after.grid = grid.clone();
+        after.inflated = inflated.clone();
+    }
+    for e in &rec.events {
+        if let crate::sim::EventKind::VictimFound { name, position, .. } = &e.kind {
+            after.victims.push(crate::scenario::GoalSpec {
+                name: name.clone(),
+                position: *position,
+                priority: 0,
+            });
+        }
+    }
+    let mut f = plots::inflated_map_figure(&after, title);
+    change_markers(scn, &after, &mut f);
     let labelled = scn.robots.len() <= plots::LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {
         let t = rec.trajectory(k);
+        let failed = rec
+            .events
+            .iter()
+            .any(|e| matches!(e.kind, EventKind::RobotFailed { robot, .. } if robot == k));
         if let Some(&last) = t.last() {
             f.markers.push(Marker {
-                label: if labelled {
-                    format!("{} last", r.name)
-                } else {
-                    String::new()
+                label: match (labelled, failed) {
+                    (true, true) => format!("{} failed", r.name),
+                    (true, false) => format!("{} last", r.name),
+                    (false, _) => String::new(),
                 },
                 pos: last,
                 color: palette(k),
@@ -394,6 +428,33 @@ pub fn trajectory_figure(
         });
     }
     f
+}
+
+/// Squares on the cells a mission's events changed: rubble (brown) and cells forced open
+/// (green), one legend row each.
+fn change_markers(before: &Scenario, after: &Scenario, f: &mut MapFigure) {
+    use crate::map::Cell;
+    let (b, a) = (before.grid.cells(), after.grid.cells());
+    let mut first = [true, true];
+    for i in 0..b.len().min(a.len()) {
+        let kind = match (b[i], a[i]) {
+            (Cell::Free, Cell::Occupied) | (Cell::Unknown, Cell::Occupied) => 0,
+            (Cell::Occupied, Cell::Free) => 1,
+            _ => continue,
+        };
+        let label = if std::mem::take(&mut first[kind]) {
+            ["rubble", "forced open"][kind].to_string()
+        } else {
+            String::new()
+        };
+        f.markers.push(Marker {
+            show_in_legend: !label.is_empty(),
+            label,
+            pos: after.grid.cell_center(after.grid.cell_of(i)),
+            color: [[150, 90, 40], [40, 170, 90]][kind],
+            shape: MarkerShape::Square,
+        });
+    }
 }
 
 fn starts_of(
@@ -1166,7 +1227,17 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
         name: png,
         what: "trajectories, last positions, yield points, victims and exits".into(),
     });
-    let events = mem.events.iter().map(|e| e.describe(&scn)).collect();
+    let mut found = Vec::new();
+    let events = mem
+        .events
+        .iter()
+        .map(|e| {
+            if let Some(n) = e.found_victim() {
+                found.push(n.to_string());
+            }
+            e.describe_with(&scn, &found)
+        })
+        .collect();
     Ok(ShowcaseSummary {
         scenario: path,
         files,

@@ -100,6 +100,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             let mut printer = EventPrinter {
                 scn: &scn,
                 inner: sink.recorder(),
+                found: Vec::new(),
             };
             Mission::new(&scn, &plans, opts.clone()).run(&mut printer)
         } else {
@@ -136,6 +137,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
 struct EventPrinter<'a> {
     scn: &'a Scenario,
     inner: &'a mut dyn Recorder,
+    /// Names of the victims found during the mission, in order.
+    found: Vec<String>,
 }
 
 impl Recorder for EventPrinter<'_> {
@@ -146,8 +149,23 @@ impl Recorder for EventPrinter<'_> {
         self.inner.frame(f)
     }
     fn event(&mut self, e: &rescue_sim::sim::Event) {
-        eprintln!("{}", e.describe(self.scn));
+        if let Some(name) = e.found_victim() {
+            self.found.push(name.to_string());
+        }
+        eprintln!("{}", e.describe_with(self.scn, &self.found));
         self.inner.event(e)
+    }
+    fn plan(&mut self, c: &rescue_sim::coord::Coordination) {
+        self.inner.plan(c)
+    }
+    fn map_changed(
+        &mut self,
+        scenario: &Scenario,
+        walls: &[rescue_sim::sim::world::Rect],
+        time: f64,
+        step: u64,
+    ) {
+        self.inner.map_changed(scenario, walls, time, step)
     }
     fn finish(&mut self, r: &MissionReport) {
         self.inner.finish(r)

@@ -273,16 +273,39 @@ pub struct Event {
 }
 
 impl Event {
+    /// The name of the victim this event reports found, if it is a [`EventKind::VictimFound`].
+    pub fn found_victim(&self) -> Option<&str> {
+        match &self.kind {
+            EventKind::VictimFound { name, .. } => Some(name),
+            _ => None,
+        }
+    }
+
     /// A one-line description with robot, victim and exit names.
     pub fn describe(&self, scn: &crate::scenario::Scenario) -> String {
+        self.describe_with(scn, &[])
+    }
+
+    /// [`Event::describe`] for a mission where the victims `found` were found after the
+    /// scenario's own (their names in order; see [`Event::found_victim`]).
+    pub fn describe_with(&self, scn: &crate::scenario::Scenario, found: &[String]) -> String {
         let r = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
-        let v = |i: usize| scn.victims.get(i).map_or("?", |v| v.name.as_str());
+        let v = |i: usize| {
+            scn.victims.get(i).map_or_else(
+                || {
+                    i.checked_sub(scn.victims.len())
+                        .and_then(|k| found.get(k))
+                        .map_or("?", |s| s.as_str())
+                },
+                |v| v.name.as_str(),
+            )
+        };
         let what = match &self.kind {
             EventKind::PickedUp { robot, victim } => {
                 format!(
                     "{} picked up victim {}",
                     r(*robot),
-                    scn.victims.get(*victim).map_or("?", |v| v.name.as_str())
+                    v(*victim)
                 )
             }
             EventKind::Yield {

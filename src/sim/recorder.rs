@@ -54,6 +54,9 @@ pub struct MemoryRecorder {
     pub events: Vec<Event>,
     /// The final report.
     pub report: Option<MissionReport>,
+    /// The map and its inflation after the last change during the mission (collapses,
+    /// clears, failed robots' rubble), if it changed.
+    pub final_map: Option<(crate::map::OccupancyGrid, crate::map::InflatedMap)>,
 }
 
 impl Recorder for MemoryRecorder {
@@ -68,6 +71,9 @@ impl Recorder for MemoryRecorder {
     }
     fn finish(&mut self, report: &MissionReport) {
         self.report = Some(report.clone());
+    }
+    fn map_changed(&mut self, scenario: &Scenario, _walls: &[Rect], _time: f64, _step: u64) {
+        self.final_map = Some((scenario.grid.clone(), scenario.inflated.clone()));
     }
 }
 
