@@ -1450,10 +1450,18 @@ impl RerunRecorder {
                     L::WARN,
                 )
             }
-            EventKind::RobotFailed { robot, why } => (
-                format!("{} stopped for good ({why})", self.robot_name(*robot)),
-                L::ERROR,
-            ),
+            EventKind::RobotFailed { robot, why } => {
+                // It senses nothing any more: its ring goes (the disc stays, in the failed colour).
+                if let Some(r) = self.robots.get(*robot) {
+                    let sensor = r.sensor_path.clone();
+                    self.stamp();
+                    self.rec.log(sensor, &rerun::Clear::flat())?;
+                }
+                (
+                    format!("{} stopped for good ({why})", self.robot_name(*robot)),
+                    L::ERROR,
+                )
+            }
             EventKind::VictimUnreachable { victim } => (
                 format!("victim {} cannot be reached", self.victim_name(*victim)),
                 L::ERROR,
