@@ -353,3 +353,123 @@ fn check_rejects_malformed_events_with_place_and_problem() {
         &["unknown field `size`"],
     );
 }
+
+/// Random events on generated floors the tests never drew by hand: a collapse of random size
+/// at a random place and time, a victim found at a random admissible cell, a robot failure.
+/// Every run ends without contact or deadlock, and succeeds or names victims that are truly cut
+/// off on the final map (breadth-first search from the exits, an independent check).
+#[test]
+fn random_events_on_generated_floors_end_cleanly() {
+    use rand::{RngExt, SeedableRng};
+    use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
+    use rescue_sim::scenario::family::{generate, Family};
+    let mut outcomes = (0, 0);
+    for (k, family) in [Family::Rooms, Family::Warehouse, Family::Crowd, Family::Corridor]
+        .into_iter()
+        .enumerate()
+    {
+        for seed in 21u64..33 {
+            let g = generate(family, seed, 4).unwrap();
+            let dir = common::tempdir().unwrap();
+            let map = dir.path().join(&g.map_file);
+            std::fs::write(&map, &g.map_text).unwrap();
+            let toml = auto_scenario_toml(
+                &map,
+                &map.display().to_string(),
+                &AutoLayout {
+                    robots: 2 + (seed as usize % 4),
+                    victims: Some(4 + (seed as usize % 7)),
+                    exits: 2,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let base = {
+                let p = dir.path().join("base.toml");
+                std::fs::write(&p, &toml).unwrap();
+                load(&p)
+            };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 10 + k as u64);
+            let admissible = base.admissible_mask();
+            let free: Vec<usize> = (0..admissible.len()).filter(|&i| admissible[i]).collect();
+            let at = |i: usize| base.grid.cell_center(base.grid.cell_of(i));
+            let c = at(free[rng.random_range(0..free.len())]);
+            let (w, h) = (rng.random_range(1..5) as f64, rng.random_range(1..5) as f64);
+            let ext = base.grid.extent();
+            let rect = [
+                (c[0] - w / 2.0).max(ext[0]),
+                (c[1] - h / 2.0).max(ext[1]),
+                (c[0] + w / 2.0).min(ext[2]),
+                (c[1] + h / 2.0).min(ext[3]),
+            ];
+            let v = at(free[rng.random_range(0..free.len())]);
+            let events = format!(
+                "\n[[events]]\ntime = {:.1}\nkind = \"collapse\"\nrect = [{:.2}, {:.2}, {:.2}, {:.2}]\n\n[[events]]\ntime = {:.1}\nkind = \"victim\"\nname = \"late\"\nposition = [{:.2}, {:.2}]\n\n[[events]]\ntime = {:.1}\nkind = \"robot_failure\"\nrobot = \"r{}\"\n",
+                rng.random_range(1.0..60.0),
+                rect[0], rect[1], rect[2], rect[3],
+                rng.random_range(1.0..80.0),
+                v[0], v[1],
+                rng.random_range(5.0..90.0),
+                rng.random_range(1..=2 + (seed as usize % 4)),
+            );
+            let p = dir.path().join("events.toml");
+            // Time enough for one robot to do everything alone.
+            let toml = toml.replace("time_limit = 900\n", "time_limit = 4000\n");
+            std::fs::write(&p, format!("{toml}{events}")).unwrap();
+            let scn = load(&p);
+            let (r, rec) = run(&scn);
+            let what = format!("{family:?} seed {seed}: {:?} {:?}", r.failure, r.events);
+            assert!(!r.deadlock, "{what}");
+            if r.success {
+                outcomes.0 += 1;
+                continue;
+            }
+            outcomes.1 += 1;
+            let why = r.failure.clone().unwrap();
+            if why.starts_with("no working robot left") {
+                // Every robot failed or was cut off from every exit.
+                assert!(r.robots.iter().all(|x| x.failed_at_s.is_some()), "{what}");
+                continue;
+            }
+            assert!(why.starts_with("unreachable: "), "{what}");
+            // Each victim named is cut off from every exit on the final map.
+            let (grid, inflated) = rec.final_map.clone().expect("the map changed");
+            for v in r.victims.iter().filter(|v| v.status == "unreachable") {
+                let pos = rec
+                    .frames
+                    .last()
+                    .and_then(|f| {
+                        let i = r.victims.iter().position(|x| x.name == v.name)?;
+                        f.victims.get(i).copied().flatten()
+                    })
+                    .unwrap();
+                let start = grid.index(grid.world_to_cell(pos).unwrap());
+                let mut seen = vec![false; grid.len()];
+                let mut queue = std::collections::VecDeque::from([start]);
+                let mut reached_exit = false;
+                let exits: Vec<usize> = scn
+                    .exits
+                    .iter()
+                    .map(|e| grid.index(grid.world_to_cell(e.position).unwrap()))
+                    .collect();
+                if inflated.admissible[start] {
+                    seen[start] = true;
+                    while let Some(x) = queue.pop_front() {
+                        if exits.contains(&x) {
+                            reached_exit = true;
+                            break;
+                        }
+                        for y in grid.neighbors4(x) {
+                            if inflated.admissible[y] && !seen[y] {
+                                seen[y] = true;
+                                queue.push_back(y);
+                            }
+                        }
+                    }
+                }
+                assert!(!reached_exit, "{what}: {} is reachable", v.name);
+            }
+        }
+    }
+    eprintln!("random events: {} succeeded, {} ended with victims cut off", outcomes.0, outcomes.1);
+}

@@ -147,10 +147,8 @@ fn optimal_first_round_is_never_worse_than_greedy_and_missions_compare() {
                     .robots
                     .iter()
                     .enumerate()
-                    .map(|(k, r)| rescue_sim::tasks::FreeRobot {
-                        robot: k,
-                        cell: rescue_sim::tasks::cell_of(&scn, r.start),
-                        capacity: 1,
+                    .map(|(k, r)| {
+                        rescue_sim::tasks::FreeRobot::at(k, rescue_sim::tasks::cell_of(&scn, r.start), 1)
                     })
                     .collect();
                 let pool: Vec<usize> = (0..scn.victims.len()).collect();

@@ -24,7 +24,7 @@ pub struct Trip {
 }
 
 /// A robot that takes part in a round.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FreeRobot {
     /// Index of the robot.
     pub robot: usize,
@@ -32,6 +32,35 @@ pub struct FreeRobot {
     pub cell: usize,
     /// Victims it can carry on this trip.
     pub capacity: usize,
+    /// A robot outside: the cells it may go in at (the exits), each with the cost of getting
+    /// there outside the building; it sets out from the one that makes its first victim
+    /// cheapest. Empty: it sets out from `cell`.
+    pub entries: Vec<(usize, f64)>,
+}
+
+impl FreeRobot {
+    /// A robot in the building at `cell`.
+    pub fn at(robot: usize, cell: usize, capacity: usize) -> Self {
+        Self {
+            robot,
+            cell,
+            capacity,
+            entries: Vec::new(),
+        }
+    }
+
+    /// Its cost to `plan`'s goal and the entry it uses (`None`: from `cell`).
+    pub fn cost_to(&self, plan: &GoalPlan) -> (f64, Option<usize>) {
+        if self.entries.is_empty() {
+            return (plan.cost_from(self.cell), None);
+        }
+        self.entries
+            .iter()
+            .enumerate()
+            .map(|(k, &(c, extra))| (extra + plan.cost_from(c), Some(k)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap_or((f64::INFINITY, None))
+    }
 }
 
 /// The outcome of a round.
@@ -39,6 +68,8 @@ pub struct FreeRobot {
 pub struct RoundPlan {
     /// Per free robot (same order as given), its trip; `None` when it got no victim.
     pub trips: Vec<Option<Trip>>,
+    /// Per free robot, the entry (index into its `entries`) its trip starts from.
+    pub entries: Vec<Option<usize>>,
     /// The round's objective values (expected metres): its makespan and sum of times.
     pub makespan_m: f64,
     /// See `makespan_m`.
@@ -86,7 +117,7 @@ pub fn plan_round(
 ) -> RoundPlan {
     let to_victim: Vec<Vec<f64>> = free
         .iter()
-        .map(|f| pool.iter().map(|&v| victim_plans[v].cost_from(f.cell)).collect())
+        .map(|f| pool.iter().map(|&v| f.cost_to(&victim_plans[v]).0).collect())
         .collect();
     let needs_between = free.iter().any(|f| f.capacity > 1);
     let between: Vec<Vec<f64>> = if needs_between {
@@ -118,6 +149,11 @@ pub fn plan_round(
         priority: &prio,
     };
     let a = assign::assign(&round, rule);
+    let entries = free
+        .iter()
+        .zip(&a.trips)
+        .map(|(f, t)| f.cost_to(&victim_plans[pool[*t.first()?]]).1)
+        .collect();
     let trips = a
         .trips
         .iter()
@@ -132,6 +168,7 @@ pub fn plan_round(
         .collect();
     RoundPlan {
         trips,
+        entries,
         makespan_m: a.makespan,
         sum_of_times_m: a.sum_of_times,
     }
@@ -166,11 +203,7 @@ pub fn initial_trips(scn: &Scenario, plans: &Plans) -> Vec<Option<Trip>> {
         .robots
         .iter()
         .enumerate()
-        .map(|(k, r)| FreeRobot {
-            robot: k,
-            cell: cell_of(scn, r.start),
-            capacity: r.capacity,
-        })
+        .map(|(k, r)| FreeRobot::at(k, cell_of(scn, r.start), r.capacity))
         .collect();
     let priority: Vec<i64> = scn.victims.iter().map(|v| v.priority).collect();
     let pool: Vec<usize> = (0..scn.victims.len()).collect();

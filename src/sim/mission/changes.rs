@@ -218,17 +218,28 @@ impl Mission<'_> {
             }
             return Vec::new();
         }
+        // Every cell the disc overlaps (within its bounding box).
         let g = &self.scn.grid;
-        let half = 0.5 * g.resolution();
-        let cells: Vec<usize> = (0..g.len())
-            .filter(|&i| {
-                // Every cell the disc overlaps.
+        let res = g.resolution();
+        let [ox, oy] = g.origin();
+        let span = |lo: f64, o: f64, n: usize| {
+            let a = ((lo - radius - o) / res).floor().max(0.0) as usize;
+            let b = (((lo + radius - o) / res).ceil().max(0.0) as usize).min(n);
+            a..b
+        };
+        let half = 0.5 * res;
+        let mut cells = Vec::new();
+        for row in span(pos[1], oy, g.height()) {
+            for col in span(pos[0], ox, g.width()) {
+                let i = row * g.width() + col;
                 let c = g.cell_center(g.cell_of(i));
                 let dx = ((c[0] - pos[0]).abs() - half).max(0.0);
                 let dy = ((c[1] - pos[1]).abs() - half).max(0.0);
-                dx * dx + dy * dy < radius * radius
-            })
-            .collect();
+                if dx * dx + dy * dy < radius * radius {
+                    cells.push(i);
+                }
+            }
+        }
         self.collapse(&cells, changed);
         carried.into_iter().map(|v| (v, pos)).collect()
     }
@@ -331,15 +342,13 @@ impl Mission<'_> {
                 self.fail_robot(rec, k, "trapped", &mut ignored);
             }
         }
-        let starts: Vec<usize> = (0..self.robots.len())
-            .filter_map(|k| match self.robots[k].phase {
-                Phase::ToVictim | Phase::ToExit => Some(cell_of(k, self)),
-                Phase::Exited if self.exit_usable(self.robots[k].exit) => {
-                    Some(self.plans.exits[self.robots[k].exit].mdp.goal())
-                }
-                _ => None,
-            })
-            .collect();
+        // Every working robot can reach a usable exit (else it is trapped, above), leave there
+        // and go in again by any usable exit: a victim is reachable while it stands on an
+        // admissible cell connected to a usable exit and some robot still works.
+        let working = self
+            .robots
+            .iter()
+            .any(|r| r.phase.active() || r.phase == Phase::Exited);
         for v in 0..self.victims.len() {
             let st = self.victims[v].status;
             if !matches!(st, VictimStatus::Waiting | VictimStatus::Unreachable) {
@@ -347,9 +356,13 @@ impl Mission<'_> {
             }
             let plan = &self.plans.victims[v];
             let goal = plan.mdp.goal();
+            if !working {
+                // No robot left to judge by: the end names them as left for no robot.
+                break;
+            }
             let ok = self.prep.nav.admissible(goal)
-                && self.best_exit_from(goal).is_some()
-                && starts.iter().any(|&c| plan.distance(c).is_finite());
+                && plan.distance(goal).is_finite()
+                && self.best_exit_from(goal).is_some();
             let new = if ok {
                 VictimStatus::Waiting
             } else {
@@ -377,45 +390,51 @@ impl Mission<'_> {
     }
 
     /// A round of assignment into `states`: free robots (in the building and carrying nothing,
-    /// or outside with their exit clear of every robot's stop) get trips over the waiting
-    /// victims; free robots in the building with none leave by their best exit. Returns the
-    /// robots outside that go back in.
-    pub(super) fn round(&mut self, states: &mut [RobotState], margin: f64) -> Vec<usize> {
+    /// or outside) get trips over the waiting victims; free robots in the building with none
+    /// leave by their best exit. A robot outside may go in through any usable exit whose
+    /// standing point is clear of every robot's stop and of the others going in (the way
+    /// between exits outside costs its straight-line length). Returns the robots that go back
+    /// in, with the exit each goes in by.
+    pub(super) fn round(&mut self, states: &mut [RobotState], margin: f64) -> Vec<(usize, usize)> {
         let n = self.robots.len();
         let mut free: Vec<FreeRobot> = Vec::new();
-        let mut outside: Vec<usize> = Vec::new();
         // Under manual assignment a robot keeps the victim it was given.
         let manual = self.scn.tasks.assignment == crate::scenario::AssignmentRule::Manual;
         for k in 0..n {
             let r = &self.robots[k];
             if r.phase.active() && r.carrying.is_empty() && !(manual && !r.trip.is_empty()) {
                 let at = states[k].position.unwrap_or(r.pos);
-                free.push(FreeRobot {
-                    robot: k,
-                    cell: self.prep.nav.cell_at(at),
-                    capacity: r.capacity,
-                });
+                free.push(FreeRobot::at(k, self.prep.nav.cell_at(at), r.capacity));
             }
         }
+        let ne = self.plans.exits.len();
+        let stops: Vec<Option<[f64; 2]>> = states.iter().map(|s| s.position).collect();
+        let clear_at = |k: usize, p: [f64; 2], others: &[(usize, [f64; 2])]| {
+            let need = |j: usize| self.robots[k].radius + self.robots[j].radius + margin;
+            (0..n).all(|j| j == k || stops[j].is_none_or(|q| dist(q, p) >= need(j)))
+                && others.iter().all(|&(j, q)| dist(q, p) >= need(j))
+        };
         for k in 0..n {
             let r = &self.robots[k];
-            if r.phase != Phase::Exited || !self.exit_usable(r.exit) {
+            if r.phase != Phase::Exited {
                 continue;
             }
-            let p = self.scn.exits[r.exit].position;
-            let clear_of = |j: usize, q: [f64; 2]| {
-                dist(q, p) >= self.robots[k].radius + self.robots[j].radius + margin
-            };
-            let clear = (0..n).all(|j| j == k || states[j].position.is_none_or(|q| clear_of(j, q)))
-                && outside
-                    .iter()
-                    .all(|&j| clear_of(j, self.scn.exits[self.robots[j].exit].position));
-            if clear {
-                outside.push(k);
+            let from = self.scn.exits[r.exit].position;
+            let entries: Vec<(usize, f64)> = (0..ne)
+                .filter(|&e| self.exit_usable(e) && clear_at(k, self.scn.exits[e].position, &[]))
+                .map(|e| {
+                    (
+                        self.plans.exits[e].mdp.goal(),
+                        dist(from, self.scn.exits[e].position),
+                    )
+                })
+                .collect();
+            if !entries.is_empty() {
                 free.push(FreeRobot {
                     robot: k,
                     cell: self.plans.exits[r.exit].mdp.goal(),
                     capacity: r.capacity,
+                    entries,
                 });
             }
         }
@@ -428,9 +447,7 @@ impl Mission<'_> {
                 })
             })
             .collect();
-        let usable: Vec<bool> = (0..self.plans.exits.len())
-            .map(|e| self.exit_usable(e))
-            .collect();
+        let usable: Vec<bool> = (0..ne).map(|e| self.exit_usable(e)).collect();
         let victim_cells: Vec<usize> = self.plans.victims.iter().map(|p| p.mdp.goal()).collect();
         let priority: Vec<i64> = self.scn.victims.iter().map(|v| v.priority).collect();
         let plan = crate::tasks::plan_round(
@@ -443,18 +460,42 @@ impl Mission<'_> {
             &pool,
             crate::tasks::rule(&self.scn.tasks),
         );
-        let mut reenter = Vec::new();
-        for (f, trip) in free.iter().zip(plan.trips) {
+        let exit_of_cell = |c: usize| (0..ne).find(|&e| self.plans.exits[e].mdp.goal() == c);
+        let mut reenter: Vec<(usize, usize)> = Vec::new();
+        let mut going_in: Vec<(usize, [f64; 2])> = Vec::new();
+        for ((f, trip), entry) in free.iter().zip(plan.trips).zip(plan.entries) {
             let k = f.robot;
             match trip {
+                Some(t) if self.robots[k].phase == Phase::Exited => {
+                    // Its best entry, or the next best clear of the robots going in before it.
+                    let mut order: Vec<usize> = (0..f.entries.len()).collect();
+                    let first = &self.plans.victims[t.victims[0]];
+                    order.sort_by(|&a, &b| {
+                        let c = |i: usize| f.entries[i].1 + first.cost_from(f.entries[i].0);
+                        (Some(b) == entry)
+                            .cmp(&(Some(a) == entry))
+                            .then(c(a).total_cmp(&c(b)))
+                    });
+                    let pick = order.into_iter().find_map(|i| {
+                        // Only an entry from which its first victim can be reached.
+                        if !first.cost_from(f.entries[i].0).is_finite() {
+                            return None;
+                        }
+                        let e = exit_of_cell(f.entries[i].0)?;
+                        let p = self.scn.exits[e].position;
+                        clear_at(k, p, &going_in).then_some((e, p))
+                    });
+                    if let Some((e, p)) = pick {
+                        states[k].position = Some(p);
+                        states[k].trip = t.victims;
+                        states[k].exit = t.exit;
+                        going_in.push((k, p));
+                        reenter.push((k, e));
+                    }
+                }
                 Some(t) => {
                     states[k].trip = t.victims;
                     states[k].exit = t.exit;
-                    if self.robots[k].phase == Phase::Exited {
-                        states[k].position = Some(self.scn.exits[self.robots[k].exit].position);
-                        states[k].exit = t.exit;
-                        reenter.push(k);
-                    }
                 }
                 None if self.robots[k].phase.active() => {
                     states[k].trip.clear();
@@ -465,27 +506,43 @@ impl Mission<'_> {
                 None => {}
             }
         }
+        // A robot that keeps its trip (it carries, or manual assignment) leaves by another
+        // exit when a change cut its own off.
+        for k in 0..n {
+            if !self.robots[k].phase.active() || free.iter().any(|f| f.robot == k) {
+                continue;
+            }
+            let end = match states[k].trip.last() {
+                Some(&v) => self.plans.victims[v].mdp.goal(),
+                None => self.prep.nav.cell_at(states[k].position.unwrap_or(self.robots[k].pos)),
+            };
+            let e = states[k].exit;
+            if !(self.exit_usable(e) && self.plans.exits[e].cost_from(end).is_finite()) {
+                if let Some(best) = self.best_exit_from(end) {
+                    states[k].exit = best;
+                }
+            }
+        }
         reenter
     }
 
     /// Takes the trips of a round (or of a plan made again) into the robots; robots outside
-    /// with a trip go back in at their exit.
+    /// with a trip go back in, each by its exit in `reenter`.
     pub(super) fn commit_trips(
         &mut self,
         rec: &mut dyn Recorder,
         states: &[RobotState],
-        reenter: &[usize],
+        reenter: &[(usize, usize)],
     ) {
         for (k, st) in states.iter().enumerate() {
             if self.robots[k].phase == Phase::Failed {
                 continue;
             }
-            if reenter.contains(&k) {
+            if let Some(&(_, from)) = reenter.iter().find(|x| x.0 == k) {
                 let Some(p) = st.position else { continue };
                 let radius = self.robots[k].radius;
                 let (body, collider) = self.world.add_robot(p, radius);
                 let r = &mut self.robots[k];
-                let from = r.exit;
                 r.body = body;
                 r.collider = collider;
                 r.pos = p;
@@ -546,6 +603,17 @@ impl Mission<'_> {
             .filter(|&v| self.victims[v].status == VictimStatus::Unreachable)
             .collect();
         let working = self.robots.iter().any(|r| r.phase == Phase::Exited);
+        if !working && (!left.is_empty() || !unreachable.is_empty() || more_victims) {
+            let names: Vec<String> = left.into_iter().chain(unreachable).map(name).collect();
+            return Some(Err(format!(
+                "no working robot left for {}",
+                if names.is_empty() {
+                    "the victims still to be found".to_string()
+                } else {
+                    names.join(", ")
+                }
+            )));
+        }
         if left.is_empty() && !more_victims {
             if unreachable.is_empty() {
                 return Some(Ok(()));
