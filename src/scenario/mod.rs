@@ -22,8 +22,6 @@ pub use plan::{
 pub use plans_io::{fingerprint, PlansFileError};
 pub use validate::default_crash_cost;
 pub(crate) use validate::nearest_admissible;
-mod stub_change;
-pub use stub_change::ResolveStats;
 
 use crate::map::{InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};

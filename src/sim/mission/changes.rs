@@ -402,7 +402,7 @@ impl Mission<'_> {
         let manual = self.scn.tasks.assignment == crate::scenario::AssignmentRule::Manual;
         for k in 0..n {
             let r = &self.robots[k];
-            if r.phase.active() && r.carrying.is_empty() && !(manual && !r.trip.is_empty()) {
+            if r.phase.active() && r.carrying.is_empty() && (!manual || r.trip.is_empty()) {
                 let at = states[k].position.unwrap_or(r.pos);
                 free.push(FreeRobot::at(k, self.prep.nav.cell_at(at), r.capacity));
             }
