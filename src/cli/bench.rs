@@ -31,6 +31,8 @@ pub enum Suite {
     Throughput,
     /// Planned coordination on generated families and on den520d with 16 to 64 robots.
     Coord,
+    /// Re-solving every goal after a collapse or a clear (`Scenario::set_cells` + `Plans::resolve`).
+    Replan,
     /// Everything.
     All,
 }
@@ -65,6 +67,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     );
     if matches!(a.suite, Suite::Planner | Suite::All) {
         planner(&a)?;
+    }
+    if matches!(a.suite, Suite::Replan | Suite::All) {
+        replan(a.quick)?;
     }
     if matches!(a.suite, Suite::Sim | Suite::All) {
         sim(&a)?;
@@ -322,7 +327,7 @@ fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
 }
 
 /// Writes `grid` as an ASCII map ('#' blocked, '.' free; top row first).
-fn write_ascii(grid: &OccupancyGrid, path: &std::path::Path) -> anyhow::Result<()> {
+pub(super) fn write_ascii(grid: &OccupancyGrid, path: &std::path::Path) -> anyhow::Result<()> {
     use rescue_sim::map::Cell;
     let (w, h) = (grid.width(), grid.height());
     let mut text = String::with_capacity((w + 1) * h);
@@ -745,6 +750,207 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
             b.robot_contacts,
             b.min_wall_clearance_m
         );
+    }
+    println!();
+    Ok(())
+}
+
+/// A rooms-and-doors floor of `n x n` cells with an automatic layout of 10 victims and 2 exits.
+fn replan_scenario(n: usize, model: &str) -> anyhow::Result<Scenario> {
+    let grid = rooms_and_doors(n, n, 15, 4, 1.0, 7);
+    let dir = std::env::temp_dir().join(format!("rescue-sim-replan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let map = dir.join("floor.txt");
+    write_ascii(&grid, &map)?;
+    let toml = auto_scenario_toml(
+        &map,
+        &map.display().to_string(),
+        &AutoLayout {
+            robots: 10,
+            exits: 2,
+            model: model.to_string(),
+            ..Default::default()
+        },
+    )?;
+    let path = dir.join("floor.toml");
+    std::fs::write(&path, toml)?;
+    let scn = Scenario::load(&path);
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(scn?)
+}
+
+/// Per cell, summed over goals, how many cells' greedy rollouts pass through it (the size of
+/// its subtree in each goal's policy tree).
+fn route_use(plans: &Plans) -> Vec<u64> {
+    let mut total: Vec<u64> = Vec::new();
+    for g in plans.victims.iter().chain(&plans.exits) {
+        let n = g.distances.len();
+        if total.is_empty() {
+            total = vec![0; n];
+        }
+        let mut order: Vec<usize> = (0..n).filter(|&i| g.distances[i].is_finite()).collect();
+        order.sort_by(|&a, &b| g.distances[b].total_cmp(&g.distances[a]));
+        let mut count = vec![1u64; n];
+        for &x in &order {
+            if let Some(y) = g.policy.next_cell(x) {
+                if g.distances[y] < g.distances[x] {
+                    count[y] += count[x];
+                }
+            }
+            total[x] += count[x];
+        }
+    }
+    total
+}
+
+/// The 3 x 3 block of cells centred on `i`.
+fn block3(w: usize, i: usize) -> Vec<usize> {
+    let (c, r) = (i % w, i / w);
+    let mut v = Vec::new();
+    for rr in r - 1..=r + 1 {
+        for cc in c - 1..=c + 1 {
+            v.push(rr * w + cc);
+        }
+    }
+    v
+}
+
+fn mean_max(v: &[usize]) -> (f64, usize) {
+    if v.is_empty() {
+        return (0.0, 0);
+    }
+    (
+        v.iter().sum::<usize>() as f64 / v.len() as f64,
+        v.iter().copied().max().unwrap_or(0),
+    )
+}
+
+/// One change: `set_cells` + `Plans::resolve` from copies of `scn` and `plans` (best of `reps`
+/// for the times); returns the changed scenario and plans.
+fn replan_row(
+    label: &str,
+    what: &str,
+    scn: &Scenario,
+    plans: &Plans,
+    cells: &[usize],
+    blocked: bool,
+    reps: usize,
+) -> anyhow::Result<(Scenario, Plans)> {
+    let mut best: Option<(
+        f64,
+        f64,
+        Scenario,
+        Plans,
+        rescue_sim::scenario::ResolveStats,
+        usize,
+    )> = None;
+    for _ in 0..reps {
+        let (mut s, mut p) = (scn.clone(), plans.clone());
+        let t = Instant::now();
+        let changed = s.set_cells(cells, blocked);
+        let t_set = t.elapsed().as_secs_f64();
+        let st = p.resolve(&s, &changed)?;
+        let total = t.elapsed().as_secs_f64();
+        if best.as_ref().is_none_or(|b| total < b.0 + b.1) {
+            best = Some((t_set, total - t_set, s, p, st, changed.len()));
+        }
+    }
+    let (t_set, t_res, s, p, st, changed) = best.context("no repetition")?;
+    let (rm, rx) = mean_max(&st.region_cells);
+    let (sm, sx) = mean_max(&st.sweeps);
+    let (um, ux) = mean_max(&st.updates);
+    println!(
+        "| {label} | {what} | {changed} | {} | {} | {rm:.0} / {rx} | {sm:.1} / {sx} | {um:.0} / {ux} | {t_set:.4} | {t_res:.4} | **{:.4}** |",
+        st.resolved.len(),
+        st.buried.len(),
+        t_set + t_res
+    );
+    Ok((s, p))
+}
+
+/// `bench replan`: a cold solve of 12 goals, then collapses and clears re-solved warm.
+fn replan(quick: bool) -> anyhow::Result<()> {
+    println!("## Replanning after a map change: `set_cells` + `Plans::resolve`, 12 goals\n");
+    println!(
+        "Rooms-and-doors floors (rooms of 15 cells, doors of 4, seed 7, 1 m cells), the automatic \
+         layout of 10 victims and 2 exits; 4 actions, slip 0.1. Changes: a 3 x 3 collapse centred \
+         on the doorway cell the goals' greedy routes use most (it closes the door), a 3 x 3 \
+         collapse in the middle of the room the routes use least, and each cleared again. \
+         Region: cells whose value changed, mean / max over the goals re-solved (paper model: \
+         every cell). Sweeps: mean / max (shortest model: sweeps over the dirty cells only); cell updates: \
+         mean / max. \
+         Seconds: best of {} (cold: of 3). {}\n",
+        if quick { 1 } else { 3 },
+        describe_cpu()
+    );
+    println!("| floor | change | mask cells changed | goals re-solved | buried | region cells | sweeps | cell updates | set_cells s | resolve s | total s |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut cold_rows = Vec::new();
+    let cases: &[(usize, &str)] = if quick {
+        &[(256, "shortest"), (256, "paper")]
+    } else {
+        &[(256, "shortest"), (256, "paper"), (1024, "shortest")]
+    };
+    for &(n, model) in cases {
+        let scn = replan_scenario(n, model)?;
+        let mut cold = f64::INFINITY;
+        let mut plans = None;
+        for _ in 0..3 {
+            let t = Instant::now();
+            let p = Plans::solve(&scn)?;
+            cold = cold.min(t.elapsed().as_secs_f64());
+            plans = Some(p);
+        }
+        let plans = plans.context("no plans")?;
+        let label = format!("{n}x{n}, {model}");
+        cold_rows.push((label.clone(), cold, scn.inflated.admissible_count()));
+        let w = n;
+        let usage = route_use(&plans);
+        let pitch = 16;
+        let wall = |i: usize| {
+            let (c, r) = (i % w, i / w);
+            (c % pitch == 0) != (r % pitch == 0) && c > 1 && r > 1 && c + 2 < w && r + 2 < w
+        };
+        let door = (0..w * w)
+            .filter(|&i| wall(i) && scn.grid.cells()[i] == rescue_sim::map::Cell::Free)
+            .max_by_key(|&i| (usage[i], std::cmp::Reverse(i)))
+            .context("no door")?;
+        // Room centres (rooms of 15 cells: centre at 8 + 16 k), the least used.
+        let side = (0..w / pitch)
+            .flat_map(|a| (0..w / pitch).map(move |b| (a * pitch + 8, b * pitch + 8)))
+            .filter(|&(c, r)| c + 2 < w && r + 2 < w)
+            .map(|(c, r)| r * w + c)
+            .min_by_key(|&i| (usage[i], i))
+            .context("no room")?;
+        let reps = if quick || n > 256 { 1 } else { 3 };
+        let a = block3(w, door);
+        let (s1, p1) = replan_row(
+            &label,
+            "(a) collapse 3x3 on the busiest doorway",
+            &scn,
+            &plans,
+            &a,
+            true,
+            reps,
+        )?;
+        replan_row(&label, "(c) clear (a) again", &s1, &p1, &a, false, reps)?;
+        let b = block3(w, side);
+        let (s2, p2) = replan_row(
+            &label,
+            "(b) collapse 3x3 in the least used room",
+            &scn,
+            &plans,
+            &b,
+            true,
+            reps,
+        )?;
+        replan_row(&label, "(c) clear (b) again", &s2, &p2, &b, false, reps)?;
+    }
+    println!("\nCold `Plans::solve` of the same 12 goals (best of 3):\n");
+    println!("| floor | states | seconds |");
+    println!("|---|---|---|");
+    for (label, t, states) in cold_rows {
+        println!("| {label} | {states} | {t:.3} |");
     }
     println!();
     Ok(())

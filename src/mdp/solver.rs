@@ -126,7 +126,7 @@ pub struct ValueIteration {
 }
 
 /// A backup kernel: the best bracket value at cell `i` reading values from `v`.
-struct Kernel<'a> {
+pub(super) struct Kernel<'a> {
     mdp: &'a GridMdp,
     w: usize,
     h: usize,
@@ -142,7 +142,7 @@ struct Kernel<'a> {
 }
 
 impl<'a> Kernel<'a> {
-    fn new(mdp: &'a GridMdp) -> Self {
+    pub(super) fn new(mdp: &'a GridMdp) -> Self {
         Self::with_payoffs(mdp, true)
     }
 
@@ -223,28 +223,36 @@ impl<'a> Kernel<'a> {
         }
     }
 
+    /// The bracket value of action `a` at cell `i` (`None` for a diagonal that is not available).
+    #[inline(always)]
+    fn q(&self, v: &[f64], i: usize, a: Action) -> Option<f64> {
+        if a.is_diagonal() && !self.mdp.available(i, a) {
+            return None;
+        }
+        let (c, r) = (i % self.w, i / self.w);
+        let t = self.nb(c, r, a).unwrap_or(i);
+        let [s1, s2] = a.slips();
+        let l1 = self.nb(c, r, s1).unwrap_or(i);
+        let l2 = self.nb(c, r, s2).unwrap_or(i);
+        let ev = self.p_main * self.land(v, t)
+            + self.p_slip * (self.land_slip(v, i, l1) + self.land_slip(v, i, l2));
+        Some(if self.paper {
+            self.paper_payoff_to(i, t) + ev
+        } else {
+            let len_main = self.mdp.move_length(a);
+            let len_slip = self.mdp.move_length(s1);
+            ev - (self.p_main * len_main + 2.0 * self.p_slip * len_slip)
+        })
+    }
+
     /// New value of cell `i` and the best action index (first maximum in action order).
     #[inline(always)]
-    fn backup(&self, v: &[f64], i: usize) -> (f64, u8) {
-        let (c, r) = (i % self.w, i / self.w);
+    pub(super) fn backup(&self, v: &[f64], i: usize) -> (f64, u8) {
         let mut best = f64::NEG_INFINITY;
         let mut best_a = u8::MAX;
         for &a in self.actions {
-            if a.is_diagonal() && !self.mdp.available(i, a) {
+            let Some(q) = self.q(v, i, a) else {
                 continue;
-            }
-            let t = self.nb(c, r, a).unwrap_or(i);
-            let [s1, s2] = a.slips();
-            let l1 = self.nb(c, r, s1).unwrap_or(i);
-            let l2 = self.nb(c, r, s2).unwrap_or(i);
-            let ev = self.p_main * self.land(v, t)
-                + self.p_slip * (self.land_slip(v, i, l1) + self.land_slip(v, i, l2));
-            let q = if self.paper {
-                self.paper_payoff_to(i, t) + ev
-            } else {
-                let len_main = self.mdp.move_length(a);
-                let len_slip = self.mdp.move_length(s1);
-                ev - (self.p_main * len_main + 2.0 * self.p_slip * len_slip)
             };
             if q > best {
                 best = q;
@@ -266,7 +274,7 @@ impl<'a> Kernel<'a> {
     /// action attains `V*` in both forms and no action exceeds it in either), but a chain of
     /// cells with self-loops, such as a one-lane passage, settles in one sweep instead of many.
     #[inline(always)]
-    fn update(&self, v: &[f64], i: usize) -> f64 {
+    pub(super) fn update(&self, v: &[f64], i: usize) -> f64 {
         if self.paper {
             return self.backup(v, i).0;
         }
@@ -358,13 +366,7 @@ impl ValueIteration {
                 // expected cost is at most d / (1 - 4 slip): start from that lower bound, so
                 // that no action looks better than it is (an optimistic start makes pairs of
                 // cells point at each other and fall by two moves a sweep).
-                let slip = mdp.slip();
-                let f = if slip < 0.2 {
-                    1.0 / (1.0 - 4.0 * slip)
-                } else {
-                    4.0 * n as f64
-                };
-                let far = crash_cost + f * n as f64 * mdp.resolution() * std::f64::consts::SQRT_2;
+                let (f, far) = bound_factors(mdp, crash_cost);
                 let mut v: Vec<f64> = d
                     .into_iter()
                     .map(|d| if d.is_finite() { -f * d } else { -far })
@@ -379,8 +381,29 @@ impl ValueIteration {
     pub fn solve(
         &self,
         mdp: &GridMdp,
+        progress: impl FnMut(usize, f64),
+    ) -> Result<Solution, PlanError> {
+        self.solve_from(mdp, None, progress)
+    }
+
+    /// [`ValueIteration::solve`] starting from the values `init` instead of
+    /// [`ValueIteration::initial_values`] (a warm start: value iteration converges from any start;
+    /// the goal keeps the value it has in `init`). `init` must have one value per cell.
+    pub fn solve_from(
+        &self,
+        mdp: &GridMdp,
+        init: Option<Vec<f64>>,
         mut progress: impl FnMut(usize, f64),
     ) -> Result<Solution, PlanError> {
+        if let Some(v) = &init {
+            if v.len() != mdp.num_states() {
+                return Err(PlanError::BadParameter(format!(
+                    "warm start of {} values for {} cells",
+                    v.len(),
+                    mdp.num_states()
+                )));
+            }
+        }
         let o = self.options;
         if !(o.epsilon.is_finite() && o.epsilon > 0.0) {
             return Err(PlanError::BadParameter(format!(
@@ -403,7 +426,10 @@ impl ValueIteration {
         let four_ordered =
             o.sweep == Sweep::Ordered && !k.paper && mdp.action_set() == ActionSet::Four;
         let steps = four_ordered.then(|| bfs_steps(mdp));
-        let mut v = Self::initial_values_from(mdp, steps.as_deref());
+        let mut v = match init {
+            Some(v) => v,
+            None => Self::initial_values_from(mdp, steps.as_deref()),
+        };
         let mut residual = f64::INFINITY;
         let mut sweeps = 0;
         match o.sweep {
@@ -642,6 +668,18 @@ impl ValueIteration {
         })
     }
 
+    /// The backup's bracket value of every available action at cell `i` for values `v` (the
+    /// quantity whose first maximum [`ValueIteration::greedy_actions`] picks; before the paper
+    /// model's discount), for checking near-ties.
+    pub fn action_values(mdp: &GridMdp, v: &[f64], i: usize) -> Vec<(Action, f64)> {
+        let k = Kernel::new(mdp);
+        mdp.action_set()
+            .actions()
+            .iter()
+            .filter_map(|&a| k.q(v, i, a).map(|q| (a, q)))
+            .collect()
+    }
+
     /// The greedy action of every cell for values `v` (first maximum in [`Action::ALL`] order;
     /// `u8::MAX` at the goal, and at blocked cells of the shortest model).
     pub fn greedy_actions(mdp: &GridMdp, v: &[f64]) -> Vec<u8> {
@@ -660,6 +698,20 @@ impl ValueIteration {
     }
 }
 
+/// The shortest model's lower bound of [`ValueIteration::initial_values`]: the factor `f` of
+/// `-f d` where the goal is reachable, and `far` of `-far` where it is not (and at blocked cells).
+pub(super) fn bound_factors(mdp: &GridMdp, crash_cost: f64) -> (f64, f64) {
+    let n = mdp.num_states();
+    let slip = mdp.slip();
+    let f = if slip < 0.2 {
+        1.0 / (1.0 - 4.0 * slip)
+    } else {
+        4.0 * n as f64
+    };
+    let far = crash_cost + f * n as f64 * mdp.resolution() * std::f64::consts::SQRT_2;
+    (f, far)
+}
+
 fn residual_of(stop: StopRule, lo: f64, hi: f64) -> f64 {
     if lo > hi {
         return 0.0; // nothing was updated
@@ -672,7 +724,7 @@ fn residual_of(stop: StopRule, lo: f64, hi: f64) -> f64 {
 
 /// Moves from every cell to the goal over unblocked cells with 4 actions (`u32::MAX`:
 /// unreachable), by breadth-first search from the goal.
-fn bfs_steps(mdp: &GridMdp) -> Vec<u32> {
+pub(super) fn bfs_steps(mdp: &GridMdp) -> Vec<u32> {
     let n = mdp.num_states();
     let mut d = vec![u32::MAX; n];
     let mut q = std::collections::VecDeque::new();

@@ -4,6 +4,7 @@
 //! every robot, victim and exit against it, so that a [`Scenario`] value is always runnable.
 
 pub mod auto;
+mod change;
 pub mod defaults;
 mod error;
 pub mod family;
@@ -17,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub use error::ScenarioError;
 pub use plan::{
     build_mdp, plan_goal, planning_mask, solver_options, summarize, GoalPlan, PlanSummary, Plans,
-    StartReport,
+    ResolveStats, StartReport,
 };
 pub use plans_io::{fingerprint, PlansFileError};
 pub use validate::default_crash_cost;

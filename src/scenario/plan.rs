@@ -78,6 +78,185 @@ impl Plans {
     }
 }
 
+/// What [`Plans::resolve`] did.
+#[derive(Debug, Clone, Default)]
+pub struct ResolveStats {
+    /// Names of goals whose own cell is no longer admissible (their old plan is left as it was;
+    /// the caller treats them as unreachable).
+    pub buried: Vec<String>,
+    /// Names of the goals re-solved, victims then exits (the order of the two lists below).
+    pub resolved: Vec<String>,
+    /// Per goal re-solved: cells whose value changed (the affected region; every cell for the
+    /// paper model, whose Jacobi sweeps update all).
+    pub region_cells: Vec<usize>,
+    /// Per goal re-solved: sweeps (the shortest model's sweeps visit only the dirty cells).
+    pub sweeps: Vec<usize>,
+    /// Per goal re-solved: cell updates in all (shortest model; the paper model: sweeps times
+    /// cells).
+    pub updates: Vec<usize>,
+    /// Wall-clock seconds of the whole resolve.
+    pub seconds: f64,
+}
+
+impl Plans {
+    /// Re-solves every goal after the planning mask changed at `changed` (`scn` already updated
+    /// by [`Scenario::set_cells`]), warm-started from the current plans; in parallel over goals
+    /// like [`Plans::solve`].
+    ///
+    /// Each goal's MDP mask is compared with the scenario's (one linear pass), so a goal that an
+    /// earlier change buried and left stale is brought up to date as well once its cell is free
+    /// again; `changed` empty means nothing to do. The shortest model is re-solved by
+    /// [`crate::mdp::resolve_shortest`] (only the cells whose backups the change can reach are
+    /// swept; see its module and `docs/replanning.md`); the paper model, discounted and stopped
+    /// on the span of a whole Jacobi sweep, by its normal solve started from the old values.
+    /// Afterwards every goal that is not buried has the new map's MDP, values (within the
+    /// stopping tolerance of a cold solve), greedy policy and distances (exactly).
+    pub fn resolve(
+        &mut self,
+        scn: &Scenario,
+        changed: &[usize],
+    ) -> Result<ResolveStats, ScenarioError> {
+        let start = std::time::Instant::now();
+        let mut stats = ResolveStats::default();
+        if changed.is_empty() {
+            stats.seconds = start.elapsed().as_secs_f64();
+            return Ok(stats);
+        }
+        let cfg = &scn.planner;
+        let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
+        let n_goals = self.victims.len() + self.exits.len();
+        let options = SolverOptions {
+            parallel: n_goals < 2,
+            ..solver_options(cfg)
+        };
+        let mut outcomes: Vec<Outcome> = self
+            .victims
+            .par_iter_mut()
+            .chain(self.exits.par_iter_mut())
+            .map(|plan| resolve_goal(scn, cfg, &blocked, options, plan))
+            .collect::<Result<_, _>>()?;
+        // The goals the change reaches everywhere, cold, one after the other with the
+        // solver's own two threads (as `plan_goal`).
+        for (plan, o) in self
+            .victims
+            .iter_mut()
+            .chain(self.exits.iter_mut())
+            .zip(outcomes.iter_mut())
+        {
+            if let Outcome::Cold = o {
+                let w = plan.mdp.width();
+                let goal = plan.mdp.goal();
+                *plan = plan_goal_with(
+                    scn,
+                    cfg,
+                    blocked.clone(),
+                    solver_options(cfg),
+                    &plan.name,
+                    plan.position,
+                    |_, _| {},
+                )?;
+                debug_assert_eq!((plan.mdp.goal(), plan.mdp.width()), (goal, w));
+                let free = (0..blocked.len())
+                    .filter(|&i| !blocked[i] && i != goal)
+                    .count();
+                let sweeps = plan.solution.sweeps;
+                *o = Outcome::Done(free, sweeps, sweeps * free);
+            }
+        }
+        for (plan, o) in self.victims.iter().chain(&self.exits).zip(outcomes) {
+            match o {
+                Outcome::Buried | Outcome::Cold => stats.buried.push(plan.name.clone()),
+                Outcome::Done(cells, sweeps, updates) => {
+                    stats.resolved.push(plan.name.clone());
+                    stats.region_cells.push(cells);
+                    stats.sweeps.push(sweeps);
+                    stats.updates.push(updates);
+                }
+            }
+        }
+        stats.seconds = start.elapsed().as_secs_f64();
+        Ok(stats)
+    }
+}
+
+/// What became of one goal in [`Plans::resolve`].
+enum Outcome {
+    /// Its cell is blocked: the plan is left.
+    Buried,
+    /// The change reaches most of its cells: to be solved cold.
+    Cold,
+    /// Re-solved: the region's cells, the sweeps and the cell updates.
+    Done(usize, usize, usize),
+}
+
+/// Re-solves one goal on the mask `blocked`.
+fn resolve_goal(
+    scn: &Scenario,
+    cfg: &PlannerConfig,
+    blocked: &[bool],
+    options: SolverOptions,
+    plan: &mut GoalPlan,
+) -> Result<Outcome, ScenarioError> {
+    let goal = plan.mdp.goal();
+    if blocked[goal] {
+        return Ok(Outcome::Buried);
+    }
+    let diff: Vec<usize> = (0..blocked.len())
+        .filter(|&i| blocked[i] != plan.mdp.is_blocked(i))
+        .collect();
+    if diff.is_empty() {
+        return Ok(Outcome::Done(0, 0, 0));
+    }
+    let err = |source| ScenarioError::Plan {
+        source_name: scn.source.to_string(),
+        goal: plan.name.clone(),
+        source,
+    };
+    let w = plan.mdp.width();
+    let mdp = build_mdp(&scn.grid, blocked.to_vec(), (goal % w, goal / w), cfg).map_err(err)?;
+    let t = std::time::Instant::now();
+    match mdp.model() {
+        Model::Shortest { .. } => {
+            let r = crate::mdp::resolve_shortest(
+                &plan.mdp,
+                &mdp,
+                &plan.solution.values,
+                plan.policy.raw(),
+                &plan.distances,
+                &diff,
+                &options,
+            )
+            .map_err(err)?;
+            let Some(r) = r else {
+                return Ok(Outcome::Cold);
+            };
+            plan.policy = Policy::from_actions(mdp.width(), mdp.height(), goal, r.actions);
+            plan.solution = Solution {
+                values: r.values,
+                sweeps: r.sweeps,
+                residual: r.residual,
+                seconds: t.elapsed().as_secs_f64(),
+            };
+            plan.distances = r.distances;
+            plan.mdp = mdp;
+            Ok(Outcome::Done(r.region_cells, r.sweeps, r.updates))
+        }
+        Model::Paper { .. } => {
+            let init = std::mem::take(&mut plan.solution.values);
+            let solution = ValueIteration::new(options)
+                .solve_from(&mdp, Some(init), |_, _| {})
+                .map_err(err)?;
+            plan.policy = Policy::greedy(&mdp, &solution);
+            plan.distances = crate::mdp::analysis::shortest_lengths(&mdp);
+            let sweeps = solution.sweeps;
+            plan.solution = solution;
+            let cells = mdp.num_states();
+            plan.mdp = mdp;
+            Ok(Outcome::Done(cells, sweeps, sweeps * cells))
+        }
+    }
+}
+
 /// The blocked mask the planner uses: the inflated map, or the raw map with `inflate = false`.
 pub fn planning_mask(
     grid: &OccupancyGrid,
