@@ -396,28 +396,18 @@ fn change_beside_a_goal_falls_back_to_the_cold_solve() {
     let st = p.resolve(&scn, &changed).unwrap();
     assert!(st.buried.is_empty());
     check(&p, &scn, &[]);
+    let name = plans(&p)[0].name.clone();
+    assert_eq!(
+        st.cold,
+        vec![name.clone()],
+        "expected the fallback for {name} only"
+    );
     let free = scn.admissible_mask().iter().filter(|&&a| a).count() - 1;
-    let k = st
-        .resolved
-        .iter()
-        .position(|x| *x == plans(&p)[0].name)
-        .unwrap();
-    if st.region_cells[k] == free {
-        // Solved cold: bit for bit the cold plan.
-        let cold = plan_goal(
-            &scn,
-            &scn.planner,
-            &plans(&p)[0].name,
-            plans(&p)[0].position,
-            |_, _| {},
-        )
-        .unwrap();
-        assert_eq!(cold.solution.values, plans(&p)[0].solution.values);
-        assert_eq!(cold.policy, plans(&p)[0].policy);
-    } else {
-        panic!(
-            "expected the fallback: region {} of {free}",
-            st.region_cells[k]
-        );
-    }
+    let k = st.resolved.iter().position(|x| *x == name).unwrap();
+    assert_eq!(st.region_cells[k], free);
+    // Solved cold: bit for bit the cold plan.
+    let g0 = plans(&p)[0];
+    let cold = plan_goal(&scn, &scn.planner, &name, g0.position, |_, _| {}).unwrap();
+    assert_eq!(cold.solution.values, g0.solution.values);
+    assert_eq!(cold.policy, g0.policy);
 }

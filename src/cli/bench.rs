@@ -860,8 +860,9 @@ fn replan_row(
     let (sm, sx) = mean_max(&st.sweeps);
     let (um, ux) = mean_max(&st.updates);
     println!(
-        "| {label} | {what} | {changed} | {} | {} | {rm:.0} / {rx} | {sm:.1} / {sx} | {um:.0} / {ux} | {t_set:.4} | {t_res:.4} | **{:.4}** |",
+        "| {label} | {what} | {changed} | {} | {} | {} | {rm:.0} / {rx} | {sm:.1} / {sx} | {um:.0} / {ux} | {t_set:.4} | {t_res:.4} | **{:.4}** |",
         st.resolved.len(),
+        st.cold.len(),
         st.buried.len(),
         t_set + t_res
     );
@@ -878,13 +879,15 @@ fn replan(quick: bool) -> anyhow::Result<()> {
          collapse in the middle of the room the routes use least, and each cleared again. \
          Region: cells whose value changed, mean / max over the goals re-solved (paper model: \
          every cell). Sweeps: mean / max (shortest model: sweeps over the dirty cells only); cell updates: \
-         mean / max. \
-         Seconds: best of {} (cold: of 3). {}\n",
+         mean / max. A goal the change reaches in more than a quarter of its free cells is solved \
+         cold (\"of which cold\"; its region: all its free cells, its sweeps and updates: the \
+         cold solve's, not counting the warm sweeps before the switch). Seconds: best of {} on \
+         256 x 256, one run on 1024 x 1024 (cold `Plans::solve`: best of 3). {}\n",
         if quick { 1 } else { 3 },
         describe_cpu()
     );
-    println!("| floor | change | mask cells changed | goals re-solved | buried | region cells | sweeps | cell updates | set_cells s | resolve s | total s |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| floor | change | mask cells changed | goals re-solved | of which cold | buried | region cells | sweeps | cell updates | set_cells s | resolve s | total s |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut cold_rows = Vec::new();
     let cases: &[(usize, &str)] = if quick {
         &[(256, "shortest"), (256, "paper")]

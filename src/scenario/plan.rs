@@ -94,6 +94,9 @@ pub struct ResolveStats {
     /// Per goal re-solved: cell updates in all (shortest model; the paper model: sweeps times
     /// cells).
     pub updates: Vec<usize>,
+    /// Names of the goals re-solved cold because the change reached more than a quarter of
+    /// their free cells (see [`crate::mdp::FALLBACK_SHARE`]); also in `resolved`.
+    pub cold: Vec<String>,
     /// Wall-clock seconds of the whole resolve.
     pub seconds: f64,
 }
@@ -137,6 +140,7 @@ impl Plans {
             .collect::<Result<_, _>>()?;
         // The goals the change reaches everywhere, cold, one after the other with the
         // solver's own two threads (as `plan_goal`).
+        let mut cold: Vec<String> = Vec::new();
         for (plan, o) in self
             .victims
             .iter_mut()
@@ -144,6 +148,7 @@ impl Plans {
             .zip(outcomes.iter_mut())
         {
             if let Outcome::Cold = o {
+                cold.push(plan.name.clone());
                 let w = plan.mdp.width();
                 let goal = plan.mdp.goal();
                 *plan = plan_goal_with(
@@ -164,6 +169,9 @@ impl Plans {
             }
         }
         for (plan, o) in self.victims.iter().chain(&self.exits).zip(outcomes) {
+            if cold.contains(&plan.name) {
+                stats.cold.push(plan.name.clone());
+            }
             match o {
                 Outcome::Buried | Outcome::Cold => stats.buried.push(plan.name.clone()),
                 Outcome::Done(cells, sweeps, updates) => {
