@@ -9,9 +9,10 @@ impl Scenario {
     /// free ([`Cell::Free`]), updates `inflated`, and returns the flat cells whose planning-mask
     /// state ([`planning_mask`] with this scenario's settings) changed, sorted.
     ///
-    /// The inflation is recomputed whole (the exact distance transform is linear: about 1 ms on
-    /// 256 x 256 and 20 ms on 1024 x 1024 cells, next to the re-solve of the goals; see
-    /// `BENCHMARKS.md`), so the mask is exactly that of a scenario loaded with the changed map.
+    /// The inflation is recomputed whole (the exact distance transform is linear: with the mask
+    /// comparison about 2 ms on 256 x 256 and 40 ms on 1024 x 1024 cells, small next to the
+    /// re-solve of the goals; see `BENCHMARKS.md`), so the mask is exactly that of a scenario
+    /// loaded with the changed map.
     ///
     /// # Panics
     /// When a cell is off the grid.
