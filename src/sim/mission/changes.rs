@@ -632,17 +632,7 @@ impl Mission<'_> {
                 names.join(", ")
             )));
         }
-        if !working {
-            let names: Vec<String> = left.into_iter().chain(unreachable).map(name).collect();
-            return Some(Err(format!(
-                "no working robot left for {}",
-                if names.is_empty() {
-                    "the victims still to be found".to_string()
-                } else {
-                    names.join(", ")
-                }
-            )));
-        }
+        // Victims wait (or are still to be found) and robots outside work: a round sends them.
         None
     }
 
