@@ -242,7 +242,9 @@ fn the_strict_heuristic_alone_keeps_the_transition_rule() {
             .iter()
             .enumerate()
             .map(|(k, r)| {
-                let t = trips[k].as_ref().expect("a family gives every robot a victim");
+                let t = trips[k]
+                    .as_ref()
+                    .expect("a family gives every robot a victim");
                 AgentSpec {
                     radius: r.radius,
                     start: graph.vertex_at(&scn.grid, r.start),

@@ -33,7 +33,10 @@ struct Lcg(u64);
 
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0 >> 33
     }
     fn below(&mut self, n: u64) -> u64 {
@@ -55,13 +58,25 @@ fn random_case(rng: &mut Lcg, mixed: bool) -> Data {
     let robots = rng.below(5) as usize;
     let victims = rng.below(7) as usize;
     let grid = |rng: &mut Lcg, n: usize, m: usize| -> Vec<Vec<f64>> {
-        (0..n).map(|_| (0..m).map(|_| rng.cost()).collect()).collect()
+        (0..n)
+            .map(|_| (0..m).map(|_| rng.cost()).collect())
+            .collect()
     };
     Data {
         to_victim: grid(rng, robots, victims),
         between: grid(rng, victims, victims),
-        out: (0..victims).map(|_| if rng.below(8) == 0 { INF } else { rng.below(20) as f64 / 2.0 }).collect(),
-        capacity: (0..robots).map(|_| if mixed { 1 + rng.below(2) as usize } else { 1 }).collect(),
+        out: (0..victims)
+            .map(|_| {
+                if rng.below(8) == 0 {
+                    INF
+                } else {
+                    rng.below(20) as f64 / 2.0
+                }
+            })
+            .collect(),
+        capacity: (0..robots)
+            .map(|_| if mixed { 1 + rng.below(2) as usize } else { 1 })
+            .collect(),
         priority: (0..victims).map(|_| rng.below(3) as i64).collect(),
     }
 }
@@ -109,7 +124,10 @@ fn evaluate(data: &Data, trips: &[Vec<usize>]) -> Eval {
     let mut seen = vec![false; data.out.len()];
     let (mut busy, mut makespan, mut sum) = (0, 0, 0);
     for (r, trip) in trips.iter().enumerate().filter(|(_, t)| !t.is_empty()) {
-        assert!(trip.len() <= data.capacity[r], "capacity of robot {r}: {trips:?}");
+        assert!(
+            trip.len() <= data.capacity[r],
+            "capacity of robot {r}: {trips:?}"
+        );
         for &v in trip {
             assert!(!seen[v], "victim {v} twice: {trips:?}");
             seen[v] = true;
@@ -120,7 +138,13 @@ fn evaluate(data: &Data, trips: &[Vec<usize>]) -> Eval {
         sum += trip.len() as i64 * units;
     }
     let assigned = (0..seen.len()).filter(|&v| seen[v]);
-    Eval { busy, count: assigned.clone().count(), profile: profile(&data.priority, assigned), makespan, sum }
+    Eval {
+        busy,
+        count: assigned.clone().count(),
+        profile: profile(&data.priority, assigned),
+        makespan,
+        sum,
+    }
 }
 
 /// Cheapest units over pickup orders of `set` for robot `r` (Heap's
@@ -156,7 +180,8 @@ fn brute(data: &Data, objective: Objective) -> Eval {
                 None => true,
                 Some(b) => {
                     eval.rules() > b.rules()
-                        || (eval.rules() == b.rules() && eval.objective(objective) < b.objective(objective))
+                        || (eval.rules() == b.rules()
+                            && eval.objective(objective) < b.objective(objective))
                 }
             };
             if better {
@@ -194,7 +219,13 @@ fn brute_eval(data: &Data, code: &[usize], robots: usize) -> Option<Eval> {
         sum += set.len() as i64 * units;
     }
     let assigned = (0..code.len()).filter(|&v| code[v] > 0);
-    Some(Eval { busy, count: assigned.clone().count(), profile: profile(&data.priority, assigned), makespan, sum })
+    Some(Eval {
+        busy,
+        count: assigned.clone().count(),
+        profile: profile(&data.priority, assigned),
+        makespan,
+        sum,
+    })
 }
 
 /// Runs the oracle comparison on `cases` random cases.
@@ -207,13 +238,25 @@ fn oracle(seed: u64, cases: usize, mixed: bool) {
             let got = assign(&data.round(), Rule::Optimal(objective));
             let eval = evaluate(&data, &got.trips);
             let want = brute(&data, objective);
-            assert_eq!(eval.rules(), want.rules(), "case {case} {objective:?}: {data:?} -> {got:?}");
-            assert_eq!(eval.objective(objective), want.objective(objective), "case {case} {objective:?}: {data:?} -> {got:?}");
+            assert_eq!(
+                eval.rules(),
+                want.rules(),
+                "case {case} {objective:?}: {data:?} -> {got:?}"
+            );
+            assert_eq!(
+                eval.objective(objective),
+                want.objective(objective),
+                "case {case} {objective:?}: {data:?} -> {got:?}"
+            );
             // Optimal <= Greedy in the rules-then-objective order, and on x
             // itself whenever Greedy meets the same rules.
             let rules_ok = eval.rules() > greedy.rules()
-                || (eval.rules() == greedy.rules() && eval.objective(objective) <= greedy.objective(objective));
-            assert!(rules_ok, "case {case}: optimal {eval:?} vs greedy {greedy:?}");
+                || (eval.rules() == greedy.rules()
+                    && eval.objective(objective) <= greedy.objective(objective));
+            assert!(
+                rules_ok,
+                "case {case}: optimal {eval:?} vs greedy {greedy:?}"
+            );
             if eval.rules() == greedy.rules() {
                 assert!(eval.objective(objective).0 <= greedy.objective(objective).0);
             }
@@ -233,8 +276,18 @@ fn oracle_mixed_capacity() {
 
 #[test]
 fn no_robots() {
-    let data = Data { to_victim: vec![], between: vec![], out: vec![1.0, 2.0], capacity: vec![], priority: vec![0, 0] };
-    for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
+    let data = Data {
+        to_victim: vec![],
+        between: vec![],
+        out: vec![1.0, 2.0],
+        capacity: vec![],
+        priority: vec![0, 0],
+    };
+    for rule in [
+        Rule::Greedy,
+        Rule::Optimal(Objective::Makespan),
+        Rule::Optimal(Objective::SumOfTimes),
+    ] {
         let a = assign(&data.round(), rule);
         assert!(a.trips.is_empty());
         assert_eq!(a.unreachable, vec![0, 1]);
@@ -244,8 +297,18 @@ fn no_robots() {
 
 #[test]
 fn no_victims() {
-    let data = Data { to_victim: vec![vec![], vec![]], between: vec![], out: vec![], capacity: vec![1, 2], priority: vec![] };
-    for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
+    let data = Data {
+        to_victim: vec![vec![], vec![]],
+        between: vec![],
+        out: vec![],
+        capacity: vec![1, 2],
+        priority: vec![],
+    };
+    for rule in [
+        Rule::Greedy,
+        Rule::Optimal(Objective::Makespan),
+        Rule::Optimal(Objective::SumOfTimes),
+    ] {
         let a = assign(&data.round(), rule);
         assert_eq!(a.trips, vec![Vec::<usize>::new(), vec![]]);
         assert!(a.unreachable.is_empty());
@@ -256,7 +319,12 @@ fn no_victims() {
 #[test]
 fn more_robots_than_victims() {
     let data = Data {
-        to_victim: vec![vec![5.0, 1.0], vec![1.0, 5.0], vec![2.0, 2.0], vec![9.0, 9.0]],
+        to_victim: vec![
+            vec![5.0, 1.0],
+            vec![1.0, 5.0],
+            vec![2.0, 2.0],
+            vec![9.0, 9.0],
+        ],
         between: vec![],
         out: vec![0.0, 0.0],
         capacity: vec![1; 4],
@@ -278,7 +346,11 @@ fn all_infinite() {
         capacity: vec![2, 1],
         priority: vec![1, 0],
     };
-    for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
+    for rule in [
+        Rule::Greedy,
+        Rule::Optimal(Objective::Makespan),
+        Rule::Optimal(Objective::SumOfTimes),
+    ] {
         let a = assign(&data.round(), rule);
         assert_eq!(a.trips, vec![Vec::<usize>::new(), vec![]]);
         assert_eq!(a.unreachable, vec![0, 1]);
@@ -294,7 +366,11 @@ fn nan_is_unreachable_and_negative_is_zero() {
         capacity: vec![1, 1],
         priority: vec![0, 0, 0],
     };
-    for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
+    for rule in [
+        Rule::Greedy,
+        Rule::Optimal(Objective::Makespan),
+        Rule::Optimal(Objective::SumOfTimes),
+    ] {
         let a = assign(&data.round(), rule);
         assert_eq!(a.trips, vec![vec![2], vec![0]]);
         assert_eq!(a.unreachable, vec![1]);
@@ -311,7 +387,10 @@ fn line_case() -> Data {
     let x = [5.0_f64, 1.0, 3.0];
     Data {
         to_victim: vec![x.to_vec()],
-        between: x.iter().map(|a| x.iter().map(|b| (a - b).abs()).collect()).collect(),
+        between: x
+            .iter()
+            .map(|a| x.iter().map(|b| (a - b).abs()).collect())
+            .collect(),
         out: x.iter().map(|a| 10.0 - a).collect(),
         capacity: vec![3],
         priority: vec![0, 0, 0],
@@ -321,13 +400,20 @@ fn line_case() -> Data {
 #[test]
 fn capacity_three_trip_order_is_optimal() {
     let data = line_case();
-    for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
+    for rule in [
+        Rule::Greedy,
+        Rule::Optimal(Objective::Makespan),
+        Rule::Optimal(Objective::SumOfTimes),
+    ] {
         let a = assign(&data.round(), rule);
         assert_eq!(a.trips, vec![vec![1, 2, 0]], "{rule:?}");
         assert_eq!(a.makespan, 10.0);
         assert_eq!(a.sum_of_times, 30.0);
     }
-    assert_eq!(trip_cost(&data.round(), 0, &[0, 1, 2]), 5.0 + 4.0 + 2.0 + 7.0);
+    assert_eq!(
+        trip_cost(&data.round(), 0, &[0, 1, 2]),
+        5.0 + 4.0 + 2.0 + 7.0
+    );
 }
 
 #[test]
@@ -339,7 +425,11 @@ fn priority_forces_far_victim_first() {
         capacity: vec![1],
         priority: vec![0, 5],
     };
-    for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
+    for rule in [
+        Rule::Greedy,
+        Rule::Optimal(Objective::Makespan),
+        Rule::Optimal(Objective::SumOfTimes),
+    ] {
         let a = assign(&data.round(), rule);
         assert_eq!(a.trips, vec![vec![1]], "{rule:?}");
         assert!(a.unreachable.is_empty());
@@ -368,8 +458,15 @@ fn deterministic() {
     let mut rng = Lcg(7);
     for _ in 0..50 {
         let data = random_case(&mut rng, true);
-        for rule in [Rule::Greedy, Rule::Optimal(Objective::Makespan), Rule::Optimal(Objective::SumOfTimes)] {
-            assert_eq!(assign(&data.round(), rule), assign(&data.clone().round(), rule));
+        for rule in [
+            Rule::Greedy,
+            Rule::Optimal(Objective::Makespan),
+            Rule::Optimal(Objective::SumOfTimes),
+        ] {
+            assert_eq!(
+                assign(&data.round(), rule),
+                assign(&data.clone().round(), rule)
+            );
         }
     }
 }
@@ -378,11 +475,19 @@ fn deterministic() {
 fn large_capacity_two_uses_slot_heuristic_feasibly() {
     let mut rng = Lcg(11);
     let (robots, victims) = (6, 20);
-    let pos: Vec<f64> = (0..victims).map(|_| rng.below(1000) as f64 / 10.0).collect();
+    let pos: Vec<f64> = (0..victims)
+        .map(|_| rng.below(1000) as f64 / 10.0)
+        .collect();
     let start: Vec<f64> = (0..robots).map(|_| rng.below(1000) as f64 / 10.0).collect();
     let data = Data {
-        to_victim: start.iter().map(|s| pos.iter().map(|p| (s - p).abs()).collect()).collect(),
-        between: pos.iter().map(|a| pos.iter().map(|b| (a - b).abs()).collect()).collect(),
+        to_victim: start
+            .iter()
+            .map(|s| pos.iter().map(|p| (s - p).abs()).collect())
+            .collect(),
+        between: pos
+            .iter()
+            .map(|a| pos.iter().map(|b| (a - b).abs()).collect())
+            .collect(),
         out: pos.iter().map(|p| p.min(100.0 - p)).collect(),
         capacity: vec![2; robots],
         priority: (0..victims).map(|v| (v % 3) as i64).collect(),
@@ -400,14 +505,24 @@ fn large_capacity_two_uses_slot_heuristic_feasibly() {
 /// A square textbook instance: robot r to victim v costs `m[r][v]`, exits free.
 fn textbook(m: Vec<Vec<f64>>) -> Data {
     let n = m.first().map_or(0, Vec::len);
-    Data { capacity: vec![1; m.len()], to_victim: m, between: vec![], out: vec![0.0; n], priority: vec![0; n] }
+    Data {
+        capacity: vec![1; m.len()],
+        to_victim: m,
+        between: vec![],
+        out: vec![0.0; n],
+        priority: vec![0; n],
+    }
 }
 
 #[test]
 fn kuhn_munkres_textbook_wikipedia() {
     // Wikipedia "Hungarian algorithm" example (clean bathroom, sweep floors,
     // wash windows for Alice, Bob, Carol): optimum 15.
-    let data = textbook(vec![vec![8.0, 4.0, 7.0], vec![5.0, 2.0, 3.0], vec![9.0, 4.0, 8.0]]);
+    let data = textbook(vec![
+        vec![8.0, 4.0, 7.0],
+        vec![5.0, 2.0, 3.0],
+        vec![9.0, 4.0, 8.0],
+    ]);
     let a = assign(&data.round(), Rule::Optimal(Objective::SumOfTimes));
     assert_eq!(a.trips, vec![vec![0], vec![2], vec![1]]);
     assert_eq!(a.sum_of_times, 15.0);
@@ -416,7 +531,11 @@ fn kuhn_munkres_textbook_wikipedia() {
 #[test]
 fn kuhn_munkres_textbook_scipy() {
     // scipy.optimize.linear_sum_assignment docs example: optimum 5.
-    let data = textbook(vec![vec![4.0, 1.0, 3.0], vec![2.0, 0.0, 5.0], vec![3.0, 2.0, 2.0]]);
+    let data = textbook(vec![
+        vec![4.0, 1.0, 3.0],
+        vec![2.0, 0.0, 5.0],
+        vec![3.0, 2.0, 2.0],
+    ]);
     let a = assign(&data.round(), Rule::Optimal(Objective::SumOfTimes));
     assert_eq!(a.trips, vec![vec![1], vec![0], vec![2]]);
     assert_eq!(a.sum_of_times, 5.0);
@@ -427,9 +546,15 @@ fn bottleneck_differs_from_min_sum() {
     // Sum optimum {1, 100} = 101 has makespan 100; bottleneck {60, 60}.
     let data = textbook(vec![vec![1.0, 60.0], vec![60.0, 100.0]]);
     let sum = assign(&data.round(), Rule::Optimal(Objective::SumOfTimes));
-    assert_eq!((sum.trips.clone(), sum.sum_of_times), (vec![vec![0], vec![1]], 101.0));
+    assert_eq!(
+        (sum.trips.clone(), sum.sum_of_times),
+        (vec![vec![0], vec![1]], 101.0)
+    );
     let mk = assign(&data.round(), Rule::Optimal(Objective::Makespan));
-    assert_eq!((mk.trips.clone(), mk.makespan), (vec![vec![1], vec![0]], 60.0));
+    assert_eq!(
+        (mk.trips.clone(), mk.makespan),
+        (vec![vec![1], vec![0]], 60.0)
+    );
 }
 
 fn any_cost() -> impl Strategy<Value = f64> {

@@ -109,7 +109,11 @@ fn a_collapse_on_the_route_makes_the_robot_take_another_way() {
     let (r, rec) = run(&scn);
     assert!(r.success, "{:?}", r.failure);
     assert_eq!(r.robot_contacts + r.wall_contacts(), 0);
-    assert!(r.events.iter().any(|e| e.contains("collapse")), "{:?}", r.events);
+    assert!(
+        r.events.iter().any(|e| e.contains("collapse")),
+        "{:?}",
+        r.events
+    );
     // Never inside the rubble (grown by the disc) after it fell, and a longer way round.
     let rr = 0.8;
     for f in rec.frames.iter().filter(|f| f.time > 2.0) {
@@ -215,7 +219,10 @@ fn a_failed_robots_victim_is_rescued_by_another() {
 #[test]
 fn a_victim_found_late_is_rescued_after_its_report_delay() {
     let ev = "\n[[events]]\ntime = 20.0\nkind = \"victim\"\nname = \"v9\"\nposition = [25.5, 12.5]\nreport_delay = 5.0\n";
-    let c = write(&room_map(), &room_scenario(ev).replace("start = [3.5, 10.5]", "start = [8.5, 3.5]"));
+    let c = write(
+        &room_map(),
+        &room_scenario(ev).replace("start = [3.5, 10.5]", "start = [8.5, 3.5]"),
+    );
     let scn = load(&c.path);
     let (r, rec) = run(&scn);
     assert!(r.success, "{:?}", r.failure);
@@ -239,10 +246,12 @@ fn a_door_forced_open_makes_a_victim_reachable() {
     // A closed room (no door) holds a victim found at 1 s; the door is forced at 15 s.
     let closed = map_text(40, 20, &[[1, 7, 39, 9]]);
     let ev = "\n[[events]]\ntime = 1.0\nkind = \"victim\"\nname = \"v9\"\nposition = [25.5, 14.5]\n\n[[events]]\ntime = 15.0\nkind = \"clear\"\nrect = [30.0, 7.0, 34.0, 9.0]\n";
-    let c = write(&closed, &room_scenario(ev).replace(
-        "[[victims]]\nname = \"v2\"\nposition = [20.5, 14.5]\n",
-        "",
-    ).replace("start = [3.5, 10.5]", "start = [8.5, 3.5]"));
+    let c = write(
+        &closed,
+        &room_scenario(ev)
+            .replace("[[victims]]\nname = \"v2\"\nposition = [20.5, 14.5]\n", "")
+            .replace("start = [3.5, 10.5]", "start = [8.5, 3.5]"),
+    );
     let scn = load(&c.path);
     let (r, rec) = run(&scn);
     assert!(r.success, "{:?} {:?}", r.failure, r.events);
@@ -271,7 +280,10 @@ fn collapse_cells_under_a_robot_close_once_it_has_left() {
             _ => None,
         })
         .unwrap();
-    assert!(collapse.1 > 0, "some cells wait for the robot: {collapse:?}");
+    assert!(
+        collapse.1 > 0,
+        "some cells wait for the robot: {collapse:?}"
+    );
     let closed = rec
         .events
         .iter()
@@ -291,7 +303,10 @@ fn collapse_cells_under_a_robot_close_once_it_has_left() {
 #[test]
 fn the_same_events_and_seed_give_the_same_run() {
     let ev = "\n[[events]]\ntime = 2.0\nkind = \"collapse\"\nrect = [20.0, 1.0, 23.0, 6.0]\n\n[[events]]\ntime = 4.0\nkind = \"victim\"\nname = \"v9\"\nposition = [30.5, 20.5]\n";
-    let c = write(&loop_map(), &loop_scenario(ev).replace("noise = \"none\"", "noise = \"gaussian\""));
+    let c = write(
+        &loop_map(),
+        &loop_scenario(ev).replace("noise = \"none\"", "noise = \"gaussian\""),
+    );
     let scn = load(&c.path);
     let (mut a, _) = run(&scn);
     let (mut b, _) = run(&scn);
@@ -303,7 +318,9 @@ fn the_same_events_and_seed_give_the_same_run() {
 
 fn check_error(events: &str, wanted: &[&str]) {
     let c = write(&loop_map(), &loop_scenario(events));
-    let e = Scenario::load(&c.path).expect_err("malformed event accepted").to_string();
+    let e = Scenario::load(&c.path)
+        .expect_err("malformed event accepted")
+        .to_string();
     assert!(e.contains("scenario.toml:"), "{e}");
     for w in wanted {
         assert!(e.contains(w), "'{w}' not in: {e}");
@@ -314,7 +331,11 @@ fn check_error(events: &str, wanted: &[&str]) {
 fn check_rejects_malformed_events_with_place_and_problem() {
     check_error(
         "\n[[events]]\ntime = -1.0\nkind = \"collapse\"\nrect = [1.0, 1.0, 2.0, 2.0]\n",
-        &["events[0].time", "must be a time >= 0", "scenario.toml:24:8"],
+        &[
+            "events[0].time",
+            "must be a time >= 0",
+            "scenario.toml:24:8",
+        ],
     );
     check_error(
         "\n[[events]]\ntime = 700.0\nkind = \"collapse\"\nrect = [1.0, 1.0, 2.0, 2.0]\n",
@@ -364,9 +385,14 @@ fn random_events_on_generated_floors_end_cleanly() {
     use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
     use rescue_sim::scenario::family::{generate, Family};
     let mut outcomes = (0, 0);
-    for (k, family) in [Family::Rooms, Family::Warehouse, Family::Crowd, Family::Corridor]
-        .into_iter()
-        .enumerate()
+    for (k, family) in [
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+        Family::Corridor,
+    ]
+    .into_iter()
+    .enumerate()
     {
         for seed in 21u64..33 {
             let g = generate(family, seed, 4).unwrap();
@@ -471,5 +497,8 @@ fn random_events_on_generated_floors_end_cleanly() {
             }
         }
     }
-    eprintln!("random events: {} succeeded, {} ended with victims cut off", outcomes.0, outcomes.1);
+    eprintln!(
+        "random events: {} succeeded, {} ended with victims cut off",
+        outcomes.0, outcomes.1
+    );
 }

@@ -82,7 +82,10 @@ fn three_robots_ten_victims_on_real_maps() {
 }
 
 /// The map of a generated family floor, written to a temporary folder.
-fn family_map(family: rescue_sim::scenario::family::Family, seed: u64) -> (common::TempDir, std::path::PathBuf) {
+fn family_map(
+    family: rescue_sim::scenario::family::Family,
+    seed: u64,
+) -> (common::TempDir, std::path::PathBuf) {
     let g = rescue_sim::scenario::family::generate(family, seed, 4).unwrap();
     let dir = common::tempdir().unwrap();
     let path = dir.path().join(&g.map_file);
@@ -141,14 +144,21 @@ fn optimal_first_round_is_never_worse_than_greedy_and_missions_compare() {
                 );
                 let plans = Plans::solve(&scn).unwrap();
                 // The first round's objective, from the same costs the mission uses.
-                let victim_cells: Vec<usize> =
-                    scn.victims.iter().map(|v| rescue_sim::tasks::cell_of(&scn, v.position)).collect();
+                let victim_cells: Vec<usize> = scn
+                    .victims
+                    .iter()
+                    .map(|v| rescue_sim::tasks::cell_of(&scn, v.position))
+                    .collect();
                 let free: Vec<rescue_sim::tasks::FreeRobot> = scn
                     .robots
                     .iter()
                     .enumerate()
                     .map(|(k, r)| {
-                        rescue_sim::tasks::FreeRobot::at(k, rescue_sim::tasks::cell_of(&scn, r.start), 1)
+                        rescue_sim::tasks::FreeRobot::at(
+                            k,
+                            rescue_sim::tasks::cell_of(&scn, r.start),
+                            1,
+                        )
                     })
                     .collect();
                 let pool: Vec<usize> = (0..scn.victims.len()).collect();
@@ -170,8 +180,12 @@ fn optimal_first_round_is_never_worse_than_greedy_and_missions_compare() {
             }
         }
         // Same objective: optimal's round value <= greedy's.
-        let get = |rule: &str, obj: &str| rounds.iter().find(|x| x.0 == rule && x.1 == obj).unwrap();
-        assert!(get("optimal", "makespan").2 <= get("greedy", "makespan").2 + 1e-6, "{rounds:?}");
+        let get =
+            |rule: &str, obj: &str| rounds.iter().find(|x| x.0 == rule && x.1 == obj).unwrap();
+        assert!(
+            get("optimal", "makespan").2 <= get("greedy", "makespan").2 + 1e-6,
+            "{rounds:?}"
+        );
         assert!(
             get("optimal", "sum_of_times").3 <= get("greedy", "sum_of_times").3 + 1e-6,
             "{rounds:?}"
@@ -195,8 +209,14 @@ fn capacity_two_carries_two_victims_in_one_trip() {
         },
     )
     .unwrap()
-    .replace("[[robots]]\nname = \"r1\"\n", "[[robots]]\nname = \"r1\"\ncapacity = 2\n")
-    .replace("[[robots]]\nname = \"r2\"\n", "[[robots]]\nname = \"r2\"\ncapacity = 2\n");
+    .replace(
+        "[[robots]]\nname = \"r1\"\n",
+        "[[robots]]\nname = \"r1\"\ncapacity = 2\n",
+    )
+    .replace(
+        "[[robots]]\nname = \"r2\"\n",
+        "[[robots]]\nname = \"r2\"\ncapacity = 2\n",
+    );
     let dir = common::tempdir().unwrap();
     let file = dir.path().join("cap.toml");
     std::fs::write(&file, toml).unwrap();
@@ -210,7 +230,11 @@ fn capacity_two_carries_two_victims_in_one_trip() {
     let mut by_time: std::collections::HashMap<String, usize> = Default::default();
     for v in &r.victims {
         *by_time
-            .entry(format!("{}@{:.3}", v.rescued_by.as_ref().unwrap(), v.rescue_time_s.unwrap()))
+            .entry(format!(
+                "{}@{:.3}",
+                v.rescued_by.as_ref().unwrap(),
+                v.rescue_time_s.unwrap()
+            ))
             .or_default() += 1;
     }
     assert!(by_time.values().any(|&c| c == 2), "{by_time:?}");

@@ -317,7 +317,10 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
                     .join(", "),
                 scn.exits[t.exit].name
             ),
-            None => println!("  first trip of {}: none (it leaves by the nearest exit)", r.name),
+            None => println!(
+                "  first trip of {}: none (it leaves by the nearest exit)",
+                r.name
+            ),
         }
     }
     if scn.sim.coordination == CoordinationMode::Planned {
@@ -633,7 +636,10 @@ pub fn demo(a: DemoArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// One line for a scenario event.
-fn describe_event(scn: &rescue_sim::scenario::Scenario, e: &rescue_sim::scenario::EventSpec) -> String {
+fn describe_event(
+    scn: &rescue_sim::scenario::Scenario,
+    e: &rescue_sim::scenario::EventSpec,
+) -> String {
     use rescue_sim::scenario::EventSpec;
     match e {
         EventSpec::Collapse { cells } => format!("collapse of {} cells", cells.len()),

@@ -181,15 +181,13 @@ fn tasks_section(cx: &Ctx<'_>, t: &RawTasks) -> Result<TaskConfig, ScenarioError
             "optimal" => AssignmentRule::Optimal,
             "greedy" => AssignmentRule::Greedy,
             "manual" => AssignmentRule::Manual,
-            other => {
-                return Err(cx.err(
-                    Some(a.span()),
-                    "tasks.assignment",
-                    format!(
-                        "unknown assignment '{other}' (expected \"optimal\", \"greedy\" or \"manual\")"
-                    ),
-                ))
-            }
+            other => return Err(cx.err(
+                Some(a.span()),
+                "tasks.assignment",
+                format!(
+                    "unknown assignment '{other}' (expected \"optimal\", \"greedy\" or \"manual\")"
+                ),
+            )),
         },
     };
     let objective = match &t.objective {
@@ -235,20 +233,26 @@ fn event_cells(
         (None, None) => Err(cx.err(
             Some(e.kind.span()),
             key,
-            format!("a '{}' event needs rect = [x0, y0, x1, y1] or cells = [[x, y], ...]", e.kind.get_ref()),
+            format!(
+                "a '{}' event needs rect = [x0, y0, x1, y1] or cells = [[x, y], ...]",
+                e.kind.get_ref()
+            ),
         )),
         (Some(r), None) => {
             let [x0, y0, x1, y1] = *r.get_ref();
             let bad = |m: String| cx.err(Some(r.span()), format!("{key}.rect"), m);
             if ![x0, y0, x1, y1].iter().all(|v| v.is_finite()) {
-                return Err(bad(format!("[{x0}, {y0}, {x1}, {y1}] has a number that is not finite")));
+                return Err(bad(format!(
+                    "[{x0}, {y0}, {x1}, {y1}] has a number that is not finite"
+                )));
             }
             if !(x0 < x1 && y0 < y1) {
                 return Err(bad(format!(
                     "[{x0}, {y0}, {x1}, {y1}] is empty: need x0 < x1 and y0 < y1"
                 )));
             }
-            if x0 < ext[0] - 1e-9 || y0 < ext[1] - 1e-9 || x1 > ext[2] + 1e-9 || y1 > ext[3] + 1e-9 {
+            if x0 < ext[0] - 1e-9 || y0 < ext[1] - 1e-9 || x1 > ext[2] + 1e-9 || y1 > ext[3] + 1e-9
+            {
                 return Err(bad(format!(
                     "[{x0}, {y0}, {x1}, {y1}] reaches outside the map, which spans [{}, {}, {}, {}]",
                     ext[0], ext[1], ext[2], ext[3]
@@ -366,7 +370,10 @@ fn events_section(
                     return Err(cx.err(
                         Some(span),
                         format!("{key}.{k}"),
-                        format!("does not apply to a '{kind}' event (its keys: {})", allowed.join(", ")),
+                        format!(
+                            "does not apply to a '{kind}' event (its keys: {})",
+                            allowed.join(", ")
+                        ),
                     ));
                 }
             }
@@ -386,11 +393,17 @@ fn events_section(
             }
             "victim" => {
                 let name = e.name.as_ref().ok_or_else(|| {
-                    cx.err(Some(e.kind.span()), format!("{key}.name"), "a 'victim' event needs name")
+                    cx.err(
+                        Some(e.kind.span()),
+                        format!("{key}.name"),
+                        "a 'victim' event needs name",
+                    )
                 })?;
                 let n = name.get_ref();
                 if n.is_empty()
-                    || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+                    || !n
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
                 {
                     return Err(cx.err(
                         Some(name.span()),
@@ -399,21 +412,32 @@ fn events_section(
                     ));
                 }
                 if !names.insert(n.clone()) {
-                    return Err(cx.err(Some(name.span()), format!("{key}.name"), format!("duplicate name '{n}'")));
+                    return Err(cx.err(
+                        Some(name.span()),
+                        format!("{key}.name"),
+                        format!("duplicate name '{n}'"),
+                    ));
                 }
                 let pos = e.position.as_ref().ok_or_else(|| {
-                    cx.err(Some(e.kind.span()), format!("{key}.position"), "a 'victim' event needs position = [x, y]")
+                    cx.err(
+                        Some(e.kind.span()),
+                        format!("{key}.position"),
+                        "a 'victim' event needs position = [x, y]",
+                    )
                 })?;
                 let p = *pos.get_ref();
-                let cell = grid
-                    .world_to_cell(p)
-                    .map_err(|m| cx.err(Some(pos.span()), format!("{key}.position"), m.to_string()))?;
+                let cell = grid.world_to_cell(p).map_err(|m| {
+                    cx.err(Some(pos.span()), format!("{key}.position"), m.to_string())
+                })?;
                 let flat = grid.index(cell);
                 if grid.cells()[flat] == Cell::Occupied && !opened.contains(&flat) {
                     return Err(cx.err(
                         Some(pos.span()),
                         format!("{key}.position"),
-                        format!("[{}, {}] is inside a wall, and no earlier 'clear' event opens it", p[0], p[1]),
+                        format!(
+                            "[{}, {}] is inside a wall, and no earlier 'clear' event opens it",
+                            p[0], p[1]
+                        ),
                     ));
                 }
                 let report_delay = match &e.report_delay {
@@ -441,15 +465,22 @@ fn events_section(
             }
             _ => {
                 let r = e.robot.as_ref().ok_or_else(|| {
-                    cx.err(Some(e.kind.span()), format!("{key}.robot"), "a 'robot_failure' event needs robot")
-                })?;
-                let robot = robots.iter().position(|x| &x.name == r.get_ref()).ok_or_else(|| {
                     cx.err(
-                        Some(r.span()),
+                        Some(e.kind.span()),
                         format!("{key}.robot"),
-                        format!("'{}' is not a robot", r.get_ref()),
+                        "a 'robot_failure' event needs robot",
                     )
                 })?;
+                let robot = robots
+                    .iter()
+                    .position(|x| &x.name == r.get_ref())
+                    .ok_or_else(|| {
+                        cx.err(
+                            Some(r.span()),
+                            format!("{key}.robot"),
+                            format!("'{}' is not a robot", r.get_ref()),
+                        )
+                    })?;
                 if !failed.insert(robot) {
                     return Err(cx.err(
                         Some(r.span()),
@@ -460,7 +491,10 @@ fn events_section(
                 EventSpec::RobotFailure { robot }
             }
         };
-        out.push(ScenarioEvent { time: t, kind: spec });
+        out.push(ScenarioEvent {
+            time: t,
+            kind: spec,
+        });
     }
     Ok(out)
 }
@@ -480,7 +514,11 @@ fn check_reactive(
     let why = if !events.is_empty() {
         Some("[[events]]".to_string())
     } else if victims.len() != robots.len() {
-        Some(format!("{} victims for {} robots", victims.len(), robots.len()))
+        Some(format!(
+            "{} victims for {} robots",
+            victims.len(),
+            robots.len()
+        ))
     } else if robots.iter().any(|r| r.capacity != 1) {
         Some("a robot capacity above 1".to_string())
     } else {
@@ -870,12 +908,23 @@ impl Places<'_> {
                 reached[v] |= reach[start_cell] != u32::MAX;
             }
             let (victim, exit) = if manual {
-                let (victim, exit) = self.manual_task(&key, r, victims, victim_cells, exits, exit_cells, start_cell)?;
+                let (victim, exit) = self.manual_task(
+                    &key,
+                    r,
+                    victims,
+                    victim_cells,
+                    exits,
+                    exit_cells,
+                    start_cell,
+                )?;
                 if let Some(other) = &claimed[victim] {
                     return Err(cx.err(
                         r.victim.as_ref().map(|v| v.span()),
                         format!("{key}.victim"),
-                        format!("victim '{}' is already assigned to robot '{other}'", victims[victim].name),
+                        format!(
+                            "victim '{}' is already assigned to robot '{other}'",
+                            victims[victim].name
+                        ),
                     ));
                 }
                 claimed[victim] = Some(r.name.clone());

@@ -23,7 +23,8 @@ use crate::tasks::Trip;
 
 use super::recorder::{Recorder, Scene};
 pub use planned::{
-    plan_coordination, plan_coordination_with, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
+    plan_coordination, plan_coordination_with, plan_from, RobotState, CLEAR_GAP, REPLAN_AFTER,
+    REPLAN_MEMORY, REPLAN_WAIT,
 };
 
 /// Extra distance beyond `yield_distance` before a yielding robot may drive on, metres.
@@ -289,7 +290,14 @@ impl<'a> Mission<'a> {
                     .unwrap_or(usize::MAX);
                 let trip = prep.trips.get(k).cloned().flatten();
                 let exit = trip.as_ref().map_or_else(
-                    || crate::tasks::best_exit(&plans.exits, &[], crate::tasks::cell_of(scn, r.start)).map_or(0, |e| e.0),
+                    || {
+                        crate::tasks::best_exit(
+                            &plans.exits,
+                            &[],
+                            crate::tasks::cell_of(scn, r.start),
+                        )
+                        .map_or(0, |e| e.0)
+                    },
                     |t| t.exit,
                 );
                 let trip = trip.map(|t| t.victims).unwrap_or_default();
@@ -299,7 +307,11 @@ impl<'a> Mission<'a> {
                     rank,
                     body,
                     collider,
-                    phase: if trip.is_empty() { Phase::ToExit } else { Phase::ToVictim },
+                    phase: if trip.is_empty() {
+                        Phase::ToExit
+                    } else {
+                        Phase::ToVictim
+                    },
                     trip,
                     carrying: Vec::new(),
                     exit,
@@ -505,7 +517,11 @@ impl<'a> Mission<'a> {
         let rescued: Vec<f64> = victims.iter().filter_map(|v| v.rescue_time_s).collect();
         let all_out = victims.iter().all(|v| v.rescued) && self.unreported.is_empty();
         let report = MissionReport {
-            makespan_s: if all_out { rescued.iter().copied().reduce(f64::max) } else { None },
+            makespan_s: if all_out {
+                rescued.iter().copied().reduce(f64::max)
+            } else {
+                None
+            },
             sum_of_times_s: rescued.iter().sum(),
             victims,
             events: std::mem::take(&mut self.event_log),
@@ -755,7 +771,13 @@ impl<'a> Mission<'a> {
             let r = &mut self.robots[k];
             r.report.rescued = true;
             r.report.victims.push(name);
-            self.emit(rec, EventKind::Rescued { victim: v, robot: k });
+            self.emit(
+                rec,
+                EventKind::Rescued {
+                    victim: v,
+                    robot: k,
+                },
+            );
         }
         // A round when a victim waits that no robot is on its way to.
         let on_trips: Vec<usize> = self.robots.iter().flat_map(|r| r.trip.clone()).collect();
@@ -829,9 +851,7 @@ impl<'a> Mission<'a> {
     /// The paper's rule for every robot, lowest priority last, and today's safety stop.
     fn yield_reactive(&mut self, rec: &mut dyn Recorder, commands: &mut [[f64; 2]]) {
         let n = self.robots.len();
-        let mut order: Vec<usize> = (0..n)
-            .filter(|&k| self.robots[k].phase.active())
-            .collect();
+        let mut order: Vec<usize> = (0..n).filter(|&k| self.robots[k].phase.active()).collect();
         order.sort_by_key(|&k| self.robots[k].rank);
         let paths: Vec<Vec<[f64; 2]>> = (0..n)
             .map(|k| {

@@ -15,8 +15,8 @@ pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
 pub use mission::{
-    plan_coordination, plan_coordination_with, plan_from, run_seeds, Mission, MissionOptions, Prepared, RobotState,
-    CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
+    plan_coordination, plan_coordination_with, plan_from, run_seeds, Mission, MissionOptions,
+    Prepared, RobotState, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{f64_or_infinity, BatchReport, MissionReport, RobotReport, VictimReport};
@@ -302,11 +302,7 @@ impl Event {
         };
         let what = match &self.kind {
             EventKind::PickedUp { robot, victim } => {
-                format!(
-                    "{} picked up victim {}",
-                    r(*robot),
-                    v(*victim)
-                )
+                format!("{} picked up victim {}", r(*robot), v(*victim))
             }
             EventKind::Yield {
                 robot,
@@ -349,11 +345,9 @@ impl Event {
                     scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
                 )
             }
-            EventKind::Rescued { victim, robot } => format!(
-                "victim {} is out with {}",
-                v(*victim),
-                r(*robot)
-            ),
+            EventKind::Rescued { victim, robot } => {
+                format!("victim {} is out with {}", v(*victim), r(*robot))
+            }
             EventKind::Assigned {
                 robot,
                 victims,
@@ -380,13 +374,13 @@ impl Event {
                 format!("collapse: {cells} cells blocked after the robots left them")
             }
             EventKind::Clear { cells } => format!("clear: {cells} cells opened"),
-            EventKind::VictimFound {
-                name, position, ..
-            } => format!(
+            EventKind::VictimFound { name, position, .. } => format!(
                 "victim {name} found at [{:.1}, {:.1}]",
                 position[0], position[1]
             ),
-            EventKind::RobotFailed { robot, why } => format!("{} stopped for good ({why})", r(*robot)),
+            EventKind::RobotFailed { robot, why } => {
+                format!("{} stopped for good ({why})", r(*robot))
+            }
             EventKind::VictimUnreachable { victim } => {
                 format!("victim {} cannot be reached", v(*victim))
             }

@@ -254,7 +254,15 @@ impl<'r, 'a> Inst<'r, 'a> {
             .iter()
             .map(|p| values.binary_search(p).unwrap_or(0))
             .collect();
-        Inst { round, robots, victims, cap, prio, class, classes: values.len() }
+        Inst {
+            round,
+            robots,
+            victims,
+            cap,
+            prio,
+            class,
+            classes: values.len(),
+        }
     }
 
     /// Units of the one-victim trip `[v]` for robot `r`, if feasible.
@@ -287,7 +295,12 @@ fn finish(inst: &Inst<'_, '_>, trips: Vec<Vec<usize>>) -> Assignment {
         makespan = makespan.max(cost);
         sum_of_times += trip.len() as f64 * cost;
     }
-    Assignment { trips, unreachable, makespan, sum_of_times }
+    Assignment {
+        trips,
+        unreachable,
+        makespan,
+        sum_of_times,
+    }
 }
 
 // ---------------------------------------------------------------- greedy
@@ -330,9 +343,8 @@ fn greedy_pick(
             if !(path[r] + step + out_cost(inst.round, v)).is_finite() {
                 continue;
             }
-            let better = best.is_none_or(|(_, bv, bs)| {
-                (inst.prio[v], -step) > (inst.prio[bv], -bs)
-            });
+            let better =
+                best.is_none_or(|(_, bv, bs)| (inst.prio[v], -step) > (inst.prio[bv], -bs));
             if better {
                 best = Some((r, v, step));
             }
@@ -372,7 +384,11 @@ struct Offsets {
 
 /// Rounds by matching slots to victims (one slot per robot when `slots` is
 /// false); `None` on offset overflow.
-fn matching_round(inst: &Inst<'_, '_>, objective: Objective, slots: bool) -> Option<Vec<Vec<usize>>> {
+fn matching_round(
+    inst: &Inst<'_, '_>,
+    objective: Objective,
+    slots: bool,
+) -> Option<Vec<Vec<usize>>> {
     let rows = make_slots(inst, slots);
     let pairs = match objective {
         Objective::SumOfTimes => km_solve(inst, &rows, None)?,
@@ -380,7 +396,14 @@ fn matching_round(inst: &Inst<'_, '_>, objective: Objective, slots: bool) -> Opt
     };
     let mut trips = vec![Vec::new(); inst.robots];
     let mut sorted = pairs;
-    sorted.sort_by_key(|&(s, v)| (rows[s].robot, !rows[s].first, inst.direct(rows[s].robot, v), v));
+    sorted.sort_by_key(|&(s, v)| {
+        (
+            rows[s].robot,
+            !rows[s].first,
+            inst.direct(rows[s].robot, v),
+            v,
+        )
+    });
     for (s, v) in sorted {
         trips[rows[s].robot].push(v);
     }
@@ -396,8 +419,15 @@ fn matching_round(inst: &Inst<'_, '_>, objective: Objective, slots: bool) -> Opt
 fn make_slots(inst: &Inst<'_, '_>, slots: bool) -> Vec<Slot> {
     (0..inst.robots)
         .flat_map(|r| {
-            let n = if slots { inst.cap[r] } else { inst.cap[r].min(1) };
-            (0..n).map(move |k| Slot { robot: r, first: k == 0 })
+            let n = if slots {
+                inst.cap[r]
+            } else {
+                inst.cap[r].min(1)
+            };
+            (0..n).map(move |k| Slot {
+                robot: r,
+                first: k == 0,
+            })
         })
         .collect()
 }
@@ -407,9 +437,14 @@ fn offsets(inst: &Inst<'_, '_>, rows: usize) -> Option<Offsets> {
     let m = rows.min(inst.victims) as i128;
     let cbound = m.checked_mul(MAX_COST_UNITS as i128)?;
     let g = cbound.checked_add(1)?;
-    let f = m.checked_mul(inst.classes as i128)?.checked_add(1)?.checked_mul(g)?;
+    let f = m
+        .checked_mul(inst.classes as i128)?
+        .checked_add(1)?
+        .checked_mul(g)?;
     // Largest total magnitude: m × (f + classes × g + cbound).
-    let per = f.checked_add((inst.classes as i128).checked_mul(g)?)?.checked_add(cbound)?;
+    let per = f
+        .checked_add((inst.classes as i128).checked_mul(g)?)?
+        .checked_add(cbound)?;
     m.checked_mul(per)?;
     Some(Offsets { g, f })
 }
@@ -422,7 +457,10 @@ fn rule_weight(inst: &Inst<'_, '_>, off: &Offsets, s: Slot, v: usize) -> i128 {
 
 /// Score of pairs under rules 1–3 (higher is better).
 fn rule_score(inst: &Inst<'_, '_>, off: &Offsets, rows: &[Slot], pairs: &[(usize, usize)]) -> i128 {
-    pairs.iter().map(|&(s, v)| rule_weight(inst, off, rows[s], v)).sum()
+    pairs
+        .iter()
+        .map(|&(s, v)| rule_weight(inst, off, rows[s], v))
+        .sum()
 }
 
 /// Min-cost matching of `rows` to victims with rules 1–3 first, pairs
@@ -434,13 +472,23 @@ fn km_solve(inst: &Inst<'_, '_>, rows: &[Slot], limit: Option<i64>) -> Option<Ve
     let off = offsets(inst, rows.len())?;
     let cost = |s: usize, v: usize| -> i128 {
         match inst.direct(rows[s].robot, v) {
-            Some(c) if limit.is_none_or(|l| c <= l) => c as i128 - rule_weight(inst, &off, rows[s], v),
+            Some(c) if limit.is_none_or(|l| c <= l) => {
+                c as i128 - rule_weight(inst, &off, rows[s], v)
+            }
             _ => 0,
         }
     };
     let transposed = rows.len() > inst.victims;
-    let (nr, nc) = if transposed { (inst.victims, rows.len()) } else { (rows.len(), inst.victims) };
-    let matrix = Matrix::from_fn(nr, nc, |(i, j)| if transposed { cost(j, i) } else { cost(i, j) });
+    let (nr, nc) = if transposed {
+        (inst.victims, rows.len())
+    } else {
+        (rows.len(), inst.victims)
+    };
+    let matrix = Matrix::from_fn(
+        nr,
+        nc,
+        |(i, j)| if transposed { cost(j, i) } else { cost(i, j) },
+    );
     let (_, cols) = kuhn_munkres_min(&matrix);
     let pairs = cols
         .iter()
@@ -547,11 +595,19 @@ fn held_karp(inst: &Inst<'_, '_>, r: usize, pool: &[usize]) -> Vec<Option<Plan>>
             }
         }
     }
-    (0..full).map(|mask| close_plan(inst, pool, &h, &parent, mask)).collect()
+    (0..full)
+        .map(|mask| close_plan(inst, pool, &h, &parent, mask))
+        .collect()
 }
 
 /// Best closed trip (exit added) over subset `mask`, rebuilt from parents.
-fn close_plan(inst: &Inst<'_, '_>, pool: &[usize], h: &[f64], parent: &[usize], mask: usize) -> Option<Plan> {
+fn close_plan(
+    inst: &Inst<'_, '_>,
+    pool: &[usize],
+    h: &[f64],
+    parent: &[usize],
+    mask: usize,
+) -> Option<Plan> {
     let n = pool.len();
     let mut best: Option<(f64, usize)> = None;
     for last in (0..n).filter(|&l| mask & (1 << l) != 0) {
@@ -570,7 +626,10 @@ fn close_plan(inst: &Inst<'_, '_>, pool: &[usize], h: &[f64], parent: &[usize], 
         last = prev;
     }
     order.reverse();
-    Some(Plan { units: cost_units(cost)?, order })
+    Some(Plan {
+        units: cost_units(cost)?,
+        order,
+    })
 }
 
 /// Subset-programme state value: sum of times and the choice that led here.
@@ -583,7 +642,9 @@ struct Cell {
 /// Exact round for capacity > 1 on a small instance.
 fn exact_round(inst: &Inst<'_, '_>, objective: Objective) -> Vec<Vec<usize>> {
     let pool: Vec<usize> = (0..inst.victims).collect();
-    let plans: Vec<Vec<Option<Plan>>> = (0..inst.robots).map(|r| held_karp(inst, r, &pool)).collect();
+    let plans: Vec<Vec<Option<Plan>>> = (0..inst.robots)
+        .map(|r| held_karp(inst, r, &pool))
+        .collect();
     let table = subset_dp(inst, &plans, None);
     let Some((busy, target, mut end)) = best_end(inst, &table, None) else {
         return vec![Vec::new(); inst.robots];
@@ -612,7 +673,11 @@ fn exact_round(inst: &Inst<'_, '_>, objective: Objective) -> Vec<Vec<usize>> {
 
 /// Layered table `[robot][mask][busy]` of the subset programme, trips
 /// costing more than `limit` excluded.
-fn subset_dp(inst: &Inst<'_, '_>, plans: &[Vec<Option<Plan>>], limit: Option<i64>) -> Vec<Vec<Option<Cell>>> {
+fn subset_dp(
+    inst: &Inst<'_, '_>,
+    plans: &[Vec<Option<Plan>>],
+    limit: Option<i64>,
+) -> Vec<Vec<Option<Cell>>> {
     let full = 1usize << inst.victims;
     let bmax = inst.robots.min(inst.victims) + 1;
     let mut layers = vec![vec![None; full * bmax]; inst.robots + 1];
@@ -622,7 +687,9 @@ fn subset_dp(inst: &Inst<'_, '_>, plans: &[Vec<Option<Plan>>], limit: Option<i64
         let (cur, next) = (&done[r], &mut rest[0]);
         for mask in 0..full {
             for busy in 0..bmax {
-                let Some(cell) = cur[mask * bmax + busy] else { continue };
+                let Some(cell) = cur[mask * bmax + busy] else {
+                    continue;
+                };
                 relax(&mut next[mask * bmax + busy], cell.sum, 0);
                 if busy + 1 >= bmax {
                     continue;
@@ -656,15 +723,26 @@ type RuleKey = (u32, Vec<usize>);
 
 /// Best end state `(busy, rule key, state index)` under rules 1–3 then min
 /// sum; `need_busy` fixes the busy count (else the largest reachable).
-fn best_end(inst: &Inst<'_, '_>, table: &[Vec<Option<Cell>>], need_busy: Option<usize>) -> Option<(usize, RuleKey, usize)> {
+fn best_end(
+    inst: &Inst<'_, '_>,
+    table: &[Vec<Option<Cell>>],
+    need_busy: Option<usize>,
+) -> Option<(usize, RuleKey, usize)> {
     let last = table.last()?;
     let bmax = inst.robots.min(inst.victims) + 1;
-    let busy = need_busy.or_else(|| (0..bmax).rev().find(|&b| last.iter().skip(b).step_by(bmax).any(Option::is_some)))?;
+    let busy = need_busy.or_else(|| {
+        (0..bmax)
+            .rev()
+            .find(|&b| last.iter().skip(b).step_by(bmax).any(Option::is_some))
+    })?;
     let mut best: Option<(RuleKey, i64, usize)> = None;
     for mask in 0..(1usize << inst.victims) {
         let idx = mask * bmax + busy;
         let Some(cell) = last[idx] else { continue };
-        let key = (mask.count_ones(), inst.profile((0..inst.victims).filter(|v| mask & (1 << v) != 0)));
+        let key = (
+            mask.count_ones(),
+            inst.profile((0..inst.victims).filter(|v| mask & (1 << v) != 0)),
+        );
         let better = match &best {
             None => true,
             Some((bk, bs, _)) => key > *bk || (key == *bk && cell.sum < *bs),
@@ -677,12 +755,19 @@ fn best_end(inst: &Inst<'_, '_>, table: &[Vec<Option<Cell>>], need_busy: Option<
 }
 
 /// Trips of the end state `end`, walking the table back.
-fn rebuild(inst: &Inst<'_, '_>, plans: &[Vec<Option<Plan>>], table: &[Vec<Option<Cell>>], end: usize) -> Vec<Vec<usize>> {
+fn rebuild(
+    inst: &Inst<'_, '_>,
+    plans: &[Vec<Option<Plan>>],
+    table: &[Vec<Option<Cell>>],
+    end: usize,
+) -> Vec<Vec<usize>> {
     let bmax = inst.robots.min(inst.victims) + 1;
     let mut trips = vec![Vec::new(); inst.robots];
     let (mut mask, mut busy) = (end / bmax, end % bmax);
     for r in (0..inst.robots).rev() {
-        let Some(cell) = table[r + 1][mask * bmax + busy] else { break };
+        let Some(cell) = table[r + 1][mask * bmax + busy] else {
+            break;
+        };
         if cell.chosen != 0 {
             if let Some(plan) = &plans[r][cell.chosen] {
                 trips[r] = plan.order.clone();

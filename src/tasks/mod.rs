@@ -117,7 +117,11 @@ pub fn plan_round(
 ) -> RoundPlan {
     let to_victim: Vec<Vec<f64>> = free
         .iter()
-        .map(|f| pool.iter().map(|&v| f.cost_to(&victim_plans[v]).0).collect())
+        .map(|f| {
+            pool.iter()
+                .map(|&v| f.cost_to(&victim_plans[v]).0)
+                .collect()
+        })
         .collect();
     let needs_between = free.iter().any(|f| f.capacity > 1);
     let between: Vec<Vec<f64>> = if needs_between {

@@ -1030,7 +1030,12 @@ impl RerunRecorder {
     }
 
     /// A victim found during the mission (index `i`, the next one) appears at `position`.
-    fn add_victim(&mut self, i: usize, name: &str, position: [f64; 2]) -> RecordingStreamResult<()> {
+    fn add_victim(
+        &mut self,
+        i: usize,
+        name: &str,
+        position: [f64; 2],
+    ) -> RecordingStreamResult<()> {
         if i != self.victim_rows.len() {
             return Ok(());
         }
@@ -1077,6 +1082,23 @@ impl RerunRecorder {
                 .with_radii([0.06])
                 .with_colors([rgba([90, 90, 90], 150)]),
         )
+    }
+
+    /// The names of the victims robot `k` carries, in victim order (`None`: none).
+    fn carried_names(&self, k: usize) -> Option<String> {
+        let mut v: Vec<usize> = self
+            .carrier
+            .iter()
+            .filter(|(_, r)| **r == k)
+            .map(|(v, _)| *v)
+            .collect();
+        v.sort_unstable();
+        (!v.is_empty()).then(|| {
+            v.into_iter()
+                .map(|i| self.victim_name(i))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
     }
 
     fn victim_name(&self, i: usize) -> String {
@@ -1194,11 +1216,7 @@ impl RerunRecorder {
         r.send(&self.rec)?;
         let name = r.name.clone();
         let (path, sensor) = (r.path.clone(), r.sensor_path.clone());
-        let with = self
-            .carrier
-            .iter()
-            .find(|(_, r)| **r == k)
-            .map(|(v, _)| format!(" with {}", self.victim_name(*v)));
+        let with = self.carried_names(k).map(|v| format!(" with {v}"));
         self.stamp();
         // The disc stays where it left, greyed out, its label hidden (it would cover the exit's;
         // hovering shows it); the ring goes.
@@ -1373,11 +1391,7 @@ impl RerunRecorder {
                     .get(*exit)
                     .cloned()
                     .unwrap_or_else(|| format!("exit {exit}"));
-                let victim = self
-                    .carrier
-                    .iter()
-                    .find(|(_, r)| **r == *robot)
-                    .map(|(v, _)| self.victim_name(*v));
+                let victim = self.carried_names(*robot);
                 self.log_exit(*robot)?;
                 let with = victim.map(|v| format!(" with {v}")).unwrap_or_default();
                 (
@@ -1385,14 +1399,17 @@ impl RerunRecorder {
                     L::INFO,
                 )
             }
-            EventKind::Rescued { victim, robot } => (
+            EventKind::Rescued { victim, robot } => {
+                self.carrier.remove(victim);
+                (
                 format!(
                     "{} is out with {}",
                     self.victim_name(*victim),
                     self.robot_name(*robot)
                 ),
                 L::INFO,
-            ),
+            )
+            }
             EventKind::Assigned {
                 robot,
                 victims,

@@ -51,7 +51,10 @@ impl Mission<'_> {
                             deferred: later,
                         },
                     );
-                    format!("collapse of {} cells ({later} after robots left)", cells.len())
+                    format!(
+                        "collapse of {} cells ({later} after robots left)",
+                        cells.len()
+                    )
                 }
                 EventSpec::Clear { cells } => {
                     for batch in &mut self.deferred {
@@ -373,8 +376,10 @@ impl Mission<'_> {
                 if new == VictimStatus::Unreachable {
                     self.emit(rec, EventKind::VictimUnreachable { victim: v });
                     let name = self.scn.victims[v].name.clone();
-                    self.event_log
-                        .push(format!("{:.2} s: victim {name} cannot be reached", self.time));
+                    self.event_log.push(format!(
+                        "{:.2} s: victim {name} cannot be reached",
+                        self.time
+                    ));
                 }
             }
         }
@@ -442,9 +447,8 @@ impl Mission<'_> {
             .filter(|&v| self.victims[v].status == VictimStatus::Waiting)
             .filter(|&v| {
                 // Victims on the trip of a robot that takes no part stay on it.
-                !(0..n).any(|k| {
-                    self.robots[k].trip.contains(&v) && !free.iter().any(|f| f.robot == k)
-                })
+                !(0..n)
+                    .any(|k| self.robots[k].trip.contains(&v) && !free.iter().any(|f| f.robot == k))
             })
             .collect();
         let usable: Vec<bool> = (0..ne).map(|e| self.exit_usable(e)).collect();
@@ -514,7 +518,10 @@ impl Mission<'_> {
             }
             let end = match states[k].trip.last() {
                 Some(&v) => self.plans.victims[v].mdp.goal(),
-                None => self.prep.nav.cell_at(states[k].position.unwrap_or(self.robots[k].pos)),
+                None => self
+                    .prep
+                    .nav
+                    .cell_at(states[k].position.unwrap_or(self.robots[k].pos)),
             };
             let e = states[k].exit;
             if !(self.exit_usable(e) && self.plans.exits[e].cost_from(end).is_finite()) {
@@ -549,7 +556,13 @@ impl Mission<'_> {
                 r.vel = [0.0, 0.0];
                 r.last_cell = usize::MAX;
                 r.phase = Phase::ToVictim;
-                self.emit(rec, EventKind::Reentered { robot: k, exit: from });
+                self.emit(
+                    rec,
+                    EventKind::Reentered {
+                        robot: k,
+                        exit: from,
+                    },
+                );
             }
             if !self.robots[k].phase.active() {
                 continue;

@@ -125,8 +125,12 @@ pub fn plan_coordination_with(
                 position: Some(r.start),
                 exit: trip.as_ref().map_or_else(
                     || {
-                        crate::tasks::best_exit(&plans.exits, &[], crate::tasks::cell_of(scn, r.start))
-                            .map_or(0, |e| e.0)
+                        crate::tasks::best_exit(
+                            &plans.exits,
+                            &[],
+                            crate::tasks::cell_of(scn, r.start),
+                        )
+                        .map_or(0, |e| e.0)
                     },
                     |t| t.exit,
                 ),
@@ -171,7 +175,10 @@ pub fn plan_from(
         .collect();
     used.sort_unstable();
     used.dedup();
-    let slot = |g: usize| used.binary_search(&g).expect("every goal of a trip is listed");
+    let slot = |g: usize| {
+        used.binary_search(&g)
+            .expect("every goal of a trip is listed")
+    };
     let all: Vec<&crate::scenario::GoalPlan> =
         plans.victims.iter().chain(plans.exits.iter()).collect();
     let costs: Vec<Vec<f64>> = used
@@ -308,8 +315,7 @@ impl Mission<'_> {
                 }
                 if !ex.going[i] {
                     // Not on before the victim is picked up, nor while a replan waits.
-                    let picking_up =
-                        ex.picking_up(i, p) && self.robots[i].phase == Phase::ToVictim;
+                    let picking_up = ex.picking_up(i, p) && self.robots[i].phase == Phase::ToVictim;
                     if picking_up || ex.replan_pending.is_some() {
                         break;
                     }
