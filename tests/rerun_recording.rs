@@ -315,3 +315,32 @@ fn planned_mission_rrd_has_routes_and_hold_lines() {
     }
     assert!(held > 0, "the office crossing makes some robot hold");
 }
+
+/// A mission whose building changes: the map is logged again on the timeline at each change
+/// (a collapse, a failed robot's rubble), and a victim found late gets its entity.
+#[test]
+fn changing_building_rrd_relogs_the_map_and_adds_late_victims() {
+    let rerun = rerun_cli();
+    let scn =
+        Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml"))
+            .expect("rescue");
+    let plans = Plans::solve(&scn).expect("plans");
+    let dir = common::tempdir().expect("tempdir");
+    let file = dir.path().join("rescue.rrd");
+    let report = {
+        let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
+            .save(&file)
+            .expect("save stream");
+        let mut rr = RerunRecorder::new(rec);
+        let report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rr);
+        if let Some(e) = rr.take_error() {
+            panic!("logging failed: {e}");
+        }
+        report
+    };
+    assert!(report.success, "{:?}", report.failure);
+    run(Command::new(rerun).args(["rrd", "verify"]).arg(&file));
+    // The start, the collapse at 45 s and r3's rubble at 160 s.
+    assert_eq!(rows_with(rerun, &file, "world/map", "GridMap:data"), 3);
+    assert!(rows_with(rerun, &file, "world/victims/v9", "Points3D:positions") > 1);
+}
