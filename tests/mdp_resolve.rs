@@ -405,9 +405,9 @@ fn change_beside_a_goal_falls_back_to_the_cold_solve() {
     let free = scn.admissible_mask().iter().filter(|&&a| a).count() - 1;
     let k = st.resolved.iter().position(|x| *x == name).unwrap();
     assert_eq!(st.region_cells[k], free);
-    // Solved cold: bit for bit the cold plan.
+    // Solved whole by the cold solver, but started from the warm values (not bit for bit the
+    // cold plan): `check` above compared it with a cold `plan_goal` within the tolerances.
+    // Its sweeps are the whole solve's.
     let g0 = plans(&p)[0];
-    let cold = plan_goal(&scn, &scn.planner, &name, g0.position, |_, _| {}).unwrap();
-    assert_eq!(cold.solution.values, g0.solution.values);
-    assert_eq!(cold.policy, g0.policy);
+    assert_eq!(st.sweeps[k], g0.solution.sweeps);
 }

@@ -880,8 +880,9 @@ fn replan(quick: bool) -> anyhow::Result<()> {
          Region: cells whose value changed, mean / max over the goals re-solved (paper model: \
          every cell). Sweeps: mean / max (shortest model: sweeps over the dirty cells only); cell updates: \
          mean / max. A goal the change reaches in more than a quarter of its free cells is solved \
-         cold (\"of which cold\"; its region: all its free cells, its sweeps and updates: the \
-         cold solve's, not counting the warm sweeps before the switch). Seconds: best of {} on \
+         whole by the cold solver from the warm values (\"of which cold\"; its region: all its \
+         free cells, its sweeps and updates: the whole solve's, not counting the few dirty sweeps \
+         before the switch). Seconds: best of {} on \
          256 x 256, one run on 1024 x 1024 (cold `Plans::solve`: best of 3). {}\n",
         if quick { 1 } else { 3 },
         describe_cpu()

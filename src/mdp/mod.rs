@@ -17,7 +17,7 @@ mod solver;
 pub use error::PlanError;
 pub use policy::Policy;
 pub use problem::{Action, ActionSet, GridMdp, Model, Outcome};
-pub use resolve::{resolve_shortest, Resolved, FALLBACK_SHARE};
+pub use resolve::{resolve_shortest, Resolve, Resolved, FALLBACK_SHARE};
 pub use solver::{set_tile_sweeps, Solution, SolverOptions, StopRule, Sweep, ValueIteration};
 
 /// The paper model's payoff of a move into each cell that brings the robot closer to the goal

@@ -34,16 +34,19 @@
 //! and every other cell's inputs moved by less than epsilon since it was last updated (or since
 //! the cold solve stopped), the cold stopping rule restricted to the cells whose backups can
 //! differ. A change that no cell's backup reads costs nothing. When the change reaches more than
-//! a quarter of the free cells (see [`FALLBACK_SHARE`]), the caller is told to solve cold.
+//! a quarter of the free cells (see [`FALLBACK_SHARE`]; predicted before the first sweep from
+//! the cells whose distance changed, or found after a sweep), the caller is told to solve the
+//! whole problem, from the values reached ([`Resolve::Cold`]).
 //!
 //! **Policy and distances.** The greedy action is recomputed at every cell whose value changed,
 //! at every changed cell, and at their neighbours (a greedy action reads only the neighbours'
 //! values and blocked states). The distances are the breadth-first (4 actions) or Dijkstra (8
-//! actions) lengths of the new map, recomputed whole (linear, a few milliseconds on a million
-//! cells) and bit for bit those of `analysis::shortest_lengths`.
+//! actions) lengths of the new map, bit for bit those of `analysis::shortest_lengths`: with 4
+//! actions the move counts are repaired around the change (`repair_steps`, at the cost of the
+//! cells whose count changed), with 8 recomputed whole.
 
 use super::problem::{ActionSet, GridMdp, Model};
-use super::solver::{bfs_steps, bound_factors, Kernel};
+use super::solver::{bound_factors, Kernel};
 use super::{PlanError, SolverOptions};
 
 /// A re-solved shortest-model problem.
@@ -65,21 +68,41 @@ pub struct Resolved {
     pub residual: f64,
 }
 
+/// What [`resolve_shortest`] did.
+#[derive(Debug, Clone)]
+pub enum Resolve {
+    /// Re-solved by the dirty sweeps.
+    Warm(Resolved),
+    /// The change reaches more than `1 / FALLBACK_SHARE` of the free cells: solve the whole
+    /// problem (`ValueIteration::solve_from`, the compact two-thread sweep) from `start` (the
+    /// warm start, or the values the dirty sweeps had reached when they gave up); `distances`
+    /// are the new map's (as `Resolved::distances`).
+    Cold {
+        /// Values to start the whole solve from.
+        start: Vec<f64>,
+        /// Shortest path lengths on the new map.
+        distances: Vec<f64>,
+    },
+}
+
 /// When the warm sweeps have changed the values of more than one free cell in this many, the
 /// change reaches most of the goal's value function (a collapse beside the goal shifts every
 /// value upstream of it), and the dirty sweeps would visit nearly every cell about as often as a
 /// cold solve does (measured on rooms-and-doors 1024 x 1024, a doorway next to a goal: 234
 /// dirty sweeps reaching 565 000 of 739 000 cells; the cold solve of the changed map, 261
 /// sweeps) at about five times the cost per update of the cold solver's compact kernel, and on
-/// one thread where the cold solver has two. [`resolve_shortest`] then returns `None`, and the
-/// caller solves cold (`Plans::resolve` does so after the other goals, with both threads).
+/// one thread where the cold solver has two. [`resolve_shortest`] then returns
+/// [`Resolve::Cold`], and the caller solves the whole problem with the cold solver from the
+/// warm start (`Plans::resolve` does so after the other goals, with both threads).
 pub const FALLBACK_SHARE: usize = 4;
 
 /// Re-solves the shortest model `new` (the problem `old` with another blocked mask, same goal,
 /// size and parameters) from the old solution: `old_values` (converged values of `old`),
 /// `old_actions` (their greedy actions), `old_distances` (`shortest_lengths(old)`), and
 /// `changed`, every cell whose blocked state differs (any order; a superset is allowed).
-/// `None` when the change reaches more than `1 / FALLBACK_SHARE` of the free cells: solve cold.
+/// [`Resolve::Cold`] when the change reaches more than `1 / FALLBACK_SHARE` of the free cells,
+/// predicted before the first sweep (the breadth-first distance of more than that share changed)
+/// or found by the sweeps.
 pub fn resolve_shortest(
     old: &GridMdp,
     new: &GridMdp,
@@ -88,7 +111,7 @@ pub fn resolve_shortest(
     old_distances: &[f64],
     changed: &[usize],
     options: &SolverOptions,
-) -> Result<Option<Resolved>, PlanError> {
+) -> Result<Resolve, PlanError> {
     let Model::Shortest {
         crash_cost,
         slip_crash,
@@ -118,14 +141,28 @@ pub fn resolve_shortest(
     let goal = new.goal();
     let res = new.resolution();
     let four = new.action_set() == ActionSet::Four;
-    // Distances on the new map (and, with 4 actions, the move counts).
-    let (distances, steps): (Vec<f64>, Vec<u32>) = if four {
-        let steps = bfs_steps(new);
-        let max = steps
+    // Distances on the new map (and, with 4 actions, the move counts), and the cells whose
+    // distance may differ from the old one (`moved`).
+    let (distances, steps, moved): (Vec<f64>, Vec<u32>, Vec<usize>) = if four {
+        // The old move counts from the old lengths (`s` additions of `res`: the rounding error
+        // is far below half a cell for any grid that fits in memory), repaired around the
+        // change instead of a whole breadth-first search.
+        let mut steps: Vec<u32> = old_distances
             .iter()
-            .filter(|&&s| s != u32::MAX)
+            .map(|&d| {
+                if d.is_finite() {
+                    (d / res).round() as u32
+                } else {
+                    u32::MAX
+                }
+            })
+            .collect();
+        let moved = repair_steps(new, &mut steps, changed);
+        let max = moved
+            .iter()
+            .map(|&i| steps[i])
+            .filter(|&s| s != u32::MAX)
             .max()
-            .copied()
             .unwrap_or(0) as usize;
         // Level lengths by repeated addition, as the breadth-first `shortest_lengths` adds them.
         let mut lv = Vec::with_capacity(max + 1);
@@ -134,17 +171,16 @@ pub fn resolve_shortest(
             lv.push(d);
             d += res;
         }
-        let dist = steps
-            .iter()
-            .map(|&s| {
-                if s == u32::MAX {
-                    f64::INFINITY
-                } else {
-                    lv[s as usize]
-                }
-            })
-            .collect();
-        (dist, steps)
+        let mut dist = old_distances.to_vec();
+        for &i in &moved {
+            let s = steps[i];
+            dist[i] = if s == u32::MAX {
+                f64::INFINITY
+            } else {
+                lv[s as usize]
+            };
+        }
+        (dist, steps, moved)
     } else {
         let dist = super::analysis::shortest_lengths(new);
         let steps = dist
@@ -157,7 +193,8 @@ pub fn resolve_shortest(
                 }
             })
             .collect();
-        (dist, steps)
+        let moved = (0..n).filter(|&i| dist[i] != old_distances[i]).collect();
+        (dist, steps, moved)
     };
     let (level, levels) = sweep_levels(new, &steps);
     let (f, far) = bound_factors(new, crash_cost);
@@ -229,8 +266,11 @@ pub fn resolve_shortest(
             }
         }
     }
+    // Free cells other than the goal: the cold solve's updated cells.
+    let free = (0..n).filter(|&i| updatable(i)).count();
     // Reset the cells whose route changed.
-    for i in 0..n {
+    let mut reset = 0usize;
+    for &i in &moved {
         if !updatable(i) {
             continue;
         }
@@ -248,13 +288,19 @@ pub fn resolve_shortest(
             lb(i)
         };
         v[i] = start;
+        reset += 1;
         if state[i] & IN_NEXT == 0 {
             state[i] |= IN_NEXT;
             next.push(i as u32);
         }
     }
-    // Free cells other than the goal: the cold solve's updated cells.
-    let free = (0..n).filter(|&i| updatable(i)).count();
+    // Predicted fallback, before any sweep: the breadth-first distance of more than the share
+    // changed, so their values all move. (A wider prediction, the cells with a shortest route
+    // through a dirty cell, caught the doorway goals but was measured slower on 1024 x 1024: the
+    // few warm sweeps before the late switch below give the whole solve a better start.)
+    if reset > free / FALLBACK_SHARE {
+        return Ok(Resolve::Cold { start: v, distances });
+    }
     let k = Kernel::new(new);
     let fast = (four && !slip_crash).then(|| Fast4 {
         w,
@@ -339,7 +385,7 @@ pub fn resolve_shortest(
             l += 1;
         }
         if touched_list.len() > free / FALLBACK_SHARE {
-            return Ok(None);
+            return Ok(Resolve::Cold { start: v, distances });
         }
     }
     // Greedy actions where a value or a blocked state they read changed.
@@ -372,7 +418,7 @@ pub fn resolve_shortest(
             k.backup(&v, i).1
         };
     }
-    Ok(Some(Resolved {
+    Ok(Resolve::Warm(Resolved {
         values: v,
         actions,
         distances,
@@ -496,4 +542,108 @@ impl Fast4 {
         }
         best
     }
+}
+
+/// Repairs the breadth-first move counts `steps` (4 actions, `u32::MAX` unreachable or
+/// blocked) of the old mask to those of `new`'s mask, which differs at `changed` only; returns
+/// the cells whose count was rewritten (each once; some may end where they were).
+///
+/// First every cell that lost its support is invalidated, in increasing old count: a cell at
+/// count `s` keeps it when an unblocked neighbour still has `s - 1` (by induction the old
+/// counts left are lengths of paths on the new map, so upper bounds). Then the invalidated and
+/// freed cells are seeded from their neighbours and a bucket-ordered (unit weights) Dijkstra
+/// lowers every count it can: a cell left too high has, on its shortest path, a first cell
+/// that is too high, next to one that is right, and only seeded cells or cells lowered by the
+/// search can be so (two kept cells satisfy the old, consistent counts). The result is the
+/// breadth-first search's, exactly (the counts are integers).
+fn repair_steps(new: &GridMdp, steps: &mut [u32], changed: &[usize]) -> Vec<usize> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let (w, n) = (new.width(), new.num_states());
+    let blocked = new.blocked();
+    let goal = new.goal();
+    let nb4 = |x: usize| {
+        let c = x % w;
+        [
+            (x + w < n).then(|| x + w),
+            (x >= w).then(|| x - w),
+            (c > 0).then(|| x - 1),
+            (c + 1 < w).then(|| x + 1),
+        ]
+        .into_iter()
+        .flatten()
+    };
+    let mut marked = vec![false; n];
+    let mut moved: Vec<usize> = Vec::new();
+    let mut mark = |i: usize, moved: &mut Vec<usize>| {
+        if !marked[i] {
+            marked[i] = true;
+            moved.push(i);
+        }
+    };
+    let mut heap: BinaryHeap<Reverse<(u32, u32)>> = BinaryHeap::new();
+    let mut seeds: Vec<usize> = Vec::new();
+    for &c in changed {
+        if blocked[c] {
+            let s = steps[c];
+            if s != u32::MAX {
+                steps[c] = u32::MAX;
+                mark(c, &mut moved);
+                for y in nb4(c) {
+                    if !blocked[y] && steps[y] == s + 1 {
+                        heap.push(Reverse((s + 1, y as u32)));
+                    }
+                }
+            }
+        } else {
+            seeds.push(c);
+        }
+    }
+    while let Some(Reverse((s, u))) = heap.pop() {
+        let u = u as usize;
+        if steps[u] != s || u == goal {
+            continue;
+        }
+        if nb4(u).any(|y| !blocked[y] && steps[y] == s - 1) {
+            continue;
+        }
+        steps[u] = u32::MAX;
+        mark(u, &mut moved);
+        seeds.push(u);
+        for y in nb4(u) {
+            if !blocked[y] && steps[y] == s + 1 {
+                heap.push(Reverse((s + 1, y as u32)));
+            }
+        }
+    }
+    for &x in &seeds {
+        if blocked[x] || x == goal {
+            continue;
+        }
+        let t = nb4(x)
+            .filter(|&y| !blocked[y] && steps[y] != u32::MAX)
+            .map(|y| steps[y] + 1)
+            .min();
+        if let Some(t) = t {
+            if t < steps[x] {
+                steps[x] = t;
+                mark(x, &mut moved);
+                heap.push(Reverse((t, x as u32)));
+            }
+        }
+    }
+    while let Some(Reverse((s, u))) = heap.pop() {
+        let u = u as usize;
+        if steps[u] != s {
+            continue;
+        }
+        for y in nb4(u) {
+            if !blocked[y] && steps[y] > s + 1 {
+                steps[y] = s + 1;
+                mark(y, &mut moved);
+                heap.push(Reverse((s + 1, y as u32)));
+            }
+        }
+    }
+    moved
 }

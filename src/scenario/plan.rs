@@ -153,8 +153,8 @@ impl Plans {
             .chain(self.exits.par_iter_mut())
             .map(|plan| resolve_goal(scn, cfg, &blocked, options, plan))
             .collect::<Result<_, _>>()?;
-        // The goals the change reaches everywhere, cold, one after the other with the
-        // solver's own two threads (as `plan_goal`).
+        // The goals the change reaches everywhere: the whole problem with the cold solver (its
+        // compact sweep on its own two threads, as `plan_goal`), started from the warm start.
         let mut cold: Vec<String> = Vec::new();
         for (plan, o) in self
             .victims
@@ -162,24 +162,29 @@ impl Plans {
             .chain(self.exits.iter_mut())
             .zip(outcomes.iter_mut())
         {
-            if let Outcome::Cold = o {
+            if let Outcome::Cold(mdp, start, distances) = o {
                 cold.push(plan.name.clone());
-                let w = plan.mdp.width();
-                let goal = plan.mdp.goal();
-                *plan = plan_goal_with(
-                    scn,
-                    cfg,
-                    blocked.clone(),
-                    solver_options(cfg),
-                    &plan.name,
-                    plan.position,
-                    |_, _| {},
-                )?;
-                debug_assert_eq!((plan.mdp.goal(), plan.mdp.width()), (goal, w));
+                let t = std::time::Instant::now();
+                let err = |source| ScenarioError::Plan {
+                    source_name: scn.source.to_string(),
+                    goal: plan.name.clone(),
+                    source,
+                };
+                let solution = ValueIteration::new(solver_options(cfg))
+                    .solve_from(mdp, Some(std::mem::take(start)), |_, _| {})
+                    .map_err(err)?;
+                let goal = mdp.goal();
                 let free = (0..blocked.len())
                     .filter(|&i| !blocked[i] && i != goal)
                     .count();
-                let sweeps = plan.solution.sweeps;
+                let sweeps = solution.sweeps;
+                plan.policy = Policy::greedy(mdp, &solution);
+                plan.solution = Solution {
+                    seconds: t.elapsed().as_secs_f64(),
+                    ..solution
+                };
+                plan.distances = std::mem::take(distances);
+                plan.mdp = mdp.clone();
                 *o = Outcome::Done(free, sweeps, sweeps * free);
             }
         }
@@ -188,7 +193,7 @@ impl Plans {
                 stats.cold.push(plan.name.clone());
             }
             match o {
-                Outcome::Buried | Outcome::Cold => stats.buried.push(plan.name.clone()),
+                Outcome::Buried | Outcome::Cold(..) => stats.buried.push(plan.name.clone()),
                 Outcome::Done(cells, sweeps, updates) => {
                     stats.resolved.push(plan.name.clone());
                     stats.region_cells.push(cells);
@@ -206,8 +211,9 @@ impl Plans {
 enum Outcome {
     /// Its cell is blocked: the plan is left.
     Buried,
-    /// The change reaches most of its cells: to be solved cold.
-    Cold,
+    /// The change reaches most of its cells: the new problem, to be solved whole from the warm
+    /// start, and its distances.
+    Cold(GridMdp, Vec<f64>, Vec<f64>),
     /// Re-solved: the region's cells, the sweeps and the cell updates.
     Done(usize, usize, usize),
 }
@@ -250,8 +256,11 @@ fn resolve_goal(
                 &options,
             )
             .map_err(err)?;
-            let Some(r) = r else {
-                return Ok(Outcome::Cold);
+            let r = match r {
+                crate::mdp::Resolve::Warm(r) => r,
+                crate::mdp::Resolve::Cold { start, distances } => {
+                    return Ok(Outcome::Cold(mdp, start, distances));
+                }
             };
             plan.policy = Policy::from_actions(mdp.width(), mdp.height(), goal, r.actions);
             plan.solution = Solution {
