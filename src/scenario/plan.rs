@@ -109,8 +109,9 @@ pub struct ResolveStats {
     /// Per goal re-solved: cell updates in all (shortest model; the paper model: sweeps times
     /// cells).
     pub updates: Vec<usize>,
-    /// Names of the goals re-solved cold because the change reached more than a quarter of
-    /// their free cells (see [`crate::mdp::FALLBACK_SHARE`]); also in `resolved`.
+    /// Names of the goals solved whole (the cold solver, started from the warm values) because
+    /// the change reached more than a quarter of their free cells (see
+    /// [`crate::mdp::FALLBACK_SHARE`]); also in `resolved`.
     pub cold: Vec<String>,
     /// Wall-clock seconds of the whole resolve.
     pub seconds: f64,
