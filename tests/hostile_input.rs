@@ -262,7 +262,7 @@ fn image_seeds() -> Vec<Vec<u8>> {
 }
 
 fn toml_seeds() -> Vec<(&'static str, Vec<u8>)> {
-    ["door.toml", "corridor.toml", "paper.toml", "office.toml"]
+    ["door.toml", "corridor.toml", "paper.toml", "office.toml", "rescue.toml"]
         .iter()
         .map(|n| (*n, read(&format!("maps/{n}"))))
         .collect()
@@ -333,7 +333,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_scenarios_never_panic(seed in 0..4usize, ms in mutations()) {
+    fn mutated_scenarios_never_panic(seed in 0..5usize, ms in mutations()) {
         let (name, text) = &toml_seeds()[seed];
         let bytes = apply(text, &ms);
         let Ok(text) = String::from_utf8(bytes) else {

@@ -502,3 +502,79 @@ fn random_events_on_generated_floors_end_cleanly() {
         outcomes.0, outcomes.1
     );
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 48, ..Default::default() })]
+
+    /// Any events of the right shape on the office floor (`maps/rescue.toml`'s robots and
+    /// victims): the scenario is accepted or refused with a message naming the file, and an
+    /// accepted one runs to its end without a panic, a contact or a deadlock.
+    #[test]
+    fn arbitrary_events_never_break_a_mission(
+        t1 in -10.0f64..400.0, x in -5.0f64..90.0, y in -5.0f64..50.0,
+        w in 0.0f64..8.0, h in 0.0f64..8.0,
+        t2 in 0.0f64..400.0, vx in -2.0f64..85.0, vy in -2.0f64..48.0, delay in 0.0f64..30.0,
+        t3 in 0.0f64..400.0, robot in 1usize..4, clear in proptest::bool::ANY,
+    ) {
+        let base = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml"),
+        )
+        .unwrap();
+        let head = &base[..base.find("[[events]]").unwrap()];
+        let kind = if clear { "clear" } else { "collapse" };
+        let events = format!(
+            "[[events]]\ntime = {t1}\nkind = \"{kind}\"\nrect = [{x}, {y}, {}, {}]\n\n\
+             [[events]]\ntime = {t2}\nkind = \"victim\"\nname = \"v9\"\nposition = [{vx}, {vy}]\nreport_delay = {delay}\n\n\
+             [[events]]\ntime = {t3}\nkind = \"robot_failure\"\nrobot = \"r{robot}\"\n",
+            x + w,
+            y + h
+        );
+        let dir = common::tempdir().unwrap();
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.txt"),
+            dir.path().join("office.txt"),
+        )
+        .unwrap();
+        let p = dir.path().join("prop.toml");
+        std::fs::write(&p, format!("{head}{events}")).unwrap();
+        match Scenario::load(&p) {
+            Err(e) => proptest::prop_assert!(e.to_string().contains("prop.toml"), "{}", e),
+            Ok(scn) => {
+                let (r, _) = run(&scn);
+                proptest::prop_assert_eq!(r.robot_contacts + r.wall_contacts(), 0, "{:?}", r.events);
+                proptest::prop_assert!(!r.deadlock, "{:?} {:?}", r.failure, r.events);
+            }
+        }
+    }
+}
+
+/// Regressions found by `arbitrary_events_never_break_a_mission`: a victim found against the
+/// map's open edge (the corridor runs to the border, which is a wall in the simulation) and one
+/// found in a room's corner, both off any admissible cell; each is planned at the admissible
+/// point within the pick-up radius, reached and rescued.
+#[test]
+fn victims_found_beside_walls_and_the_border_are_rescued() {
+    for pos in [[81.15, 23.02], [2.15, 1.57]] {
+        let base = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml"),
+        )
+        .unwrap();
+        let head = &base[..base.find("[[events]]").unwrap()];
+        let events = format!(
+            "[[events]]\ntime = 0.0\nkind = \"victim\"\nname = \"v9\"\nposition = [{}, {}]\n\n\
+             [[events]]\ntime = 0.0\nkind = \"robot_failure\"\nrobot = \"r1\"\n",
+            pos[0], pos[1]
+        );
+        let dir = common::tempdir().unwrap();
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.txt"),
+            dir.path().join("office.txt"),
+        )
+        .unwrap();
+        let p = dir.path().join("edge.toml");
+        std::fs::write(&p, format!("{head}{events}")).unwrap();
+        let (r, _) = run(&load(&p));
+        assert!(r.success, "{pos:?}: {:?} {:?}", r.failure, r.events);
+        assert!(r.victims.iter().any(|v| v.name == "v9" && v.rescued));
+    }
+}

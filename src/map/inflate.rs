@@ -175,8 +175,17 @@ impl InflatedMap {
         let blocked = grid.blocked_mask(unknown_is_free);
         let clearance = ClearanceField::compute(grid, &blocked);
         let need = radius + margin;
+        // The map's border is a wall too (the simulation puts colliders around the map), so a
+        // centre must also be `need` from the map's edge.
+        let (w, h) = (grid.width(), grid.height());
+        let res = grid.resolution();
+        let edge = |i: usize| {
+            let (c, r) = (i % w, i / w);
+            let cells = (c.min(w - 1 - c)).min(r.min(h - 1 - r)) as f64 + 0.5;
+            cells * res
+        };
         let admissible = (0..grid.len())
-            .map(|i| !blocked[i] && clearance.clearance(i) >= need - 1e-9)
+            .map(|i| !blocked[i] && clearance.clearance(i) >= need - 1e-9 && edge(i) >= need - 1e-9)
             .collect();
         Self {
             clearance,

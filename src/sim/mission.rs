@@ -723,7 +723,9 @@ impl<'a> Mission<'a> {
             self.robots[k].phase = Phase::ToExit;
             return;
         };
-        if dist(self.robots[k].pos, self.victims[v].pos) > self.scn.sim.pickup_radius {
+        // Within the pick-up radius of its plan's goal: the victim itself, or for a victim found
+        // beside a wall the admissible point within the pick-up radius that stands for it.
+        if dist(self.robots[k].pos, self.plans.victims[v].position) > self.scn.sim.pickup_radius {
             return;
         }
         let r = &mut self.robots[k];

@@ -235,7 +235,9 @@ impl Mission<'_> {
         let p = ex.progress[i] as usize;
         let r = &self.robots[i];
         if ex.picking_up(i, p) && r.phase == Phase::ToVictim && !r.trip.is_empty() {
-            self.victims[r.trip[0]].pos
+            // The goal of its plan: the victim itself, or the admissible point within the pick-up
+            // radius that stands for a victim found beside a wall.
+            self.plans.victims[r.trip[0]].position
         } else if p + 1 >= route.len() && r.phase == Phase::ToExit {
             self.scn.exits[r.exit].position
         } else {
