@@ -518,7 +518,9 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 pub fn value_check(plan: &GoalPlan) -> ValueCheck {
     let mdp = &plan.mdp;
     let v = &plan.solution.values;
-    let d = &plan.distances;
+    let d: Vec<f64> = (0..plan.distances.len())
+        .map(|i| plan.distance(i))
+        .collect();
     let (mut near, mut far, mut vs, mut ds) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut min_adm = f64::INFINITY;
     let mut blocked: Option<(f64, f64)> = None;

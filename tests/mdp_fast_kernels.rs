@@ -18,6 +18,10 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
+fn bits32(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
 /// Solves and returns the solution with the residual of every sweep (as bits).
 fn run(mdp: &GridMdp, o: SolverOptions) -> (Solution, Vec<u64>) {
     let mut trace = Vec::new();
@@ -319,8 +323,16 @@ fn repo_scenarios_plan_identically() {
                     Policy::greedy(&a.mdp, &generic).raw(),
                     "{label}"
                 );
-                // The distances (breadth first with 4 actions) against Dijkstra written here.
-                assert_eq!(bits(&a.distances), bits(&dijkstra(&a.mdp)), "{label}");
+                // The distances (breadth first with 4 actions) against Dijkstra written here:
+                // the `f64` lengths bit for bit, and the plan's `f32` as those rounded once.
+                let oracle = dijkstra(&a.mdp);
+                assert_eq!(
+                    bits(&rescue_sim::mdp::analysis::shortest_lengths(&a.mdp)),
+                    bits(&oracle),
+                    "{label}"
+                );
+                let rounded: Vec<f32> = oracle.iter().map(|&d| d as f32).collect();
+                assert_eq!(bits32(&a.distances), bits32(&rounded), "{label}");
             }
         }
         // All goals together against one by one.
@@ -331,7 +343,7 @@ fn repo_scenarios_plan_identically() {
             assert_eq!(p.solution.sweeps, one.solution.sweeps);
             assert_eq!(bits(&p.solution.values), bits(&one.solution.values));
             assert_eq!(p.policy.raw(), one.policy.raw());
-            assert_eq!(bits(&p.distances), bits(&one.distances));
+            assert_eq!(bits32(&p.distances), bits32(&one.distances));
         }
     }
 }

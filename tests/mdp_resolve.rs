@@ -347,7 +347,8 @@ fn resolve_is_deterministic() {
         let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&x.solution.values), bits(&y.solution.values));
         assert_eq!(x.policy, y.policy);
-        assert_eq!(bits(&x.distances), bits(&y.distances));
+        let bits32 = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits32(&x.distances), bits32(&y.distances));
     }
 }
 

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use common::maps_dir;
 use rescue_sim::map::{load_map, LoadOptions, OccupancyGrid};
-use rescue_sim::mdp::analysis::{shortest_lengths, RolloutEnd, Rollouts};
+use rescue_sim::mdp::analysis::{shortest_lengths, shortest_lengths_f32, RolloutEnd, Rollouts};
 use rescue_sim::mdp::{ActionSet, GridMdp, Model, Policy, SolverOptions, ValueIteration};
 
 /// One row of a `.scen` file, converted to our cells (row 0 at the bottom).
@@ -172,6 +172,15 @@ fn eight_action_rollouts_have_the_benchmark_optimal_lengths() {
             // The crate's Dijkstra agrees, and every rollout reaching the goal is shortest.
             let dist = shortest_lengths(&mdp);
             assert!((dist[s] - row.optimal).abs() < 1e-6);
+            // What plans keep (the lazy 8-action search into `f32`): these lengths rounded
+            // once, bit for bit.
+            let d32 = shortest_lengths_f32(&mdp);
+            assert!(
+                d32.iter()
+                    .zip(&dist)
+                    .all(|(a, &b)| a.to_bits() == (b as f32).to_bits()),
+                "{name}: f32 lengths differ from the f64 ones rounded"
+            );
             for i in 0..mdp.num_states() {
                 if dist[i].is_finite() && i != mdp.goal() {
                     assert_eq!(roll.end[i], RolloutEnd::Goal, "{name}: cell {i}");

@@ -462,7 +462,8 @@ fn saved_plans_round_trip_exactly_and_are_refused_for_another_scenario() {
         assert_eq!(a.position, b.position);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&a.solution.values), bits(&b.solution.values));
-        assert_eq!(bits(&a.distances), bits(&b.distances));
+        let bits32 = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits32(&a.distances), bits32(&b.distances));
         assert_eq!(a.policy.raw(), b.policy.raw());
         assert_eq!(a.solution.sweeps, b.solution.sweeps);
         assert_eq!(a.mdp.blocked(), b.mdp.blocked());
@@ -472,8 +473,19 @@ fn saved_plans_round_trip_exactly_and_are_refused_for_another_scenario() {
     other.planner.gamma = 0.8;
     let e = Plans::load(&other, &f).unwrap_err().to_string();
     assert!(e.contains("another map or planner settings"), "{e}");
-    // A truncated file.
+    // A file of the format before 4-byte path lengths (version 1): refused, saying why and
+    // what to do, not misread.
     let bytes = std::fs::read(&f).unwrap();
+    let mut old = bytes.clone();
+    old[8..12].copy_from_slice(&1u32.to_le_bytes());
+    let g = d.path().join("v1.plans");
+    std::fs::write(&g, &old).unwrap();
+    let e = Plans::load(&scn, &g).unwrap_err().to_string();
+    assert!(
+        e.contains("version 1") && e.contains("older") && e.contains("--save-plans"),
+        "{e}"
+    );
+    // A truncated file.
     std::fs::write(&f, &bytes[..bytes.len() / 2]).unwrap();
     assert!(Plans::load(&scn, &f)
         .unwrap_err()

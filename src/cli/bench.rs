@@ -167,7 +167,7 @@ fn solve_row(
     let sol = ValueIteration::new(opts).solve(&mdp, |_, _| {})?;
     let secs = t.elapsed().as_secs_f64();
     let policy = rescue_sim::mdp::Policy::greedy(&mdp, &sol);
-    let distances = rescue_sim::mdp::analysis::shortest_lengths(&mdp);
+    let distances = rescue_sim::mdp::analysis::shortest_lengths_f32(&mdp);
     let peak = alloc::peak().saturating_sub(base);
     let n = p.states;
     let ns = secs * 1e9 / (sol.sweeps as f64 * n as f64 * 4.0);

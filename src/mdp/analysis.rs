@@ -112,7 +112,7 @@ impl Rollouts {
 /// rounded sum is monotone, so no longer path can come out shorter.
 pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
     if mdp.action_set() == super::ActionSet::Four {
-        return bfs_lengths(mdp);
+        return bfs_lengths(mdp, f64::INFINITY, |d| d);
     }
     #[derive(PartialEq)]
     struct Item(f64, usize);
@@ -157,13 +157,61 @@ pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
     dist
 }
 
-/// [`shortest_lengths`] with 4 actions, breadth first.
-fn bfs_lengths(mdp: &GridMdp) -> Vec<f64> {
+/// [`shortest_lengths`] rounded to `f32`, as [`crate::scenario::GoalPlan`] stores them (4
+/// bytes a cell instead of 8): bit for bit `shortest_lengths(mdp)[i] as f32`, without the `f64`
+/// array. The sums are formed in `f64` as there and each is rounded once when stored: with 4
+/// actions by the same breadth-first search; with 8 by Dijkstra with lazy deletion, where a
+/// cell's length is stored when it is settled and the tentative lengths live only in the heap
+/// (a cell is settled at the least `f64` sum offered to it, which is the eager search's length,
+/// so only the frontier's lengths are kept in `f64`).
+pub fn shortest_lengths_f32(mdp: &GridMdp) -> Vec<f32> {
+    if mdp.action_set() == super::ActionSet::Four {
+        return bfs_lengths(mdp, f32::INFINITY, |d| d as f32);
+    }
+    #[derive(PartialEq)]
+    struct Item(f64, usize);
+    impl Eq for Item {}
+    impl PartialOrd for Item {
+        fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Item {
+        fn cmp(&self, o: &Self) -> Ordering {
+            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+        }
+    }
+    let n = mdp.num_states();
+    let mut dist = vec![f32::INFINITY; n];
+    let mut heap = BinaryHeap::new();
+    heap.push(Item(0.0, mdp.goal()));
+    while let Some(Item(d, x)) = heap.pop() {
+        if dist[x] != f32::INFINITY {
+            continue;
+        }
+        dist[x] = d as f32;
+        for &a in mdp.action_set().actions() {
+            if !mdp.available(x, a) {
+                continue;
+            }
+            if let Some(y) = mdp.neighbor(x, a) {
+                if !mdp.is_blocked(y) && dist[y] == f32::INFINITY {
+                    heap.push(Item(d + mdp.move_length(a), y));
+                }
+            }
+        }
+    }
+    dist
+}
+
+/// [`shortest_lengths`] with 4 actions, breadth first, each length stored as `conv(length)`
+/// (`inf` where not reached).
+fn bfs_lengths<T: Copy + PartialEq>(mdp: &GridMdp, inf: T, conv: impl Fn(f64) -> T) -> Vec<T> {
     let (w, n) = (mdp.width(), mdp.num_states());
     let len = mdp.resolution();
     let blocked = mdp.blocked();
-    let mut dist = vec![f64::INFINITY; n];
-    dist[mdp.goal()] = 0.0;
+    let mut dist = vec![inf; n];
+    dist[mdp.goal()] = conv(0.0);
     // Level by level: only the frontier is kept (a few rows' worth of cells, not a queue of
     // the whole grid).
     let mut frontier: Vec<u32> = vec![mdp.goal() as u32];
@@ -181,8 +229,8 @@ fn bfs_lengths(mdp: &GridMdp) -> Vec<f64> {
                 (c + 1 < w).then(|| x + 1),
             ];
             for y in nb.into_iter().flatten() {
-                if !blocked[y] && dist[y] == f64::INFINITY {
-                    dist[y] = nd;
+                if !blocked[y] && dist[y] == inf {
+                    dist[y] = conv(nd);
                     next.push(y as u32);
                 }
             }

@@ -41,9 +41,11 @@
 //! **Policy and distances.** The greedy action is recomputed at every cell whose value changed,
 //! at every changed cell, and at their neighbours (a greedy action reads only the neighbours'
 //! values and blocked states). The distances are the breadth-first (4 actions) or Dijkstra (8
-//! actions) lengths of the new map, bit for bit those of `analysis::shortest_lengths`: with 4
-//! actions the move counts are repaired around the change (`repair_steps`, at the cost of the
-//! cells whose count changed), with 8 recomputed whole.
+//! actions) lengths of the new map, bit for bit those of `analysis::shortest_lengths_f32` (the
+//! `f64` lengths rounded once, as `GoalPlan::distances` keeps them): with 4 actions the move
+//! counts are recovered from the old lengths and repaired around the change (`repair_steps`, at
+//! the cost of the cells whose count changed), with 8 both maps' lengths are recomputed whole
+//! (the `f64` lengths the lower bounds use cannot be recovered from the `f32`).
 
 use super::problem::{ActionSet, GridMdp, Model};
 use super::solver::{bound_factors, Kernel};
@@ -56,8 +58,9 @@ pub struct Resolved {
     pub values: Vec<f64>,
     /// Greedy actions (as `ValueIteration::greedy_actions`).
     pub actions: Vec<u8>,
-    /// Shortest path lengths on the new map (as `analysis::shortest_lengths`).
-    pub distances: Vec<f64>,
+    /// Shortest path lengths on the new map, rounded to `f32` (as
+    /// `analysis::shortest_lengths_f32`, what `GoalPlan::distances` keeps).
+    pub distances: Vec<f32>,
     /// Distinct cells updated at least once (the affected region).
     pub region_cells: usize,
     /// Sweeps over the dirty cells.
@@ -80,8 +83,8 @@ pub enum Resolve {
     Cold {
         /// Values to start the whole solve from.
         start: Vec<f64>,
-        /// Shortest path lengths on the new map.
-        distances: Vec<f64>,
+        /// Shortest path lengths on the new map (as `Resolved::distances`).
+        distances: Vec<f32>,
     },
 }
 
@@ -98,7 +101,7 @@ pub const FALLBACK_SHARE: usize = 4;
 
 /// Re-solves the shortest model `new` (the problem `old` with another blocked mask, same goal,
 /// size and parameters) from the old solution: `old_values` (converged values of `old`),
-/// `old_actions` (their greedy actions), `old_distances` (`shortest_lengths(old)`), and
+/// `old_actions` (their greedy actions), `old_distances` (`shortest_lengths_f32(old)`, as `GoalPlan::distances`), and
 /// `changed`, every cell whose blocked state differs (any order; a superset is allowed).
 /// [`Resolve::Cold`] when the change reaches more than `1 / FALLBACK_SHARE` of the free cells,
 /// predicted before the first sweep (the breadth-first distance of more than that share changed)
@@ -108,7 +111,7 @@ pub fn resolve_shortest(
     new: &GridMdp,
     old_values: &[f64],
     old_actions: &[u8],
-    old_distances: &[f64],
+    old_distances: &[f32],
     changed: &[usize],
     options: &SolverOptions,
 ) -> Result<Resolve, PlanError> {
@@ -143,24 +146,33 @@ pub fn resolve_shortest(
     let four = new.action_set() == ActionSet::Four;
     // Distances on the new map (and, with 4 actions, the move counts), and the cells whose
     // distance may differ from the old one (`moved`).
-    let (distances, steps, moved): (Vec<f64>, Vec<u32>, Vec<usize>) = if four {
-        // The old move counts from the old lengths (`s` additions of `res`: the rounding error
-        // is far below half a cell for any grid that fits in memory), repaired around the
-        // change instead of a whole breadth-first search.
-        let mut steps: Vec<u32> = old_distances
+    // Distances in `f64` on the old and new maps (and, with 4 actions, the new move counts),
+    // and the cells whose distance may differ from the old one (`moved`). They are kept in
+    // `f64` here, as the cold solver's lower bound uses them, and rounded to `f32` on return.
+    let (distances, old_d, steps, moved): (Vec<f64>, Vec<f64>, Vec<u32>, Vec<usize>) = if four {
+        // The old move counts from the old lengths (`s` additions of `res` in `f64`, then one
+        // rounding to `f32`: the relative error is below 2^-24 + s 2^-53, under half a move
+        // for `s` below 2^22), repaired around the change instead of a whole breadth-first
+        // search. Longer routes (never on a grid of a few million cells) are counted afresh.
+        let mut old_steps: Vec<u32> = old_distances
             .iter()
             .map(|&d| {
                 if d.is_finite() {
-                    (d / res).round() as u32
+                    (d as f64 / res).round() as u32
                 } else {
                     u32::MAX
                 }
             })
             .collect();
+        if old_steps.iter().any(|&s| s != u32::MAX && s >= 1 << 22) {
+            old_steps = super::solver::bfs_steps(old);
+        }
+        let mut steps = old_steps.clone();
         let moved = repair_steps(new, &mut steps, changed);
-        let max = moved
+        let max = steps
             .iter()
-            .map(|&i| steps[i])
+            .chain(&old_steps)
+            .copied()
             .filter(|&s| s != u32::MAX)
             .max()
             .unwrap_or(0) as usize;
@@ -171,18 +183,21 @@ pub fn resolve_shortest(
             lv.push(d);
             d += res;
         }
-        let mut dist = old_distances.to_vec();
-        for &i in &moved {
-            let s = steps[i];
-            dist[i] = if s == u32::MAX {
+        let len = |s: u32| {
+            if s == u32::MAX {
                 f64::INFINITY
             } else {
                 lv[s as usize]
-            };
-        }
-        (dist, steps, moved)
+            }
+        };
+        let dist = steps.iter().map(|&s| len(s)).collect();
+        let old_d = old_steps.iter().map(|&s| len(s)).collect();
+        (dist, old_d, steps, moved)
     } else {
+        // With 8 actions the `f64` lengths cannot be recovered from the stored `f32`: both maps
+        // are searched afresh.
         let dist = super::analysis::shortest_lengths(new);
+        let old_d = super::analysis::shortest_lengths(old);
         let steps = dist
             .iter()
             .map(|&d| {
@@ -193,9 +208,10 @@ pub fn resolve_shortest(
                 }
             })
             .collect();
-        let moved = (0..n).filter(|&i| dist[i] != old_distances[i]).collect();
-        (dist, steps, moved)
+        let moved = (0..n).filter(|&i| dist[i] != old_d[i]).collect();
+        (dist, old_d, steps, moved)
     };
+    let rounded = |d: &[f64]| -> Vec<f32> { d.iter().map(|&x| x as f32).collect() };
     let (level, levels) = sweep_levels(new, &steps);
     let (f, far) = bound_factors(new, crash_cost);
     // The cold lower bound (with 4 actions from the move count, as `initial_values`).
@@ -274,7 +290,7 @@ pub fn resolve_shortest(
         if !updatable(i) {
             continue;
         }
-        let (dn, dold) = (distances[i], old_distances[i]);
+        let (dn, dold) = (distances[i], old_d[i]);
         if dn == dold {
             continue;
         }
@@ -299,7 +315,10 @@ pub fn resolve_shortest(
     // through a dirty cell, caught the doorway goals but was measured slower on 1024 x 1024: the
     // few warm sweeps before the late switch below give the whole solve a better start.)
     if reset > free / FALLBACK_SHARE {
-        return Ok(Resolve::Cold { start: v, distances });
+        return Ok(Resolve::Cold {
+            start: v,
+            distances: rounded(&distances),
+        });
     }
     let k = Kernel::new(new);
     let fast = (four && !slip_crash).then(|| Fast4 {
@@ -385,7 +404,10 @@ pub fn resolve_shortest(
             l += 1;
         }
         if touched_list.len() > free / FALLBACK_SHARE {
-            return Ok(Resolve::Cold { start: v, distances });
+            return Ok(Resolve::Cold {
+                start: v,
+                distances: rounded(&distances),
+            });
         }
     }
     // Greedy actions where a value or a blocked state they read changed.
@@ -421,7 +443,7 @@ pub fn resolve_shortest(
     Ok(Resolve::Warm(Resolved {
         values: v,
         actions,
-        distances,
+        distances: rounded(&distances),
         region_cells: touched_list.len(),
         sweeps,
         updates,

@@ -21,15 +21,27 @@ pub struct GoalPlan {
     pub policy: Policy,
     /// Shortest path length in metres from every cell to the goal over unblocked cells with
     /// the problem's moves (Dijkstra; infinite where the goal cannot be reached): computed once
-    /// here, for path ratios, progress of robots and figures.
-    pub distances: Vec<f64>,
+    /// here, for path ratios, progress of robots and figures. Read it with
+    /// [`GoalPlan::distance`].
+    ///
+    /// Stored as `f32` (4 bytes a cell, half of `f64`, to keep the plan within 24 bytes per
+    /// admissible state): each is `analysis::shortest_lengths` rounded once to nearest
+    /// ([`crate::mdp::analysis::shortest_lengths_f32`]), so its relative error is at most
+    /// 2^-24 (6e-8): 6e-5 m at 1 km, against cells of 0.05 m or more. That is enough for
+    /// every use: the watchdog's progress compares lengths that differ by whole cells, path
+    /// ratios and figures are printed to a few digits, and the paper model's assignment costs
+    /// are compared between goals whose routes differ by far more than that (a tie within
+    /// 1e-4 m is a tie either way). The rounding is monotone, so a cell farther than another in
+    /// `f64` is never nearer here; where exactness against an oracle matters, tests compare
+    /// the `f64` computation itself.
+    pub distances: Vec<f32>,
 }
 
 impl GoalPlan {
     /// Shortest path length in metres from flat cell `i` to the goal (infinite where the goal
     /// cannot be reached); see [`GoalPlan::distances`].
     pub fn distance(&self, i: usize) -> f64 {
-        self.distances[i]
+        self.distances[i] as f64
     }
 
     /// Expected cost in metres of reaching the goal from flat cell `i` under the plan: the
@@ -214,7 +226,7 @@ enum Outcome {
     Buried,
     /// The change reaches most of its cells: the new problem, to be solved whole from the warm
     /// start, and its distances.
-    Cold(GridMdp, Vec<f64>, Vec<f64>),
+    Cold(GridMdp, Vec<f64>, Vec<f32>),
     /// Re-solved: the region's cells, the sweeps and the cell updates.
     Done(usize, usize, usize),
 }
@@ -280,7 +292,7 @@ fn resolve_goal(
                 .solve_from(&mdp, Some(init), |_, _| {})
                 .map_err(err)?;
             plan.policy = Policy::greedy(&mdp, &solution);
-            plan.distances = crate::mdp::analysis::shortest_lengths(&mdp);
+            plan.distances = crate::mdp::analysis::shortest_lengths_f32(&mdp);
             let sweeps = solution.sweeps;
             plan.solution = solution;
             let cells = mdp.num_states();
@@ -355,7 +367,7 @@ fn plan_goal_with(
         .solve(&mdp, progress)
         .map_err(err)?;
     let policy = Policy::greedy(&mdp, &solution);
-    let distances = crate::mdp::analysis::shortest_lengths(&mdp);
+    let distances = crate::mdp::analysis::shortest_lengths_f32(&mdp);
     Ok(GoalPlan {
         name: name.to_string(),
         position,
@@ -464,7 +476,9 @@ pub fn summarize(
     use crate::mdp::analysis::{success_probability, Quality, RolloutEnd, Rollouts};
     let mdp = &plan.mdp;
     let rollouts = Rollouts::compute(mdp, &plan.policy);
-    let shortest = &plan.distances;
+    // The `f64` lengths (the plan keeps them rounded to `f32`): a path ratio of an optimal
+    // route is then exactly 1.
+    let shortest = &crate::mdp::analysis::shortest_lengths(mdp);
     let quality = Quality::measure(mdp, &rollouts, shortest);
     let (prob, _) = success_probability(mdp, &plan.policy, 1e-10, 200_000);
     let starts = starts

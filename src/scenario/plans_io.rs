@@ -10,7 +10,9 @@ use super::Scenario;
 use crate::mdp::{GridMdp, Policy, Solution, SolverOptions};
 
 const MAGIC: &[u8; 8] = b"RSPLANS\0";
-const VERSION: u32 = 1;
+/// Version 2: path lengths as 4-byte floats (`GoalPlan::distances` is `Vec<f32>`); version 1
+/// stored them as 8-byte floats and is refused, with a message to solve the plans again.
+const VERSION: u32 = 2;
 
 /// Why a plans file cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -183,6 +185,14 @@ impl Plans {
             return Err(fmt("no RSPLANS header"));
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version == 1 {
+            return Err(PlansFileError::Mismatch {
+                path: name.to_string(),
+                why: format!(
+                    "saved by an older rescue-sim (plans file version 1, 8-byte path lengths; this build reads version {VERSION}, 4-byte)"
+                ),
+            });
+        }
         if version != VERSION {
             return Err(fmt(&format!(
                 "version {version}, this build reads {VERSION}"
@@ -256,7 +266,10 @@ impl Plans {
             };
             let values = floats(take(8 * n)?);
             let actions = take(n)?.to_vec();
-            let distances = floats(take(8 * n)?);
+            let distances: Vec<f32> = take(4 * n)?
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+                .collect();
             let policy = Policy::from_actions(mdp.width(), mdp.height(), mdp.goal(), actions);
             let plan = GoalPlan {
                 name: g.name.clone(),

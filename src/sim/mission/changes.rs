@@ -292,7 +292,7 @@ impl Mission<'_> {
             let mut p = self.plans.exits[0].clone();
             p.name = g.name.clone();
             p.position = g.position;
-            p.distances.iter_mut().for_each(|d| *d = f64::INFINITY);
+            p.distances.iter_mut().for_each(|d| *d = f32::INFINITY);
             p
         });
         let v = self.victims.len();
