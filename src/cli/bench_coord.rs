@@ -16,12 +16,20 @@ fn lower_bound(scn: &Scenario, plans: &Plans) -> f64 {
     (0..scn.robots.len())
         .into_par_iter()
         .map(|k| {
+            // The robot with its own victim only (the families give each robot its victim).
             let mut alone = scn.clone();
-            alone.robots = vec![scn.robots[k].clone()];
+            let mut robot = scn.robots[k].clone();
+            let mut own = plans.clone();
+            if let Some(v) = robot.victim {
+                alone.victims = vec![scn.victims[v].clone()];
+                own.victims = vec![plans.victims[v].clone()];
+                robot.victim = Some(0);
+            }
+            alone.robots = vec![robot];
             alone.sim.priority = vec![scn.robots[k].name.clone()];
             let r = Mission::new(
                 &alone,
-                plans,
+                &own,
                 MissionOptions {
                     noise: Some(rescue_sim::scenario::NoiseConfig::None),
                     ..Default::default()
