@@ -402,20 +402,24 @@ pub fn trajectory_figure(
                 show_in_legend: false,
             });
         }
-        f.trajectories.push(Trajectory {
-            // Many robots: one legend row for all, not a row each.
-            label: match (labelled, k) {
-                (true, _) => format!("{} trajectory", r.name),
-                (false, 0) => format!(
-                    "trajectories of {} robots (a colour each)",
-                    scn.robots.len()
-                ),
-                (false, _) => String::new(),
-            },
-            color: palette(k),
-            points: t,
-            width_px: 3,
-        });
+        // One polyline per stretch in the building (a robot that left by one exit and came back
+        // through another is not joined across the outside); one legend row per robot.
+        for (j, points) in rec.trips(k).into_iter().enumerate() {
+            f.trajectories.push(Trajectory {
+                // Many robots: one legend row for all, not a row each.
+                label: match (labelled, k, j) {
+                    (true, _, 0) => format!("{} trajectory", r.name),
+                    (false, 0, 0) => format!(
+                        "trajectories of {} robots (a colour each)",
+                        scn.robots.len()
+                    ),
+                    _ => String::new(),
+                },
+                color: palette(k),
+                points,
+                width_px: 3,
+            });
+        }
     }
     for y in yields {
         // Unlabelled: the title explains the triangles; labels would bury the corridor.

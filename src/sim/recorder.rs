@@ -78,6 +78,28 @@ impl Recorder for MemoryRecorder {
 }
 
 impl MemoryRecorder {
+    /// The trajectory of robot `index` split into its stretches in the building: a new one
+    /// starts each time it comes back in after leaving.
+    pub fn trips(&self, index: usize) -> Vec<Vec<[f64; 2]>> {
+        let mut out: Vec<Vec<[f64; 2]>> = Vec::new();
+        let mut inside = false;
+        for f in &self.frames {
+            match f.robots.iter().find(|r| r.index == index) {
+                Some(r) => {
+                    if !inside {
+                        out.push(Vec::new());
+                        inside = true;
+                    }
+                    if let Some(t) = out.last_mut() {
+                        t.push(r.position);
+                    }
+                }
+                None => inside = false,
+            }
+        }
+        out
+    }
+
     /// The trajectory of robot `index`: its position at every frame it was in the building.
     pub fn trajectory(&self, index: usize) -> Vec<[f64; 2]> {
         self.frames

@@ -778,6 +778,8 @@ struct RobotTrack {
     sensor_path: EntityPath,
     trail_path: EntityPath,
     trail_color: Color,
+    /// Trips whose trail was closed (the robot went back in).
+    trips: u32,
     /// The label of the state `label_state` (reused while the state lasts).
     label_state: &'static str,
     label: Text,
@@ -809,6 +811,7 @@ impl RobotTrack {
             sensor_path: format!("world/robots/{name}/sensor").into(),
             trail_path: format!("world/robots/{name}/trail").into(),
             trail_color: rgba(TRAIL[k % TRAIL.len()], 220),
+            trips: 0,
             label_state: "",
             label: Text::from(name),
             times: Times::default(),
@@ -1063,9 +1066,24 @@ impl RerunRecorder {
         r.exited = false;
         r.phase = None;
         r.status = None;
+        // The trail of the trip before stays as a strip of its own; this trip's starts here
+        // (one strip would join the exit it left by to the exit it comes back through).
+        r.send(&self.rec)?;
+        r.trips += 1;
+        let done = std::mem::take(&mut r.trail);
+        let trip_path = format!("{}/trip{}", r.trail_path, r.trips);
+        let trail_color = r.trail_color;
         let (sensor, ring_r) = (r.sensor_path.clone(), r.ring);
         self.carrier.retain(|_, c| *c != k);
         self.stamp();
+        if done.len() >= 2 {
+            self.rec.log(
+                trip_path,
+                &LineStrips3D::new([done])
+                    .with_radii([0.15f32])
+                    .with_colors([trail_color]),
+            )?;
+        }
         let ring: Vec<[f32; 3]> = (0..=RING_SEGMENTS)
             .map(|j| {
                 let a = TAU * j as f64 / RING_SEGMENTS as f64;
