@@ -288,19 +288,7 @@ impl<'a> Mission<'a> {
                     .iter()
                     .position(|n| n == &r.name)
                     .unwrap_or(usize::MAX);
-                let trip = prep.trips.get(k).cloned().flatten();
-                let exit = trip.as_ref().map_or_else(
-                    || {
-                        crate::tasks::best_exit(
-                            &plans.exits,
-                            &[],
-                            crate::tasks::cell_of(scn, r.start),
-                        )
-                        .map_or(0, |e| e.0)
-                    },
-                    |t| t.exit,
-                );
-                let trip = trip.map(|t| t.victims).unwrap_or_default();
+                let (trip, exit) = crate::tasks::first_trip(scn, plans, &prep.trips, k);
                 Robot {
                     name: r.name.clone(),
                     radius: r.radius,

@@ -224,6 +224,26 @@ pub fn initial_trips(scn: &Scenario, plans: &Plans) -> Vec<Option<Trip>> {
     .trips
 }
 
+/// Robot `k`'s first trip as (victims, exit): its trip in `trips`, or no victim and the exit of
+/// lowest expected cost from its start.
+pub fn first_trip(
+    scn: &Scenario,
+    plans: &Plans,
+    trips: &[Option<Trip>],
+    k: usize,
+) -> (Vec<usize>, usize) {
+    match trips.get(k).cloned().flatten() {
+        Some(t) => (t.victims, t.exit),
+        None => {
+            let cell = cell_of(scn, scn.robots[k].start);
+            (
+                Vec::new(),
+                best_exit(&plans.exits, &[], cell).map_or(0, |e| e.0),
+            )
+        }
+    }
+}
+
 /// The flat cell of a point of the scenario's map (points are validated to lie on it; a point
 /// off the map maps to cell 0, which no caller passes).
 pub fn cell_of(scn: &Scenario, p: [f64; 2]) -> usize {

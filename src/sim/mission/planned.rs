@@ -120,21 +120,11 @@ pub fn plan_coordination_with(
         .iter()
         .enumerate()
         .map(|(k, r)| {
-            let trip = trips.get(k).cloned().flatten();
+            let (trip, exit) = crate::tasks::first_trip(scn, plans, trips, k);
             RobotState {
                 position: Some(r.start),
-                exit: trip.as_ref().map_or_else(
-                    || {
-                        crate::tasks::best_exit(
-                            &plans.exits,
-                            &[],
-                            crate::tasks::cell_of(scn, r.start),
-                        )
-                        .map_or(0, |e| e.0)
-                    },
-                    |t| t.exit,
-                ),
-                trip: trip.map(|t| t.victims).unwrap_or_default(),
+                exit,
+                trip,
             }
         })
         .collect();
