@@ -262,10 +262,16 @@ fn image_seeds() -> Vec<Vec<u8>> {
 }
 
 fn toml_seeds() -> Vec<(&'static str, Vec<u8>)> {
-    ["door.toml", "corridor.toml", "paper.toml", "office.toml", "rescue.toml"]
-        .iter()
-        .map(|n| (*n, read(&format!("maps/{n}"))))
-        .collect()
+    [
+        "door.toml",
+        "corridor.toml",
+        "paper.toml",
+        "office.toml",
+        "rescue.toml",
+    ]
+    .iter()
+    .map(|n| (*n, read(&format!("maps/{n}"))))
+    .collect()
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -192,9 +192,8 @@ fn inflated_map_matches_brute_force_rule() {
                     // The map's border is a wall too (the simulation's border colliders).
                     let (c, r) = (i % w, i / w);
                     let edge = ((c.min(w - 1 - c)).min(r.min(h - 1 - r)) as f64 + 0.5) * res;
-                    let want = !blocked[i]
-                        && metres(sq[i], res) >= need - 1e-9
-                        && edge >= need - 1e-9;
+                    let want =
+                        !blocked[i] && metres(sq[i], res) >= need - 1e-9 && edge >= need - 1e-9;
                     assert_eq!(
                         inf.admissible[i], want,
                         "round {round}: {w}x{h} res {res} r {radius} m {margin} \

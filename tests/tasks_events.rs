@@ -555,10 +555,9 @@ proptest::proptest! {
 #[test]
 fn victims_found_beside_walls_and_the_border_are_rescued() {
     for pos in [[81.15, 23.02], [2.15, 1.57]] {
-        let base = std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml"),
-        )
-        .unwrap();
+        let base =
+            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml"))
+                .unwrap();
         let head = &base[..base.find("[[events]]").unwrap()];
         let events = format!(
             "[[events]]\ntime = 0.0\nkind = \"victim\"\nname = \"v9\"\nposition = [{}, {}]\n\n\

@@ -181,13 +181,15 @@ fn tasks_section(cx: &Ctx<'_>, t: &RawTasks) -> Result<TaskConfig, ScenarioError
             "optimal" => AssignmentRule::Optimal,
             "greedy" => AssignmentRule::Greedy,
             "manual" => AssignmentRule::Manual,
-            other => return Err(cx.err(
-                Some(a.span()),
-                "tasks.assignment",
-                format!(
+            other => {
+                return Err(cx.err(
+                    Some(a.span()),
+                    "tasks.assignment",
+                    format!(
                     "unknown assignment '{other}' (expected \"optimal\", \"greedy\" or \"manual\")"
                 ),
-            )),
+                ))
+            }
         },
     };
     let objective = match &t.objective {
