@@ -1,4 +1,4 @@
-//! Map file formats: the shared real maps load with the published figures, and every kind of
+//! Map file formats: the vendored real maps load with the published figures, and every kind of
 //! malformed file gives an error naming the file and the place.
 mod common;
 
@@ -55,10 +55,10 @@ fn counts(free: usize, occupied: usize, unknown: usize) -> CellCounts {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The shared real maps (figures from PROVENANCE.md).
+// The vendored real maps (figures from PROVENANCE.md).
 
 #[test]
-fn movingai_shared_maps_match_provenance() {
+fn movingai_vendored_maps_match_provenance() {
     let root = maps_dir();
     // (file, W, H, passable `.` count); the rest is blocked, nothing unknown.
     let table: [(&str, usize, usize, usize); 8] = [
@@ -128,7 +128,7 @@ type RosRow = (
 );
 
 #[test]
-fn ros_shared_maps_match_provenance() {
+fn ros_vendored_maps_match_provenance() {
     let root = maps_dir();
     let table: [RosRow; 5] = [
         (

@@ -1,6 +1,6 @@
 //! Coverage of the greedy policy (share of goal-connected admissible cells whose deterministic
 //! rollout reaches the goal): the shortest model with its defaults (slip 0.1, inflation by
-//! radius 0.8 m + margin 0.2 m, 4 actions) covers the paper map for every goal and every shared
+//! radius 0.8 m + margin 0.2 m, 4 actions) covers the paper map for every goal and every vendored
 //! map; the paper model brings the paper's robots and the Fig. 6 starts to their victims.
 mod common;
 
@@ -70,7 +70,7 @@ fn central_goal(grid: &OccupancyGrid, admissible: &[bool]) -> Option<[f64; 2]> {
     }))
 }
 
-/// Plans the central goal of a shared map with the bare-map defaults (crash cost overridden
+/// Plans the central goal of a vendored map with the bare-map defaults (crash cost overridden
 /// when `crash_cost` is given) and returns (coverage, connected cells).
 ///
 /// Maps whose corridors are all narrower than the default robot (radius 0.8 m + margin 0.2 m

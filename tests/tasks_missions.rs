@@ -71,9 +71,7 @@ fn run_all(scn: &Scenario, seeds: u64) -> Vec<MissionReport> {
 fn three_robots_ten_victims_on_real_maps() {
     for map in ["ros/fetch_4_26_15/4_26_15.yaml", "movingai/den520d.map"] {
         let path = common::maps_dir().join(map);
-        if !path.exists() {
-            panic!("missing vendored map {map}");
-        }
+        assert!(path.exists(), "missing vendored map {map}");
         let scn = layout(&path, 3, 10, "");
         for r in run_all(&scn, 3) {
             assert_rescued_all(&scn, &r);
