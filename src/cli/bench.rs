@@ -347,25 +347,15 @@ pub(super) fn write_ascii(grid: &OccupancyGrid, path: &std::path::Path) -> anyho
 /// Every goal of an automatic scenario (16 victims, 2 exits) on a generated floor, shortest
 /// model: `Plans::solve` as a mission runs it.
 fn many_goals(n: usize) -> anyhow::Result<()> {
-    let grid = rooms_and_doors(n, n, 15, 4, 1.0, 7);
-    let dir = std::env::temp_dir().join(format!("rescue-sim-goals-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let map = dir.join("floor.txt");
-    write_ascii(&grid, &map)?;
-    let toml = auto_scenario_toml(
-        &map,
-        &map.display().to_string(),
+    let scn = auto_floor(
+        n,
+        "goals",
         &AutoLayout {
             robots: 16,
             exits: 2,
             ..Default::default()
         },
     )?;
-    let path = dir.join("floor.toml");
-    std::fs::write(&path, toml)?;
-    let scn = Scenario::load(&path);
-    let _ = std::fs::remove_dir_all(&dir);
-    let scn = scn?;
     let goals = scn.victims.len() + scn.exits.len();
     let mut times = Vec::new();
     let mut sweeps = 0;
@@ -757,21 +747,27 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
 
 /// A rooms-and-doors floor of `n x n` cells with an automatic layout of 10 victims and 2 exits.
 fn replan_scenario(n: usize, model: &str) -> anyhow::Result<Scenario> {
-    let grid = rooms_and_doors(n, n, 15, 4, 1.0, 7);
-    let dir = std::env::temp_dir().join(format!("rescue-sim-replan-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let map = dir.join("floor.txt");
-    write_ascii(&grid, &map)?;
-    let toml = auto_scenario_toml(
-        &map,
-        &map.display().to_string(),
+    auto_floor(
+        n,
+        "replan",
         &AutoLayout {
             robots: 10,
             exits: 2,
             model: model.to_string(),
             ..Default::default()
         },
-    )?;
+    )
+}
+
+/// The rooms-and-doors floor of `n x n` cells (rooms of 15, doors of 4, seed 7) with the
+/// automatic `layout`, written to a temporary folder (`tag` in its name) and loaded.
+fn auto_floor(n: usize, tag: &str, layout: &AutoLayout) -> anyhow::Result<Scenario> {
+    let grid = rooms_and_doors(n, n, 15, 4, 1.0, 7);
+    let dir = std::env::temp_dir().join(format!("rescue-sim-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let map = dir.join("floor.txt");
+    write_ascii(&grid, &map)?;
+    let toml = auto_scenario_toml(&map, &map.display().to_string(), layout)?;
     let path = dir.join("floor.toml");
     std::fs::write(&path, toml)?;
     let scn = Scenario::load(&path);

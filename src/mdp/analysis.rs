@@ -102,6 +102,21 @@ impl Rollouts {
     }
 }
 
+/// A Dijkstra heap entry: the least length first (a min-heap on `BinaryHeap`), ties by cell.
+#[derive(PartialEq)]
+struct Item(f64, usize);
+impl Eq for Item {}
+impl PartialOrd for Item {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Item {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
+}
+
 /// Shortest path lengths in metres from every cell to the goal over unblocked cells with the
 /// problem's moves (diagonals without corner cutting), by Dijkstra from the goal.
 /// `f64::INFINITY` where the goal cannot be reached.
@@ -113,19 +128,6 @@ impl Rollouts {
 pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
     if mdp.action_set() == super::ActionSet::Four {
         return bfs_lengths(mdp, f64::INFINITY, |d| d);
-    }
-    #[derive(PartialEq)]
-    struct Item(f64, usize);
-    impl Eq for Item {}
-    impl PartialOrd for Item {
-        fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-            Some(self.cmp(o))
-        }
-    }
-    impl Ord for Item {
-        fn cmp(&self, o: &Self) -> Ordering {
-            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-        }
     }
     let n = mdp.num_states();
     let mut dist = vec![f64::INFINITY; n];
@@ -167,19 +169,6 @@ pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
 pub fn shortest_lengths_f32(mdp: &GridMdp) -> Vec<f32> {
     if mdp.action_set() == super::ActionSet::Four {
         return bfs_lengths(mdp, f32::INFINITY, |d| d as f32);
-    }
-    #[derive(PartialEq)]
-    struct Item(f64, usize);
-    impl Eq for Item {}
-    impl PartialOrd for Item {
-        fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-            Some(self.cmp(o))
-        }
-    }
-    impl Ord for Item {
-        fn cmp(&self, o: &Self) -> Ordering {
-            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-        }
     }
     let n = mdp.num_states();
     let mut dist = vec![f32::INFINITY; n];

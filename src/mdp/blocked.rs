@@ -463,34 +463,13 @@ pub(super) fn slab(
                 let north = (r + 1 < h).then(|| &a[(r + 1) * w..(r + 2) * w]);
                 let south = (r > 0).then(|| &a[(r - 1) * w..r * w]);
                 let cur = &a[r * w..(r + 1) * w];
-                if t_max == 1 {
-                    row(
-                        x,
-                        simd,
-                        r,
-                        north,
-                        cur,
-                        south,
-                        &pay,
-                        &mut b[(r - s0) * w..(r - s0 + 1) * w],
-                        lo_ref,
-                        hi_ref,
-                    );
+                let o = (r % 3) * w;
+                let out = if t_max == 1 {
+                    &mut b[(r - s0) * w..(r - s0 + 1) * w]
                 } else {
-                    let o = (r % 3) * w;
-                    row(
-                        x,
-                        simd,
-                        r,
-                        north,
-                        cur,
-                        south,
-                        &pay,
-                        &mut ring[o..o + w],
-                        lo_ref,
-                        hi_ref,
-                    );
-                }
+                    &mut ring[o..o + w]
+                };
+                row(x, simd, r, north, cur, south, &pay, out, lo_ref, hi_ref);
             } else {
                 // Inputs: sweep t - 1's rows r - 1, r, r + 1 in its ring; output: sweep t's
                 // ring, or `b` for the last sweep.
@@ -503,34 +482,13 @@ pub(super) fn slab(
                 let north = (r + 1 < h).then(|| get(r + 1));
                 let south = (r > 0).then(|| get(r - 1));
                 let cur = get(r);
-                if t == t_max {
-                    row(
-                        x,
-                        simd,
-                        r,
-                        north,
-                        cur,
-                        south,
-                        &pay,
-                        &mut b[(r - s0) * w..(r - s0 + 1) * w],
-                        lo_ref,
-                        hi_ref,
-                    );
+                let o = (r % 3) * w;
+                let out = if t == t_max {
+                    &mut b[(r - s0) * w..(r - s0 + 1) * w]
                 } else {
-                    let o = (r % 3) * w;
-                    row(
-                        x,
-                        simd,
-                        r,
-                        north,
-                        cur,
-                        south,
-                        &pay,
-                        &mut outp[o..o + w],
-                        lo_ref,
-                        hi_ref,
-                    );
-                }
+                    &mut outp[o..o + w]
+                };
+                row(x, simd, r, north, cur, south, &pay, out, lo_ref, hi_ref);
             }
             span[t - 1] = (lo, hi);
         }

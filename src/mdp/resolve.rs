@@ -225,28 +225,7 @@ pub fn resolve_shortest(
         }
     };
     let mut v = old_values.to_vec();
-    let nbrs: &[(isize, isize)] = if four {
-        &[(0, 1), (0, -1), (-1, 0), (1, 0)]
-    } else {
-        &[
-            (0, 1),
-            (0, -1),
-            (-1, 0),
-            (1, 0),
-            (1, 1),
-            (-1, 1),
-            (-1, -1),
-            (1, -1),
-        ]
-    };
-    let around = |x: usize| {
-        let (c, r) = ((x % w) as isize, (x / w) as isize);
-        nbrs.iter().filter_map(move |&(dc, dr)| {
-            let (nc, nr) = (c + dc, r + dr);
-            (nc >= 0 && nr >= 0 && nc < w as isize && nr < h as isize)
-                .then(|| nr as usize * w + nc as usize)
-        })
-    };
+    // The 4-neighbourhood first, then the diagonals.
     const ALL8: [(isize, isize); 8] = [
         (0, 1),
         (0, -1),
@@ -257,14 +236,17 @@ pub fn resolve_shortest(
         (-1, -1),
         (1, -1),
     ];
-    let around8 = |x: usize| {
+    let within = |x: usize, dirs: &'static [(isize, isize)]| {
         let (c, r) = ((x % w) as isize, (x / w) as isize);
-        ALL8.iter().filter_map(move |&(dc, dr)| {
+        dirs.iter().filter_map(move |&(dc, dr)| {
             let (nc, nr) = (c + dc, r + dr);
             (nc >= 0 && nr >= 0 && nc < w as isize && nr < h as isize)
                 .then(|| nr as usize * w + nc as usize)
         })
     };
+    let nbrs: &'static [(isize, isize)] = if four { &ALL8[..4] } else { &ALL8 };
+    let around = |x: usize| within(x, nbrs);
+    let around8 = |x: usize| within(x, &ALL8);
     let updatable = |i: usize| i != goal && !new.is_blocked(i);
     // Dirty cells: the current sweep's (in `buckets`, below) and the next sweep's.
     const IN_CUR: u8 = 1;
