@@ -93,15 +93,15 @@ impl Mission<'_> {
         for (v, at) in set_down {
             self.set_down(v, at);
         }
-        let due: Vec<GoalSpec> = {
+        // Victims whose report delay is over (this runs every tick: nothing moves when none is).
+        if self.unreported.iter().any(|(t, _)| *t <= self.time + 1e-9) {
             let (due, later): (Vec<_>, Vec<_>) = std::mem::take(&mut self.unreported)
                 .into_iter()
                 .partition(|(t, _)| *t <= self.time + 1e-9);
             self.unreported = later;
-            due.into_iter().map(|(_, g)| g).collect()
-        };
-        for g in due {
-            self.add_victim(rec, g);
+            for (_, g) in due {
+                self.add_victim(rec, g);
+            }
         }
         if !self.robots.iter().any(|r| r.phase.active()) {
             // Nobody inside is stuck: the team waits outside for what comes.
