@@ -18,7 +18,7 @@
 #[derive(Clone, Copy)]
 pub(super) struct Ctx<'a> {
     /// The blocked mask.
-    pub blocked: &'a [bool],
+    pub blocked: &'a super::Mask,
     /// Metres per cell.
     pub resolution: f64,
     pub w: usize,
@@ -315,8 +315,8 @@ pub(super) fn payoff_row(x: &Ctx<'_>, r: usize, out: &mut [f32]) {
     let w = x.w;
     let (gc, gr) = x.goal;
     let dr2 = (r as f64 - gr as f64).powi(2);
-    let blocked = &x.blocked[r * w..(r + 1) * w];
-    for (c, (o, &b)) in out[..w].iter_mut().zip(blocked).enumerate() {
+    for (c, o) in out[..w].iter_mut().enumerate() {
+        let b = x.blocked.get(r * w + c);
         let d = (((c as f64 - gc as f64).powi(2) + dr2).sqrt()) * x.resolution;
         let p = (super::problem::PAPER_STEP_PAYOFF + 1000.0 / (d + 2.0)) as f32;
         *o = if b {

@@ -8,6 +8,7 @@
 pub mod analysis;
 mod blocked;
 mod error;
+mod mask;
 mod ordered;
 mod policy;
 mod problem;
@@ -15,6 +16,7 @@ mod resolve;
 mod solver;
 
 pub use error::PlanError;
+pub use mask::Mask;
 pub use policy::Policy;
 pub use problem::{Action, ActionSet, GridMdp, Model, Outcome};
 pub use resolve::{resolve_shortest, Resolve, Resolved, FALLBACK_SHARE};

@@ -89,7 +89,7 @@ impl OrderedPlan {
     /// breadth first from the ones next to a blocked cell), over the cells it updates (not the
     /// goal, not blocked cells). `steps`: the breadth-first move counts (`u32::MAX`
     /// unreachable).
-    pub(super) fn new(p: &Params, blocked: &[bool], goal: usize, steps: &[u32]) -> Self {
+    pub(super) fn new(p: &Params, blocked: &super::Mask, goal: usize, steps: &[u32]) -> Self {
         let (w, h) = (p.w, p.h);
         let n = w * h;
         let kind = |j: Option<usize>| match j {

@@ -1,6 +1,6 @@
 //! The grid MDP problem: states, actions, transitions and payoffs.
 
-use super::PlanError;
+use super::{Mask, PlanError};
 
 /// One move on the grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -178,13 +178,14 @@ pub struct Outcome {
 /// A grid MDP for one goal.
 ///
 /// States are the cells of a `width x height` grid (flat index `row * width + col`, row 0 at the
-/// bottom). `blocked[i]` marks cells the robot's centre may not be in (the inflated map).
+/// bottom). `blocked[i]` marks cells the robot's centre may not be in (the inflated map), one
+/// bit a cell ([`Mask`]).
 #[derive(Debug, Clone)]
 pub struct GridMdp {
     width: usize,
     height: usize,
     resolution: f64,
-    blocked: Vec<bool>,
+    blocked: Mask,
     goal: usize,
     actions: ActionSet,
     slip: f64,
@@ -209,13 +210,14 @@ impl GridMdp {
         width: usize,
         height: usize,
         resolution: f64,
-        blocked: Vec<bool>,
+        blocked: impl Into<Mask>,
         goal: (usize, usize),
         actions: ActionSet,
         slip: f64,
         model: Model,
         gamma: f64,
     ) -> Result<Self, PlanError> {
+        let blocked: Mask = blocked.into();
         let bad = |m: String| Err(PlanError::BadParameter(m));
         let Some(cells) = width.checked_mul(height) else {
             return Err(PlanError::SizeOverflow { width, height });
@@ -299,13 +301,13 @@ impl GridMdp {
         self.resolution
     }
     /// Blocked mask.
-    pub fn blocked(&self) -> &[bool] {
+    pub fn blocked(&self) -> &Mask {
         &self.blocked
     }
     /// Whether cell `i` is blocked.
     #[inline]
     pub fn is_blocked(&self, i: usize) -> bool {
-        self.blocked[i]
+        self.blocked.get(i)
     }
     /// Flat index of the goal.
     pub fn goal(&self) -> usize {

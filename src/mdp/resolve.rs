@@ -510,7 +510,7 @@ struct Fast4 {
 
 impl Fast4 {
     #[inline(always)]
-    fn update(&self, v: &[f64], blocked: &[bool], i: usize) -> f64 {
+    fn update(&self, v: &[f64], blocked: &super::Mask, i: usize) -> f64 {
         let (c, r) = (i % self.w, i / self.w);
         // North (up), south (down), west (left), east (right).
         let nb = [

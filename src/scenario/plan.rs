@@ -4,7 +4,7 @@ use rayon::prelude::*;
 
 use super::{ModelKind, PlannerConfig, Scenario, ScenarioError};
 use crate::map::{InflatedMap, OccupancyGrid};
-use crate::mdp::{GridMdp, Model, Policy, Solution, SolverOptions, ValueIteration};
+use crate::mdp::{GridMdp, Mask, Model, Policy, Solution, SolverOptions, ValueIteration};
 
 /// The solved MDP of one goal.
 #[derive(Debug, Clone)]
@@ -78,7 +78,8 @@ impl Plans {
     pub fn solve(scn: &Scenario) -> Result<Self, ScenarioError> {
         let goals: Vec<_> = scn.goals().collect();
         let cfg = &scn.planner;
-        let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
+        let blocked: Mask =
+            planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate).into();
         let options = SolverOptions {
             parallel: goals.len() < 2,
             ..solver_options(cfg)
@@ -255,7 +256,7 @@ fn resolve_goal(
         source,
     };
     let w = plan.mdp.width();
-    let mdp = build_mdp(&scn.grid, blocked.to_vec(), (goal % w, goal / w), cfg).map_err(err)?;
+    let mdp = build_mdp(&scn.grid, blocked, (goal % w, goal / w), cfg).map_err(err)?;
     let t = std::time::Instant::now();
     match mdp.model() {
         Model::Shortest { .. } => {
@@ -328,7 +329,7 @@ pub fn plan_goal(
     plan_goal_with(
         scn,
         cfg,
-        blocked,
+        blocked.into(),
         solver_options(cfg),
         name,
         position,
@@ -340,7 +341,7 @@ pub fn plan_goal(
 fn plan_goal_with(
     scn: &Scenario,
     cfg: &PlannerConfig,
-    blocked: Vec<bool>,
+    blocked: Mask,
     options: SolverOptions,
     name: &str,
     position: [f64; 2],
@@ -378,10 +379,11 @@ fn plan_goal_with(
     })
 }
 
-/// The MDP for a goal cell under planner settings `cfg`.
+/// The MDP for a goal cell under planner settings `cfg`, on the planning mask `blocked`
+/// (a `Vec<bool>`, a `&[bool]` or a [`Mask`]).
 pub fn build_mdp(
     grid: &OccupancyGrid,
-    blocked: Vec<bool>,
+    blocked: impl Into<Mask>,
     goal: (usize, usize),
     cfg: &PlannerConfig,
 ) -> Result<GridMdp, crate::mdp::PlanError> {

@@ -88,7 +88,7 @@ pub fn fingerprint(mdp: &GridMdp, o: &SolverOptions) -> String {
     h.bytes(&(mdp.width() as u64).to_le_bytes());
     h.bytes(&(mdp.height() as u64).to_le_bytes());
     h.bytes(&mdp.resolution().to_bits().to_le_bytes());
-    let mask: Vec<u8> = mdp.blocked().iter().map(|&b| b as u8).collect();
+    let mask: Vec<u8> = mdp.blocked().iter().map(u8::from).collect();
     h.bytes(&mask);
     h.bytes(&(mdp.goal() as u64).to_le_bytes());
     h.str(&format!("{:?}", mdp.model()));
