@@ -7,12 +7,9 @@ bash scripts/ensure-rerun-cli.sh
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 status=0
-# Lints first (release profile, so that it shares the build's dependency artifacts). The three
-# allowed lints fire only in src/mdp/solver.rs and src/sim/mission.rs, which other branches are
-# rewriting; drop the -A flags once those files are clean.
-cargo clippy --release --locked --all-targets -- -D warnings \
-    -A clippy::needless_range_loop -A clippy::int_plus_one -A clippy::neg_cmp_op_on_partial_ord \
-    || { status=$?; echo "clippy: failed"; }
+# Lints first (release profile, so that it shares the build's dependency artifacts). The lints
+# the project allows on purpose are in Cargo.toml's [lints.clippy], with the reasons.
+cargo clippy --release --locked --all-targets -- -D warnings || { status=$?; echo "clippy: failed"; }
 cargo test --release --locked "$@" 2>&1 | tee "$log" || status=$?
 # One closing line over every test binary (unit, integration and doc tests).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
