@@ -130,12 +130,14 @@ impl World {
         physics.gravity = Vector::ZERO;
         physics.integration_parameters.dt = dt as Real;
         let ground = Self::insert_walls(&mut physics, &walls);
-        Self {
+        let mut world = Self {
             physics,
             walls,
             events: EventSink::default(),
             ground,
-        }
+        };
+        world.refresh_queries();
+        world
     }
 
     /// Replaces the wall colliders (after a collapse or a clear changed the map).
@@ -143,6 +145,19 @@ impl World {
         self.physics.remove_body_with_colliders(self.ground, true);
         self.ground = Self::insert_walls(&mut self.physics, &walls);
         self.walls = walls;
+        self.refresh_queries();
+    }
+
+    /// Brings the broad phase, which scene queries read, up to date with the colliders
+    /// inserted and removed since the last step, without advancing time. Without it the
+    /// collision monitor's wall queries ([`World::wall_distance`], the shape casts of
+    /// `safety::limit`) would see no walls at all in the control tick after [`World::set_walls`]
+    /// (the old colliders gone, the new ones not yet in the tree), and a robot beside a wall
+    /// could be driven into it (a regression found on a generated dead-end floor: a collapse
+    /// elsewhere, and a robot 0.09 m from a wall touched it in the next tick). Contacts that
+    /// start here are kept for the next [`World::step`] to return.
+    fn refresh_queries(&mut self) {
+        self.physics.detect_collisions(&(), &self.events);
     }
 
     /// A fixed body with one cuboid collider per wall rectangle.
