@@ -103,20 +103,35 @@ fn wall_queries_see_rebuilt_walls_before_the_next_step() {
     let mut w = World::with_walls(border.clone(), 1.0 / 60.0);
     let p = [12.9, 3.0];
     // Before any step: the nearest wall is the border, 2 m below the centre.
-    assert!((w.wall_distance(p) - 2.0).abs() < 1e-5, "{}", w.wall_distance(p));
+    assert!(
+        (w.wall_distance(p) - 2.0).abs() < 1e-5,
+        "{}",
+        w.wall_distance(p)
+    );
     // Rubble 0.9 m to the left of the centre, i.e. 0.1 m from a 0.8 m disc.
     let mut walls = border.clone();
     walls.push([9.0, 1.0, 12.0, 5.0]);
     w.set_walls(walls);
-    assert!((w.wall_distance(p) - 0.9).abs() < 1e-5, "{}", w.wall_distance(p));
+    assert!(
+        (w.wall_distance(p) - 0.9).abs() < 1e-5,
+        "{}",
+        w.wall_distance(p)
+    );
     let v = safety::limit(&w, p, 0.8, [-1.2, 0.3], 0.1, &[]);
-    assert!(v[0] > -0.3, "the monitor let the disc drive into the new wall: {v:?}");
+    assert!(
+        v[0] > -0.3,
+        "the monitor let the disc drive into the new wall: {v:?}"
+    );
     // Another rebuild, elsewhere: the rubble beside the disc is still seen.
     let mut again = border;
     again.push([9.0, 1.0, 12.0, 5.0]);
     again.push([20.0, 3.0, 25.0, 4.0]);
     w.set_walls(again);
-    assert!((w.wall_distance(p) - 0.9).abs() < 1e-5, "{}", w.wall_distance(p));
+    assert!(
+        (w.wall_distance(p) - 0.9).abs() < 1e-5,
+        "{}",
+        w.wall_distance(p)
+    );
     let v = safety::limit(&w, p, 0.8, [-1.2, 0.3], 0.1, &[]);
     assert!(v[0] > -0.3, "after a second rebuild: {v:?}");
 }
@@ -136,7 +151,9 @@ fn walls_rebuilt_mid_mission_stay_untouched() {
     assert!(!r.deadlock);
     // The victim found inside the second collapse's rubble is truly cut off.
     assert_eq!(
-        r.failure.as_deref().map(|f| f.split(' ').take(2).collect::<Vec<_>>().join(" ")),
+        r.failure
+            .as_deref()
+            .map(|f| f.split(' ').take(2).collect::<Vec<_>>().join(" ")),
         Some("unreachable: late0".to_string()),
         "{:?}",
         r.failure

@@ -577,3 +577,51 @@ fn victims_found_beside_walls_and_the_border_are_rescued() {
         assert!(r.victims.iter().any(|v| v.name == "v9" && v.rescued));
     }
 }
+
+fn regression(name: &str) -> (MissionReport, MemoryRecorder) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/regressions")
+        .join(name);
+    run(&load(&path))
+}
+
+/// A robot that carries a victim (it takes no part in rounds) and whose next victim a failed
+/// robot's rubble cut off drops that victim from its trip and goes on; the victim goes back to
+/// the pool. Before the fix every joint plan failed on the stale trip and the mission ended in
+/// a deadlock (tests/data/regressions/corridor-547-events.toml).
+#[test]
+fn a_carrier_cut_off_from_the_rest_of_its_trip_goes_on() {
+    let (r, _) = regression("corridor-547-events.toml");
+    assert!(!r.deadlock, "{:?} {:?}", r.failure, r.events);
+    assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
+    // v10 lies beside the failed robot's rubble, cut off from both exits (the collapse buried
+    // exit1); every other victim is out.
+    assert!(
+        r.failure
+            .as_deref()
+            .is_some_and(|f| f.starts_with("unreachable: v10 (")),
+        "{:?}",
+        r.failure
+    );
+    for v in r.victims.iter().filter(|v| v.name != "v10") {
+        assert!(v.rescued, "{} not rescued: {:?}", v.name, r.events);
+    }
+}
+
+/// A victim found inside rubble is planned once a `clear` frees a place to pick it up, and is
+/// rescued (tests/data/regressions/rooms-692-events.toml). Before the fix it kept a
+/// placeholder plan and stayed "unreachable".
+#[test]
+fn a_victim_found_in_rubble_is_rescued_once_it_is_cleared() {
+    let (r, _) = regression("rooms-692-events.toml");
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+    let late0 = r.victims.iter().find(|v| v.name == "late0").unwrap();
+    assert!(late0.rescued);
+    assert!(
+        r.events
+            .iter()
+            .any(|e| e.contains("victim late0 can be reached now")),
+        "{:?}",
+        r.events
+    );
+}

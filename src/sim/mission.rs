@@ -218,6 +218,10 @@ struct Victim {
     status: VictimStatus,
     /// When the robots were told of it.
     found_at: f64,
+    /// Whether its plan is its own: false for a victim found where no admissible cell is within
+    /// the pick-up radius (inside rubble), which keeps a placeholder until a change of map lets
+    /// it be planned.
+    planned: bool,
 }
 
 /// A rescue mission in a Rapier world.
@@ -349,6 +353,7 @@ impl<'a> Mission<'a> {
                     pos: v.position,
                     status: VictimStatus::Waiting,
                     found_at: 0.0,
+                    planned: true,
                 })
                 .collect(),
             time: 0.0,

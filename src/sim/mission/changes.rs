@@ -177,6 +177,7 @@ impl Mission<'_> {
         let prep = super::Prepared::map_only(&self.scn);
         self.world.set_walls(prep.walls.clone());
         self.prep = std::sync::Arc::new(prep);
+        self.plan_victims_found_in_rubble();
         rec.map_changed(&self.scn, &self.world.walls, self.time, self.step);
         self.round_due = true;
     }
@@ -270,7 +271,9 @@ impl Mission<'_> {
 
     /// The robots are told of victim `g`: its plan is solved (at its position, or the nearest
     /// admissible cell centre within the pick-up radius), and a round follows.
-    fn add_victim(&mut self, rec: &mut dyn Recorder, g: GoalSpec) {
+    /// The plan of a victim found at `g`: at its position, or at the nearest admissible point
+    /// within the pick-up radius; `None` when there is none (it lies in rubble).
+    fn plan_found_victim(&self, g: &GoalSpec) -> Option<crate::scenario::GoalPlan> {
         let admissible = self.scn.admissible_mask();
         let goal = match self.scn.admissible_cell(g.position) {
             Ok(_) => Some(g.position),
@@ -278,9 +281,38 @@ impl Mission<'_> {
                 .filter(|(_, d)| *d <= self.scn.sim.pickup_radius)
                 .map(|(p, _)| p),
         };
-        let plan = goal.and_then(|p| {
+        goal.and_then(|p| {
             crate::scenario::plan_goal(&self.scn, &self.scn.planner, &g.name, p, |_, _| {}).ok()
-        });
+        })
+    }
+
+    /// After a change of map: the victims found in rubble, planned now if the change freed a
+    /// place to pick them up (they wait again; a round follows the change). Before this, such
+    /// a victim kept its placeholder plan for good and a `clear` that freed it was ignored.
+    fn plan_victims_found_in_rubble(&mut self) {
+        for v in 0..self.victims.len() {
+            if self.victims[v].planned {
+                continue;
+            }
+            let Some(plan) = self.plan_found_victim(&self.scn.victims[v]) else {
+                continue;
+            };
+            self.plans.to_mut().victims[v] = plan;
+            self.victims[v].planned = true;
+            if self.victims[v].status == VictimStatus::Unreachable {
+                self.victims[v].status = VictimStatus::Waiting;
+            }
+            let name = self.scn.victims[v].name.clone();
+            self.event_log.push(format!(
+                "{:.2} s: victim {name} can be reached now",
+                self.time
+            ));
+        }
+    }
+
+    fn add_victim(&mut self, rec: &mut dyn Recorder, g: GoalSpec) {
+        let plan = self.plan_found_victim(&g);
+        let planned = plan.is_some();
         let status = if plan.is_some() {
             VictimStatus::Waiting
         } else {
@@ -301,6 +333,7 @@ impl Mission<'_> {
             pos: g.position,
             status,
             found_at: self.time,
+            planned,
         });
         self.emit(
             rec,
@@ -394,6 +427,43 @@ impl Mission<'_> {
         }
     }
 
+    /// Drops from each robot's trip in `states` the victims that are no longer waiting or that
+    /// it can no longer reach from where it stands for planning (in trip order, each from the
+    /// last victim kept), and gives it the best usable exit it can reach when its own is gone or
+    /// cut off. A change since the trip was given (a collapse, a failed robot's rubble) can cut
+    /// a robot off from a victim that another robot, or this one after leaving and going in by
+    /// another exit, still reaches: the victims dropped go back to the pool of the round that
+    /// follows. Without this, a robot carrying victims (it takes no part in rounds) kept a trip
+    /// no joint plan could serve, every replan failed and backed off, and the mission stalled
+    /// until the watchdog called a deadlock (found on generated corridor floors with events).
+    pub(super) fn prune_trips(&self, states: &mut [RobotState]) {
+        for (k, st) in states.iter_mut().enumerate() {
+            if !self.robots[k].phase.active() {
+                continue;
+            }
+            let Some(p) = st.position else { continue };
+            let mut cell = self.prep.nav.cell_at(p);
+            let mut kept = Vec::with_capacity(st.trip.len());
+            for &v in &st.trip {
+                let plan = &self.plans.victims[v];
+                if self.victims[v].status == VictimStatus::Waiting
+                    && plan.cost_from(cell).is_finite()
+                {
+                    kept.push(v);
+                    cell = plan.mdp.goal();
+                }
+            }
+            st.trip = kept;
+            let exit_ok =
+                self.exit_usable(st.exit) && self.plans.exits[st.exit].cost_from(cell).is_finite();
+            if !exit_ok {
+                if let Some(e) = self.best_exit_from(cell) {
+                    st.exit = e;
+                }
+            }
+        }
+    }
+
     /// A round of assignment into `states`: free robots (in the building and carrying nothing,
     /// or outside) get trips over the waiting victims; free robots in the building with none
     /// leave by their best exit. A robot outside may go in through any usable exit whose
@@ -447,8 +517,7 @@ impl Mission<'_> {
             .filter(|&v| self.victims[v].status == VictimStatus::Waiting)
             .filter(|&v| {
                 // Victims on the trip of a robot that takes no part stay on it.
-                !(0..n)
-                    .any(|k| self.robots[k].trip.contains(&v) && !free.iter().any(|f| f.robot == k))
+                !(0..n).any(|k| states[k].trip.contains(&v) && !free.iter().any(|f| f.robot == k))
             })
             .collect();
         let usable: Vec<bool> = (0..ne).map(|e| self.exit_usable(e)).collect();

@@ -484,6 +484,7 @@ impl Mission<'_> {
         let mut reenter = Vec::new();
         if why == Replan::Round {
             self.check_reachability(rec, &states);
+            self.prune_trips(&mut states);
             for k in 0..n {
                 if self.robots[k].phase == Phase::Failed {
                     states[k].position = None;
