@@ -625,3 +625,29 @@ fn a_victim_found_in_rubble_is_rescued_once_it_is_cleared() {
         r.events
     );
 }
+
+/// A round whose trips admit no joint plan (two robots in a dead end, each needing the other
+/// out of the way first) falls back to every robot going out, and the rounds after the exits
+/// send robots back in: no deadlock (tests/data/regressions/dead-end-676-events.toml).
+#[test]
+fn a_round_with_no_joint_plan_sends_everyone_out() {
+    let (r, rec) = regression("dead-end-676-events.toml");
+    assert!(!r.deadlock, "{:?} {:?}", r.failure, r.events);
+    assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
+    // r1 went out and back in for v1 (the victim the failed plan had given it) and picked it up.
+    let went_in = rec
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::Reentered { robot: 0, .. }))
+        .count();
+    assert!(went_in >= 2, "r1 went back in {went_in} times");
+    // The collapse at 16.7 s buries the only exit after r1 has picked v1 up: r1 is trapped
+    // with it, and the victims found later lie where no exit can be reached.
+    assert!(
+        r.failure
+            .as_deref()
+            .is_some_and(|f| f.starts_with("unreachable: v1, late1, late0 (")),
+        "{:?}",
+        r.failure
+    );
+}

@@ -450,6 +450,26 @@ impl Mission<'_> {
         }
     }
 
+    /// Every robot in the building from its last stop, with no victim to pick up, to the usable
+    /// exit of lowest cost from there (its own when none is reachable; the robots outside stay
+    /// out). The fallback of a round whose trips admit no joint plan.
+    fn everyone_out(&self, ex: &Execution) -> Vec<RobotState> {
+        (0..self.robots.len())
+            .map(|k| {
+                let r = &self.robots[k];
+                let position = r.phase.active().then(|| self.stop_point(ex, k));
+                let exit = position
+                    .and_then(|p| self.best_exit_from(self.prep.nav.cell_at(p)))
+                    .unwrap_or(r.exit);
+                RobotState {
+                    position,
+                    trip: Vec::new(),
+                    exit,
+                }
+            })
+            .collect()
+    }
+
     /// Plans every robot in the building again: each from its last stop (the stops reached form a
     /// configuration the schedule keeps valid), the robot that left its route from where it is
     /// when that is admissible and clear of the others. A round first gives the free robots new
@@ -496,7 +516,21 @@ impl Mission<'_> {
             self.commit_trips(rec, &states, &reenter);
             return;
         }
-        match plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY) {
+        let planned = plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY).or_else(|e| {
+            if why != Replan::Round {
+                return Err(e);
+            }
+            // The round's trips admit no joint plan (two robots in a dead end, each needing
+            // the other out of the way first, or a search over budget). Fall back to every
+            // robot in the building going out by its best exit with what it carries: the
+            // victims left wait for the rounds that follow each robot's exit, which send
+            // robots back in. Without this the robots stood still behind the failed plan
+            // until the watchdog called a deadlock (found on generated dead-end floors).
+            states = self.everyone_out(ex);
+            reenter.clear();
+            plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY)
+        });
+        match planned {
             Ok(c) => {
                 self.commit_trips(rec, &states, &reenter);
                 *ex = Execution::new(Arc::new(c));
