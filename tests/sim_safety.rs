@@ -137,7 +137,9 @@ fn wall_queries_see_rebuilt_walls_before_the_next_step() {
 }
 
 /// The mission that found it: a collapse rebuilt the walls while a robot stood 0.09 m from
-/// rubble, and the robot touched it in the next tick (tests/data/regressions).
+/// rubble, and the robot touched it in the next tick (tests/data/regressions). Since the round
+/// fallback (everyone out when a round's trips admit no joint plan) the mission runs another
+/// way and succeeds; the test above pins the cause itself.
 #[test]
 fn walls_rebuilt_mid_mission_stay_untouched() {
     use rescue_sim::sim::{Mission, MissionOptions, NoopRecorder};
@@ -149,13 +151,5 @@ fn walls_rebuilt_mid_mission_stay_untouched() {
     assert_eq!(r.wall_contacts(), 0, "{:?}", r.events);
     assert_eq!(r.robot_contacts, 0);
     assert!(!r.deadlock);
-    // The victim found inside the second collapse's rubble is truly cut off.
-    assert_eq!(
-        r.failure
-            .as_deref()
-            .map(|f| f.split(' ').take(2).collect::<Vec<_>>().join(" ")),
-        Some("unreachable: late0".to_string()),
-        "{:?}",
-        r.failure
-    );
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
 }
