@@ -651,3 +651,43 @@ fn a_round_with_no_joint_plan_sends_everyone_out() {
         r.failure
     );
 }
+
+/// A robot cut off from every exit holds still with its victims and drives on once a `clear`
+/// opens a way again (tests/data/regressions/corridor-607-events.toml). Before, it stopped for
+/// good and its victims were reported unreachable.
+#[test]
+fn a_trapped_robot_drives_on_once_a_clear_frees_it() {
+    let (r, rec) = regression("corridor-607-events.toml");
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+    assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
+    let r5 = 4;
+    let trapped = rec.events.iter().position(|e| {
+        matches!(&e.kind, EventKind::RobotFailed { robot, why } if *robot == r5 && why == "trapped")
+    });
+    let freed = rec
+        .events
+        .iter()
+        .position(|e| matches!(e.kind, EventKind::RobotFreed { robot } if robot == r5));
+    assert!(
+        matches!((trapped, freed), (Some(a), Some(b)) if a < b),
+        "{trapped:?} {freed:?}"
+    );
+    // It held still while trapped.
+    let (t0, t1) = (
+        rec.events[trapped.unwrap()].time,
+        rec.events[freed.unwrap()].time,
+    );
+    let at: Vec<[f64; 2]> = rec
+        .frames
+        .iter()
+        .filter(|f| f.time > t0 + 0.2 && f.time < t1)
+        .filter_map(|f| f.robots.iter().find(|v| v.index == r5).map(|v| v.position))
+        .collect();
+    assert!(!at.is_empty());
+    assert!(
+        at.iter().all(|p| rescue_sim::sim::dist(*p, at[0]) < 1e-3),
+        "it moved while trapped"
+    );
+    assert_eq!(r.robots[r5].failed_at_s, None);
+    assert_eq!(r.robots[r5].victims, ["v14", "v10", "v1"]);
+}

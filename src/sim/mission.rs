@@ -687,7 +687,9 @@ impl<'a> Mission<'a> {
                 .robots
                 .iter()
                 .enumerate()
-                .filter(|(_, r)| r.phase.active() || r.phase == Phase::Failed)
+                .filter(|(_, r)| {
+                    r.phase.active() || matches!(r.phase, Phase::Failed | Phase::Trapped)
+                })
                 .map(|(i, r)| RobotView {
                     index: i,
                     position: r.pos,
@@ -791,7 +793,7 @@ impl<'a> Mission<'a> {
             match self.robots[k].phase {
                 Phase::ToVictim => self.pick_up(rec, k),
                 Phase::ToExit => self.drop_off(rec, k),
-                Phase::Exited | Phase::Failed => {}
+                Phase::Exited | Phase::Failed | Phase::Trapped => {}
             }
         }
         for r in &self.robots {

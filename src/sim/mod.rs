@@ -31,9 +31,11 @@ pub enum Phase {
     ToExit,
     /// Outside the building (it may go back in for another trip).
     Exited,
-    /// Stopped for good inside the building (a `robot_failure` event, or cut off from every
-    /// exit by a collapse).
+    /// Stopped for good inside the building (a `robot_failure` event).
     Failed,
+    /// Cut off from every exit by a change of map: it holds still where it is, with what it
+    /// carries, until a later change (a `clear`) opens a way to an exit again.
+    Trapped,
 }
 
 impl Phase {
@@ -44,6 +46,7 @@ impl Phase {
             Phase::ToExit => "to_exit",
             Phase::Exited => "exited",
             Phase::Failed => "failed",
+            Phase::Trapped => "trapped",
         }
     }
 
@@ -225,12 +228,18 @@ pub enum EventKind {
         /// Where, world metres.
         position: [f64; 2],
     },
-    /// A robot stopped for good (`robot_failure`) or was cut off from every exit (`trapped`).
+    /// A robot stopped for good (`robot_failure`) or was cut off from every exit (`trapped`:
+    /// it waits where it is, see [`EventKind::RobotFreed`]).
     RobotFailed {
         /// Robot index.
         robot: usize,
         /// "failure" or "trapped".
         why: String,
+    },
+    /// A trapped robot can reach an exit again (a change of map opened a way) and drives on.
+    RobotFreed {
+        /// Robot index.
+        robot: usize,
     },
     /// No working robot can reach a victim, or no exit can be reached from it.
     VictimUnreachable {
@@ -378,8 +387,14 @@ impl Event {
                 "victim {name} found at [{:.1}, {:.1}]",
                 position[0], position[1]
             ),
+            EventKind::RobotFailed { robot, why } if why == "trapped" => {
+                format!("{} is cut off from every exit: it waits", r(*robot))
+            }
             EventKind::RobotFailed { robot, why } => {
                 format!("{} stopped for good ({why})", r(*robot))
+            }
+            EventKind::RobotFreed { robot } => {
+                format!("{} can reach an exit again and drives on", r(*robot))
             }
             EventKind::VictimUnreachable { victim } => {
                 format!("victim {} cannot be reached", v(*victim))

@@ -133,7 +133,7 @@ fn rgba(c: [u8; 3], a: u8) -> Color {
 pub fn state_color(phase: Phase, status: YieldStatus) -> Color {
     match (phase, status) {
         (Phase::Exited, _) => C_EXITED,
-        (Phase::Failed, _) => C_FAILED,
+        (Phase::Failed | Phase::Trapped, _) => C_FAILED,
         (_, YieldStatus::Waiting(_)) => C_WAITING,
         (_, YieldStatus::Clearing(_)) => C_CLEARING,
         (Phase::ToVictim, YieldStatus::Driving) => C_TO_VICTIM,
@@ -146,6 +146,7 @@ pub fn state_name(phase: Phase, status: YieldStatus) -> &'static str {
     match (phase, status) {
         (Phase::Exited, _) => "exited",
         (Phase::Failed, _) => "failed",
+        (Phase::Trapped, _) => "trapped",
         (_, YieldStatus::Driving) => phase.name(),
         (_, s) => s.name(),
     }
@@ -1485,6 +1486,13 @@ impl RerunRecorder {
                     L::WARN,
                 )
             }
+            EventKind::RobotFreed { robot } => (
+                format!(
+                    "{} can reach an exit again and drives on",
+                    self.robot_name(*robot)
+                ),
+                L::INFO,
+            ),
             EventKind::RobotFailed { robot, why } => {
                 // It senses nothing any more: its ring goes (the disc stays, in the failed colour).
                 if let Some(r) = self.robots.get(*robot) {

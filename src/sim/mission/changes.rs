@@ -14,10 +14,11 @@
 //!   cells it covers, under the collapse rule), the victims it carries are set down at the
 //!   nearest cell where another robot's centre may stand, and they and the rest of its trip go
 //!   back to the pool.
-//! - **Reachability**, at every round: a robot that can reach no exit is *trapped* (it stops
-//!   for good, its victims with it); a victim whose cell is no longer admissible, from which no
-//!   exit can be reached, or that no working robot can reach is *unreachable* (and waiting
-//!   again if a later change opens a way).
+//! - **Reachability**, at every round: a robot that can reach no exit is *trapped*: it holds
+//!   still where it is, its victims with it (unreachable meanwhile), and drives on to an exit
+//!   at the first round after a change that opens a way (if a joint plan takes it); a victim
+//!   whose cell is no longer admissible, from which no exit can be reached, or that no working
+//!   robot can reach is *unreachable* (and waiting again if a later change opens a way).
 
 use super::planned::RobotState;
 use super::{Mission, Victim, VictimStatus};
@@ -115,14 +116,15 @@ impl Mission<'_> {
         self.robots[k].radius + inflate + 1.5 * self.scn.grid.resolution() + 0.5
     }
 
-    /// Whether a cell is within a robot's collapse reach.
+    /// Whether a cell is within the collapse reach of a robot in the building (driving, or
+    /// trapped: a trapped robot keeps its disc where it stands).
     fn near_robot(&self, cell: usize) -> bool {
         let g = &self.scn.grid;
         let c = g.cell_center(g.cell_of(cell));
-        self.robots
-            .iter()
-            .enumerate()
-            .any(|(k, r)| r.phase.active() && dist(c, r.pos) < self.collapse_reach(k))
+        self.robots.iter().enumerate().any(|(k, r)| {
+            (r.phase.active() || r.phase == Phase::Trapped)
+                && dist(c, r.pos) < self.collapse_reach(k)
+        })
     }
 
     /// Blocks the cells no robot is near, defers the others; returns both counts.
@@ -196,7 +198,7 @@ impl Mission<'_> {
         if r.phase == Phase::Failed {
             return Vec::new();
         }
-        let inside = r.phase.active();
+        let inside = r.phase.active() || r.phase == Phase::Trapped;
         r.phase = Phase::Failed;
         r.status = YieldStatus::Driving;
         r.trip.clear();
@@ -246,6 +248,77 @@ impl Mission<'_> {
         }
         self.collapse(&cells, changed);
         carried.into_iter().map(|v| (v, pos)).collect()
+    }
+
+    /// Robot `k`, cut off from every exit, holds still where it is with the victims it carries
+    /// (unreachable while it is trapped), until [`Mission::revive_trapped`] finds a way out.
+    fn trap_robot(&mut self, rec: &mut dyn Recorder, k: usize) {
+        let r = &mut self.robots[k];
+        r.phase = Phase::Trapped;
+        r.status = YieldStatus::Driving;
+        r.trip.clear();
+        r.vel = [0.0, 0.0];
+        r.report.failed_at_s = Some(self.time);
+        let (body, carried) = (r.body, r.carrying.clone());
+        if let Some(b) = self.world.physics.bodies.get_mut(body) {
+            b.set_linvel(rapier2d::prelude::Vector::ZERO, true);
+        }
+        self.emit(
+            rec,
+            EventKind::RobotFailed {
+                robot: k,
+                why: "trapped".to_string(),
+            },
+        );
+        for v in carried {
+            self.victims[v].status = VictimStatus::Unreachable;
+            self.emit(rec, EventKind::VictimUnreachable { victim: v });
+        }
+        self.round_due = true;
+    }
+
+    /// The trapped robots that can reach a usable exit again, made to drive to it (for the
+    /// round being planned; [`Mission::confirm_revived`] or [`Mission::undo_revived`] follows).
+    pub(super) fn revive_trapped(&mut self) -> Vec<usize> {
+        let mut revived = Vec::new();
+        for k in 0..self.robots.len() {
+            if self.robots[k].phase != Phase::Trapped {
+                continue;
+            }
+            let cell = self.prep.nav.cell_at(self.robots[k].pos);
+            if let Some(e) = self.best_exit_from(cell) {
+                let r = &mut self.robots[k];
+                r.phase = Phase::ToExit;
+                r.exit = e;
+                r.best_remaining = f64::INFINITY;
+                revived.push(k);
+            }
+        }
+        revived
+    }
+
+    /// The robots `revived` drive on with a joint plan: their victims are theirs again.
+    pub(super) fn confirm_revived(&mut self, rec: &mut dyn Recorder, revived: &[usize]) {
+        for &k in revived {
+            self.robots[k].report.failed_at_s = None;
+            for v in self.robots[k].carrying.clone() {
+                self.victims[v].status = VictimStatus::Carried(k);
+            }
+            self.last_progress = self.time;
+            self.emit(rec, EventKind::RobotFreed { robot: k });
+            let name = self.scn.robots[k].name.clone();
+            self.event_log.push(format!(
+                "{:.2} s: {name} can reach an exit again",
+                self.time
+            ));
+        }
+    }
+
+    /// No joint plan took the robots `revived`: they stay trapped (and still).
+    pub(super) fn undo_revived(&mut self, revived: &[usize]) {
+        for &k in revived {
+            self.robots[k].phase = Phase::Trapped;
+        }
     }
 
     /// A victim a failed robot carried, set down at the admissible cell centre nearest to
@@ -367,7 +440,6 @@ impl Mission<'_> {
     /// building is judged from where it stands for planning (`states`: its stop, an admissible
     /// cell, where noise may have pushed its centre into the inflated zone).
     pub(super) fn check_reachability(&mut self, rec: &mut dyn Recorder, states: &[RobotState]) {
-        let mut ignored = Vec::new();
         let cell_of = |k: usize, me: &Self| {
             me.prep
                 .nav
@@ -375,7 +447,7 @@ impl Mission<'_> {
         };
         for k in 0..self.robots.len() {
             if self.robots[k].phase.active() && self.best_exit_from(cell_of(k, self)).is_none() {
-                self.fail_robot(rec, k, "trapped", &mut ignored);
+                self.trap_robot(rec, k);
             }
         }
         // Every working robot can reach a usable exit (else it is trapped, above), leave there
@@ -672,6 +744,14 @@ impl Mission<'_> {
         if self.robots.iter().any(|r| r.phase.active()) {
             return None;
         }
+        let clear_to_come = self
+            .pending
+            .iter()
+            .any(|e| matches!(e.kind, EventSpec::Clear { .. }));
+        if clear_to_come && self.robots.iter().any(|r| r.phase == Phase::Trapped) {
+            // A clear may free the trapped robots.
+            return None;
+        }
         let more_victims = !self.unreported.is_empty()
             || self
                 .pending
@@ -700,12 +780,7 @@ impl Mission<'_> {
             if unreachable.is_empty() {
                 return Some(Ok(()));
             }
-            if self
-                .pending
-                .iter()
-                .any(|e| matches!(e.kind, EventSpec::Clear { .. }))
-                && working
-            {
+            if clear_to_come && working {
                 return None;
             }
             let names: Vec<String> = unreachable.into_iter().map(name).collect();

@@ -479,6 +479,13 @@ impl Mission<'_> {
     fn replan(&mut self, rec: &mut dyn Recorder, ex: &mut Execution, why: Replan) {
         let margin = ex.coord.margin;
         let n = self.robots.len();
+        // A round first lets trapped robots that a change freed drive on (undone below when no
+        // joint plan takes them).
+        let revived = if why == Replan::Round {
+            self.revive_trapped()
+        } else {
+            Vec::new()
+        };
         let mut states: Vec<RobotState> = (0..n)
             .map(|k| {
                 let r = &self.robots[k];
@@ -489,6 +496,17 @@ impl Mission<'_> {
                 }
             })
             .collect();
+        // A freed robot is planned from where it stood still (the admissible cell centre
+        // nearest to it): the current plan has no route for it.
+        for &k in &revived {
+            let here = self.robots[k].pos;
+            let mask = self.scn.admissible_mask();
+            states[k].position = if self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
+                Some(here)
+            } else {
+                crate::scenario::nearest_admissible(&self.scn.grid, &mask, here).map(|(p, _)| p)
+            };
+        }
         if let Replan::OffRoute(who) = why {
             let here = self.robots[who].pos;
             let clear = states.iter().enumerate().all(|(k, s)| {
@@ -514,6 +532,7 @@ impl Mission<'_> {
         }
         if states.iter().all(|s| s.position.is_none()) {
             self.commit_trips(rec, &states, &reenter);
+            self.confirm_revived(rec, &revived);
             return;
         }
         let planned = plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY).or_else(|e| {
@@ -533,6 +552,7 @@ impl Mission<'_> {
         match planned {
             Ok(c) => {
                 self.commit_trips(rec, &states, &reenter);
+                self.confirm_revived(rec, &revived);
                 *ex = Execution::new(Arc::new(c));
                 let mut resumed = Vec::new();
                 for (k, r) in self.robots.iter_mut().enumerate() {
@@ -559,6 +579,7 @@ impl Mission<'_> {
                     Replan::OffRoute(who) => ex.off_route_since[who] = None,
                     Replan::Round => self.round_due = true,
                 }
+                self.undo_revived(&revived);
             }
         }
     }
