@@ -691,3 +691,38 @@ fn a_trapped_robot_drives_on_once_a_clear_frees_it() {
     assert_eq!(r.robots[r5].failed_at_s, None);
     assert_eq!(r.robots[r5].victims, ["v14", "v10", "v1"]);
 }
+
+/// A victim found in rubble that is never cleared stays unreachable, whatever other changes
+/// come, and the mission ends as soon as nothing else is left
+/// (tests/data/regressions/warehouse-932-events.toml). Before, a clear elsewhere made its
+/// placeholder plan look reachable and the mission waited until the time limit.
+#[test]
+fn a_victim_left_in_rubble_ends_the_mission_as_unreachable() {
+    let (r, _) = regression("warehouse-932-events.toml");
+    assert!(!r.deadlock);
+    assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
+    assert_eq!(
+        r.failure.as_deref(),
+        Some(
+            "unreachable: late0 (no working robot can reach them, or no exit from them); \
+             every other victim is out"
+        )
+    );
+    assert!(r.sim_time_s < 200.0, "ended at {} s", r.sim_time_s);
+}
+
+/// Twelve robots trapped together by one collapse are freed together by its clear, each planned
+/// from the stop it was trapped at, and every victim gets out
+/// (tests/data/regressions/corridor-776-events.toml).
+#[test]
+fn many_trapped_robots_are_freed_together() {
+    let (r, rec) = regression("corridor-776-events.toml");
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+    assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
+    let freed = rec
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::RobotFreed { .. }))
+        .count();
+    assert!(freed >= 10, "{freed} robots freed");
+}

@@ -194,6 +194,10 @@ struct Robot {
     release_since: Option<f64>,
     best_remaining: f64,
     wall_clearance: f64,
+    /// While trapped: the stop it was planned from when it was trapped, where a joint plan
+    /// takes it from once it is freed (the stops of a plan form a valid configuration; its
+    /// disc stands still within a move of it).
+    trapped_at: Option<[f64; 2]>,
     report: RobotReport,
 }
 
@@ -318,6 +322,7 @@ impl<'a> Mission<'a> {
                     clear_planned_at: 0.0,
                     release_since: None,
                     best_remaining: f64::INFINITY,
+                    trapped_at: None,
                     wall_clearance: f64::INFINITY,
                     report: RobotReport {
                         name: r.name.clone(),

@@ -301,6 +301,7 @@ impl Mission<'_> {
     pub(super) fn confirm_revived(&mut self, rec: &mut dyn Recorder, revived: &[usize]) {
         for &k in revived {
             self.robots[k].report.failed_at_s = None;
+            self.robots[k].trapped_at = None;
             for v in self.robots[k].carrying.clone() {
                 self.victims[v].status = VictimStatus::Carried(k);
             }
@@ -448,6 +449,7 @@ impl Mission<'_> {
         for k in 0..self.robots.len() {
             if self.robots[k].phase.active() && self.best_exit_from(cell_of(k, self)).is_none() {
                 self.trap_robot(rec, k);
+                self.robots[k].trapped_at = states[k].position;
             }
         }
         // Every working robot can reach a usable exit (else it is trapped, above), leave there
@@ -468,7 +470,10 @@ impl Mission<'_> {
                 // No robot left to judge by: the end names them as left for no robot.
                 break;
             }
-            let ok = self.prep.nav.admissible(goal)
+            // A victim found in rubble has a placeholder plan (an exit's) until a change lets
+            // it be planned ([`Mission::plan_victims_found_in_rubble`]): it stays unreachable.
+            let ok = self.victims[v].planned
+                && self.prep.nav.admissible(goal)
                 && plan.distance(goal).is_finite()
                 && self.best_exit_from(goal).is_some();
             let new = if ok {

@@ -496,16 +496,10 @@ impl Mission<'_> {
                 }
             })
             .collect();
-        // A freed robot is planned from where it stood still (the admissible cell centre
-        // nearest to it): the current plan has no route for it.
+        // A freed robot is planned from the stop it was trapped at (the current plan has no
+        // route for it).
         for &k in &revived {
-            let here = self.robots[k].pos;
-            let mask = self.scn.admissible_mask();
-            states[k].position = if self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
-                Some(here)
-            } else {
-                crate::scenario::nearest_admissible(&self.scn.grid, &mask, here).map(|(p, _)| p)
-            };
+            states[k].position = self.robots[k].trapped_at.or(Some(self.robots[k].pos));
         }
         if let Replan::OffRoute(who) = why {
             let here = self.robots[who].pos;
