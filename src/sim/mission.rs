@@ -101,6 +101,9 @@ pub struct Prepared {
     coordination: Option<Result<Arc<Coordination>, String>>,
     /// Each robot's first trip ([`crate::tasks::initial_trips`]).
     trips: Vec<Option<Trip>>,
+    /// The first trips admitted no joint plan and every robot goes out first (see
+    /// [`Prepared::new`]).
+    everyone_out_first: bool,
 }
 
 impl std::fmt::Debug for Prepared {
@@ -121,19 +124,40 @@ impl std::fmt::Debug for Prepared {
 impl Prepared {
     /// Builds the walls and the navigator, and plans the robots together under planned
     /// coordination.
+    ///
+    /// When the first trips of a round rule (`optimal` or `greedy`) admit no joint plan, every
+    /// robot goes out first, by its best exit, and the rounds after the exits send robots back
+    /// in, as a round whose trips admit no plan does during the mission
+    /// (`docs/tasks.md`). Manual trips are the user's: their failure is reported.
     pub fn new(scn: &Scenario, plans: &Plans) -> Self {
-        let trips = crate::tasks::initial_trips(scn, plans);
+        let mut trips = crate::tasks::initial_trips(scn, plans);
+        let mut everyone_out_first = false;
         let coordination = match scn.sim.coordination {
             CoordinationMode::Reactive => None,
-            CoordinationMode::Planned => Some(match plan_coordination_with(scn, plans, &trips) {
-                Ok(c) => Ok(Arc::new(c)),
-                Err(e @ crate::coord::CoordError::Infeasible { .. }) => Err(e.to_string()),
-                Err(e) => Err(format!("coordination: {e}")),
-            }),
+            CoordinationMode::Planned => {
+                let manual = scn.tasks.assignment == crate::scenario::AssignmentRule::Manual;
+                let planned = plan_coordination_with(scn, plans, &trips).or_else(|e| {
+                    let out = vec![None; trips.len()];
+                    match plan_coordination_with(scn, plans, &out) {
+                        Ok(c) if !manual => {
+                            trips = out;
+                            everyone_out_first = true;
+                            Ok(c)
+                        }
+                        _ => Err(e),
+                    }
+                });
+                Some(match planned {
+                    Ok(c) => Ok(Arc::new(c)),
+                    Err(e @ crate::coord::CoordError::Infeasible { .. }) => Err(e.to_string()),
+                    Err(e) => Err(format!("coordination: {e}")),
+                })
+            }
         };
         let mut prep = Self::map_only(scn);
         prep.coordination = coordination;
         prep.trips = trips;
+        prep.everyone_out_first = everyone_out_first;
         prep
     }
 
@@ -146,6 +170,7 @@ impl Prepared {
             nav: Navigator::new(&scn.grid, scn.admissible_mask()),
             coordination: None,
             trips: Vec::new(),
+            everyone_out_first: false,
         }
     }
 
@@ -281,6 +306,7 @@ impl<'a> Mission<'a> {
             .prepared
             .clone()
             .unwrap_or_else(|| Arc::new(Prepared::new(scn, plans)));
+        let out_first = prep.everyone_out_first;
         let mut world = World::with_walls(prep.walls.clone(), scn.sim.dt);
         let seed = opts.seed.unwrap_or(scn.sim.seed);
         let noise = Noise::new(opts.noise.unwrap_or(scn.sim.noise), seed);
@@ -380,7 +406,14 @@ impl<'a> Mission<'a> {
             unreported: Vec::new(),
             deferred: Vec::new(),
             round_due: false,
-            event_log: Vec::new(),
+            event_log: if out_first {
+                vec![
+                    "0.00 s: the first trips admit no joint plan: every robot goes out first"
+                        .into(),
+                ]
+            } else {
+                Vec::new()
+            },
             abort: None,
         }
     }

@@ -1,0 +1,246 @@
+//! Randomised missions on generated floors: every family, 2 to 12 robots (16 in wider runs) of
+//! capacity 1 to 3, more victims than robots, optimal or greedy rounds, either objective, the
+//! shortest or the paper model, each noise model, and random events (collapses, their clears,
+//! victims found late, a robot failure). Every mission must end without a contact or a
+//! deadlock, within its time limit, and either succeed or name victims that are truly cut off:
+//! breadth-first search on the final map from the victim to the exits (an independent check),
+//! or no working robot left.
+//!
+//! CI runs a few seeds; `RESCUE_SIM_STRESS_SEEDS=440..700` (and `RESCUE_SIM_STRESS_ROBOTS=16`)
+//! runs a wider study. Seven bugs were found this way, each with its mission in
+//! `tests/data/regressions`.
+
+mod common;
+
+use rand::{RngExt, SeedableRng};
+use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::scenario::family::{generate, Family};
+use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions, MissionReport};
+
+/// The scenario TOML of one random case on `map`, or `None` when the floor takes no layout.
+fn case_toml(
+    map: &std::path::Path,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    robots: usize,
+    seed: u64,
+) -> Option<String> {
+    let victims = rng.random_range(robots..=robots + 8);
+    let toml = auto_scenario_toml(
+        map,
+        &map.display().to_string(),
+        &AutoLayout {
+            robots,
+            victims: Some(victims),
+            exits: 1 + (seed as usize % 2),
+            ..Default::default()
+        },
+    )
+    .ok()?;
+    let cap = rng.random_range(1..=3usize);
+    let mut toml = toml.replace("[[robots]]\n", &format!("[[robots]]\ncapacity = {cap}\n"));
+    if rng.random_bool(0.4) {
+        toml = toml.replace("assignment = \"optimal\"", "assignment = \"greedy\"");
+    }
+    if rng.random_bool(0.3) {
+        toml = toml.replace("[tasks]\n", "[tasks]\nobjective = \"sum_of_times\"\n");
+    }
+    if rng.random_bool(0.2) {
+        toml = toml.replace("model = \"shortest\"", "model = \"paper\"");
+    }
+    let noise = ["gaussian", "slip", "none"][rng.random_range(0..3)];
+    toml = toml.replace("[sim]\n", &format!("[sim]\nnoise = \"{noise}\"\n"));
+    // Time enough for one robot to do everything alone.
+    Some(
+        toml.lines()
+            .map(|l| {
+                if l.starts_with("time_limit = ") {
+                    "time_limit = 5000".to_string()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n",
+    )
+}
+
+/// Random events for `base`: up to three collapses, some cleared later, up to two victims found
+/// late, maybe a robot failure.
+fn events(base: &Scenario, rng: &mut rand_chacha::ChaCha8Rng, robots: usize) -> String {
+    let admissible = base.admissible_mask();
+    let free: Vec<usize> = (0..admissible.len()).filter(|&i| admissible[i]).collect();
+    let at = |i: usize| base.grid.cell_center(base.grid.cell_of(i));
+    let ext = base.grid.extent();
+    let mut out = String::new();
+    let mut rects = Vec::new();
+    for _ in 0..rng.random_range(0..=3) {
+        let c = at(free[rng.random_range(0..free.len())]);
+        let (w, h) = (rng.random_range(1..6) as f64, rng.random_range(1..6) as f64);
+        let r = [
+            (c[0] - w / 2.0).max(ext[0]),
+            (c[1] - h / 2.0).max(ext[1]),
+            (c[0] + w / 2.0).min(ext[2]),
+            (c[1] + h / 2.0).min(ext[3]),
+        ];
+        let t = rng.random_range(0.5..120.0);
+        out += &format!(
+            "\n[[events]]\ntime = {t:.1}\nkind = \"collapse\"\nrect = [{:.2}, {:.2}, {:.2}, {:.2}]\n",
+            r[0], r[1], r[2], r[3]
+        );
+        rects.push((t, r));
+    }
+    for (t, r) in &rects {
+        if rng.random_bool(0.4) {
+            out += &format!(
+                "\n[[events]]\ntime = {:.1}\nkind = \"clear\"\nrect = [{:.2}, {:.2}, {:.2}, {:.2}]\n",
+                t + rng.random_range(1.0..100.0),
+                r[0],
+                r[1],
+                r[2],
+                r[3]
+            );
+        }
+    }
+    for j in 0..rng.random_range(0..=2) {
+        let v = at(free[rng.random_range(0..free.len())]);
+        out += &format!(
+            "\n[[events]]\ntime = {:.1}\nkind = \"victim\"\nname = \"late{j}\"\nposition = [{:.2}, {:.2}]\npriority = {}\n",
+            rng.random_range(1.0..150.0),
+            v[0],
+            v[1],
+            rng.random_range(0..3)
+        );
+    }
+    if rng.random_bool(0.5) {
+        out += &format!(
+            "\n[[events]]\ntime = {:.1}\nkind = \"robot_failure\"\nrobot = \"r{}\"\n",
+            rng.random_range(1.0..150.0),
+            rng.random_range(1..=robots)
+        );
+    }
+    out
+}
+
+/// The names of victims reported unreachable that the final map still connects to an exit.
+fn falsely_unreachable(scn: &Scenario, r: &MissionReport, rec: &MemoryRecorder) -> Vec<String> {
+    let Some((grid, inflated)) = rec.final_map.clone() else {
+        return Vec::new();
+    };
+    let exits: Vec<usize> = scn
+        .exits
+        .iter()
+        .map(|e| grid.index(grid.world_to_cell(e.position).unwrap()))
+        .collect();
+    let mut wrong = Vec::new();
+    for (i, v) in r.victims.iter().enumerate() {
+        if v.status != "unreachable" {
+            continue;
+        }
+        let pos = rec
+            .frames
+            .last()
+            .and_then(|f| f.victims.get(i).copied().flatten())
+            .expect("an unreachable victim is still in the building");
+        let start = grid.index(grid.world_to_cell(pos).unwrap());
+        if !inflated.admissible[start] {
+            continue;
+        }
+        let mut seen = vec![false; grid.len()];
+        seen[start] = true;
+        let mut queue = std::collections::VecDeque::from([start]);
+        while let Some(x) = queue.pop_front() {
+            if exits.contains(&x) {
+                wrong.push(v.name.clone());
+                break;
+            }
+            for y in grid.neighbors4(x) {
+                if inflated.admissible[y] && !seen[y] {
+                    seen[y] = true;
+                    queue.push_back(y);
+                }
+            }
+        }
+    }
+    wrong
+}
+
+fn env_range(key: &str, default: std::ops::Range<u64>) -> std::ops::Range<u64> {
+    std::env::var(key)
+        .ok()
+        .and_then(|s| {
+            let (a, b) = s.split_once("..")?;
+            Some(a.parse().ok()?..b.parse().ok()?)
+        })
+        .unwrap_or(default)
+}
+
+#[test]
+fn random_tasks_and_events_on_generated_floors_end_cleanly() {
+    let seeds = env_range("RESCUE_SIM_STRESS_SEEDS", 1000..1012);
+    let most: usize = std::env::var("RESCUE_SIM_STRESS_ROBOTS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(12);
+    let (mut missions, mut bad) = (0, Vec::new());
+    let floors = 5 * (seeds.end - seeds.start) as usize;
+    for seed in seeds {
+        for (k, family) in Family::ALL.into_iter().enumerate() {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 31 + k as u64);
+            let robots = rng.random_range(2..=most);
+            // The dead-end family is laid out for two robots; the auto layout puts more on it.
+            let g = match generate(
+                family,
+                seed,
+                if family == Family::DeadEnd {
+                    2
+                } else {
+                    robots.max(4)
+                },
+            ) {
+                Ok(g) => g,
+                Err(_) => continue,
+            };
+            let dir = common::tempdir().unwrap();
+            let map = dir.path().join(&g.map_file);
+            std::fs::write(&map, &g.map_text).unwrap();
+            let Some(toml) = case_toml(&map, &mut rng, robots, seed) else {
+                continue;
+            };
+            let base_path = dir.path().join("base.toml");
+            std::fs::write(&base_path, &toml).unwrap();
+            let base = Scenario::load(&base_path).unwrap_or_else(|e| panic!("{e}"));
+            let path = dir.path().join("events.toml");
+            std::fs::write(&path, format!("{toml}{}", events(&base, &mut rng, robots))).unwrap();
+            let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{family:?} {seed}: {e}"));
+            let plans = Plans::solve(&scn).unwrap();
+            let mut rec = MemoryRecorder::default();
+            let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rec);
+            missions += 1;
+            let what = format!(
+                "{family:?} seed {seed}, {robots} robots: {:?} {:?}",
+                r.failure, r.events
+            );
+            let ended_well = r.success
+                || r.failure.as_deref().is_some_and(|f| {
+                    f.starts_with("unreachable: ") || f.starts_with("no working robot left")
+                });
+            let wrong = falsely_unreachable(&scn, &r, &rec);
+            if r.deadlock
+                || r.robot_contacts + r.wall_contacts() > 0
+                || !ended_well
+                || !wrong.is_empty()
+            {
+                bad.push(format!("{what} (reachable: {wrong:?})"));
+            }
+        }
+    }
+    eprintln!("{missions} missions, {} bad", bad.len());
+    // A floor is skipped only when it takes no layout (about one in seven).
+    assert!(
+        missions * 3 >= floors * 2,
+        "only {missions} missions of {floors} floors"
+    );
+    assert!(bad.is_empty(), "{bad:#?}");
+}
