@@ -459,42 +459,8 @@ fn random_events_on_generated_floors_end_cleanly() {
             }
             assert!(why.starts_with("unreachable: "), "{what}");
             // Each victim named is cut off from every exit on the final map.
-            let (grid, inflated) = rec.final_map.clone().expect("the map changed");
-            for v in r.victims.iter().filter(|v| v.status == "unreachable") {
-                let pos = rec
-                    .frames
-                    .last()
-                    .and_then(|f| {
-                        let i = r.victims.iter().position(|x| x.name == v.name)?;
-                        f.victims.get(i).copied().flatten()
-                    })
-                    .unwrap();
-                let start = grid.index(grid.world_to_cell(pos).unwrap());
-                let mut seen = vec![false; grid.len()];
-                let mut queue = std::collections::VecDeque::from([start]);
-                let mut reached_exit = false;
-                let exits: Vec<usize> = scn
-                    .exits
-                    .iter()
-                    .map(|e| grid.index(grid.world_to_cell(e.position).unwrap()))
-                    .collect();
-                if inflated.admissible[start] {
-                    seen[start] = true;
-                    while let Some(x) = queue.pop_front() {
-                        if exits.contains(&x) {
-                            reached_exit = true;
-                            break;
-                        }
-                        for y in grid.neighbors4(x) {
-                            if inflated.admissible[y] && !seen[y] {
-                                seen[y] = true;
-                                queue.push_back(y);
-                            }
-                        }
-                    }
-                }
-                assert!(!reached_exit, "{what}: {} is reachable", v.name);
-            }
+            let wrong = common::falsely_unreachable(&scn, &r, &rec);
+            assert!(wrong.is_empty(), "{what}: {wrong:?} are reachable");
         }
     }
     eprintln!(

@@ -16,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::scenario::family::{generate, Family};
 use rescue_sim::scenario::{Plans, Scenario};
-use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions, MissionReport};
+use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions};
 
 /// The scenario TOML of one random case on `map`, or `None` when the floor takes no layout.
 fn case_toml(
@@ -123,49 +123,6 @@ fn events(base: &Scenario, rng: &mut rand_chacha::ChaCha8Rng, robots: usize) -> 
     out
 }
 
-/// The names of victims reported unreachable that the final map still connects to an exit.
-fn falsely_unreachable(scn: &Scenario, r: &MissionReport, rec: &MemoryRecorder) -> Vec<String> {
-    let Some((grid, inflated)) = rec.final_map.clone() else {
-        return Vec::new();
-    };
-    let exits: Vec<usize> = scn
-        .exits
-        .iter()
-        .map(|e| grid.index(grid.world_to_cell(e.position).unwrap()))
-        .collect();
-    let mut wrong = Vec::new();
-    for (i, v) in r.victims.iter().enumerate() {
-        if v.status != "unreachable" {
-            continue;
-        }
-        let pos = rec
-            .frames
-            .last()
-            .and_then(|f| f.victims.get(i).copied().flatten())
-            .expect("an unreachable victim is still in the building");
-        let start = grid.index(grid.world_to_cell(pos).unwrap());
-        if !inflated.admissible[start] {
-            continue;
-        }
-        let mut seen = vec![false; grid.len()];
-        seen[start] = true;
-        let mut queue = std::collections::VecDeque::from([start]);
-        while let Some(x) = queue.pop_front() {
-            if exits.contains(&x) {
-                wrong.push(v.name.clone());
-                break;
-            }
-            for y in grid.neighbors4(x) {
-                if inflated.admissible[y] && !seen[y] {
-                    seen[y] = true;
-                    queue.push_back(y);
-                }
-            }
-        }
-    }
-    wrong
-}
-
 fn env_range(key: &str, default: std::ops::Range<u64>) -> std::ops::Range<u64> {
     std::env::var(key)
         .ok()
@@ -226,7 +183,7 @@ fn random_tasks_and_events_on_generated_floors_end_cleanly() {
                 || r.failure.as_deref().is_some_and(|f| {
                     f.starts_with("unreachable: ") || f.starts_with("no working robot left")
                 });
-            let wrong = falsely_unreachable(&scn, &r, &rec);
+            let wrong = common::falsely_unreachable(&scn, &r, &rec);
             if r.deadlock
                 || r.robot_contacts + r.wall_contacts() > 0
                 || !ended_well

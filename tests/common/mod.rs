@@ -86,3 +86,52 @@ pub fn tempdir() -> std::io::Result<TempDir> {
         }
     }
 }
+
+/// The names of the victims a mission reported unreachable that the final map still connects to
+/// an exit: breadth-first search over the admissible cells of the final map, from where the
+/// victim lies (an independent check of the mission's reachability rules).
+pub fn falsely_unreachable(
+    scn: &rescue_sim::scenario::Scenario,
+    r: &rescue_sim::sim::MissionReport,
+    rec: &rescue_sim::sim::MemoryRecorder,
+) -> Vec<String> {
+    let Some((grid, inflated)) = rec.final_map.clone() else {
+        return Vec::new();
+    };
+    let exits: Vec<usize> = scn
+        .exits
+        .iter()
+        .map(|e| grid.index(grid.world_to_cell(e.position).unwrap()))
+        .collect();
+    let mut wrong = Vec::new();
+    for (i, v) in r.victims.iter().enumerate() {
+        if v.status != "unreachable" {
+            continue;
+        }
+        let pos = rec
+            .frames
+            .last()
+            .and_then(|f| f.victims.get(i).copied().flatten())
+            .expect("an unreachable victim is still in the building");
+        let start = grid.index(grid.world_to_cell(pos).unwrap());
+        if !inflated.admissible[start] {
+            continue;
+        }
+        let mut seen = vec![false; grid.len()];
+        seen[start] = true;
+        let mut queue = std::collections::VecDeque::from([start]);
+        while let Some(x) = queue.pop_front() {
+            if exits.contains(&x) {
+                wrong.push(v.name.clone());
+                break;
+            }
+            for y in grid.neighbors4(x) {
+                if inflated.admissible[y] && !seen[y] {
+                    seen[y] = true;
+                    queue.push_back(y);
+                }
+            }
+        }
+    }
+    wrong
+}
