@@ -6,9 +6,9 @@
 //! breadth-first search on the final map from the victim to the exits (an independent check),
 //! or no working robot left.
 //!
-//! CI runs a few seeds; `RESCUE_SIM_STRESS_SEEDS=440..700` (and `RESCUE_SIM_STRESS_ROBOTS=16`)
+//! CI runs 12 seeds; `RESCUE_SIM_STRESS_SEEDS=440..700` (and `RESCUE_SIM_STRESS_ROBOTS=16`)
 //! runs a wider study. Seven bugs were found this way, each with its mission in
-//! `tests/data/regressions`.
+//! `tests/data/regressions` (the first-trips fallback: the test at the end of this file).
 
 mod common;
 
@@ -16,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::scenario::family::{generate, Family};
 use rescue_sim::scenario::{Plans, Scenario};
-use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions};
+use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions, MissionReport};
 
 /// The scenario TOML of one random case on `map`, or `None` when the floor takes no layout.
 fn case_toml(
@@ -133,6 +133,51 @@ fn env_range(key: &str, default: std::ops::Range<u64>) -> std::ops::Range<u64> {
         .unwrap_or(default)
 }
 
+/// One random case: family number `k` of [`Family::ALL`] with seed `seed` and at most `most`
+/// robots. `None` when the floor takes no layout; else the report and, when the mission broke a
+/// rule, what it broke.
+fn run_case(seed: u64, k: usize, most: usize) -> Option<(MissionReport, Option<String>)> {
+    let family = Family::ALL[k];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 31 + k as u64);
+    let robots = rng.random_range(2..=most);
+    // The dead-end family is laid out for two robots; the auto layout puts more on it.
+    let floor_robots = if family == Family::DeadEnd {
+        2
+    } else {
+        robots.max(4)
+    };
+    let g = generate(family, seed, floor_robots).ok()?;
+    let dir = common::tempdir().unwrap();
+    let map = dir.path().join(&g.map_file);
+    std::fs::write(&map, &g.map_text).unwrap();
+    let toml = case_toml(&map, &mut rng, robots, seed)?;
+    let base_path = dir.path().join("base.toml");
+    std::fs::write(&base_path, &toml).unwrap();
+    let base = Scenario::load(&base_path).unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.path().join("events.toml");
+    std::fs::write(&path, format!("{toml}{}", events(&base, &mut rng, robots))).unwrap();
+    let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{family:?} {seed}: {e}"));
+    let plans = Plans::solve(&scn).unwrap();
+    let mut rec = MemoryRecorder::default();
+    let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rec);
+    let ended_well = r.success
+        || r.failure.as_deref().is_some_and(|f| {
+            f.starts_with("unreachable: ") || f.starts_with("no working robot left")
+        });
+    let wrong = common::falsely_unreachable(&scn, &r, &rec);
+    let broke = (r.deadlock
+        || r.robot_contacts + r.wall_contacts() > 0
+        || !ended_well
+        || !wrong.is_empty())
+    .then(|| {
+        format!(
+            "{family:?} seed {seed}, {robots} robots: {:?} {:?} (reachable: {wrong:?})",
+            r.failure, r.events
+        )
+    });
+    Some((r, broke))
+}
+
 #[test]
 fn random_tasks_and_events_on_generated_floors_end_cleanly() {
     let seeds = env_range("RESCUE_SIM_STRESS_SEEDS", 1000..1012);
@@ -143,54 +188,12 @@ fn random_tasks_and_events_on_generated_floors_end_cleanly() {
     let (mut missions, mut bad) = (0, Vec::new());
     let floors = 5 * (seeds.end - seeds.start) as usize;
     for seed in seeds {
-        for (k, family) in Family::ALL.into_iter().enumerate() {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 31 + k as u64);
-            let robots = rng.random_range(2..=most);
-            // The dead-end family is laid out for two robots; the auto layout puts more on it.
-            let g = match generate(
-                family,
-                seed,
-                if family == Family::DeadEnd {
-                    2
-                } else {
-                    robots.max(4)
-                },
-            ) {
-                Ok(g) => g,
-                Err(_) => continue,
-            };
-            let dir = common::tempdir().unwrap();
-            let map = dir.path().join(&g.map_file);
-            std::fs::write(&map, &g.map_text).unwrap();
-            let Some(toml) = case_toml(&map, &mut rng, robots, seed) else {
+        for k in 0..Family::ALL.len() {
+            let Some((_, broke)) = run_case(seed, k, most) else {
                 continue;
             };
-            let base_path = dir.path().join("base.toml");
-            std::fs::write(&base_path, &toml).unwrap();
-            let base = Scenario::load(&base_path).unwrap_or_else(|e| panic!("{e}"));
-            let path = dir.path().join("events.toml");
-            std::fs::write(&path, format!("{toml}{}", events(&base, &mut rng, robots))).unwrap();
-            let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{family:?} {seed}: {e}"));
-            let plans = Plans::solve(&scn).unwrap();
-            let mut rec = MemoryRecorder::default();
-            let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rec);
             missions += 1;
-            let what = format!(
-                "{family:?} seed {seed}, {robots} robots: {:?} {:?}",
-                r.failure, r.events
-            );
-            let ended_well = r.success
-                || r.failure.as_deref().is_some_and(|f| {
-                    f.starts_with("unreachable: ") || f.starts_with("no working robot left")
-                });
-            let wrong = common::falsely_unreachable(&scn, &r, &rec);
-            if r.deadlock
-                || r.robot_contacts + r.wall_contacts() > 0
-                || !ended_well
-                || !wrong.is_empty()
-            {
-                bad.push(format!("{what} (reachable: {wrong:?})"));
-            }
+            bad.extend(broke);
         }
     }
     eprintln!("{missions} missions, {} bad", bad.len());
@@ -200,4 +203,25 @@ fn random_tasks_and_events_on_generated_floors_end_cleanly() {
         "only {missions} missions of {floors} floors"
     );
     assert!(bad.is_empty(), "{bad:#?}");
+}
+
+/// The case that found the first-trips fallback: on the dead-end floor of seed 1012 (at most 16
+/// robots) the first trips of the three robots admit no joint plan, and the mission ended at
+/// time 0 with `infeasible`. Now every robot goes out first and the rounds send them back in.
+#[test]
+fn first_trips_without_a_joint_plan_send_everyone_out_first() {
+    let dead_end = Family::ALL
+        .iter()
+        .position(|&f| f == Family::DeadEnd)
+        .unwrap();
+    let (r, broke) = run_case(1012, dead_end, 16).expect("the floor takes a layout");
+    assert_eq!(broke, None);
+    assert!(
+        r.events
+            .iter()
+            .any(|e| e.contains("the first trips admit no joint plan")),
+        "{:?}",
+        r.events
+    );
+    assert!(r.sim_time_s > 1.0, "{:?}", r.failure);
 }
