@@ -24,18 +24,7 @@ const EPS: f64 = 1e-6;
 const VALUE_TOL: f64 = 20.0 * EPS;
 
 fn write_ascii(grid: &OccupancyGrid, path: &std::path::Path) {
-    let (w, h) = (grid.width(), grid.height());
-    let mut text = String::new();
-    for r in (0..h).rev() {
-        for c in 0..w {
-            text.push(match grid.cells()[r * w + c] {
-                Cell::Free => '.',
-                _ => '#',
-            });
-        }
-        text.push('\n');
-    }
-    std::fs::write(path, text).unwrap();
+    std::fs::write(path, rescue_sim::map::formats::to_ascii(grid)).unwrap();
 }
 
 /// A scenario on `grid` with `goals` goals at admissible cells drawn from `seed`.

@@ -36,6 +36,20 @@ fn rerun_cli() -> &'static str {
     }
 }
 
+/// Runs the mission of `scn` into the `.rrd` file `file` through the Rerun recorder; the file
+/// is closed when this returns (recorder and stream dropped).
+fn record(scn: &Scenario, plans: &Plans, file: &Path) -> rescue_sim::sim::MissionReport {
+    let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
+        .save(file)
+        .expect("save stream");
+    let mut rr = RerunRecorder::new(rec);
+    let report = Mission::new(scn, plans, MissionOptions::default()).run(&mut rr);
+    if let Some(e) = rr.take_error() {
+        panic!("logging failed: {e}");
+    }
+    report
+}
+
 fn run(cmd: &mut Command) -> String {
     let out = cmd.output().expect("run rerun");
     assert!(
@@ -89,17 +103,7 @@ fn paper_mission_rrd() {
 
     let dir = common::tempdir().expect("tempdir");
     let file = dir.path().join("paper.rrd");
-    let report = {
-        let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
-            .save(&file)
-            .expect("save stream");
-        let mut rr = RerunRecorder::new(rec);
-        let report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rr);
-        if let Some(e) = rr.take_error() {
-            panic!("logging failed: {e}");
-        }
-        report
-    }; // recorder and stream dropped: the file is closed.
+    let report = record(&scn, &plans, &file);
     let mut a = report.clone();
     let mut b = mem_report.clone();
     a.wall_time_s = 0.0;
@@ -266,16 +270,7 @@ fn planned_mission_rrd_has_routes_and_hold_lines() {
     Mission::new(&scn, &plans, MissionOptions::default()).run(&mut mem);
     let dir = common::tempdir().expect("tempdir");
     let file = dir.path().join("office.rrd");
-    {
-        let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
-            .save(&file)
-            .expect("save stream");
-        let mut rr = RerunRecorder::new(rec);
-        Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rr);
-        if let Some(e) = rr.take_error() {
-            panic!("logging failed: {e}");
-        }
-    }
+    record(&scn, &plans, &file);
     run(Command::new(rerun).args(["rrd", "verify"]).arg(&file));
     let mut held = 0;
     for (k, r) in scn.robots.iter().enumerate() {
@@ -327,17 +322,7 @@ fn changing_building_rrd_relogs_the_map_and_adds_late_victims() {
     let plans = Plans::solve(&scn).expect("plans");
     let dir = common::tempdir().expect("tempdir");
     let file = dir.path().join("rescue.rrd");
-    let report = {
-        let rec = rerun::RecordingStreamBuilder::new("rescue-sim")
-            .save(&file)
-            .expect("save stream");
-        let mut rr = RerunRecorder::new(rec);
-        let report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut rr);
-        if let Some(e) = rr.take_error() {
-            panic!("logging failed: {e}");
-        }
-        report
-    };
+    let report = record(&scn, &plans, &file);
     assert!(report.success, "{:?}", report.failure);
     run(Command::new(rerun).args(["rrd", "verify"]).arg(&file));
     // The start, the collapse at 45 s and r3's rubble at 160 s.

@@ -328,19 +328,7 @@ fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
 
 /// Writes `grid` as an ASCII map ('#' blocked, '.' free; top row first).
 pub(super) fn write_ascii(grid: &OccupancyGrid, path: &std::path::Path) -> anyhow::Result<()> {
-    use rescue_sim::map::Cell;
-    let (w, h) = (grid.width(), grid.height());
-    let mut text = String::with_capacity((w + 1) * h);
-    for r in (0..h).rev() {
-        for c in 0..w {
-            text.push(match grid.cells()[r * w + c] {
-                Cell::Free => '.',
-                _ => '#',
-            });
-        }
-        text.push('\n');
-    }
-    std::fs::write(path, text)?;
+    std::fs::write(path, rescue_sim::map::formats::to_ascii(grid))?;
     Ok(())
 }
 

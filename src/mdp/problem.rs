@@ -346,6 +346,22 @@ impl GridMdp {
         step(self.width, self.height, i, a)
     }
 
+    /// The cells next to `i` on the map, in the order of the straight moves (up, down, left,
+    /// right).
+    #[inline]
+    pub fn neighbors4(&self, i: usize) -> impl Iterator<Item = usize> {
+        let (w, n) = (self.width, self.blocked.len());
+        let c = i % w;
+        [
+            (i + w < n).then(|| i + w),
+            (i >= w).then(|| i - w),
+            (c > 0).then(|| i - 1),
+            (c + 1 < w).then(|| i + 1),
+        ]
+        .into_iter()
+        .flatten()
+    }
+
     /// Whether action `a` may be taken in cell `i`: straight moves always; a diagonal only when
     /// both orthogonal neighbours it passes are on the map and not blocked (no corner cutting).
     #[inline]

@@ -439,7 +439,7 @@ pub fn resolve_shortest(
 /// cold order), then the rest. Within a level of a 4-connected grid no cell reads another (the
 /// grid graph is bipartite), so the order inside a level does not matter.
 fn sweep_levels(mdp: &GridMdp, steps: &[u32]) -> (Vec<u32>, usize) {
-    let (w, h, n) = (mdp.width(), mdp.height(), mdp.num_states());
+    let n = mdp.num_states();
     let max = steps
         .iter()
         .filter(|&&s| s != u32::MAX)
@@ -448,18 +448,7 @@ fn sweep_levels(mdp: &GridMdp, steps: &[u32]) -> (Vec<u32>, usize) {
         .unwrap_or(0);
     let base = max + 1;
     let mut level: Vec<u32> = steps.to_vec();
-    let nb4 = |x: usize| {
-        let c = x % w;
-        [
-            (x + w < n).then(|| x + w),
-            (x >= w).then(|| x - w),
-            (c > 0).then(|| x - 1),
-            (c + 1 < w).then(|| x + 1),
-        ]
-        .into_iter()
-        .flatten()
-    };
-    let _ = h;
+    let nb4 = |x: usize| mdp.neighbors4(x);
     let blocked = mdp.blocked();
     let mut frontier: Vec<usize> = (0..n)
         .filter(|&x| steps[x] == u32::MAX && !blocked[x] && nb4(x).any(|y| blocked[y]))
@@ -563,20 +552,10 @@ impl Fast4 {
 fn repair_steps(new: &GridMdp, steps: &mut [u32], changed: &[usize]) -> Vec<usize> {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
-    let (w, n) = (new.width(), new.num_states());
+    let n = new.num_states();
     let blocked = new.blocked();
     let goal = new.goal();
-    let nb4 = |x: usize| {
-        let c = x % w;
-        [
-            (x + w < n).then(|| x + w),
-            (x >= w).then(|| x - w),
-            (c > 0).then(|| x - 1),
-            (c + 1 < w).then(|| x + 1),
-        ]
-        .into_iter()
-        .flatten()
-    };
+    let nb4 = |x: usize| new.neighbors4(x);
     let mut marked = vec![false; n];
     let mut moved: Vec<usize> = Vec::new();
     let mut mark = |i: usize, moved: &mut Vec<usize>| {

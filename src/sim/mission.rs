@@ -137,15 +137,14 @@ impl Prepared {
             CoordinationMode::Planned => {
                 let manual = scn.tasks.assignment == crate::scenario::AssignmentRule::Manual;
                 let planned = plan_coordination_with(scn, plans, &trips).or_else(|e| {
-                    let out = vec![None; trips.len()];
-                    match plan_coordination_with(scn, plans, &out) {
-                        Ok(c) if !manual => {
-                            trips = out;
-                            everyone_out_first = true;
-                            Ok(c)
-                        }
-                        _ => Err(e),
+                    if manual {
+                        return Err(e);
                     }
+                    let out = vec![None; trips.len()];
+                    let c = plan_coordination_with(scn, plans, &out).map_err(|_| e)?;
+                    trips = out;
+                    everyone_out_first = true;
+                    Ok(c)
                 });
                 Some(match planned {
                     Ok(c) => Ok(Arc::new(c)),

@@ -5,6 +5,23 @@ use super::text::lines;
 use super::{build_grid, check_budget, parse_err, quote_char, LoadOptions, MapError};
 use crate::map::{Cell, OccupancyGrid};
 
+/// `grid` as ASCII map text, as [`load_map`](super::load_map) reads a `.txt`: `#` occupied,
+/// `.` free, the top row first. The format has no unknown cells: they are written as `#`.
+pub fn to_text(grid: &OccupancyGrid) -> String {
+    let (w, h) = (grid.width(), grid.height());
+    let mut text = String::with_capacity((w + 1) * h);
+    for r in (0..h).rev() {
+        for c in 0..w {
+            text.push(match grid.cells()[r * w + c] {
+                Cell::Free => '.',
+                _ => '#',
+            });
+        }
+        text.push('\n');
+    }
+    text
+}
+
 /// Parses ASCII map text; `path` names it in errors.
 pub(super) fn parse(
     text: &str,

@@ -60,6 +60,7 @@
 //! of its `image` key, around the image's own error (which names the image).
 
 mod ascii;
+pub use ascii::to_text as to_ascii;
 mod movingai;
 mod raster;
 mod ros;

@@ -79,7 +79,7 @@ impl Mission<'_> {
                 }
                 EventSpec::RobotFailure { robot } => {
                     let name = self.robots[robot].name.clone();
-                    set_down.extend(self.fail_robot(rec, robot, "failure", &mut changed));
+                    set_down.extend(self.fail_robot(rec, robot, &mut changed));
                     format!("robot {name} failed")
                 }
             };
@@ -184,14 +184,14 @@ impl Mission<'_> {
         self.round_due = true;
     }
 
-    /// Robot `k` stops for good (`why`: "failure" or "trapped"). A failed robot's disc becomes
+    /// Robot `k` stops for good (a `robot_failure` event; a robot cut off from every exit is
+    /// trapped instead, see [`Mission::trap_robot`]). Its disc, in the building, becomes
     /// rubble; returns the victims it carried with where to set them down (after the map
-    /// change); a trapped robot's victims stay with it, unreachable.
+    /// change).
     fn fail_robot(
         &mut self,
         rec: &mut dyn Recorder,
         k: usize,
-        why: &str,
         changed: &mut Vec<usize>,
     ) -> Vec<(usize, [f64; 2])> {
         let r = &mut self.robots[k];
@@ -209,7 +209,7 @@ impl Mission<'_> {
             rec,
             EventKind::RobotFailed {
                 robot: k,
-                why: why.to_string(),
+                why: "failure".to_string(),
             },
         );
         self.round_due = true;
@@ -217,13 +217,6 @@ impl Mission<'_> {
             return Vec::new();
         }
         self.world.physics.remove_body_with_colliders(body, true);
-        if why != "failure" {
-            for v in carried {
-                self.victims[v].status = VictimStatus::Unreachable;
-                self.emit(rec, EventKind::VictimUnreachable { victim: v });
-            }
-            return Vec::new();
-        }
         // Every cell the disc overlaps (within its bounding box).
         let g = &self.scn.grid;
         let res = g.resolution();
