@@ -92,7 +92,10 @@ impl Recorder for Digest {
         if let EventKind::Resolved { millis, .. } = &mut e.kind {
             *millis = 0.0;
         }
-        fnv(&mut self.events, serde_json::to_string(&e).unwrap().as_bytes());
+        fnv(
+            &mut self.events,
+            serde_json::to_string(&e).unwrap().as_bytes(),
+        );
     }
 }
 
@@ -197,5 +200,10 @@ fn golden_missions_are_unchanged() {
     for k in got.keys().filter(|k| !want.contains_key(*k)) {
         diffs.push(format!("{k}: not in expected.json (bless it)"));
     }
-    assert!(diffs.is_empty(), "{} differences:\n{}", diffs.len(), diffs.join("\n"));
+    assert!(
+        diffs.is_empty(),
+        "{} differences:\n{}",
+        diffs.len(),
+        diffs.join("\n")
+    );
 }

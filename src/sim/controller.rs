@@ -106,7 +106,21 @@ impl Navigator {
     /// The robot's intended path for the next `max_cells` moves: its position, then the centres
     /// of the cells its policy leads through, ending at the goal if it is reached.
     pub fn predicted_path(&self, p: [f64; 2], plan: &GoalPlan, max_cells: usize) -> Vec<[f64; 2]> {
-        let mut out = vec![p];
+        let mut out = Vec::new();
+        self.predicted_path_into(p, plan, max_cells, &mut out);
+        out
+    }
+
+    /// [`Navigator::predicted_path`] into `out` (cleared first), which keeps its capacity.
+    pub fn predicted_path_into(
+        &self,
+        p: [f64; 2],
+        plan: &GoalPlan,
+        max_cells: usize,
+        out: &mut Vec<[f64; 2]>,
+    ) {
+        out.clear();
+        out.push(p);
         let mut i = self.cell_at(p);
         let g = plan.mdp.goal();
         for _ in 0..max_cells {
@@ -135,7 +149,6 @@ impl Navigator {
                 _ => break,
             }
         }
-        out
     }
 
     /// Breadth-first search (4-connected) from the cell under `from` through admissible cells

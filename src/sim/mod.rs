@@ -15,11 +15,23 @@ pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
 pub use mission::{
-    plan_coordination, plan_coordination_with, plan_from, run_seeds, Mission, MissionOptions,
-    Prepared, RobotState, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
+    plan_coordination, plan_coordination_with, plan_from, run_seeds, End, Mission, MissionOptions,
+    PlanState, Prepared, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
-pub use report::{f64_or_infinity, BatchReport, MissionReport, RobotReport, VictimReport};
+pub use report::{
+    f64_or_infinity, BatchReport, MissionReport, RobotReport, TripReport, VictimReport,
+};
+
+/// The unit vector of `v` (zero for a vector shorter than 1e-12).
+pub(crate) fn geom_unit(v: [f64; 2]) -> [f64; 2] {
+    let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if n < 1e-12 {
+        [0.0, 0.0]
+    } else {
+        [v[0] / n, v[1] / n]
+    }
+}
 
 /// A robot's phase in the mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -97,7 +109,7 @@ pub struct RobotView {
 }
 
 /// The state of the mission at one control tick.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Frame {
     /// Control tick number.
     pub step: u64,

@@ -14,9 +14,9 @@ pub struct RobotReport {
     pub name: String,
     /// Its victim is out.
     pub rescued: bool,
-    /// Time of pick-up, seconds.
+    /// Time of its first pick-up, seconds (every pick-up: [`RobotReport::trips`]).
     pub pickup_time_s: Option<f64>,
-    /// Time of leaving through the exit, seconds.
+    /// Time it last left through an exit, seconds.
     pub exit_time_s: Option<f64>,
     /// Distance driven, metres.
     pub path_length_m: f64,
@@ -36,6 +36,22 @@ pub struct RobotReport {
     /// When it stopped for good, if it did.
     #[serde(default)]
     pub failed_at_s: Option<f64>,
+    /// Its trips, in order: one from its start, and one each time it went back in.
+    #[serde(default)]
+    pub trips: Vec<TripReport>,
+}
+
+/// One trip of a robot: from its start, or from going back in, to leaving through an exit.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TripReport {
+    /// Names of the victims it picked up on the trip, in order.
+    pub victims: Vec<String>,
+    /// When it picked each up, seconds.
+    pub pickup_times_s: Vec<f64>,
+    /// The exit it left by (`None` while the trip is unfinished).
+    pub exit: Option<String>,
+    /// When it left (`None` while the trip is unfinished).
+    pub exit_time_s: Option<f64>,
 }
 
 /// One victim's outcome.

@@ -1,7 +1,8 @@
-//! Execution of the joint plan ([`crate::coord`]) in the mission: each robot drives from stop
-//! to stop of its planned route, and heads for its next stop only when the schedule allows it
-//! (every robot planned near that stop before it has moved on) and parry's distance query
-//! finds the disc at that stop clear of those robots' discs.
+//! Planned coordination ([`Planned`], a [`Coordinator`]): each robot drives from stop to stop of
+//! its route in the joint plan ([`crate::coord`]), and heads for its next stop only when the
+//! schedule allows it (every robot planned near that stop before it has moved on) and parry's
+//! distance query finds the disc at that stop clear of those robots' discs. The robots are
+//! planned again when one leaves its route, and after every round of its [`Targets`].
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -9,13 +10,15 @@ use std::sync::Arc;
 use parry2d::query;
 use parry2d::shape::Ball;
 
-use super::super::controller::{dist, dist_to_path};
-use super::super::recorder::Recorder;
-use super::super::{EventKind, Phase, YieldStatus};
-use super::{unit, Mission};
-use crate::coord::{CoordError, Coordination, GoalInput, RobotInput};
-use crate::scenario::{ModelKind, Plans, Scenario};
-use crate::tasks::Trip;
+use super::coordinator::Coordinator;
+use super::joint::{plan_from, PlanState};
+use super::state::MissionState;
+use super::tasks::{self, Targets};
+use crate::coord::Coordination;
+use crate::sim::controller::{dist, dist_to_path};
+use crate::sim::geom_unit as unit;
+use crate::sim::recorder::Recorder;
+use crate::sim::{EventKind, YieldStatus};
 
 /// Surface gap (metres) that parry must measure between a robot's disc at its next stop and the
 /// disc of every robot scheduled there before it, on top of the schedule's order.
@@ -33,27 +36,20 @@ pub const REPLAN_WAIT: f64 = 10.0;
 pub const REPLAN_MEMORY: usize = 32 << 20;
 
 /// The state of a plan's execution.
-pub(crate) struct Execution {
-    pub coord: Arc<Coordination>,
+struct Execution {
+    coord: Arc<Coordination>,
     /// Per robot, the index of the last stop reached (the number of stops once it left).
-    pub progress: Vec<u32>,
+    progress: Vec<u32>,
     /// Per robot, whether it was allowed to head for its next stop and has not reached it yet.
-    pub going: Vec<bool>,
+    going: Vec<bool>,
     /// Per robot, since when it has been off its route (see [`REPLAN_AFTER`]).
-    pub off_route_since: Vec<Option<f64>>,
+    off_route_since: Vec<Option<f64>>,
     /// Per robot, the indices of the stops of the victims it has not picked up yet, in order.
-    pub pickup_stops: Vec<VecDeque<usize>>,
-    /// The robots are to be planned again since this time: no robot sets off for a new stop
-    /// until every robot stands at one.
-    pub replan_pending: Option<(Replan, f64)>,
-    /// Replans that produced no plan in a row (each doubles the wait before the next).
-    pub replan_failures: u32,
-    /// No replan before this time.
-    pub next_replan_at: f64,
+    pickup_stops: Vec<VecDeque<usize>>,
 }
 
 impl Execution {
-    pub fn new(coord: Arc<Coordination>) -> Self {
+    fn new(coord: Arc<Coordination>) -> Self {
         let n = coord.schedule.routes.len();
         let pickup_stops = (0..n)
             .map(|i| {
@@ -76,460 +72,318 @@ impl Execution {
             going: vec![false; n],
             off_route_since: vec![None; n],
             pickup_stops,
-            replan_pending: None,
-            replan_failures: 0,
-            next_replan_at: 0.0,
         }
-    }
-
-    /// Robot `i` picked up the next victim of its trip.
-    pub fn picked_up(&mut self, i: usize) {
-        self.pickup_stops[i].pop_front();
     }
 
     /// Whether robot `i` at stop `p` must still pick a victim up there.
     fn picking_up(&self, i: usize, p: usize) -> bool {
         self.pickup_stops[i].front() == Some(&p)
     }
+
+    /// Position of stop `p` of robot `i`.
+    fn stop(&self, i: usize, p: usize) -> [f64; 2] {
+        self.coord.graph.point(self.coord.schedule.routes[i][p].v)
+    }
+
+    /// Arrival tolerance at a stop, metres.
+    fn tolerance(&self) -> f64 {
+        (0.6 * self.coord.graph.cell).min(0.3)
+    }
 }
 
 /// Why the robots are planned again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Replan {
+enum Replan {
     /// A robot left its route.
     OffRoute(usize),
-    /// A new round of assignment (a drop, a victim found, a failure, a map change).
+    /// A new round of targets (a drop, a victim found, a failure, a map change).
     Round,
 }
 
-/// Plans the scenario's robots together from their starts on their first trips
-/// ([`crate::tasks::initial_trips`]; see [`Coordination::plan`]).
-pub fn plan_coordination(scn: &Scenario, plans: &Plans) -> Result<Coordination, CoordError> {
-    plan_coordination_with(scn, plans, &crate::tasks::initial_trips(scn, plans))
+/// Planned coordination: the joint plan's execution, its replans, and the rounds of `T` that
+/// say where the robots go next.
+pub(crate) struct Planned<T: Targets> {
+    ex: Execution,
+    targets: T,
+    /// The robots are to be planned again since this time: no robot sets off for a new stop
+    /// until every robot stands at one.
+    replan_pending: Option<(Replan, f64)>,
+    /// Replans that produced no plan in a row (each doubles the wait before the next).
+    replan_failures: u32,
+    /// No replan before this time.
+    next_replan_at: f64,
+    /// Scratch: which robots were under control when the tick's coordination began.
+    was_active: Vec<bool>,
 }
 
-/// Plans the scenario's robots together from their starts on the trips `trips`; a robot
-/// without a trip drives to the exit of lowest cost.
-pub fn plan_coordination_with(
-    scn: &Scenario,
-    plans: &Plans,
-    trips: &[Option<Trip>],
-) -> Result<Coordination, CoordError> {
-    let states: Vec<RobotState> = scn
-        .robots
-        .iter()
-        .enumerate()
-        .map(|(k, r)| {
-            let (trip, exit) = crate::tasks::first_trip(scn, plans, trips, k);
-            RobotState {
-                position: Some(r.start),
-                exit,
-                trip,
+impl<T: Targets> Planned<T> {
+    /// Execution of the joint plan `coord`, with the rounds of `targets`.
+    pub fn new(coord: Arc<Coordination>, targets: T) -> Self {
+        Self {
+            ex: Execution::new(coord),
+            targets,
+            replan_pending: None,
+            replan_failures: 0,
+            next_replan_at: 0.0,
+            was_active: Vec::new(),
+        }
+    }
+}
+
+impl<T: Targets> Coordinator for Planned<T> {
+    fn steer(
+        &mut self,
+        st: &mut MissionState<'_>,
+        commands: &mut [[f64; 2]],
+        rec: &mut dyn Recorder,
+    ) {
+        self.was_active.clear();
+        self.was_active.extend(st.robots.iter().map(|r| r.active()));
+        for i in 0..st.robots.len() {
+            if !st.robots[i].active() {
+                self.ex.progress[i] = self.ex.coord.schedule.routes[i].len() as u32;
+                self.ex.going[i] = false;
             }
-        })
-        .collect();
-    plan_from(scn, plans, &states, crate::coord::DEFAULT_MEMORY_BUDGET)
-}
-
-/// Where a robot stands for planning (`None`: it is outside), the victims it is still to pick
-/// up and the exit it leaves by.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotState {
-    /// Position, world metres.
-    pub position: Option<[f64; 2]>,
-    /// Victims (indices into the plans' victims) to pick up, in order.
-    pub trip: Vec<usize>,
-    /// Exit index.
-    pub exit: usize,
-}
-
-/// Plans the scenario's robots together from `states` (one per robot, in scenario order).
-pub fn plan_from(
-    scn: &Scenario,
-    plans: &Plans,
-    states: &[RobotState],
-    memory_budget: usize,
-) -> Result<Coordination, CoordError> {
-    let admissible = scn.admissible_mask();
-    let sign = match scn.planner.model {
-        ModelKind::Paper => -1.0,
-        ModelKind::Shortest => 1.0,
-    };
-    // Only the goals of robots in the building are anchors of the graph (a rescued or buried
-    // victim, or an exit a collapse closed, may stand on no admissible cell).
-    let nv = plans.victims.len();
-    let mut used: Vec<usize> = states
-        .iter()
-        .filter(|st| st.position.is_some())
-        .flat_map(|st| st.trip.iter().copied().chain(std::iter::once(nv + st.exit)))
-        .collect();
-    used.sort_unstable();
-    used.dedup();
-    let slot = |g: usize| {
-        used.binary_search(&g)
-            .expect("every goal of a trip is listed")
-    };
-    let all: Vec<&crate::scenario::GoalPlan> =
-        plans.victims.iter().chain(plans.exits.iter()).collect();
-    let costs: Vec<Vec<f64>> = used
-        .iter()
-        .map(|&g| all[g].solution.values.iter().map(|v| sign * v).collect())
-        .collect();
-    let goals: Vec<GoalInput<'_>> = used
-        .iter()
-        .zip(&costs)
-        .map(|(&g, c)| GoalInput {
-            name: &all[g].name,
-            position: all[g].position,
-            cost: c,
-        })
-        .collect();
-    let robots: Vec<RobotInput> = scn
-        .robots
-        .iter()
-        .zip(states)
-        .map(|(r, st)| RobotInput {
-            name: r.name.clone(),
-            position: st.position,
-            radius: r.radius,
-            victims: if st.position.is_some() {
-                st.trip.iter().map(|&v| slot(v)).collect()
-            } else {
-                Vec::new()
-            },
-            exit: if st.position.is_some() {
-                slot(nv + st.exit)
-            } else {
-                0
-            },
-            rank: scn
-                .sim
-                .priority
-                .iter()
-                .position(|n| n == &r.name)
-                .unwrap_or(usize::MAX),
-        })
-        .collect();
-    let cfg = crate::coord::CoordConfig {
-        margin: scn.sim.coord_margin,
-        memory_budget,
-    };
-    Coordination::plan(&scn.grid, &admissible, &goals, &robots, cfg)
-}
-
-impl Mission<'_> {
-    /// Where robot `i` holds while it may not go on: its victim's or its exit's exact position
-    /// at those stops (so the pick-up and the exit happen whatever their radius), else its stop.
-    fn holding_point(&self, ex: &Execution, i: usize) -> [f64; 2] {
-        let route = &ex.coord.schedule.routes[i];
-        let p = ex.progress[i] as usize;
-        let r = &self.robots[i];
-        if ex.picking_up(i, p) && r.phase == Phase::ToVictim && !r.trip.is_empty() {
-            // The goal of its plan: the victim itself, or the admissible point within the pick-up
-            // radius that stands for a victim found beside a wall.
-            self.plans.victims[r.trip[0]].position
-        } else if p + 1 >= route.len() && r.phase == Phase::ToExit {
-            self.scn.exits[r.exit].position
-        } else {
-            ex.coord.graph.point(route[p].v)
+        }
+        for i in 0..st.robots.len() {
+            if st.robots[i].active() {
+                let waiting_for = self.advance(st, i);
+                commands[i] = self.command(st, i);
+                self.set_status(st, rec, i, waiting_for);
+            }
+        }
+        self.watch_routes(st, rec);
+        // A robot that came in during this tick (it went back in, or was freed, by a round)
+        // drives its new route from now. (Before the redesign it drove one tick on the policy
+        // command of its last tick inside, which planned coordination never meant.)
+        for i in 0..st.robots.len() {
+            if st.robots[i].active() && !self.was_active[i] {
+                commands[i] = self.command(st, i);
+            }
         }
     }
 
-    /// Arrival tolerance at a stop, metres.
-    fn stop_tolerance(&self, ex: &Execution) -> f64 {
-        (0.6 * ex.coord.graph.cell).min(0.3)
+    fn picked_up(&mut self, k: usize) {
+        self.ex.pickup_stops[k].pop_front();
     }
 
-    /// The first robot that robot `i` must still wait for before heading for stop `k`.
-    fn blocker(&self, ex: &Execution, i: usize, k: usize) -> Option<usize> {
-        let sched = &ex.coord.schedule;
-        let deps = sched.deps[i].get(k)?;
-        let q = ex.coord.graph.point(sched.routes[i][k].v);
-        for &(j, need) in deps {
-            let j = j as usize;
-            if ex.progress[j] < need {
-                return Some(j);
+    fn joint_plan(&self) -> Option<&Coordination> {
+        Some(&self.ex.coord)
+    }
+}
+
+impl<T: Targets> Planned<T> {
+    /// Robot `i` arrives at stops and sets off for the next ones (at most two stops a tick:
+    /// arrive at one, set off for the next); returns the robot it waits for, if any.
+    fn advance(&mut self, st: &mut MissionState<'_>, i: usize) -> Option<usize> {
+        let ex = &mut self.ex;
+        let route_len = ex.coord.schedule.routes[i].len();
+        let tol = ex.tolerance();
+        for _ in 0..2 {
+            let p = ex.progress[i] as usize;
+            if p + 1 >= route_len {
+                ex.going[i] = false;
+                break;
             }
-            let rj = &self.robots[j];
-            if !rj.phase.active() {
-                continue;
+            if !ex.going[i] {
+                // Not on before the victim is picked up, nor while a replan waits.
+                let picking_up = ex.picking_up(i, p) && st.robots[i].to_victim();
+                if picking_up || self.replan_pending.is_some() {
+                    break;
+                }
+                match blocker(st, ex, i, p + 1) {
+                    Some(j) => return Some(j),
+                    None => ex.going[i] = true,
+                }
             }
-            let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
-                q[0] as f32,
-                q[1] as f32,
-            ));
-            let pb = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
-                rj.pos[0] as f32,
-                rj.pos[1] as f32,
-            ));
-            let gap = query::distance(
-                &pa,
-                &Ball::new(self.robots[i].radius as f32),
-                &pb,
-                &Ball::new(rj.radius as f32),
-            )
-            .map_or(f64::INFINITY, |d| d.distance as f64);
-            if gap < CLEAR_GAP {
-                return Some(j);
+            if dist(st.robots[i].pos, ex.stop(i, p + 1)) <= tol {
+                ex.progress[i] += 1;
+                ex.going[i] = false;
+                st.last_progress = st.time();
+            } else {
+                break;
             }
         }
         None
     }
 
-    /// One control tick of plan execution: arrivals, permissions, and the commands that drive
-    /// each robot to its next stop or hold it at its current one.
-    pub(super) fn execute_plan(&mut self, rec: &mut dyn Recorder, commands: &mut [[f64; 2]]) {
-        let Some(mut ex) = self.execution.take() else {
-            return;
+    /// The command that drives robot `i` to its next stop, or holds it at its current one.
+    fn command(&self, st: &MissionState<'_>, i: usize) -> [f64; 2] {
+        let ex = &self.ex;
+        let p = ex.progress[i] as usize;
+        let route = &ex.coord.schedule.routes[i];
+        let (target, full) = if ex.going[i] {
+            let next_free = p + 2 < route.len()
+                && !ex.picking_up(i, p + 1)
+                && blocker(st, ex, i, p + 2).is_none();
+            (ex.stop(i, p + 1), next_free)
+        } else {
+            (holding_point(st, ex, i), false)
         };
-        let n = self.robots.len();
-        let tol = self.stop_tolerance(&ex);
-        let speed = self.scn.sim.max_speed;
-        for i in 0..n {
-            let len = ex.coord.schedule.routes[i].len() as u32;
-            if !self.robots[i].phase.active() {
-                ex.progress[i] = len;
-                ex.going[i] = false;
-            }
+        let r = &st.robots[i];
+        let speed = st.scn.sim.max_speed;
+        let d = dist(r.pos, target);
+        let s = if full {
+            speed
+        } else {
+            speed.min(1.5 * d + 0.05)
+        };
+        let u = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
+        let c = if d > 0.02 {
+            [u[0] * s, u[1] * s]
+        } else {
+            [0.0, 0.0]
+        };
+        // Slip noise turns the command as it turns the policy's (a new cell, a new draw).
+        if r.slip_turn != 0 {
+            let t = r.slip_turn as f64;
+            [-t * c[1], t * c[0]]
+        } else {
+            c
         }
-        for i in 0..n {
-            if !self.robots[i].phase.active() {
-                continue;
-            }
-            let route_len = ex.coord.schedule.routes[i].len();
-            let mut waiting_for = None;
-            // At most two stops a tick: arrive at one, set off for the next.
-            for _ in 0..2 {
-                let p = ex.progress[i] as usize;
-                if p + 1 >= route_len {
-                    ex.going[i] = false;
-                    break;
-                }
-                if !ex.going[i] {
-                    // Not on before the victim is picked up, nor while a replan waits.
-                    let picking_up = ex.picking_up(i, p) && self.robots[i].phase == Phase::ToVictim;
-                    if picking_up || ex.replan_pending.is_some() {
-                        break;
-                    }
-                    match self.blocker(&ex, i, p + 1) {
-                        Some(j) => {
-                            waiting_for = Some(j);
-                            break;
-                        }
-                        None => ex.going[i] = true,
-                    }
-                }
-                let q = ex.coord.graph.point(ex.coord.schedule.routes[i][p + 1].v);
-                if dist(self.robots[i].pos, q) <= tol {
-                    ex.progress[i] += 1;
-                    ex.going[i] = false;
-                    self.last_progress = self.time;
-                } else {
-                    break;
-                }
-            }
-            let p = ex.progress[i] as usize;
-            let route = &ex.coord.schedule.routes[i];
-            let (target, full) = if ex.going[i] {
-                let next_free = p + 2 < route.len()
-                    && !ex.picking_up(i, p + 1)
-                    && self.blocker(&ex, i, p + 2).is_none();
-                (ex.coord.graph.point(route[p + 1].v), next_free)
-            } else {
-                (self.holding_point(&ex, i), false)
-            };
-            let r = &self.robots[i];
-            let d = dist(r.pos, target);
-            let s = if full {
-                speed
-            } else {
-                speed.min(1.5 * d + 0.05)
-            };
-            let u = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
-            let mut c = if d > 0.02 {
-                [u[0] * s, u[1] * s]
-            } else {
-                [0.0, 0.0]
-            };
-            // Slip noise turns the command as it turns the policy's (a new cell, a new draw).
-            if r.slip_turn != 0 {
-                let t = r.slip_turn as f64;
-                c = [-t * c[1], t * c[0]];
-            }
-            commands[i] = c;
-            let status = match waiting_for {
-                Some(j) => YieldStatus::Waiting(j),
-                None => YieldStatus::Driving,
-            };
-            let before = self.robots[i].status;
-            if status != before {
-                self.robots[i].status = status;
-                match status {
-                    YieldStatus::Waiting(j) => {
-                        if !matches!(before, YieldStatus::Waiting(_)) {
-                            self.robots[i].report.yield_events += 1;
-                        }
-                        let at = ex.coord.graph.point(route[p].v);
-                        self.emit(
-                            rec,
-                            EventKind::Hold {
-                                robot: i,
-                                other: j,
-                                at,
-                            },
-                        );
-                    }
-                    _ => self.emit(rec, EventKind::Resume { robot: i }),
-                }
-            }
+    }
+
+    /// Robot `i` holds for `waiting_for`, or drives: the status, its events and its count.
+    fn set_status(
+        &self,
+        st: &mut MissionState<'_>,
+        rec: &mut dyn Recorder,
+        i: usize,
+        waiting_for: Option<usize>,
+    ) {
+        let status = match waiting_for {
+            Some(j) => YieldStatus::Waiting(j),
+            None => YieldStatus::Driving,
+        };
+        let before = st.robots[i].status();
+        if status == before {
+            return;
         }
-        self.watch_routes(rec, &mut ex);
-        self.execution = Some(ex);
+        st.robots[i].set_status(status);
+        match status {
+            YieldStatus::Waiting(j) => {
+                if !matches!(before, YieldStatus::Waiting(_)) {
+                    st.robots[i].report.yield_events += 1;
+                }
+                let at = self.ex.stop(i, self.ex.progress[i] as usize);
+                st.emit(
+                    rec,
+                    EventKind::Hold {
+                        robot: i,
+                        other: j,
+                        at,
+                    },
+                );
+            }
+            _ => st.emit(rec, EventKind::Resume { robot: i }),
+        }
     }
 
     /// Plans the robots again when one has been off its route (farther than
     /// `sim.replan_deviation` from the segment between its last stop and the stop it heads for)
-    /// for [`REPLAN_AFTER`] seconds.
-    fn watch_routes(&mut self, rec: &mut dyn Recorder, ex: &mut Execution) {
+    /// for [`REPLAN_AFTER`] seconds, or when a round is due.
+    fn watch_routes(&mut self, st: &mut MissionState<'_>, rec: &mut dyn Recorder) {
+        let off = self.off_route(st);
+        let now = st.time();
+        if st.round_due && now >= self.next_replan_at {
+            // A round outranks a replan for a robot off its route (it plans every robot anyway).
+            let since = self.replan_pending.map_or(now, |p| p.1);
+            self.replan_pending = Some((Replan::Round, since));
+            st.round_due = false;
+        } else if self.replan_pending.is_none() {
+            if let Some(i) = off {
+                self.replan_pending = Some((Replan::OffRoute(i), now));
+            }
+        }
+        // Plan once every other robot stands at a stop (then their stops are where they are),
+        // or after REPLAN_WAIT at the latest.
+        if let Some((why, since)) = self.replan_pending {
+            let who = match why {
+                Replan::OffRoute(i) => Some(i),
+                Replan::Round => None,
+            };
+            let settled = (0..st.robots.len())
+                .all(|k| Some(k) == who || !self.ex.going[k] || !st.robots[k].active());
+            if settled || now - since >= REPLAN_WAIT {
+                self.replan_pending = None;
+                self.replan(st, rec, why);
+            }
+        }
+    }
+
+    /// The first robot that has been off its route for [`REPLAN_AFTER`] seconds, once a replan
+    /// may be made.
+    fn off_route(&mut self, st: &MissionState<'_>) -> Option<usize> {
+        let ex = &mut self.ex;
         let mut off = None;
-        for i in 0..self.robots.len() {
-            if !self.robots[i].phase.active() {
+        for i in 0..st.robots.len() {
+            if !st.robots[i].active() {
                 ex.off_route_since[i] = None;
                 continue;
             }
             let route = &ex.coord.schedule.routes[i];
             let p = ex.progress[i] as usize;
-            let a = ex.coord.graph.point(route[p].v);
+            let a = ex.stop(i, p);
             let b = if ex.going[i] && p + 1 < route.len() {
-                ex.coord.graph.point(route[p + 1].v)
+                ex.stop(i, p + 1)
             } else {
                 a
             };
-            if dist_to_path(self.robots[i].pos, &[a, b]) <= self.scn.sim.replan_deviation {
+            if dist_to_path(st.robots[i].pos, &[a, b]) <= st.scn.sim.replan_deviation {
                 ex.off_route_since[i] = None;
                 continue;
             }
-            let since = *ex.off_route_since[i].get_or_insert(self.time);
-            if off.is_none() && self.time - since >= REPLAN_AFTER && self.time >= ex.next_replan_at
+            let since = *ex.off_route_since[i].get_or_insert(st.time());
+            if off.is_none()
+                && st.time() - since >= REPLAN_AFTER
+                && st.time() >= self.next_replan_at
             {
                 off = Some(i);
             }
         }
-        if self.round_due && self.time >= ex.next_replan_at {
-            // A round outranks a replan for a robot off its route (it plans every robot anyway).
-            let since = ex.replan_pending.map_or(self.time, |p| p.1);
-            ex.replan_pending = Some((Replan::Round, since));
-            self.round_due = false;
-        } else if ex.replan_pending.is_none() {
-            if let Some(i) = off {
-                ex.replan_pending = Some((Replan::OffRoute(i), self.time));
-            }
-        }
-        // Plan once every other robot stands at a stop (then their stops are where they are),
-        // or after REPLAN_WAIT at the latest.
-        if let Some((why, since)) = ex.replan_pending {
-            let who = match why {
-                Replan::OffRoute(i) => Some(i),
-                Replan::Round => None,
-            };
-            let settled = (0..self.robots.len())
-                .all(|k| Some(k) == who || !ex.going[k] || !self.robots[k].phase.active());
-            if settled || self.time - since >= REPLAN_WAIT {
-                ex.replan_pending = None;
-                self.replan(rec, ex, why);
-            }
-        }
+        off
     }
 
-    /// Where robot `k` stands for a new plan: its last stop.
-    fn stop_point(&self, ex: &Execution, k: usize) -> [f64; 2] {
-        let route = &ex.coord.schedule.routes[k];
-        match route.get(ex.progress[k] as usize) {
-            Some(s) => ex.coord.graph.point(s.v),
-            None => self.robots[k].pos,
-        }
-    }
-
-    /// Every robot in the building from its last stop, with no victim to pick up, to the usable
-    /// exit of lowest cost from there (its own when none is reachable; the robots outside stay
-    /// out). The fallback of a round whose trips admit no joint plan.
-    fn everyone_out(&self, ex: &Execution) -> Vec<RobotState> {
-        (0..self.robots.len())
-            .map(|k| {
-                let r = &self.robots[k];
-                let position = r.phase.active().then(|| self.stop_point(ex, k));
-                let exit = position
-                    .and_then(|p| self.best_exit_from(self.prep.nav.cell_at(p)))
-                    .unwrap_or(r.exit);
-                RobotState {
-                    position,
-                    trip: Vec::new(),
-                    exit,
-                }
-            })
-            .collect()
-    }
-
-    /// Plans every robot in the building again: each from its last stop (the stops reached form a
-    /// configuration the schedule keeps valid), the robot that left its route from where it is
-    /// when that is admissible and clear of the others. A round first gives the free robots new
-    /// trips ([`crate::tasks`]), sending robots outside back in where their exit is clear. When
-    /// no plan comes out the current one goes on (it stays valid) and the robots keep their
-    /// trips; the replan is tried again later, backing off.
-    fn replan(&mut self, rec: &mut dyn Recorder, ex: &mut Execution, why: Replan) {
-        let margin = ex.coord.margin;
-        let n = self.robots.len();
-        // A round first lets trapped robots that a change freed drive on (undone below when no
-        // joint plan takes them).
-        let revived = if why == Replan::Round {
-            self.revive_trapped()
+    /// Plans every robot in the building again: each from its last stop (the stops reached form
+    /// a configuration the schedule keeps valid), the robot that left its route from where it
+    /// is when that is admissible and clear of the others. A round first gives the free robots
+    /// new trips ([`Targets::round`]), sending robots outside back in where their exit is
+    /// clear, and frees the trapped robots a change let out. When no plan comes out the current
+    /// one goes on (it stays valid) and the robots keep their trips; the replan is tried again
+    /// later, backing off.
+    fn replan(&mut self, st: &mut MissionState<'_>, rec: &mut dyn Recorder, why: Replan) {
+        let margin = self.ex.coord.margin;
+        let n = st.robots.len();
+        // A round also frees the trapped robots that can reach an exit again (if a joint plan
+        // takes them): they count as in the building for it, from the stop they were trapped at.
+        let mut freeing = if why == Replan::Round {
+            tasks::freeable(st)
         } else {
             Vec::new()
         };
-        let mut states: Vec<RobotState> = (0..n)
-            .map(|k| {
-                let r = &self.robots[k];
-                RobotState {
-                    position: r.phase.active().then(|| self.stop_point(ex, k)),
-                    trip: r.trip.clone(),
-                    exit: r.exit,
-                }
-            })
+        let mut in_play: Vec<bool> = (0..n)
+            .map(|k| st.robots[k].active() || freeing.iter().any(|f| f.0 == k))
             .collect();
-        // A freed robot is planned from the stop it was trapped at (the current plan has no
-        // route for it).
-        for &k in &revived {
-            states[k].position = self.robots[k].trapped_at.or(Some(self.robots[k].pos));
-        }
+        let mut states = self.stands(st, &freeing);
         if let Replan::OffRoute(who) = why {
-            let here = self.robots[who].pos;
-            let clear = states.iter().enumerate().all(|(k, s)| {
-                k == who
-                    || s.position.is_none_or(|q| {
-                        dist(q, here) >= self.robots[who].radius + self.robots[k].radius + margin
-                    })
-            });
-            if clear && self.prep.nav.admissible(self.prep.nav.cell_at(here)) {
-                states[who].position = Some(here);
-            }
+            self.plan_where_it_is(st, &mut states, who, margin);
         }
         let mut reenter = Vec::new();
         if why == Replan::Round {
-            self.check_reachability(rec, &states);
-            self.prune_trips(&mut states);
+            tasks::check_reachability(st, rec, &states, &mut in_play, &mut freeing);
+            tasks::prune_trips(st, &mut states, &in_play);
             for k in 0..n {
-                if self.robots[k].phase == Phase::Failed {
+                if st.robots[k].state == super::robot::RobotState::Failed {
                     states[k].position = None;
                 }
             }
-            reenter = self.round(&mut states, margin);
+            reenter = self.targets.round(st, &mut states, &in_play, margin);
         }
         if states.iter().all(|s| s.position.is_none()) {
-            self.commit_trips(rec, &states, &reenter);
-            self.confirm_revived(rec, &revived);
+            self.commit(st, rec, &states, &reenter, &freeing);
             return;
         }
-        let planned = plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY).or_else(|e| {
+        let planned = plan_from(&st.scn, &st.plans, &states, REPLAN_MEMORY).or_else(|e| {
             if why != Replan::Round {
                 return Err(e);
             }
@@ -539,42 +393,191 @@ impl Mission<'_> {
             // victims left wait for the rounds that follow each robot's exit, which send
             // robots back in. Without this the robots stood still behind the failed plan
             // until the watchdog called a deadlock (found on generated dead-end floors).
-            states = self.everyone_out(ex);
+            states = self.everyone_out(st, &in_play, &freeing);
             reenter.clear();
-            plan_from(&self.scn, &self.plans, &states, REPLAN_MEMORY)
+            plan_from(&st.scn, &st.plans, &states, REPLAN_MEMORY)
         });
         match planned {
             Ok(c) => {
-                self.commit_trips(rec, &states, &reenter);
-                self.confirm_revived(rec, &revived);
-                *ex = Execution::new(Arc::new(c));
-                let mut resumed = Vec::new();
-                for (k, r) in self.robots.iter_mut().enumerate() {
-                    if r.phase.active() && r.status != YieldStatus::Driving {
-                        r.status = YieldStatus::Driving;
-                        resumed.push(k);
-                    }
-                }
-                if let Replan::OffRoute(who) = why {
-                    self.emit(rec, EventKind::Replanned { robot: who });
-                }
-                rec.plan(&ex.coord);
-                for k in resumed {
-                    self.emit(rec, EventKind::Resume { robot: k });
-                }
-                ex.replan_failures = 0;
+                self.commit(st, rec, &states, &reenter, &freeing);
+                self.ex = Execution::new(Arc::new(c));
+                self.drive_on(st, rec, why);
+                self.replan_failures = 0;
             }
             Err(_) => {
                 // The current plan goes on (it stays valid); try again later, backing off.
-                ex.replan_failures += 1;
-                ex.next_replan_at =
-                    self.time + REPLAN_AFTER * f64::powi(2.0, ex.replan_failures.min(6) as i32);
+                self.replan_failures += 1;
+                self.next_replan_at =
+                    st.time() + REPLAN_AFTER * f64::powi(2.0, self.replan_failures.min(6) as i32);
                 match why {
-                    Replan::OffRoute(who) => ex.off_route_since[who] = None,
-                    Replan::Round => self.round_due = true,
+                    Replan::OffRoute(who) => self.ex.off_route_since[who] = None,
+                    Replan::Round => st.round_due = true,
                 }
-                self.undo_revived(&revived);
             }
         }
     }
+
+    /// Where every robot stands for a new plan: its last stop (a robot outside: nowhere), a
+    /// robot being freed at the stop it was trapped at (the current plan has no route for it).
+    fn stands(&self, st: &MissionState<'_>, freeing: &[(usize, usize)]) -> Vec<PlanState> {
+        (0..st.robots.len())
+            .map(|k| {
+                let r = &st.robots[k];
+                match freeing.iter().find(|f| f.0 == k) {
+                    Some(&(_, exit)) => PlanState {
+                        position: r.trapped_at().or(Some(r.pos)),
+                        trip: r.trip.clone(),
+                        exit,
+                    },
+                    None => PlanState {
+                        position: r.active().then(|| self.stop_point(st, k)),
+                        trip: r.trip.clone(),
+                        exit: r.exit,
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// The robot `who` that left its route is planned from where it is, when that is admissible
+    /// and clear of the others' stops.
+    fn plan_where_it_is(
+        &self,
+        st: &MissionState<'_>,
+        states: &mut [PlanState],
+        who: usize,
+        margin: f64,
+    ) {
+        let here = st.robots[who].pos;
+        let clear = states.iter().enumerate().all(|(k, s)| {
+            k == who
+                || s.position.is_none_or(|q| {
+                    dist(q, here) >= st.robots[who].radius + st.robots[k].radius + margin
+                })
+        });
+        if clear && st.nav().admissible(st.nav().cell_at(here)) {
+            states[who].position = Some(here);
+        }
+    }
+
+    /// The trips of a plan that came out go to the robots: the freed robots drive on, the
+    /// others take their trips, robots outside go back in.
+    fn commit(
+        &self,
+        st: &mut MissionState<'_>,
+        rec: &mut dyn Recorder,
+        states: &[PlanState],
+        reenter: &[(usize, usize)],
+        freeing: &[(usize, usize)],
+    ) {
+        tasks::free_robots_trapped(st, freeing);
+        tasks::commit_trips(st, rec, states, reenter);
+        tasks::announce_freed(st, rec, freeing);
+    }
+
+    /// After a new plan: every robot under control drives (those that held resume).
+    fn drive_on(&self, st: &mut MissionState<'_>, rec: &mut dyn Recorder, why: Replan) {
+        let mut resumed = Vec::new();
+        for (k, r) in st.robots.iter_mut().enumerate() {
+            if r.active() && r.status() != YieldStatus::Driving {
+                r.set_status(YieldStatus::Driving);
+                resumed.push(k);
+            }
+        }
+        if let Replan::OffRoute(who) = why {
+            st.emit(rec, EventKind::Replanned { robot: who });
+        }
+        rec.plan(&self.ex.coord);
+        for k in resumed {
+            st.emit(rec, EventKind::Resume { robot: k });
+        }
+    }
+
+    /// Where robot `k` stands for a new plan: its last stop.
+    fn stop_point(&self, st: &MissionState<'_>, k: usize) -> [f64; 2] {
+        let route = &self.ex.coord.schedule.routes[k];
+        match route.get(self.ex.progress[k] as usize) {
+            Some(s) => self.ex.coord.graph.point(s.v),
+            None => st.robots[k].pos,
+        }
+    }
+
+    /// Every robot in the building from its last stop, with no victim to pick up, to the usable
+    /// exit of lowest cost from there (its own when none is reachable; the robots outside stay
+    /// out). The fallback of a round whose trips admit no joint plan.
+    fn everyone_out(
+        &self,
+        st: &MissionState<'_>,
+        in_play: &[bool],
+        freeing: &[(usize, usize)],
+    ) -> Vec<PlanState> {
+        (0..st.robots.len())
+            .map(|k| {
+                let r = &st.robots[k];
+                let own = freeing.iter().find(|f| f.0 == k).map_or(r.exit, |f| f.1);
+                let position = in_play[k].then(|| self.stop_point(st, k));
+                let exit = position
+                    .and_then(|p| st.best_exit_from(st.nav().cell_at(p)))
+                    .unwrap_or(own);
+                PlanState {
+                    position,
+                    trip: Vec::new(),
+                    exit,
+                }
+            })
+            .collect()
+    }
+}
+
+/// Where robot `i` holds while it may not go on: its victim's or its exit's exact position at
+/// those stops (so the pick-up and the exit happen whatever their radius), else its stop.
+fn holding_point(st: &MissionState<'_>, ex: &Execution, i: usize) -> [f64; 2] {
+    let route = &ex.coord.schedule.routes[i];
+    let p = ex.progress[i] as usize;
+    let r = &st.robots[i];
+    if ex.picking_up(i, p) && r.to_victim() && !r.trip.is_empty() {
+        // The goal of its plan: the victim itself, or the admissible point within the pick-up
+        // radius that stands for a victim found beside a wall.
+        st.plans.victims[r.trip[0]].position
+    } else if p + 1 >= route.len() && !r.to_victim() {
+        st.scn.exits[r.exit].position
+    } else {
+        ex.stop(i, p)
+    }
+}
+
+/// The first robot that robot `i` must still wait for before heading for stop `k`.
+fn blocker(st: &MissionState<'_>, ex: &Execution, i: usize, k: usize) -> Option<usize> {
+    let sched = &ex.coord.schedule;
+    let deps = sched.deps[i].get(k)?;
+    let q = ex.stop(i, k);
+    for &(j, need) in deps {
+        let j = j as usize;
+        if ex.progress[j] < need {
+            return Some(j);
+        }
+        let rj = &st.robots[j];
+        if !rj.active() {
+            continue;
+        }
+        let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
+            q[0] as f32,
+            q[1] as f32,
+        ));
+        let pb = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(
+            rj.pos[0] as f32,
+            rj.pos[1] as f32,
+        ));
+        let gap = query::distance(
+            &pa,
+            &Ball::new(st.robots[i].radius as f32),
+            &pb,
+            &Ball::new(rj.radius as f32),
+        )
+        .map_or(f64::INFINITY, |d| d.distance as f64);
+        if gap < CLEAR_GAP {
+            return Some(j);
+        }
+    }
+    None
 }

@@ -1,0 +1,354 @@
+//! Phase 1 of a tick, the building: scenario events that are due (collapse, clear, a victim
+//! found, a robot failure), collapse cells that waited for robots to leave, and victims whose
+//! report delay is over.
+//!
+//! The rules (see `docs/tasks.md`):
+//! - **Collapse.** The cells of the event become blocked at once, except those within reach of
+//!   a robot in the building (its radius plus the inflation distance plus one and a half cells
+//!   and 0.5 m, so that no robot, nor the stop it stands at, ends up inside rubble or the
+//!   inflated zone): those close together, in one batch, once no robot is within that reach of
+//!   any of them. Every change re-solves the plans (warm-started, [`crate::scenario::Plans::resolve`]),
+//!   rebuilds the Rapier walls and calls a round of assignment and a new joint plan.
+//! - **Clear.** The cells become free at once (and leave any batch still waiting to close).
+//! - **Victim.** The robots are told `report_delay` seconds later; its plan is solved then.
+//! - **Robot failure.** The robot stops for good where it is: its disc becomes rubble (the
+//!   cells it covers, under the collapse rule), the victims it carries are set down at the
+//!   nearest cell where another robot's centre may stand, and they and the rest of its trip go
+//!   back to the pool.
+
+use super::state::{MissionState, Victim, VictimStatus};
+use crate::scenario::{EventSpec, GoalPlan, GoalSpec};
+use crate::sim::controller::dist;
+use crate::sim::recorder::Recorder;
+use crate::sim::EventKind;
+
+/// Applies the events that are due (phase 1 of a tick).
+pub(crate) fn apply(st: &mut MissionState<'_>, rec: &mut dyn Recorder) {
+    st.apply_events(rec);
+}
+
+impl MissionState<'_> {
+    /// Applies the scenario events that are due, closes the collapse cells the robots have left,
+    /// and tells the robots of the victims whose report delay is over.
+    fn apply_events(&mut self, rec: &mut dyn Recorder) {
+        let mut changed: Vec<usize> = Vec::new();
+        let mut set_down: Vec<(usize, [f64; 2])> = Vec::new();
+        while self
+            .agenda
+            .pending
+            .front()
+            .is_some_and(|e| e.time <= self.clock.time + 1e-9)
+        {
+            let Some(e) = self.agenda.pending.pop_front() else {
+                break;
+            };
+            let line = match e.kind {
+                EventSpec::Collapse { cells } => {
+                    let (now, later) = self.collapse(&cells, &mut changed);
+                    self.emit(
+                        rec,
+                        EventKind::Collapse {
+                            cells: now,
+                            deferred: later,
+                        },
+                    );
+                    format!(
+                        "collapse of {} cells ({later} after robots left)",
+                        cells.len()
+                    )
+                }
+                EventSpec::Clear { cells } => {
+                    for batch in &mut self.agenda.deferred {
+                        batch.retain(|c| !cells.contains(c));
+                    }
+                    self.agenda.deferred.retain(|b| !b.is_empty());
+                    changed.extend(self.scn.to_mut().set_cells(&cells, false));
+                    self.emit(rec, EventKind::Clear { cells: cells.len() });
+                    format!("clear of {} cells", cells.len())
+                }
+                EventSpec::Victim {
+                    victim,
+                    report_delay,
+                } => {
+                    let line = format!(
+                        "victim {} found at [{:.1}, {:.1}], reported after {report_delay} s",
+                        victim.name, victim.position[0], victim.position[1]
+                    );
+                    self.agenda.unreported.push((e.time + report_delay, victim));
+                    line
+                }
+                EventSpec::RobotFailure { robot } => {
+                    let name = self.robots[robot].name.clone();
+                    set_down.extend(self.fail_robot(rec, robot, &mut changed));
+                    format!("robot {name} failed")
+                }
+            };
+            self.event_log.push(format!("{:.2} s: {line}", e.time));
+        }
+        self.close_deferred(rec, &mut changed);
+        if !changed.is_empty() {
+            changed.sort_unstable();
+            changed.dedup();
+            self.after_map_change(rec, &changed);
+        }
+        for (v, at) in set_down {
+            self.set_down(v, at);
+        }
+        // Victims whose report delay is over (this runs every tick: nothing moves when none is).
+        if self
+            .agenda
+            .unreported
+            .iter()
+            .any(|(t, _)| *t <= self.clock.time + 1e-9)
+        {
+            let (due, later): (Vec<_>, Vec<_>) = std::mem::take(&mut self.agenda.unreported)
+                .into_iter()
+                .partition(|(t, _)| *t <= self.clock.time + 1e-9);
+            self.agenda.unreported = later;
+            for (_, g) in due {
+                self.add_victim(rec, g);
+            }
+        }
+        if !self.robots.iter().any(|r| r.active()) {
+            // Nobody inside is stuck: the team waits outside for what comes.
+            self.last_progress = self.clock.time;
+        }
+    }
+
+    /// Distance from a robot's centre within which a collapsing cell waits for it to leave.
+    fn collapse_reach(&self, k: usize) -> f64 {
+        let inflate = self.scn.inflated.radius + self.scn.inflated.margin;
+        self.robots[k].radius + inflate + 1.5 * self.scn.grid.resolution() + 0.5
+    }
+
+    /// Whether a cell is within the collapse reach of a robot in the building (driving, or
+    /// trapped: a trapped robot keeps its disc where it stands).
+    fn near_robot(&self, cell: usize) -> bool {
+        let g = &self.scn.grid;
+        let c = g.cell_center(g.cell_of(cell));
+        self.robots
+            .iter()
+            .enumerate()
+            .any(|(k, r)| r.inside() && dist(c, r.pos) < self.collapse_reach(k))
+    }
+
+    /// Blocks the cells no robot is near, defers the others; returns both counts.
+    fn collapse(&mut self, cells: &[usize], changed: &mut Vec<usize>) -> (usize, usize) {
+        let (later, now): (Vec<usize>, Vec<usize>) =
+            cells.iter().copied().partition(|&c| self.near_robot(c));
+        if !now.is_empty() {
+            changed.extend(self.scn.to_mut().set_cells(&now, true));
+        }
+        let counts = (now.len(), later.len());
+        if !later.is_empty() {
+            self.agenda.deferred.push(later);
+        }
+        counts
+    }
+
+    /// Closes every waiting batch of collapse cells that no robot is near any more.
+    fn close_deferred(&mut self, rec: &mut dyn Recorder, changed: &mut Vec<usize>) {
+        let mut k = 0;
+        while k < self.agenda.deferred.len() {
+            if self.agenda.deferred[k].iter().any(|&c| self.near_robot(c)) {
+                k += 1;
+                continue;
+            }
+            let batch = self.agenda.deferred.remove(k);
+            changed.extend(self.scn.to_mut().set_cells(&batch, true));
+            self.emit(rec, EventKind::CellsClosed { cells: batch.len() });
+            self.event_log.push(format!(
+                "{:.2} s: {} collapse cells closed after the robots left them",
+                self.clock.time,
+                batch.len()
+            ));
+        }
+    }
+
+    /// After the planning mask changed at `changed`: the plans solved again, the Rapier walls
+    /// and the navigator rebuilt, the recorder shown the new map, a round called.
+    fn after_map_change(&mut self, rec: &mut dyn Recorder, changed: &[usize]) {
+        match self.plans.to_mut().resolve(&self.scn, changed) {
+            Ok(stats) => {
+                let goals = self.plans.victims.len() + self.plans.exits.len();
+                self.emit(
+                    rec,
+                    EventKind::Resolved {
+                        goals,
+                        millis: stats.seconds * 1e3,
+                    },
+                );
+            }
+            Err(e) => self.abort = Some(format!("the plans could not be solved again: {e}")),
+        }
+        let prep = super::prepared::Prepared::map_only(&self.scn);
+        self.world.set_walls(prep.walls.clone());
+        self.prep = std::sync::Arc::new(prep);
+        self.plan_victims_found_in_rubble();
+        rec.map_changed(
+            &self.scn,
+            &self.world.walls,
+            self.clock.time,
+            self.clock.step,
+        );
+        self.round_due = true;
+    }
+
+    /// Robot `k` stops for good (a `robot_failure` event; a robot cut off from every exit is
+    /// trapped instead, see `tasks::trap_robot`). Its disc, in the building, becomes
+    /// rubble; returns the victims it carried with where to set them down (after the map
+    /// change).
+    fn fail_robot(
+        &mut self,
+        rec: &mut dyn Recorder,
+        k: usize,
+        changed: &mut Vec<usize>,
+    ) -> Vec<(usize, [f64; 2])> {
+        let time = self.clock.time;
+        let r = &mut self.robots[k];
+        if r.state == super::robot::RobotState::Failed {
+            return Vec::new();
+        }
+        let inside = r.inside();
+        let carried = r.fail(time);
+        let (pos, radius, body) = (r.pos, r.radius, r.body);
+        self.emit(
+            rec,
+            EventKind::RobotFailed {
+                robot: k,
+                why: "failure".to_string(),
+            },
+        );
+        self.round_due = true;
+        if !inside {
+            return Vec::new();
+        }
+        self.world.physics.remove_body_with_colliders(body, true);
+        // Every cell the disc overlaps (within its bounding box).
+        let g = &self.scn.grid;
+        let res = g.resolution();
+        let [ox, oy] = g.origin();
+        let span = |lo: f64, o: f64, n: usize| {
+            let a = ((lo - radius - o) / res).floor().max(0.0) as usize;
+            let b = (((lo + radius - o) / res).ceil().max(0.0) as usize).min(n);
+            a..b
+        };
+        let half = 0.5 * res;
+        let mut cells = Vec::new();
+        for row in span(pos[1], oy, g.height()) {
+            for col in span(pos[0], ox, g.width()) {
+                let i = row * g.width() + col;
+                let c = g.cell_center(g.cell_of(i));
+                let dx = ((c[0] - pos[0]).abs() - half).max(0.0);
+                let dy = ((c[1] - pos[1]).abs() - half).max(0.0);
+                if dx * dx + dy * dy < radius * radius {
+                    cells.push(i);
+                }
+            }
+        }
+        self.collapse(&cells, changed);
+        carried.into_iter().map(|v| (v, pos)).collect()
+    }
+
+    /// A victim a failed robot carried, set down at the admissible cell centre nearest to
+    /// `at`, its plan solved there; unreachable when the map has no such cell.
+    fn set_down(&mut self, v: usize, at: [f64; 2]) {
+        let admissible = self.scn.admissible_mask();
+        let Some((p, _)) = crate::scenario::nearest_admissible(&self.scn.grid, &admissible, at)
+        else {
+            self.victims[v].status = VictimStatus::Unreachable;
+            return;
+        };
+        self.victims[v].pos = p;
+        self.victims[v].status = VictimStatus::Waiting;
+        let name = self.scn.victims[v].name.clone();
+        match crate::scenario::plan_goal(&self.scn, &self.scn.planner, &name, p, |_, _| {}) {
+            Ok(plan) => {
+                self.scn.to_mut().victims[v].position = p;
+                self.plans.to_mut().victims[v] = plan;
+            }
+            Err(_) => self.victims[v].status = VictimStatus::Unreachable,
+        }
+    }
+
+    /// The plan of a victim found at `g`: at its position, or at the nearest admissible point
+    /// within the pick-up radius; `None` when there is none (it lies in rubble).
+    fn plan_found_victim(&self, g: &GoalSpec) -> Option<GoalPlan> {
+        let admissible = self.scn.admissible_mask();
+        let goal = match self.scn.admissible_cell(g.position) {
+            Ok(_) => Some(g.position),
+            Err(_) => crate::scenario::nearest_admissible(&self.scn.grid, &admissible, g.position)
+                .filter(|(_, d)| *d <= self.scn.sim.pickup_radius)
+                .map(|(p, _)| p),
+        };
+        goal.and_then(|p| {
+            crate::scenario::plan_goal(&self.scn, &self.scn.planner, &g.name, p, |_, _| {}).ok()
+        })
+    }
+
+    /// After a change of map: the victims found in rubble, planned now if the change freed a
+    /// place to pick them up (they wait again; a round follows the change). Before this, such
+    /// a victim kept its placeholder plan for good and a `clear` that freed it was ignored.
+    fn plan_victims_found_in_rubble(&mut self) {
+        for v in 0..self.victims.len() {
+            if self.victims[v].planned {
+                continue;
+            }
+            let Some(plan) = self.plan_found_victim(&self.scn.victims[v]) else {
+                continue;
+            };
+            self.plans.to_mut().victims[v] = plan;
+            self.victims[v].planned = true;
+            if self.victims[v].status == VictimStatus::Unreachable {
+                self.victims[v].status = VictimStatus::Waiting;
+            }
+            let name = self.scn.victims[v].name.clone();
+            self.event_log.push(format!(
+                "{:.2} s: victim {name} can be reached now",
+                self.clock.time
+            ));
+        }
+    }
+
+    /// The robots are told of victim `g`: its plan is solved (at its position, or the nearest
+    /// admissible cell centre within the pick-up radius), and a round follows.
+    fn add_victim(&mut self, rec: &mut dyn Recorder, g: GoalSpec) {
+        let plan = self.plan_found_victim(&g);
+        let planned = plan.is_some();
+        let status = if plan.is_some() {
+            VictimStatus::Waiting
+        } else {
+            VictimStatus::Unreachable
+        };
+        // Without a plan (no admissible cell near it) the victim keeps a copy of an exit's plan
+        // with no reachable cell, which no round or route uses.
+        let plan = plan.unwrap_or_else(|| {
+            let mut p = self.plans.exits[0].clone();
+            p.name = g.name.clone();
+            p.position = g.position;
+            p.distances.iter_mut().for_each(|d| *d = f32::INFINITY);
+            p
+        });
+        let v = self.victims.len();
+        self.plans.to_mut().victims.push(plan);
+        self.victims.push(Victim {
+            pos: g.position,
+            status,
+            found_at: self.clock.time,
+            planned,
+        });
+        self.emit(
+            rec,
+            EventKind::VictimFound {
+                victim: v,
+                name: g.name.clone(),
+                position: g.position,
+            },
+        );
+        if status == VictimStatus::Unreachable {
+            self.emit(rec, EventKind::VictimUnreachable { victim: v });
+        }
+        self.scn.to_mut().victims.push(g);
+        self.round_due = true;
+    }
+}

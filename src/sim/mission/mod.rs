@@ -1,0 +1,284 @@
+//! The mission: the world state ([`state`]) and the tick, a short pipeline of phases, each in
+//! its own file, run in this order by [`Mission::tick`]:
+//!
+//! | # | phase | file |
+//! |---|---|---|
+//! | 1 | the building: events due, collapse cells closing, victims reported | `events.rs` |
+//! | 2 | trips: pick-ups and drops | `tasks.rs` |
+//! | 3 | intent: slips, progress, the policy's command | `intent.rs` |
+//! | 4 | coordination: who waits for whom ([`coordinator`]: `reactive.rs`, `planned.rs`) | |
+//! | 5 | actuation: noise, the collision monitor, the bodies | `actuation.rs` |
+//! | 6 | recording: the frame to the recorder | `frame.rs` |
+//! | 7 | the end: outcome, time limit, watchdog | `outcome.rs` |
+//! | 8 | physics: Rapier's steps, then contacts, clearances, separations | `measure.rs` |
+//!
+//! What a robot goes for (rounds of tasks, [`tasks::Targets`]) is kept apart from how the team
+//! moves there (the [`coordinator::Coordinator`]).
+
+mod actuation;
+mod coordinator;
+mod events;
+mod frame;
+mod intent;
+mod joint;
+mod measure;
+mod outcome;
+mod planned;
+mod prepared;
+mod reactive;
+mod robot;
+mod state;
+mod tasks;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use self::coordinator::Coordinator;
+use self::state::MissionState;
+use super::recorder::{Recorder, Scene};
+use super::{EventKind, Frame, MissionReport};
+use crate::scenario::{CoordinationMode, NoiseConfig, Plans, Scenario};
+
+pub use joint::{plan_coordination, plan_coordination_with, plan_from, PlanState};
+pub use outcome::End;
+pub use planned::{CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT};
+pub use prepared::Prepared;
+
+/// Options that are not part of the scenario.
+#[derive(Debug, Clone, Default)]
+pub struct MissionOptions {
+    /// Override of the seed.
+    pub seed: Option<u64>,
+    /// Override of the noise model.
+    pub noise: Option<NoiseConfig>,
+    /// Override of the time limit, seconds.
+    pub time_limit: Option<f64>,
+    /// Pace the run: simulated seconds per wall-clock second (`None`: as fast as it goes).
+    pub speed: Option<f64>,
+    /// Set from outside (for example by Ctrl-C) to end the run early, as a failure.
+    pub cancel: Option<Arc<AtomicBool>>,
+    /// What depends only on the scenario and its plans, built once for many runs of it (a
+    /// batch): `None` builds it in [`Mission::new`].
+    pub prepared: Option<Arc<Prepared>>,
+}
+
+/// Runs one mission per seed in parallel (rayon), headless, all sharing `prepared`, with the
+/// noise model `noise` (`None`: the scenario's); reports in seed order.
+pub fn run_seeds(
+    scn: &Scenario,
+    plans: &Plans,
+    prepared: &Arc<Prepared>,
+    seeds: impl rayon::iter::IntoParallelIterator<Item = u64>,
+    noise: Option<NoiseConfig>,
+) -> Vec<MissionReport> {
+    use rayon::prelude::*;
+    seeds
+        .into_par_iter()
+        .map(|seed| {
+            Mission::new(
+                scn,
+                plans,
+                MissionOptions {
+                    seed: Some(seed),
+                    noise,
+                    prepared: Some(prepared.clone()),
+                    ..Default::default()
+                },
+            )
+            .run(&mut super::recorder::NoopRecorder)
+        })
+        .collect()
+}
+
+/// Buffers the tick reuses (no allocation per tick in steady state).
+#[derive(Default)]
+struct Buffers {
+    commands: Vec<[f64; 2]>,
+    actuation: actuation::Actuation,
+    broad: measure::BroadPhase,
+    frame: Frame,
+}
+
+/// A rescue mission in a Rapier world.
+///
+/// [`Mission::run`] runs it to its end. A caller that steps it itself (a viewer, a learning
+/// environment, a benchmark) calls [`Mission::start`], then [`Mission::tick`] until it returns
+/// an [`End`], then [`Mission::finish`].
+pub struct Mission<'a> {
+    st: MissionState<'a>,
+    coord: Box<dyn Coordinator + 'a>,
+    /// Why no joint plan could be made (the run fails at once with it).
+    unplannable: Option<String>,
+    speed: Option<f64>,
+    cancel: Option<Arc<AtomicBool>>,
+    buf: Buffers,
+    wall_start: Instant,
+    started: bool,
+    end: Option<End>,
+}
+
+impl<'a> Mission<'a> {
+    /// Builds the world: walls from the scenario's raw map, one disc per robot at its start.
+    pub fn new(scn: &'a Scenario, plans: &'a Plans, opts: MissionOptions) -> Self {
+        let prep = opts
+            .prepared
+            .clone()
+            .unwrap_or_else(|| Arc::new(Prepared::new(scn, plans)));
+        let coord: Box<dyn Coordinator> = match (scn.sim.coordination, prep.coordination()) {
+            (CoordinationMode::Reactive, _) => Box::new(reactive::Reactive::new(scn.robots.len())),
+            (CoordinationMode::Planned, Some(c)) => {
+                Box::new(planned::Planned::new(c.clone(), tasks::TaskRounds))
+            }
+            (CoordinationMode::Planned, None) => Box::new(coordinator::NoPlan),
+        };
+        let unplannable = prep.coordination_error().map(str::to_string);
+        let st = MissionState::new(
+            scn,
+            plans,
+            prep,
+            opts.seed.unwrap_or(scn.sim.seed),
+            opts.noise.unwrap_or(scn.sim.noise),
+            opts.time_limit.unwrap_or(scn.sim.time_limit),
+        );
+        Self {
+            st,
+            coord,
+            unplannable,
+            speed: opts.speed.filter(|s| s.is_finite() && *s > 0.0),
+            cancel: opts.cancel,
+            buf: Buffers::default(),
+            wall_start: Instant::now(),
+            started: false,
+            end: None,
+        }
+    }
+
+    /// The wall rectangles of the world.
+    pub fn walls(&self) -> &[super::world::Rect] {
+        &self.st.world.walls
+    }
+
+    /// Surface distance up to which robot pairs are measured (see `measure.rs`).
+    pub fn measure_range(&self) -> f64 {
+        self.st.measure_range()
+    }
+
+    /// Simulated seconds.
+    pub fn time(&self) -> f64 {
+        self.st.time()
+    }
+
+    /// How the mission ended, once it has.
+    pub fn end(&self) -> Option<&End> {
+        self.end.as_ref()
+    }
+
+    /// Runs the mission to success, failure, deadlock or the time limit.
+    pub fn run(mut self, rec: &mut dyn Recorder) -> MissionReport {
+        self.start(rec);
+        while self.tick(rec).is_none() {}
+        self.finish(rec)
+    }
+
+    /// Hands the scene to the recorder and measures the start; a mission without a joint plan
+    /// ends here.
+    pub fn start(&mut self, rec: &mut dyn Recorder) {
+        if self.started {
+            return;
+        }
+        self.started = true;
+        self.wall_start = Instant::now();
+        rec.scene(&Scene {
+            scenario: &self.st.scn,
+            plans: &self.st.plans,
+            walls: &self.st.world.walls,
+            coordination: self.coord.joint_plan(),
+        });
+        self.buf.broad.measure(&mut self.st);
+        if let Some(why) = self.unplannable.clone() {
+            self.conclude(rec, End::failure(why));
+        }
+    }
+
+    /// One control tick, the phases in order (see the module's table); returns how the mission
+    /// ended, once it has.
+    pub fn tick(&mut self, rec: &mut dyn Recorder) -> Option<&End> {
+        self.start(rec);
+        if self.end.is_none() {
+            let st = &mut self.st;
+            events::apply(st, rec);
+            tasks::advance_trips(st, &mut *self.coord, rec);
+            intent::intend(st, self.coord.uses_policy(), &mut self.buf.commands);
+            self.coord.steer(st, &mut self.buf.commands, rec);
+            self.buf.actuation.actuate(st, &self.buf.commands);
+            rec.frame(frame::fill(&mut self.buf.frame, st));
+            match self.judge() {
+                Some(end) => self.conclude(rec, end),
+                None => {
+                    self.pace();
+                    self.physics(rec);
+                }
+            }
+        }
+        self.end.as_ref()
+    }
+
+    /// Phase 7: the mission's own end, an interruption, the time limit, the watchdog.
+    fn judge(&self) -> Option<End> {
+        let interrupted = self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed));
+        outcome::outcome(&self.st)
+            .or_else(|| {
+                interrupted.then(|| End::failure(format!("interrupted at {:.1} s", self.st.time())))
+            })
+            .or_else(|| outcome::time_limit(&self.st))
+            .or_else(|| outcome::watchdog(&self.st))
+    }
+
+    /// Phase 8: the physics steps of one control tick, each measured.
+    fn physics(&mut self, rec: &mut dyn Recorder) {
+        let dt = self.st.scn.sim.dt;
+        for _ in 0..self.st.clock.steps_per_control {
+            let started = self.st.world.step();
+            self.st.clock.time += dt;
+            measure::contacts(&mut self.st, rec, &started);
+            self.buf.broad.measure(&mut self.st);
+        }
+        self.st.clock.step += 1;
+    }
+
+    /// Sleeps until the wall clock catches up with `speed` times simulated time.
+    fn pace(&self) {
+        if let Some(speed) = self.speed {
+            let due = std::time::Duration::from_secs_f64(self.st.time() / speed);
+            if let Some(wait) = due.checked_sub(self.wall_start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+
+    fn conclude(&mut self, rec: &mut dyn Recorder, end: End) {
+        let kind = match &end {
+            End::Success => EventKind::Success,
+            End::Failure { reason, .. } => EventKind::Failure {
+                reason: reason.clone(),
+            },
+        };
+        self.st.emit(rec, kind);
+        self.end = Some(end);
+    }
+
+    /// The report of the mission (ended, or as far as it went), handed to the recorder too.
+    pub fn finish(mut self, rec: &mut dyn Recorder) -> MissionReport {
+        let end = self
+            .end
+            .clone()
+            .unwrap_or_else(|| End::failure(format!("stopped at {:.1} s", self.st.time())));
+        let report = outcome::report(&mut self.st, &end, self.wall_start.elapsed().as_secs_f64());
+        rec.finish(&report);
+        report
+    }
+}

@@ -1,0 +1,118 @@
+//! What a mission needs that depends only on the scenario and its plans, not on the seed: the
+//! wall rectangles, the navigator and, under planned coordination, the first joint plan or why
+//! there is none. Built once for a batch.
+
+use std::sync::Arc;
+
+use super::joint::plan_coordination_with;
+use crate::coord::{CoordError, Coordination};
+use crate::scenario::{AssignmentRule, CoordinationMode, Plans, Scenario};
+use crate::sim::controller::Navigator;
+use crate::sim::world::{wall_rects, Rect};
+use crate::tasks::Trip;
+
+/// The parts of a mission that depend only on the scenario and its plans, not on the seed: the
+/// wall rectangles, the navigator (its flood fill to admissible cells) and, under planned
+/// coordination, the joint plan or why there is none. Build it once per batch.
+pub struct Prepared {
+    pub(crate) walls: Vec<Rect>,
+    pub(crate) nav: Navigator,
+    coordination: Option<Result<Arc<Coordination>, String>>,
+    /// Each robot's first trip ([`crate::tasks::initial_trips`]).
+    pub(crate) trips: Vec<Option<Trip>>,
+    /// The first trips admitted no joint plan and every robot goes out first (see
+    /// [`Prepared::new`]).
+    pub(crate) everyone_out_first: bool,
+}
+
+impl std::fmt::Debug for Prepared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prepared")
+            .field("walls", &self.walls.len())
+            .field(
+                "coordination",
+                &self
+                    .coordination
+                    .as_ref()
+                    .map(|c| c.as_ref().map(|p| p.plan.makespan)),
+            )
+            .finish()
+    }
+}
+
+impl Prepared {
+    /// Builds the walls and the navigator, and plans the robots together under planned
+    /// coordination.
+    ///
+    /// When the first trips of a round rule (`optimal` or `greedy`) admit no joint plan, every
+    /// robot goes out first, by its best exit, and the rounds after the exits send robots back
+    /// in, as a round whose trips admit no plan does during the mission
+    /// (`docs/tasks.md`). Manual trips are the user's: their failure is reported.
+    pub fn new(scn: &Scenario, plans: &Plans) -> Self {
+        let mut trips = crate::tasks::initial_trips(scn, plans);
+        let mut everyone_out_first = false;
+        let coordination = match scn.sim.coordination {
+            CoordinationMode::Reactive => None,
+            CoordinationMode::Planned => {
+                let manual = scn.tasks.assignment == AssignmentRule::Manual;
+                let planned = plan_coordination_with(scn, plans, &trips).or_else(|e| {
+                    if manual {
+                        return Err(e);
+                    }
+                    let out = vec![None; trips.len()];
+                    let c = plan_coordination_with(scn, plans, &out).map_err(|_| e)?;
+                    trips = out;
+                    everyone_out_first = true;
+                    Ok(c)
+                });
+                Some(match planned {
+                    Ok(c) => Ok(Arc::new(c)),
+                    Err(e @ CoordError::Infeasible { .. }) => Err(e.to_string()),
+                    Err(e) => Err(format!("coordination: {e}")),
+                })
+            }
+        };
+        let mut prep = Self::map_only(scn);
+        prep.coordination = coordination;
+        prep.trips = trips;
+        prep.everyone_out_first = everyone_out_first;
+        prep
+    }
+
+    /// The walls and the navigator of the scenario's map as it is now, without a plan (after
+    /// a map change during a mission).
+    pub(crate) fn map_only(scn: &Scenario) -> Self {
+        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
+        Self {
+            walls: wall_rects(&scn.grid, &blocked),
+            nav: Navigator::new(&scn.grid, scn.admissible_mask()),
+            coordination: None,
+            trips: Vec::new(),
+            everyone_out_first: false,
+        }
+    }
+
+    /// Each robot's first trip.
+    pub fn trips(&self) -> &[Option<Trip>] {
+        &self.trips
+    }
+
+    /// Whether the first trips admitted no joint plan, so that every robot goes out first.
+    pub fn everyone_out_first(&self) -> bool {
+        self.everyone_out_first
+    }
+
+    /// The joint plan, if one was made.
+    pub fn coordination(&self) -> Option<&Arc<Coordination>> {
+        self.coordination.as_ref().and_then(|c| c.as_ref().ok())
+    }
+
+    /// Why no joint plan could be made, if so: a mission of this scenario ends at time 0
+    /// with this failure (`check` says the same).
+    pub fn coordination_error(&self) -> Option<&str> {
+        self.coordination
+            .as_ref()
+            .and_then(|c| c.as_ref().err())
+            .map(|s| s.as_str())
+    }
+}
