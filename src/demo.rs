@@ -247,15 +247,9 @@ impl Recorder for Tee<'_> {
         self.a.plan(c);
         self.b.plan(c);
     }
-    fn map_changed(
-        &mut self,
-        scenario: &Scenario,
-        walls: &[crate::sim::world::Rect],
-        time: f64,
-        step: u64,
-    ) {
-        self.a.map_changed(scenario, walls, time, step);
-        self.b.map_changed(scenario, walls, time, step);
+    fn map_changed(&mut self, change: &crate::sim::recorder::MapChange<'_>) {
+        self.a.map_changed(change);
+        self.b.map_changed(change);
     }
     fn finish(&mut self, r: &MissionReport) {
         self.a.finish(r);
@@ -477,7 +471,9 @@ fn starts_of(
 }
 
 fn plans_with(scn: &Scenario, cfg: &PlannerConfig) -> Result<Plans, DemoError> {
-    let solve = |g: &crate::scenario::GoalSpec| plan_goal(scn, cfg, &g.name, g.position, |_, _| {});
+    let solve = |g: &crate::scenario::GoalSpec| {
+        plan_goal(scn, cfg, &g.name, g.position, |_, _| {}).map(std::sync::Arc::new)
+    };
     let victims = scn
         .victims
         .iter()

@@ -95,7 +95,7 @@ fn block_on(grid: &OccupancyGrid, cells: &[usize]) -> Vec<usize> {
 }
 
 fn plans(p: &Plans) -> Vec<&GoalPlan> {
-    p.victims.iter().chain(&p.exits).collect()
+    p.victims.iter().chain(&p.exits).map(|g| &**g).collect()
 }
 
 /// Checks resolved plans against a cold solve of the same scenario; returns the largest value

@@ -158,14 +158,8 @@ impl Recorder for EventPrinter<'_> {
     fn plan(&mut self, c: &rescue_sim::coord::Coordination) {
         self.inner.plan(c)
     }
-    fn map_changed(
-        &mut self,
-        scenario: &Scenario,
-        walls: &[rescue_sim::sim::world::Rect],
-        time: f64,
-        step: u64,
-    ) {
-        self.inner.map_changed(scenario, walls, time, step)
+    fn map_changed(&mut self, change: &rescue_sim::sim::recorder::MapChange<'_>) {
+        self.inner.map_changed(change)
     }
     fn finish(&mut self, r: &MissionReport) {
         self.inner.finish(r)
@@ -528,7 +522,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
             starts.push((format!("from-{}", k + 1), *p));
         }
         summaries.push(summarize(&scn.grid, &plan, &starts));
-        plans.push(plan);
+        plans.push(std::sync::Arc::new(plan));
     }
     if let Some(path) = &a.save_plans {
         let mut victims = plans;

@@ -126,9 +126,9 @@ pub fn sink(stream: Option<rerun::RecordingStream>) -> Sink {
 pub fn log_plans(
     rec: &rerun::RecordingStream,
     scn: &Scenario,
-    plans: Vec<GoalPlan>,
+    plans: Vec<std::sync::Arc<GoalPlan>>,
 ) -> anyhow::Result<()> {
-    let (victims, exits): (Vec<GoalPlan>, Vec<GoalPlan>) = plans
+    let (victims, exits): (Vec<_>, Vec<_>) = plans
         .into_iter()
         .partition(|p| scn.victims.iter().any(|v| v.name == p.name));
     let plans = Plans { victims, exits };

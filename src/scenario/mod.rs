@@ -5,6 +5,7 @@
 
 pub mod auto;
 mod change;
+pub use change::set_cells;
 pub mod defaults;
 mod error;
 pub mod family;
@@ -17,8 +18,8 @@ use std::path::{Path, PathBuf};
 
 pub use error::ScenarioError;
 pub use plan::{
-    build_mdp, plan_goal, planning_mask, solver_options, summarize, GoalPlan, PlanSummary, Plans,
-    ResolveStats, StartReport,
+    build_mdp, plan_goal, plan_goal_on, planning_mask, solver_options, summarize, GoalPlan,
+    PlanSummary, Plans, ResolveStats, StartReport,
 };
 pub use plans_io::{fingerprint, PlansFileError};
 pub use validate::default_crash_cost;
@@ -364,6 +365,46 @@ impl Default for BareMap {
     }
 }
 
+/// A building's floor as planning reads it: a grid, its inflation, and the scenario's settings
+/// that read them. [`Scenario::floor`] is the floor a scenario gives; a mission whose building
+/// changes keeps its own grid and inflation and plans on their floor, so that the scenario
+/// stays an input.
+#[derive(Debug, Clone, Copy)]
+pub struct Floor<'a> {
+    /// The occupancy grid.
+    pub grid: &'a OccupancyGrid,
+    /// Its inflation by the robot radius.
+    pub inflated: &'a InflatedMap,
+    /// Unknown cells count as free.
+    pub unknown_is_free: bool,
+    /// The planner plans on the inflated map (`planner.inflate`).
+    pub inflate: bool,
+    /// Where the scenario came from (for errors).
+    pub source: &'a Source,
+}
+
+impl Floor<'_> {
+    /// Where robot centres may stand, per cell (see [`Scenario::admissible_mask`]).
+    pub fn admissible_mask(&self) -> Vec<bool> {
+        plan::planning_mask(self.grid, self.inflated, self.unknown_is_free, self.inflate)
+            .iter()
+            .map(|b| !b)
+            .collect()
+    }
+
+    /// The flat cell of a point where a robot's centre may be, or a message saying why not.
+    pub fn admissible_cell(&self, p: [f64; 2]) -> Result<usize, String> {
+        let admissible = self.admissible_mask();
+        validate::point_cell(
+            self.grid,
+            &admissible,
+            self.inflated,
+            self.unknown_is_free,
+            p,
+        )
+    }
+}
+
 /// A validated scenario: its map is loaded and inflated, every position is admissible and
 /// every goal reachable.
 #[derive(Debug, Clone)]
@@ -627,30 +668,26 @@ impl Scenario {
         })
     }
 
+    /// The scenario's floor as it is given (a mission changes its own copy: see [`Floor`]).
+    pub fn floor(&self) -> Floor<'_> {
+        Floor {
+            grid: &self.grid,
+            inflated: &self.inflated,
+            unknown_is_free: self.unknown_is_free,
+            inflate: self.planner.inflate,
+            source: &self.source,
+        }
+    }
+
     /// Where robot centres may stand, per cell: the planner's admissible cells (the inflated map,
     /// or the raw map's free cells with `planner.inflate = false`).
     pub fn admissible_mask(&self) -> Vec<bool> {
-        plan::planning_mask(
-            &self.grid,
-            &self.inflated,
-            self.unknown_is_free,
-            self.planner.inflate,
-        )
-        .iter()
-        .map(|b| !b)
-        .collect()
+        self.floor().admissible_mask()
     }
 
     /// The flat cell of a point where a robot's centre may be, or a message saying why not.
     pub fn admissible_cell(&self, p: [f64; 2]) -> Result<usize, String> {
-        let admissible = self.admissible_mask();
-        validate::point_cell(
-            &self.grid,
-            &admissible,
-            &self.inflated,
-            self.unknown_is_free,
-            p,
-        )
+        self.floor().admissible_cell(p)
     }
 
     /// Index of a robot by name.

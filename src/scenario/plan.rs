@@ -1,8 +1,10 @@
 //! Planning every goal of a scenario: one MDP per victim and per exit.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
-use super::{ModelKind, PlannerConfig, Scenario, ScenarioError};
+use super::{Floor, ModelKind, PlannerConfig, Scenario, ScenarioError};
 use crate::map::{InflatedMap, OccupancyGrid};
 use crate::mdp::{GridMdp, Mask, Model, Policy, Solution, SolverOptions, ValueIteration};
 
@@ -61,12 +63,17 @@ impl GoalPlan {
 }
 
 /// Plans of all goals of a scenario.
+///
+/// Each goal's plan is shared (`Arc`): a clone of `Plans` (one per mission of a batch) copies
+/// pointers, and a mission whose building changes replaces only the plans the change moves
+/// ([`Plans::resolve`] copies a shared plan before it re-solves it), an overlay on the plans it
+/// was given.
 #[derive(Debug, Clone)]
 pub struct Plans {
     /// One per victim, in scenario order.
-    pub victims: Vec<GoalPlan>,
+    pub victims: Vec<Arc<GoalPlan>>,
     /// One per exit, in scenario order.
-    pub exits: Vec<GoalPlan>,
+    pub exits: Vec<Arc<GoalPlan>>,
 }
 
 impl Plans {
@@ -78,17 +85,18 @@ impl Plans {
     pub fn solve(scn: &Scenario) -> Result<Self, ScenarioError> {
         let goals: Vec<_> = scn.goals().collect();
         let cfg = &scn.planner;
+        let floor = scn.floor();
         let blocked: Mask =
             planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate).into();
         let options = SolverOptions {
             parallel: goals.len() < 2,
             ..solver_options(cfg)
         };
-        let mut plans: Vec<GoalPlan> = goals
+        let mut plans: Vec<Arc<GoalPlan>> = goals
             .par_iter()
             .map(|g| {
                 plan_goal_with(
-                    scn,
+                    &floor,
                     cfg,
                     blocked.clone(),
                     options,
@@ -96,6 +104,7 @@ impl Plans {
                     g.position,
                     |_, _| {},
                 )
+                .map(Arc::new)
             })
             .collect::<Result<_, _>>()?;
         let exits = plans.split_off(scn.victims.len());
@@ -148,14 +157,29 @@ impl Plans {
         scn: &Scenario,
         changed: &[usize],
     ) -> Result<ResolveStats, ScenarioError> {
+        self.resolve_on(&scn.floor(), &scn.planner, changed)
+    }
+
+    /// [`Plans::resolve`] on the floor `floor` (the building as a mission has changed it) with
+    /// planner settings `cfg`.
+    pub fn resolve_on(
+        &mut self,
+        floor: &Floor<'_>,
+        cfg: &PlannerConfig,
+        changed: &[usize],
+    ) -> Result<ResolveStats, ScenarioError> {
         let start = std::time::Instant::now();
         let mut stats = ResolveStats::default();
         if changed.is_empty() {
             stats.seconds = start.elapsed().as_secs_f64();
             return Ok(stats);
         }
-        let cfg = &scn.planner;
-        let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
+        let blocked = planning_mask(
+            floor.grid,
+            floor.inflated,
+            floor.unknown_is_free,
+            cfg.inflate,
+        );
         let n_goals = self.victims.len() + self.exits.len();
         let options = SolverOptions {
             parallel: n_goals < 2,
@@ -165,7 +189,7 @@ impl Plans {
             .victims
             .par_iter_mut()
             .chain(self.exits.par_iter_mut())
-            .map(|plan| resolve_goal(scn, cfg, &blocked, options, plan))
+            .map(|plan| resolve_goal(floor, cfg, &blocked, options, plan))
             .collect::<Result<_, _>>()?;
         // The goals the change reaches everywhere: the whole problem with the cold solver (its
         // compact sweep on its own two threads, as `plan_goal`), started from the warm start.
@@ -177,10 +201,11 @@ impl Plans {
             .zip(outcomes.iter_mut())
         {
             if let Outcome::Cold(mdp, start, distances) = o {
+                let plan = Arc::make_mut(plan);
                 cold.push(plan.name.clone());
                 let t = std::time::Instant::now();
                 let err = |source| ScenarioError::Plan {
-                    source_name: scn.source.to_string(),
+                    source_name: floor.source.to_string(),
                     goal: plan.name.clone(),
                     source,
                 };
@@ -234,29 +259,31 @@ enum Outcome {
 
 /// Re-solves one goal on the mask `blocked`.
 fn resolve_goal(
-    scn: &Scenario,
+    floor: &Floor<'_>,
     cfg: &PlannerConfig,
     blocked: &[bool],
     options: SolverOptions,
-    plan: &mut GoalPlan,
+    shared: &mut Arc<GoalPlan>,
 ) -> Result<Outcome, ScenarioError> {
-    let goal = plan.mdp.goal();
+    let goal = shared.mdp.goal();
     if blocked[goal] {
         return Ok(Outcome::Buried);
     }
     let diff: Vec<usize> = (0..blocked.len())
-        .filter(|&i| blocked[i] != plan.mdp.is_blocked(i))
+        .filter(|&i| blocked[i] != shared.mdp.is_blocked(i))
         .collect();
     if diff.is_empty() {
         return Ok(Outcome::Done(0, 0, 0));
     }
+    // The change moves this plan: a copy of its own (the others stay shared).
+    let plan = Arc::make_mut(shared);
     let err = |source| ScenarioError::Plan {
-        source_name: scn.source.to_string(),
+        source_name: floor.source.to_string(),
         goal: plan.name.clone(),
         source,
     };
     let w = plan.mdp.width();
-    let mdp = build_mdp(&scn.grid, blocked, (goal % w, goal / w), cfg).map_err(err)?;
+    let mdp = build_mdp(floor.grid, blocked, (goal % w, goal / w), cfg).map_err(err)?;
     let t = std::time::Instant::now();
     match mdp.model() {
         Model::Shortest { .. } => {
@@ -325,9 +352,25 @@ pub fn plan_goal(
     position: [f64; 2],
     progress: impl FnMut(usize, f64),
 ) -> Result<GoalPlan, ScenarioError> {
-    let blocked = planning_mask(&scn.grid, &scn.inflated, scn.unknown_is_free, cfg.inflate);
+    plan_goal_on(&scn.floor(), cfg, name, position, progress)
+}
+
+/// [`plan_goal`] on the floor `floor` (the building as a mission has changed it).
+pub fn plan_goal_on(
+    floor: &Floor<'_>,
+    cfg: &PlannerConfig,
+    name: &str,
+    position: [f64; 2],
+    progress: impl FnMut(usize, f64),
+) -> Result<GoalPlan, ScenarioError> {
+    let blocked = planning_mask(
+        floor.grid,
+        floor.inflated,
+        floor.unknown_is_free,
+        cfg.inflate,
+    );
     plan_goal_with(
-        scn,
+        floor,
         cfg,
         blocked.into(),
         solver_options(cfg),
@@ -339,7 +382,7 @@ pub fn plan_goal(
 
 /// [`plan_goal`] with a given planning mask and solver options.
 fn plan_goal_with(
-    scn: &Scenario,
+    floor: &Floor<'_>,
     cfg: &PlannerConfig,
     blocked: Mask,
     options: SolverOptions,
@@ -347,13 +390,13 @@ fn plan_goal_with(
     position: [f64; 2],
     progress: impl FnMut(usize, f64),
 ) -> Result<GoalPlan, ScenarioError> {
-    let cell = scn.grid.world_to_cell(position)?;
+    let cell = floor.grid.world_to_cell(position)?;
     let err = |source| ScenarioError::Plan {
-        source_name: scn.source.to_string(),
+        source_name: floor.source.to_string(),
         goal: name.to_string(),
         source,
     };
-    let mdp = build_mdp(&scn.grid, blocked, (cell.col, cell.row), cfg).map_err(|e| match e {
+    let mdp = build_mdp(floor.grid, blocked, (cell.col, cell.row), cfg).map_err(|e| match e {
         crate::mdp::PlanError::GoalBlocked { col, row, why, .. } => {
             err(crate::mdp::PlanError::GoalBlocked {
                 goal: name.to_string(),

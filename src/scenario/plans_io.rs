@@ -119,8 +119,8 @@ impl Plans {
         let goals: Vec<(&GoalPlan, bool)> = self
             .victims
             .iter()
-            .map(|g| (g, false))
-            .chain(self.exits.iter().map(|g| (g, true)))
+            .map(|g| (&**g, false))
+            .chain(self.exits.iter().map(|g| (&**g, true)))
             .collect();
         let header = Header {
             goals: goals
@@ -285,9 +285,9 @@ impl Plans {
                 mdp,
             };
             if g.exit {
-                exits.push(plan);
+                exits.push(std::sync::Arc::new(plan));
             } else {
-                victims.push(plan);
+                victims.push(std::sync::Arc::new(plan));
             }
         }
         if at != bytes.len() {

@@ -6,7 +6,7 @@
 use super::world::Rect;
 use super::{Event, Frame, MissionReport};
 use crate::coord::Coordination;
-use crate::scenario::{Plans, Scenario};
+use crate::scenario::{Floor, Plans, Scenario};
 
 /// The static scene of a mission, handed to [`Recorder::scene`] once.
 pub struct Scene<'a> {
@@ -20,6 +20,20 @@ pub struct Scene<'a> {
     pub coordination: Option<&'a Coordination>,
 }
 
+/// The building after a change, handed to [`Recorder::map_changed`].
+pub struct MapChange<'a> {
+    /// The scenario (as given: it does not change).
+    pub scenario: &'a Scenario,
+    /// The new grid and inflation.
+    pub floor: Floor<'a>,
+    /// The new wall colliders, world metres.
+    pub walls: &'a [Rect],
+    /// Simulated time of the change, seconds.
+    pub time: f64,
+    /// Its control tick.
+    pub step: u64,
+}
+
 /// Receives what a mission produces. The simulation calls these; it never calls a viewer.
 pub trait Recorder {
     /// The static scene, before the first frame.
@@ -31,9 +45,8 @@ pub trait Recorder {
     /// The robots were planned again (planned coordination): the new joint plan, at the time
     /// of the [`super::EventKind::Replanned`] event just sent.
     fn plan(&mut self, _coordination: &Coordination) {}
-    /// The map changed (a collapse, a clear, a failed robot's rubble) at `time` (control tick
-    /// `step`): `scenario` holds the new grid and inflation, `walls` the new wall colliders.
-    fn map_changed(&mut self, _scenario: &Scenario, _walls: &[Rect], _time: f64, _step: u64) {}
+    /// The map changed (a collapse, a clear, a failed robot's rubble).
+    fn map_changed(&mut self, _change: &MapChange<'_>) {}
     /// The run ended.
     fn finish(&mut self, _report: &MissionReport) {}
 }
@@ -72,8 +85,8 @@ impl Recorder for MemoryRecorder {
     fn finish(&mut self, report: &MissionReport) {
         self.report = Some(report.clone());
     }
-    fn map_changed(&mut self, scenario: &Scenario, _walls: &[Rect], _time: f64, _step: u64) {
-        self.final_map = Some((scenario.grid.clone(), scenario.inflated.clone()));
+    fn map_changed(&mut self, change: &MapChange<'_>) {
+        self.final_map = Some((change.floor.grid.clone(), change.floor.inflated.clone()));
     }
 }
 

@@ -12,6 +12,8 @@
 
 pub mod assign;
 
+use std::sync::Arc;
+
 use crate::scenario::{AssignmentRule, GoalPlan, Objective, Plans, Scenario, TaskConfig};
 
 /// One robot's trip.
@@ -78,7 +80,7 @@ pub struct RoundPlan {
 
 /// The exit of lowest expected cost from flat cell `cell` among the `usable` ones (all when
 /// empty), and that cost (ties to the first exit); `None` when no exit can be reached.
-pub fn best_exit(exits: &[GoalPlan], usable: &[bool], cell: usize) -> Option<(usize, f64)> {
+pub fn best_exit(exits: &[Arc<GoalPlan>], usable: &[bool], cell: usize) -> Option<(usize, f64)> {
     exits
         .iter()
         .enumerate()
@@ -106,8 +108,8 @@ pub fn rule(tasks: &TaskConfig) -> assign::Rule {
 /// `usable` exits (all when empty).
 #[allow(clippy::too_many_arguments)]
 pub fn plan_round(
-    victim_plans: &[GoalPlan],
-    exit_plans: &[GoalPlan],
+    victim_plans: &[Arc<GoalPlan>],
+    exit_plans: &[Arc<GoalPlan>],
     usable: &[bool],
     victim_cells: &[usize],
     priority: &[i64],

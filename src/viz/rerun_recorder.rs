@@ -63,7 +63,7 @@ use rerun::{
 };
 
 use crate::map::Cell;
-use crate::scenario::{GoalPlan, Plans, Scenario};
+use crate::scenario::{Floor, GoalPlan, Plans, Scenario};
 use crate::sim::{Event, EventKind, Frame, MissionReport, Phase, RobotView, YieldStatus};
 use crate::viz::{Recorder, Scene};
 
@@ -205,7 +205,7 @@ fn grid_map(
 
 /// Logs the map and its inflation: static, or on the timeline (at the stream's time) when the
 /// scenario has events that change it (static data cannot be overridden later).
-fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
+fn log_map(rec: &RecordingStream, scn: &Scenario, floor: Floor<'_>) -> RecordingStreamResult<()> {
     let temporal = !scn.events.is_empty();
     let put = |path: &str, m: GridMap| {
         if temporal {
@@ -214,8 +214,8 @@ fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
             rec.log_static(path, &m)
         }
     };
-    let (w, h) = (scn.grid.width(), scn.grid.height());
-    let cells = scn.grid.cells();
+    let (w, h) = (floor.grid.width(), floor.grid.height());
+    let cells = floor.grid.cells();
     let occ = top_first(w, h, |i| match cells[i] {
         Cell::Free => 0u8,
         Cell::Occupied => 100,
@@ -234,9 +234,9 @@ fn log_map(rec: &RecordingStream, scn: &Scenario) -> RecordingStreamResult<()> {
     // Cells a robot's centre may not enter although they are not walls: ROS costmap value 99
     // ("inscribed"), 0 elsewhere, which the costmap colormap leaves transparent. (GridMap
     // ignores per-pixel alpha of RGBA data in 0.36.3: transparent pixels come out black.)
-    let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
+    let blocked = floor.grid.blocked_mask(floor.unknown_is_free);
     let inflated = top_first(w, h, |i| {
-        if !scn.inflated.admissible[i] && !blocked[i] {
+        if !floor.inflated.admissible[i] && !blocked[i] {
             99u8
         } else {
             0
@@ -392,7 +392,7 @@ fn log_layers(
     victims_static: bool,
 ) -> RecordingStreamResult<()> {
     rec.log_static("world", &ViewCoordinates::RFU())?;
-    log_map(rec, scn)?;
+    log_map(rec, scn, scn.floor())?;
     for (k, plan) in plans.victims.iter().chain(plans.exits.iter()).enumerate() {
         log_value(rec, scn, plan)?;
         log_arrows(rec, scn, plan, k)?;
@@ -1657,16 +1657,10 @@ impl Recorder for RerunRecorder {
         self.keep(r);
     }
 
-    fn map_changed(
-        &mut self,
-        scenario: &Scenario,
-        _walls: &[crate::sim::world::Rect],
-        time: f64,
-        step: u64,
-    ) {
-        self.set_now(Stamp::new(step, time));
+    fn map_changed(&mut self, change: &crate::sim::recorder::MapChange<'_>) {
+        self.set_now(Stamp::new(change.step, change.time));
         self.stamp();
-        let r = log_map(&self.rec, scenario);
+        let r = log_map(&self.rec, change.scenario, change.floor);
         self.keep(r);
     }
 

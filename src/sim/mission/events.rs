@@ -62,7 +62,7 @@ impl MissionState<'_> {
                         batch.retain(|c| !cells.contains(c));
                     }
                     self.agenda.deferred.retain(|b| !b.is_empty());
-                    changed.extend(self.scn.to_mut().set_cells(&cells, false));
+                    changed.extend(self.building.set_cells(&cells, false));
                     self.emit(rec, EventKind::Clear { cells: cells.len() });
                     format!("clear of {} cells", cells.len())
                 }
@@ -124,7 +124,7 @@ impl MissionState<'_> {
     /// Whether a cell is within the collapse reach of a robot in the building (driving, or
     /// trapped: a trapped robot keeps its disc where it stands).
     fn near_robot(&self, cell: usize) -> bool {
-        let g = &self.scn.grid;
+        let g = self.building.grid();
         let c = g.cell_center(g.cell_of(cell));
         self.robots
             .iter()
@@ -137,7 +137,7 @@ impl MissionState<'_> {
         let (later, now): (Vec<usize>, Vec<usize>) =
             cells.iter().copied().partition(|&c| self.near_robot(c));
         if !now.is_empty() {
-            changed.extend(self.scn.to_mut().set_cells(&now, true));
+            changed.extend(self.building.set_cells(&now, true));
         }
         let counts = (now.len(), later.len());
         if !later.is_empty() {
@@ -155,7 +155,7 @@ impl MissionState<'_> {
                 continue;
             }
             let batch = self.agenda.deferred.remove(k);
-            changed.extend(self.scn.to_mut().set_cells(&batch, true));
+            changed.extend(self.building.set_cells(&batch, true));
             self.emit(rec, EventKind::CellsClosed { cells: batch.len() });
             self.event_log.push(format!(
                 "{:.2} s: {} collapse cells closed after the robots left them",
@@ -168,7 +168,10 @@ impl MissionState<'_> {
     /// After the planning mask changed at `changed`: the plans solved again, the Rapier walls
     /// and the navigator rebuilt, the recorder shown the new map, a round called.
     fn after_map_change(&mut self, rec: &mut dyn Recorder, changed: &[usize]) {
-        match self.plans.to_mut().resolve(&self.scn, changed) {
+        match self
+            .plans
+            .resolve_on(&self.building.floor(), &self.scn.planner, changed)
+        {
             Ok(stats) => {
                 let goals = self.plans.victims.len() + self.plans.exits.len();
                 self.emit(
@@ -181,16 +184,17 @@ impl MissionState<'_> {
             }
             Err(e) => self.abort = Some(format!("the plans could not be solved again: {e}")),
         }
-        let prep = super::prepared::Prepared::map_only(&self.scn);
+        let prep = super::prepared::Prepared::map_only(&self.building.floor());
         self.world.set_walls(prep.walls.clone());
         self.prep = std::sync::Arc::new(prep);
         self.plan_victims_found_in_rubble();
-        rec.map_changed(
-            &self.scn,
-            &self.world.walls,
-            self.clock.time,
-            self.clock.step,
-        );
+        rec.map_changed(&crate::sim::recorder::MapChange {
+            scenario: self.scn,
+            floor: self.building.floor(),
+            walls: &self.world.walls,
+            time: self.clock.time,
+            step: self.clock.step,
+        });
         self.round_due = true;
     }
 
@@ -225,7 +229,8 @@ impl MissionState<'_> {
         }
         self.world.physics.remove_body_with_colliders(body, true);
         // Every cell the disc overlaps (within its bounding box).
-        let g = &self.scn.grid;
+        let scn = self.scn;
+        let g = &scn.grid;
         let res = g.resolution();
         let [ox, oy] = g.origin();
         let span = |lo: f64, o: f64, n: usize| {
@@ -253,19 +258,19 @@ impl MissionState<'_> {
     /// A victim a failed robot carried, set down at the admissible cell centre nearest to
     /// `at`, its plan solved there; unreachable when the map has no such cell.
     fn set_down(&mut self, v: usize, at: [f64; 2]) {
-        let admissible = self.scn.admissible_mask();
-        let Some((p, _)) = crate::scenario::nearest_admissible(&self.scn.grid, &admissible, at)
-        else {
+        let floor = self.building.floor();
+        let admissible = floor.admissible_mask();
+        let Some((p, _)) = crate::scenario::nearest_admissible(floor.grid, &admissible, at) else {
             self.victims[v].status = VictimStatus::Unreachable;
             return;
         };
         self.victims[v].pos = p;
         self.victims[v].status = VictimStatus::Waiting;
-        let name = self.scn.victims[v].name.clone();
-        match crate::scenario::plan_goal(&self.scn, &self.scn.planner, &name, p, |_, _| {}) {
+        let name = self.victim_name(v).to_string();
+        match crate::scenario::plan_goal_on(&floor, &self.scn.planner, &name, p, |_, _| {}) {
             Ok(plan) => {
-                self.scn.to_mut().victims[v].position = p;
-                self.plans.to_mut().victims[v] = plan;
+                self.victims[v].spec.position = p;
+                self.plans.victims[v] = std::sync::Arc::new(plan);
             }
             Err(_) => self.victims[v].status = VictimStatus::Unreachable,
         }
@@ -274,15 +279,16 @@ impl MissionState<'_> {
     /// The plan of a victim found at `g`: at its position, or at the nearest admissible point
     /// within the pick-up radius; `None` when there is none (it lies in rubble).
     fn plan_found_victim(&self, g: &GoalSpec) -> Option<GoalPlan> {
-        let admissible = self.scn.admissible_mask();
-        let goal = match self.scn.admissible_cell(g.position) {
+        let floor = self.building.floor();
+        let admissible = floor.admissible_mask();
+        let goal = match floor.admissible_cell(g.position) {
             Ok(_) => Some(g.position),
-            Err(_) => crate::scenario::nearest_admissible(&self.scn.grid, &admissible, g.position)
+            Err(_) => crate::scenario::nearest_admissible(floor.grid, &admissible, g.position)
                 .filter(|(_, d)| *d <= self.scn.sim.pickup_radius)
                 .map(|(p, _)| p),
         };
         goal.and_then(|p| {
-            crate::scenario::plan_goal(&self.scn, &self.scn.planner, &g.name, p, |_, _| {}).ok()
+            crate::scenario::plan_goal_on(&floor, &self.scn.planner, &g.name, p, |_, _| {}).ok()
         })
     }
 
@@ -294,15 +300,15 @@ impl MissionState<'_> {
             if self.victims[v].planned {
                 continue;
             }
-            let Some(plan) = self.plan_found_victim(&self.scn.victims[v]) else {
+            let Some(plan) = self.plan_found_victim(&self.victims[v].spec) else {
                 continue;
             };
-            self.plans.to_mut().victims[v] = plan;
+            self.plans.victims[v] = std::sync::Arc::new(plan);
             self.victims[v].planned = true;
             if self.victims[v].status == VictimStatus::Unreachable {
                 self.victims[v].status = VictimStatus::Waiting;
             }
-            let name = self.scn.victims[v].name.clone();
+            let name = self.victim_name(v).to_string();
             self.event_log.push(format!(
                 "{:.2} s: victim {name} can be reached now",
                 self.clock.time
@@ -323,15 +329,16 @@ impl MissionState<'_> {
         // Without a plan (no admissible cell near it) the victim keeps a copy of an exit's plan
         // with no reachable cell, which no round or route uses.
         let plan = plan.unwrap_or_else(|| {
-            let mut p = self.plans.exits[0].clone();
+            let mut p = (*self.plans.exits[0]).clone();
             p.name = g.name.clone();
             p.position = g.position;
             p.distances.iter_mut().for_each(|d| *d = f32::INFINITY);
             p
         });
         let v = self.victims.len();
-        self.plans.to_mut().victims.push(plan);
+        self.plans.victims.push(std::sync::Arc::new(plan));
         self.victims.push(Victim {
+            spec: g.clone(),
             pos: g.position,
             status,
             found_at: self.clock.time,
@@ -348,7 +355,6 @@ impl MissionState<'_> {
         if status == VictimStatus::Unreachable {
             self.emit(rec, EventKind::VictimUnreachable { victim: v });
         }
-        self.scn.to_mut().victims.push(g);
         self.round_due = true;
     }
 }

@@ -2,7 +2,7 @@
 //! [`crate::coord`] that plans them together.
 
 use crate::coord::{CoordError, Coordination, GoalInput, RobotInput};
-use crate::scenario::{ModelKind, Plans, Scenario};
+use crate::scenario::{Floor, ModelKind, Plans, Scenario};
 use crate::tasks::Trip;
 
 /// Plans the scenario's robots together from their starts on their first trips
@@ -53,7 +53,18 @@ pub fn plan_from(
     states: &[PlanState],
     memory_budget: usize,
 ) -> Result<Coordination, CoordError> {
-    let admissible = scn.admissible_mask();
+    plan_from_on(&scn.floor(), scn, plans, states, memory_budget)
+}
+
+/// [`plan_from`] on the floor `floor` (the building as a mission has changed it).
+pub fn plan_from_on(
+    floor: &Floor<'_>,
+    scn: &Scenario,
+    plans: &Plans,
+    states: &[PlanState],
+    memory_budget: usize,
+) -> Result<Coordination, CoordError> {
+    let admissible = floor.admissible_mask();
     let sign = match scn.planner.model {
         ModelKind::Paper => -1.0,
         ModelKind::Shortest => 1.0,
@@ -72,8 +83,12 @@ pub fn plan_from(
         used.binary_search(&g)
             .expect("every goal of a trip is listed")
     };
-    let all: Vec<&crate::scenario::GoalPlan> =
-        plans.victims.iter().chain(plans.exits.iter()).collect();
+    let all: Vec<&crate::scenario::GoalPlan> = plans
+        .victims
+        .iter()
+        .chain(plans.exits.iter())
+        .map(|p| &**p)
+        .collect();
     let costs: Vec<Vec<f64>> = used
         .iter()
         .map(|&g| all[g].solution.values.iter().map(|v| sign * v).collect())
@@ -117,5 +132,5 @@ pub fn plan_from(
         margin: scn.sim.coord_margin,
         memory_budget,
     };
-    Coordination::plan(&scn.grid, &admissible, &goals, &robots, cfg)
+    Coordination::plan(floor.grid, &admissible, &goals, &robots, cfg)
 }

@@ -16,6 +16,7 @@
 //! moves there (the [`coordinator::Coordinator`]).
 
 mod actuation;
+mod building;
 mod coordinator;
 mod events;
 mod frame;
@@ -190,7 +191,7 @@ impl<'a> Mission<'a> {
         self.started = true;
         self.wall_start = Instant::now();
         rec.scene(&Scene {
-            scenario: &self.st.scn,
+            scenario: self.st.scn,
             plans: &self.st.plans,
             walls: &self.st.world.walls,
             coordination: self.coord.joint_plan(),

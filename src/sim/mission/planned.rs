@@ -11,7 +11,7 @@ use parry2d::query;
 use parry2d::shape::Ball;
 
 use super::coordinator::Coordinator;
-use super::joint::{plan_from, PlanState};
+use super::joint::{plan_from_on, PlanState};
 use super::state::MissionState;
 use super::tasks::{self, Targets};
 use crate::coord::Coordination;
@@ -383,7 +383,14 @@ impl<T: Targets> Planned<T> {
             self.commit(st, rec, &states, &reenter, &freeing);
             return;
         }
-        let planned = plan_from(&st.scn, &st.plans, &states, REPLAN_MEMORY).or_else(|e| {
+        let planned = plan_from_on(
+            &st.building.floor(),
+            st.scn,
+            &st.plans,
+            &states,
+            REPLAN_MEMORY,
+        )
+        .or_else(|e| {
             if why != Replan::Round {
                 return Err(e);
             }
@@ -395,7 +402,13 @@ impl<T: Targets> Planned<T> {
             // until the watchdog called a deadlock (found on generated dead-end floors).
             states = self.everyone_out(st, &in_play, &freeing);
             reenter.clear();
-            plan_from(&st.scn, &st.plans, &states, REPLAN_MEMORY)
+            plan_from_on(
+                &st.building.floor(),
+                st.scn,
+                &st.plans,
+                &states,
+                REPLAN_MEMORY,
+            )
         });
         match planned {
             Ok(c) => {

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use super::joint::plan_coordination_with;
 use crate::coord::{CoordError, Coordination};
-use crate::scenario::{AssignmentRule, CoordinationMode, Plans, Scenario};
+use crate::scenario::{AssignmentRule, CoordinationMode, Floor, Plans, Scenario};
 use crate::sim::controller::Navigator;
 use crate::sim::world::{wall_rects, Rect};
 use crate::tasks::Trip;
@@ -72,7 +72,7 @@ impl Prepared {
                 })
             }
         };
-        let mut prep = Self::map_only(scn);
+        let mut prep = Self::map_only(&scn.floor());
         prep.coordination = coordination;
         prep.trips = trips;
         prep.everyone_out_first = everyone_out_first;
@@ -81,11 +81,11 @@ impl Prepared {
 
     /// The walls and the navigator of the scenario's map as it is now, without a plan (after
     /// a map change during a mission).
-    pub(crate) fn map_only(scn: &Scenario) -> Self {
-        let blocked = scn.grid.blocked_mask(scn.unknown_is_free);
+    pub(crate) fn map_only(floor: &Floor<'_>) -> Self {
+        let blocked = floor.grid.blocked_mask(floor.unknown_is_free);
         Self {
-            walls: wall_rects(&scn.grid, &blocked),
-            nav: Navigator::new(&scn.grid, scn.admissible_mask()),
+            walls: wall_rects(floor.grid, &blocked),
+            nav: Navigator::new(floor.grid, floor.admissible_mask()),
             coordination: None,
             trips: Vec::new(),
             everyone_out_first: false,

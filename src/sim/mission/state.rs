@@ -2,10 +2,10 @@
 //! its pipeline): the Rapier world, the building as it is now, the plans in force, the team,
 //! the victims, the clock, the events still to come and the measures so far.
 
-use std::borrow::Cow;
 use std::collections::VecDeque;
 use std::sync::Arc;
 
+use super::building::Building;
 use super::prepared::Prepared;
 use super::robot::{Leg, Robot, RobotState};
 use crate::scenario::{GoalPlan, GoalSpec, NoiseConfig, Plans, Scenario, ScenarioEvent};
@@ -31,6 +31,8 @@ pub(crate) enum VictimStatus {
 /// A victim of the mission.
 #[derive(Debug, Clone)]
 pub(crate) struct Victim {
+    /// Its name, where it was found (or set down) and its priority.
+    pub spec: GoalSpec,
     /// Where it is (where it was put down, or its carrier's position).
     pub pos: [f64; 2],
     pub status: VictimStatus,
@@ -77,10 +79,12 @@ pub(crate) struct Measures {
 
 /// The mission's world state.
 pub(crate) struct MissionState<'a> {
-    /// The scenario; copied on the first change of map or victims (events).
-    pub scn: Cow<'a, Scenario>,
-    /// The plans in force; copied on the first change.
-    pub plans: Cow<'a, Plans>,
+    /// The scenario, an input.
+    pub scn: &'a Scenario,
+    /// The building as it is now.
+    pub building: Building<'a>,
+    /// The plans in force: the plans given, each goal's replaced once a change moves it.
+    pub plans: Plans,
     pub world: World,
     /// Walls and navigator of the building as it is now.
     pub prep: Arc<Prepared>,
@@ -127,6 +131,7 @@ impl<'a> MissionState<'a> {
                 .victims
                 .iter()
                 .map(|v| Victim {
+                    spec: v.clone(),
                     pos: v.position,
                     status: VictimStatus::Waiting,
                     found_at: 0.0,
@@ -159,8 +164,9 @@ impl<'a> MissionState<'a> {
                 Vec::new()
             },
             abort: None,
-            scn: Cow::Borrowed(scn),
-            plans: Cow::Borrowed(plans),
+            scn,
+            building: Building::new(scn),
+            plans: plans.clone(),
             prep,
         }
     }
@@ -241,7 +247,7 @@ impl<'a> MissionState<'a> {
 
     /// Names of victims `v` (the scenario's, then those found).
     pub fn victim_name(&self, v: usize) -> &str {
-        &self.scn.victims[v].name
+        &self.victims[v].spec.name
     }
 }
 

@@ -67,8 +67,8 @@ fn pick_up(
         return;
     }
     let time = st.time();
-    let (robots, scn) = (&mut st.robots, &st.scn);
-    robots[k].pick_up(v, &scn.victims[v].name, time);
+    let (robots, victims) = (&mut st.robots, &st.victims);
+    robots[k].pick_up(v, &victims[v].spec.name, time);
     st.victims[v].status = VictimStatus::Carried(k);
     st.last_progress = time;
     coord.picked_up(k);
@@ -98,10 +98,10 @@ fn drop_off(st: &mut MissionState<'_>, rec: &mut dyn Recorder, k: usize) {
     st.emit(rec, EventKind::Exited { robot: k, exit: e });
     for v in carried {
         st.victims[v].status = VictimStatus::Rescued(k, time);
-        let (robots, scn) = (&mut st.robots, &st.scn);
-        let r = &mut robots[k];
+        let name = st.victims[v].spec.name.clone();
+        let r = &mut st.robots[k];
         r.report.rescued = true;
-        r.report.victims.push(scn.victims[v].name.clone());
+        r.report.victims.push(name);
         st.emit(
             rec,
             EventKind::Rescued {
@@ -165,7 +165,7 @@ impl Targets for TaskRounds {
         let ne = st.plans.exits.len();
         let usable: Vec<bool> = (0..ne).map(|e| st.exit_usable(e)).collect();
         let victim_cells: Vec<usize> = st.plans.victims.iter().map(|p| p.mdp.goal()).collect();
-        let priority: Vec<i64> = st.scn.victims.iter().map(|v| v.priority).collect();
+        let priority: Vec<i64> = st.victims.iter().map(|v| v.spec.priority).collect();
         let plan = crate::tasks::plan_round(
             &st.plans.victims,
             &st.plans.exits,
@@ -465,7 +465,7 @@ fn judge_victim(st: &mut MissionState<'_>, rec: &mut dyn Recorder, v: usize) {
     st.victims[v].status = new;
     if new == VictimStatus::Unreachable {
         st.emit(rec, EventKind::VictimUnreachable { victim: v });
-        let name = st.scn.victims[v].name.clone();
+        let name = st.victim_name(v).to_string();
         st.log(format_args!("victim {name} cannot be reached"));
     }
 }
