@@ -5,7 +5,7 @@
 //! atomic read-modify-writes per allocation.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicIsize, AtomicUsize, Ordering};
 
 /// The system allocator, counting live and peak bytes once [`enable`]d.
 pub struct Counting;
@@ -16,12 +16,16 @@ static ENABLED: AtomicBool = AtomicBool::new(false);
 static LIVE: AtomicIsize = AtomicIsize::new(0);
 static PEAK: AtomicIsize = AtomicIsize::new(0);
 static BASE: AtomicIsize = AtomicIsize::new(0);
+/// Allocations (calls, not bytes) since counting began.
+static CALLS: AtomicUsize = AtomicUsize::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         // SAFETY: forwarded to the system allocator with the caller's layout.
         let p = unsafe { System.alloc(layout) };
         if !p.is_null() && ENABLED.load(Ordering::Relaxed) {
+            CALLS.fetch_add(1, Ordering::Relaxed);
+
             let size = layout.size() as isize;
             let now = LIVE.fetch_add(size, Ordering::Relaxed) + size;
             PEAK.fetch_max(now, Ordering::Relaxed);
@@ -60,4 +64,9 @@ pub fn reset_peak() -> usize {
 /// Peak heap bytes above the live bytes at the last [`reset_peak`] (0 while counting is off).
 pub fn peak() -> usize {
     (PEAK.load(Ordering::Relaxed) - BASE.load(Ordering::Relaxed)).max(0) as usize
+}
+
+/// Allocations made (calls to `alloc`, every thread) since counting was enabled.
+pub fn calls() -> usize {
+    CALLS.load(Ordering::Relaxed)
 }

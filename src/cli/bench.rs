@@ -532,6 +532,115 @@ fn rtf_row(name: &str, scn: &Scenario, seeds: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The den520d scenario of `n` robots (auto layout, 2 exits), when the maps are there.
+fn den520d(a: &BenchArgs, n: usize) -> anyhow::Result<Option<Scenario>> {
+    let Some(dir) = shared_maps(a) else {
+        return Ok(None);
+    };
+    let map = dir.join("movingai/den520d.map");
+    let toml = auto_scenario_toml(
+        &map,
+        &std::fs::canonicalize(&map)?.display().to_string(),
+        &AutoLayout {
+            robots: n,
+            exits: 2,
+            ..Default::default()
+        },
+    )?;
+    let tmp =
+        std::env::temp_dir().join(format!("rescue-sim-bench-{}-{n}.toml", std::process::id()));
+    std::fs::write(&tmp, toml)?;
+    let scn = Scenario::load(&tmp);
+    let _ = std::fs::remove_file(&tmp);
+    Ok(Some(scn?))
+}
+
+/// Counts allocations in and out of Rapier's code (its steps, its body writes), tick by tick.
+#[derive(Default)]
+struct AllocProbe {
+    mark: usize,
+    rapier: usize,
+}
+
+impl rescue_sim::sim::Probe for AllocProbe {
+    fn rapier(&mut self, starting: bool) {
+        let now = alloc::calls();
+        if starting {
+            self.mark = now;
+        } else {
+            self.rapier += now - self.mark;
+        }
+    }
+}
+
+/// Notes whether a tick did more than steer: anything but holds, yields and resumes (a pick-up,
+/// an exit, a round, a replan, a map change: work that allocates by design).
+#[derive(Default)]
+struct Eventful(bool);
+
+impl rescue_sim::sim::Recorder for Eventful {
+    fn event(&mut self, e: &rescue_sim::sim::Event) {
+        use rescue_sim::sim::EventKind as K;
+        if !matches!(
+            e.kind,
+            K::Hold { .. } | K::Resume { .. } | K::Yield { .. } | K::ClearWay { .. }
+        ) {
+            self.0 = true;
+        }
+    }
+}
+
+/// Allocations per control tick of this crate's code (outside Rapier's steps) in steady state
+/// (after a warm-up of 100 ticks, on ticks that only steer), and Rapier's own per step.
+fn allocations(a: &BenchArgs) -> anyhow::Result<()> {
+    println!(
+        "## Simulation: allocations per control tick (counting allocator, seed 1)
+"
+    );
+    println!("Steady ticks only steer (holds, yields and resumes at most); the others pick up, leave, plan a round or replan, which allocate by design. The first 100 ticks are warm-up.\n");
+    println!("| scenario | steady ticks | allocations of this crate, steady ticks | per steady tick | other ticks | their allocations | Rapier's allocations per tick (its steps, its body writes) |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut rows = vec![("paper".to_string(), Scenario::paper()?)];
+    if let Some(scn) = den520d(a, 64)? {
+        rows.push(("den520d, 64 robots".to_string(), scn));
+    }
+    for (label, scn) in rows {
+        let plans = Plans::solve(&scn)?;
+        let mut m = Mission::new(&scn, &plans, MissionOptions::default());
+        let (mut rec, mut probe) = (Eventful::default(), AllocProbe::default());
+        m.start(&mut rec);
+        let (mut steady, mut steady_allocs, mut other, mut other_allocs) =
+            (0u64, 0usize, 0u64, 0usize);
+        let mut ticks = 0u64;
+        for tick in 0u64.. {
+            rec.0 = false;
+            let (before, rapier_before) = (alloc::calls(), probe.rapier);
+            let ended = m.tick_probed(&mut rec, &mut probe).is_some();
+            ticks += 1;
+            let ours = alloc::calls() - before - (probe.rapier - rapier_before);
+            if tick >= 100 && !ended {
+                if rec.0 {
+                    other += 1;
+                    other_allocs += ours;
+                } else {
+                    steady += 1;
+                    steady_allocs += ours;
+                }
+            }
+            if ended {
+                break;
+            }
+        }
+        println!(
+            "| {label} | {steady} | {steady_allocs} | {:.3} | {other} | {other_allocs} | {:.1} |",
+            steady_allocs as f64 / steady.max(1) as f64,
+            probe.rapier as f64 / ticks as f64
+        );
+    }
+    println!();
+    Ok(())
+}
+
 /// Wall time of the paper mission headless and recorded to an .rrd, and the file's size.
 fn recording(seeds: u64) -> anyhow::Result<()> {
     use rescue_sim::viz::rerun_recorder::RerunRecorder;
@@ -582,30 +691,16 @@ fn recording(seeds: u64) -> anyhow::Result<()> {
 
 fn sim(a: &BenchArgs) -> anyhow::Result<()> {
     recording(if a.quick { 3 } else { 10 })?;
+    allocations(a)?;
     println!("## Simulation: real-time factor, headless, one thread per mission\n");
     println!("| scenario | robots | cells | planning s | real-time factor (median) | (worst) | successes |");
     println!("|---|---|---|---|---|---|---|");
     let seeds = if a.quick { 5 } else { 20 };
     rtf_row("paper", &Scenario::paper()?, seeds)?;
-    if let Some(dir) = shared_maps(a) {
-        let map = dir.join("movingai/den520d.map");
-        for n in [16usize, 64] {
-            let toml = auto_scenario_toml(
-                &map,
-                &std::fs::canonicalize(&map)?.display().to_string(),
-                &AutoLayout {
-                    robots: n,
-                    exits: 2,
-                    ..Default::default()
-                },
-            )?;
-            let tmp = std::env::temp_dir()
-                .join(format!("rescue-sim-bench-{}-{n}.toml", std::process::id()));
-            std::fs::write(&tmp, toml)?;
-            let scn = Scenario::load(&tmp);
-            let _ = std::fs::remove_file(&tmp);
+    for n in [16usize, 64] {
+        if let Some(scn) = den520d(a, n)? {
             let label = format!("den520d, {n} robots (auto layout, 2 exits)");
-            rtf_row(&label, &scn?, seeds.min(if n > 16 { 2 } else { 5 }))?;
+            rtf_row(&label, &scn, seeds.min(if n > 16 { 2 } else { 5 }))?;
         }
     }
     println!();

@@ -85,10 +85,11 @@ pub fn limit(
     // The pipeline reports the earliest hit only: a wall the disc already slides along (hit at
     // time 0, not approached) would hide the next wall of a corner, so such walls are left out
     // and the cast repeated.
-    let mut skip: Vec<rapier2d::prelude::ColliderHandle> = Vec::new();
-    for _ in 0..4 {
+    // At most one a pass (four passes): a fixed array, so the monitor allocates nothing.
+    let mut skip: [Option<rapier2d::prelude::ColliderHandle>; 4] = [None; 4];
+    for pass in 0..4 {
         let keep = |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| {
-            !skip.contains(&h)
+            !skip.contains(&Some(h))
         };
         let filter = QueryFilter::only_fixed().predicate(&keep);
         let first = world
@@ -101,7 +102,7 @@ pub fn limit(
         let sliding = hit.status == ShapeCastStatus::PenetratingOrWithinTargetDist
             && v[0] * hit.normal1.x as f64 + v[1] * hit.normal1.y as f64 >= -1e-6 * speed;
         if sliding {
-            skip.push(handle);
+            skip[pass] = Some(handle);
             continue;
         }
         let wall = |target: f64| {

@@ -19,7 +19,12 @@ pub(crate) struct Actuation {
 impl Actuation {
     /// Phase 5: `commands` (one per robot) through noise and the collision monitor into the
     /// bodies of the robots under control; time spent yielding is counted.
-    pub fn actuate(&mut self, st: &mut MissionState<'_>, commands: &[[f64; 2]]) {
+    pub fn actuate(
+        &mut self,
+        st: &mut MissionState<'_>,
+        commands: &[[f64; 2]],
+        probe: &mut dyn super::Probe,
+    ) {
         let n = st.robots.len();
         self.noisy.clear();
         self.noisy.resize(n, [0.0, 0.0]);
@@ -32,6 +37,9 @@ impl Actuation {
             self.monitor(st);
         }
         let tick = st.tick_seconds();
+        // Rapier's body writes record the body in its list of modified bodies, which each step
+        // takes: the list grows anew every tick (Rapier's allocation, told to the probe).
+        probe.rapier(true);
         for k in 0..n {
             if !st.robots[k].active() {
                 continue;
@@ -40,7 +48,10 @@ impl Actuation {
             if let Some(body) = st.world.physics.bodies.get_mut(st.robots[k].body) {
                 body.set_linvel(Vector::new(v[0] as Real, v[1] as Real), true);
             }
-            if st.robots[k].status() != YieldStatus::Driving {
+        }
+        probe.rapier(false);
+        for k in 0..n {
+            if st.robots[k].active() && st.robots[k].status() != YieldStatus::Driving {
                 st.robots[k].report.yield_time_s += tick;
             }
         }
@@ -51,7 +62,9 @@ impl Actuation {
     fn monitor(&mut self, st: &mut MissionState<'_>) {
         let n = st.robots.len();
         let tick = st.tick_seconds();
-        self.near.resize_with(n, Vec::new);
+        // Sized once for every other robot, so that a crowd forming later allocates nothing.
+        self.near.resize_with(n, || Vec::with_capacity(n));
+        self.obstacles.reserve(n);
         for l in &mut self.near {
             l.clear();
         }

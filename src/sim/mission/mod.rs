@@ -92,6 +92,17 @@ pub fn run_seeds(
         .collect()
 }
 
+/// Told when the tick calls into Rapier and when it is back ([`Mission::tick_probed`]): its
+/// steps, and its body writes (a benchmark counts allocations in and out of Rapier with it).
+pub trait Probe {
+    /// `true` just before a call into Rapier, `false` just after it.
+    fn rapier(&mut self, starting: bool);
+}
+
+impl Probe for () {
+    fn rapier(&mut self, _: bool) {}
+}
+
 /// Buffers the tick reuses (no allocation per tick in steady state).
 #[derive(Default)]
 struct Buffers {
@@ -205,6 +216,12 @@ impl<'a> Mission<'a> {
     /// One control tick, the phases in order (see the module's table); returns how the mission
     /// ended, once it has.
     pub fn tick(&mut self, rec: &mut dyn Recorder) -> Option<&End> {
+        self.tick_probed(rec, &mut ())
+    }
+
+    /// [`Mission::tick`], telling `probe` when the tick calls into Rapier (its steps, its body
+    /// writes) and when it is back.
+    pub fn tick_probed(&mut self, rec: &mut dyn Recorder, probe: &mut dyn Probe) -> Option<&End> {
         self.start(rec);
         if self.end.is_none() {
             let st = &mut self.st;
@@ -212,13 +229,13 @@ impl<'a> Mission<'a> {
             tasks::advance_trips(st, &mut *self.coord, rec);
             intent::intend(st, self.coord.uses_policy(), &mut self.buf.commands);
             self.coord.steer(st, &mut self.buf.commands, rec);
-            self.buf.actuation.actuate(st, &self.buf.commands);
+            self.buf.actuation.actuate(st, &self.buf.commands, probe);
             rec.frame(frame::fill(&mut self.buf.frame, st));
             match self.judge() {
                 Some(end) => self.conclude(rec, end),
                 None => {
                     self.pace();
-                    self.physics(rec);
+                    self.physics(rec, probe);
                 }
             }
         }
@@ -240,10 +257,12 @@ impl<'a> Mission<'a> {
     }
 
     /// Phase 8: the physics steps of one control tick, each measured.
-    fn physics(&mut self, rec: &mut dyn Recorder) {
+    fn physics(&mut self, rec: &mut dyn Recorder, probe: &mut dyn Probe) {
         let dt = self.st.scn.sim.dt;
         for _ in 0..self.st.clock.steps_per_control {
+            probe.rapier(true);
             let started = self.st.world.step();
+            probe.rapier(false);
             self.st.clock.time += dt;
             measure::contacts(&mut self.st, rec, &started);
             self.buf.broad.measure(&mut self.st);

@@ -67,10 +67,16 @@ pub(crate) struct Reactive {
 impl Reactive {
     /// The rule for `n` robots.
     pub fn new(n: usize) -> Self {
+        // Every buffer sized for the whole team, so that no tick allocates (a first conflict
+        // included).
         Self {
             yielders: vec![Yielder::default(); n],
             paths: vec![Vec::new(); n],
-            ..Default::default()
+            order: Vec::with_capacity(n),
+            higher: Vec::with_capacity(n),
+            conflicts: Vec::with_capacity(n),
+            before: Vec::with_capacity(n),
+            inverted: Vec::new(),
         }
     }
 }
