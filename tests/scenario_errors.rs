@@ -726,3 +726,101 @@ fn binary_plan_exits_1_when_a_start_does_not_reach_its_goal() {
     ]);
     assert_eq!(code, 0, "{out}{err}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Files written before `[tasks]` existed: robots that name their victims are assigned by hand.
+
+/// The base scenario without its `[tasks]` table.
+fn old_style() -> String {
+    edit("[tasks]\nassignment = \"manual\"\n\n", "")
+}
+
+#[test]
+fn a_file_without_tasks_whose_robots_name_victims_is_manual() {
+    use rescue_sim::scenario::AssignmentRule;
+    let d = dir();
+    for (name, text) in [
+        ("old.toml", old_style()),
+        (
+            "objective-only.toml",
+            edit(
+                "assignment = \"manual\"\n",
+                "objective = \"sum_of_times\"\n",
+            ),
+        ),
+    ] {
+        let p = write(&d, name, &text);
+        let s = Scenario::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(s.tasks.assignment, AssignmentRule::Manual, "{name}");
+        assert_eq!(s.robots[0].victim, Some(0), "{name}");
+    }
+    // With no robot naming a victim, the default stays the optimal rule.
+    let p = write(
+        &d,
+        "none.toml",
+        &old_style().replace("victim = \"v1\"\n", ""),
+    );
+    let s = Scenario::load(&p).unwrap();
+    assert_eq!(s.tasks.assignment, AssignmentRule::Optimal);
+    assert_eq!(s.robots[0].victim, None);
+}
+
+#[test]
+fn explicit_optimal_or_greedy_with_a_victim_is_still_an_error() {
+    for rule in ["optimal", "greedy"] {
+        let t = edit(
+            "assignment = \"manual\"",
+            &format!("assignment = \"{rule}\""),
+        );
+        let msg = format!("'v1' is set, but tasks.assignment is \"{rule}\"");
+        fails_at(
+            &format!("{rule}.toml"),
+            &t,
+            "victim = \"v1\"",
+            9,
+            &["robots[0].victim", &msg],
+        );
+    }
+}
+
+#[test]
+fn an_inferred_manual_assignment_says_why_a_robot_needs_a_victim() {
+    let t = format!(
+        "{}\n[[robots]]\nname = \"r2\"\nstart = [3.5, 6.5]\n",
+        old_style()
+    );
+    fails(
+        "half.toml",
+        &t,
+        &[
+            "robots[1].victim",
+            "robot 'r2' names no victim",
+            "tasks.assignment is not set",
+        ],
+    );
+}
+
+#[test]
+fn binary_runs_an_old_style_file_and_set_takes_the_same_path() {
+    let d = dir();
+    let p = write(&d, "old.toml", &old_style());
+    let file = p.to_str().unwrap();
+    let (code, out, err) = run(&["run", file]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("success"), "{out}");
+    let (code, out, err) = run(&["check", file, "--set", "sim.seed=4"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("tasks: manual assignment"), "{out}");
+    for rule in ["optimal", "greedy"] {
+        let set = format!("tasks.assignment={rule}");
+        let (code, _, err) = run(&["check", file, "--set", &set]);
+        one_line_error(&set, code, &err, &p);
+        assert!(
+            err.contains(&format!("'v1' is set, but tasks.assignment is \"{rule}\"")),
+            "{err}"
+        );
+    }
+    let (code, out, err) = run(&["check", file, "--set", "tasks.assignment=manual"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("tasks: manual assignment"), "{out}");
+}

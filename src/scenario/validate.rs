@@ -120,14 +120,16 @@ pub(crate) fn validate(
             .map(|b| !b)
             .collect()
     };
+    let names_victim = raw.robots.iter().any(|r| r.victim.is_some());
+    let tasks = tasks_section(&cx, &raw.tasks, names_victim)?;
     let places = Places {
         cx: &cx,
         grid: &grid,
         admissible: &admissible,
         inflated: &inflated,
         unknown_is_free: map.unknown_is_free,
+        manual_inferred: raw.tasks.assignment.is_none() && names_victim,
     };
-    let tasks = tasks_section(&cx, &raw.tasks)?;
     let victim_goals: Vec<(&str, &toml::Spanned<[f64; 2]>)> = raw
         .victims
         .iter()
@@ -172,10 +174,16 @@ pub(crate) fn validate(
     })
 }
 
-/// `[tasks]`: the assignment rule and its objective.
-fn tasks_section(cx: &Ctx<'_>, t: &RawTasks) -> Result<TaskConfig, ScenarioError> {
+/// `[tasks]`: the assignment rule and its objective. Without `tasks.assignment`, a file whose
+/// robots name victims (as every file did before `[tasks]` existed) is assigned by hand.
+fn tasks_section(
+    cx: &Ctx<'_>,
+    t: &RawTasks,
+    names_victim: bool,
+) -> Result<TaskConfig, ScenarioError> {
     let d = TaskConfig::default();
     let assignment = match &t.assignment {
+        None if names_victim => AssignmentRule::Manual,
         None => d.assignment,
         Some(a) => match a.get_ref().as_str() {
             "optimal" => AssignmentRule::Optimal,
@@ -832,9 +840,20 @@ struct Places<'a> {
     admissible: &'a [bool],
     inflated: &'a InflatedMap,
     unknown_is_free: bool,
+    /// Manual assignment because `tasks.assignment` is absent and a robot names a victim.
+    manual_inferred: bool,
 }
 
 impl Places<'_> {
+    /// Why the assignment is manual, for messages.
+    fn why_manual(&self) -> &'static str {
+        if self.manual_inferred {
+            "assignment is manual since tasks.assignment is not set and a robot names its victim"
+        } else {
+            "tasks.assignment = \"manual\""
+        }
+    }
+
     /// The flat cell of a position, or an error at its line and column.
     fn cell(&self, key: &str, sp: &toml::Spanned<[f64; 2]>) -> Result<usize, ScenarioError> {
         point_cell(
@@ -976,7 +995,10 @@ impl Places<'_> {
                 return Err(cx.err(
                     Some(raw.victims[v].position.span()),
                     format!("victims[{v}] ('{}')", victims[v].name),
-                    "no robot is assigned to this victim (tasks.assignment = \"manual\"), so the mission could never succeed",
+                    format!(
+                        "no robot is assigned to this victim ({}), so the mission could never succeed",
+                        self.why_manual()
+                    ),
                 ));
             }
         }
@@ -1018,8 +1040,9 @@ impl Places<'_> {
                 Some(r.start.span()),
                 format!("{key}.victim"),
                 format!(
-                    "robot '{}' names no victim, which tasks.assignment = \"manual\" needs (victims: {})",
+                    "robot '{}' names no victim, which it needs ({}; victims: {})",
                     r.name,
+                    self.why_manual(),
                     list(victims)
                 ),
             )
