@@ -1,10 +1,8 @@
 //! The commands behind the subcommands.
 
-use std::io::IsTerminal;
 use std::process::ExitCode;
 
 use anyhow::{bail, Context};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use rescue_sim::map::formats::DEFAULT_MAX_CELLS;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
@@ -18,6 +16,7 @@ use rescue_sim::sim::{Mission, MissionOptions, MissionReport};
 use rescue_sim::text::opt_seconds;
 use rescue_sim::viz::Recorder;
 
+use super::input::{load_scenario, plans_for, solve_plans, spinner};
 use super::{CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
 
 fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
@@ -42,29 +41,6 @@ fn check_time_limit(t: Option<f64>) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn spinner(msg: &str) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new_spinner();
-    pb.set_style(ProgressStyle::with_template("{spinner} {msg} [{elapsed}]").expect("template"));
-    pb.set_message(msg.to_string());
-    pb.enable_steady_tick(std::time::Duration::from_millis(120));
-    pb
-}
-
-/// Solves every goal of a scenario, with a spinner on a terminal.
-pub fn solve_plans(scn: &Scenario) -> anyhow::Result<Plans> {
-    let pb = spinner(&format!(
-        "solving {} goal MDPs ({} cells each)",
-        scn.victims.len() + scn.exits.len(),
-        scn.grid.len()
-    ));
-    let plans = Plans::solve(scn)?;
-    pb.finish_and_clear();
-    Ok(plans)
-}
-
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     check_time_limit(a.time_limit)?;
     if let Some(x) = a.speed {
@@ -73,8 +49,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             bail!("--speed must be in [{lo}, {hi}] simulated seconds per second, got {x}");
         }
     }
-    let scn = super::study::load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
-    let plans = super::study::plans_for(&scn, a.plans.as_deref())?;
+    let scn = load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
+    let plans = plans_for(&scn, a.plans.as_deref())?;
     // Ctrl-C ends the mission early as a failure, so the recording is still finished.
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     {
@@ -226,7 +202,7 @@ fn print_mission(_scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
 }
 
 pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
-    let scn = super::study::load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
+    let scn = load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
     let g = &scn.grid;
     let n = g.counts();
     println!("scenario '{}' ({}) is valid", scn.name, scn.source);
@@ -420,7 +396,7 @@ pub fn plan(a: PlanArgs) -> anyhow::Result<ExitCode> {
                 },
             )?
         }
-        None => super::study::load_scenario(a.scenario.as_deref(), &a.set, a.budget)?,
+        None => load_scenario(a.scenario.as_deref(), &a.set, a.budget)?,
     };
     if a.map.is_some() && !a.set.sets.is_empty() {
         bail!("--set applies to a scenario, not to --map");

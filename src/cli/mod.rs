@@ -6,6 +6,7 @@ mod bench_coord;
 mod commands;
 mod demo;
 mod generate;
+mod input;
 mod study;
 mod viewer;
 
@@ -101,7 +102,7 @@ pub struct CheckArgs {
     /// Scenario file (TOML); the embedded paper scenario when omitted.
     pub scenario: Option<PathBuf>,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
 }
@@ -146,7 +147,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub plans: Option<PathBuf>,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -178,7 +179,7 @@ pub struct BatchArgs {
     #[command(flatten)]
     pub runs: study::RunsArgs,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
 }
@@ -246,7 +247,7 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "goal")]
     pub save_plans: Option<PathBuf>,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -308,7 +309,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             events: false,
             speed: None,
             plans: None,
-            set: study::SetArgs::default(),
+            set: input::SetArgs::default(),
             viewer: ViewerArgs::default(),
             budget: BudgetArgs::default(),
         }),

@@ -24,46 +24,6 @@ use rescue_sim::text::opt_seconds;
 
 use super::{BatchArgs, BudgetArgs};
 
-/// `--set KEY=VALUE` (repeatable).
-#[derive(Debug, Clone, Default, Args)]
-pub struct SetArgs {
-    /// Override a scenario key by its TOML path (repeatable), validated as the file would be:
-    /// --set sim.heading_sigma_deg=30 --set planner.model=paper --set robots[0].start=[5,38].
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-}
-
-impl SetArgs {
-    /// The parsed overrides.
-    pub fn parse(&self) -> anyhow::Result<Vec<Override>> {
-        self.sets
-            .iter()
-            .map(|s| s.parse::<Override>().map_err(anyhow::Error::from))
-            .collect()
-    }
-}
-
-/// The scenario of a command: the file (or the paper scenario) with its `--set` overrides.
-pub fn load_scenario(
-    path: Option<&Path>,
-    sets: &SetArgs,
-    budget: BudgetArgs,
-) -> anyhow::Result<Scenario> {
-    let sets = sets.parse()?;
-    if sets.is_empty() {
-        return Ok(Scenario::load_or_paper_with(path, budget.max_cells)?);
-    }
-    Ok(ScenarioInput::load(path)?.scenario(&sets, budget.max_cells)?)
-}
-
-/// Plans from a file (checked against the scenario) or solved.
-pub fn plans_for(scn: &Scenario, file: Option<&Path>) -> anyhow::Result<Plans> {
-    match file {
-        Some(p) => Ok(Plans::load(scn, p)?),
-        None => super::commands::solve_plans(scn),
-    }
-}
-
 /// Options that `batch` and `sweep` share.
 #[derive(Debug, Clone, Args)]
 pub struct RunsArgs {
