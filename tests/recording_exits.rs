@@ -79,8 +79,8 @@ fn ctrl_c_ends_the_run_and_finishes_the_recording() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(
         out.status.code(),
-        Some(1),
-        "interrupted run: {stdout} {}",
+        Some(130),
+        "an interrupted run exits 130: {stdout} {}",
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(stdout.contains("interrupted"), "{stdout}");

@@ -672,9 +672,10 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
         first_seed: study.first_seed,
         shard: Shard::ALL,
         plots: Vec::new(),
+        fingerprint: None,
     };
     let needed = vec![true; study.points.len()];
-    let variants = prepare_variants(
+    let points = prepare_variants(
         &study.input,
         &study.base,
         &study.points,
@@ -684,7 +685,7 @@ fn noise(a: &BenchArgs) -> anyhow::Result<()> {
     )?;
     let runs = rescue_sim::study::shard_runs(&meta, Shard::ALL);
     let records = std::sync::Mutex::new(Vec::new());
-    run_missions(&variants, &runs, false, &|p, r| {
+    run_missions(&points.variants, &runs, false, None, &|p, r| {
         let rec = rescue_sim::study::Record::new(p, meta.points[p].clone(), r);
         records.lock().expect("records").push(rec);
     });

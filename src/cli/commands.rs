@@ -42,6 +42,9 @@ fn check_time_limit(t: Option<f64>) -> anyhow::Result<()> {
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    // Ctrl-C ends the mission early as a failure, so the recording is still finished (and one
+    // during planning ends it at its start).
+    let cancel = super::interrupt::flag("the mission ends now, its report follows");
     check_time_limit(a.time_limit)?;
     if let Some(x) = a.speed {
         let (lo, hi) = SPEED_RANGE;
@@ -51,12 +54,6 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     }
     let scn = load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
     let plans = plans_for(&scn, a.plans.as_deref())?;
-    // Ctrl-C ends the mission early as a failure, so the recording is still finished.
-    let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        let _ = ctrlc::set_handler(move || c.store(true, std::sync::atomic::Ordering::Relaxed));
-    }
     let opts = MissionOptions {
         seed: a.seed,
         noise: noise_of(&scn, a.noise),
@@ -66,7 +63,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         } else {
             None
         }),
-        cancel: Some(cancel),
+        cancel: Some(cancel.clone()),
         prepared: None,
     };
     let report = {
@@ -102,7 +99,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    Ok(if report.success {
+    Ok(if super::interrupt::is_set(&cancel) {
+        super::interrupt::exit_code()
+    } else if report.success {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -7,6 +7,7 @@ mod commands;
 mod demo;
 mod generate;
 mod input;
+mod interrupt;
 mod study;
 mod viewer;
 
@@ -176,6 +177,11 @@ pub struct BatchArgs {
     /// Write one record per mission to this file as it finishes (see --format).
     #[arg(long, value_name = "FILE")]
     pub records: Option<PathBuf>,
+    /// Continue the --records file: skip the (point, seed) runs it holds, cut a partial last
+    /// line, append the rest; refused (exit 2) when its header is not the one this batch
+    /// would write.
+    #[arg(long, requires = "records")]
+    pub resume: bool,
     #[command(flatten)]
     pub runs: study::RunsArgs,
     #[command(flatten)]

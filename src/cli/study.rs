@@ -1,10 +1,11 @@
 //! `batch`, `sweep` and `merge`: many missions, their per-run records, shards, summaries and
 //! plots (the logic is in `rescue_sim::study`; this is the command line around it).
 
+use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -17,8 +18,8 @@ use rescue_sim::sim::{BatchReport, MissionReport};
 use rescue_sim::study::records::{self, RecordWriter, RECORDS_VERSION};
 use rescue_sim::study::summary::{self, PointSummary};
 use rescue_sim::study::{
-    plots, prepare_variants, run_missions, shard_runs, spec, Format, Meta, Override, Record,
-    ScenarioInput, Shard, Study, StudyError,
+    plots, prepare_variants, resume, run_missions, shard_runs, spec, Fingerprint, Format, Meta,
+    Override, Points, Record, ScenarioInput, Shard, Study, StudyError, Variant,
 };
 use rescue_sim::text::opt_seconds;
 
@@ -141,92 +142,245 @@ impl Progress {
         }
     }
 
-    fn finish(&self) {
+    fn finish(&self, interrupted: bool) {
         match &self.bar {
             Some(pb) => pb.finish_and_clear(),
+            None if interrupted => eprintln!("{} (interrupted)", self.line()),
             None => eprintln!("{} (done)", self.line()),
         }
     }
 }
 
-/// Runs the shard's missions of every point, writes each record as it finishes, and returns
-/// the records as read back from their lines (so that a summary of them equals the summary
-/// of the same lines merged from shards).
-#[allow(clippy::too_many_arguments)]
-fn run_study(
-    label: &str,
-    input: &ScenarioInput,
-    base: &[Override],
-    points: &[Vec<Override>],
-    meta: &Meta,
-    runs_args: &RunsArgs,
-    records_path: Option<&Path>,
+/// What `batch` and `sweep` run: points of a scenario over seeds, the shard's share of them.
+struct Job<'a> {
+    label: String,
+    input: &'a ScenarioInput,
+    base: &'a [Override],
+    points: &'a [Vec<Override>],
+    /// The header, its fingerprint still to come.
+    meta: Meta,
+    runs: &'a RunsArgs,
+    records: Option<&'a Path>,
+    resume: bool,
     jobs: Option<usize>,
     max_cells: Option<u64>,
-) -> anyhow::Result<Vec<Record>> {
-    let shard = runs_args.shard.unwrap_or(Shard::ALL);
-    let runs = shard_runs(meta, shard);
-    let mut needed = vec![false; points.len()];
-    for &(p, _) in &runs {
-        needed[p] = true;
-    }
+}
+
+/// What a study run leaves.
+struct Outcome {
+    /// The header written (with its fingerprint).
+    meta: Meta,
+    /// Every record of the file, those resumed and the new ones, as read back from their
+    /// lines (so that a summary of them equals the summary of the same lines merged from
+    /// shards or resumed).
+    records: Vec<Record>,
+    /// Runs of the shard.
+    planned: usize,
+    /// Runs the resumed file held.
+    resumed: usize,
+    /// Ctrl-C cut it short.
+    interrupted: bool,
+}
+
+/// Runs the shard's missions of every point that the records (with `--resume`) do not hold
+/// yet, writing each record as it finishes; stops starting runs once `cancel` is set.
+fn run_study(job: &Job, cancel: &Arc<AtomicBool>) -> anyhow::Result<Outcome> {
+    let runs = shard_runs(&job.meta, job.meta.shard);
     // One pool for planning and missions, so that --jobs caps both.
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.unwrap_or(0))
+        .num_threads(job.jobs.unwrap_or(0))
         .build()?;
-    let plans_file = runs_args.plans.clone();
+    let points = pool.install(|| prepare(job, &runs))?;
+    let meta = Meta {
+        fingerprint: Some(fingerprint(points.fingerprint, job.runs.plans.as_deref())?),
+        ..job.meta.clone()
+    };
+    let format: Format = job.runs.format.into();
+    let opened = open_records(job.records, job.resume, format, &meta)?;
+    let resumed = opened.lines.len();
+    let todo: Vec<(usize, u64)> = runs
+        .iter()
+        .filter(|r| !opened.held.contains(r))
+        .copied()
+        .collect();
+    let mut lines = opened.lines;
+    let new =
+        pool.install(|| execute(job, &meta, &points.variants, &todo, opened.writer, cancel))?;
+    lines.extend(new);
+    let records = read_back(format, &meta, job.records, &lines)?;
+    Ok(Outcome {
+        meta,
+        records,
+        planned: runs.len(),
+        resumed,
+        interrupted: super::interrupt::is_set(cancel),
+    })
+}
+
+/// The variants of the points this shard runs, their plans loaded or solved.
+fn prepare(job: &Job, runs: &[(usize, u64)]) -> Result<Points, StudyError> {
+    let mut needed = vec![false; job.points.len()];
+    for &(p, _) in runs {
+        needed[p] = true;
+    }
+    let plans_file = job.runs.plans.clone();
     let solve = |scn: &Scenario| -> Result<Plans, StudyError> {
         match &plans_file {
             Some(p) => Ok(Plans::load(scn, p)?),
             None => Ok(Plans::solve(scn)?),
         }
     };
-    let variants =
-        pool.install(|| prepare_variants(input, base, points, &needed, max_cells, &solve))?;
-    let format: Format = runs_args.format.into();
-    let encoder = RecordWriter::new(Box::new(std::io::sink()), format, meta, "memory".into())?;
-    let file = match records_path {
-        Some(p) => Some(Mutex::new(RecordWriter::create(p, format, meta)?)),
-        None => None,
+    prepare_variants(
+        job.input,
+        job.base,
+        job.points,
+        &needed,
+        job.max_cells,
+        &solve,
+    )
+}
+
+/// The header's fingerprint: the points' scenarios and the plans file's bytes, if any.
+fn fingerprint(mut f: Fingerprint, plans: Option<&Path>) -> anyhow::Result<String> {
+    let bytes = plans
+        .map(|p| std::fs::read(p).with_context(|| format!("{}: cannot read", p.display())))
+        .transpose()?;
+    f.plans_file(bytes.as_deref());
+    Ok(f.hex())
+}
+
+/// A records file ready for new lines, with the lines and runs it already holds.
+struct Opened {
+    writer: Option<RecordWriter>,
+    lines: Vec<String>,
+    held: HashSet<(usize, u64)>,
+}
+
+/// A new records file, or with `--resume` the file continued (a new one when there is none).
+fn open_records(
+    path: Option<&Path>,
+    resume: bool,
+    format: Format,
+    meta: &Meta,
+) -> anyhow::Result<Opened> {
+    let Some(path) = path else {
+        return Ok(Opened {
+            writer: None,
+            lines: Vec::new(),
+            held: HashSet::new(),
+        });
     };
-    let lines: Mutex<Vec<String>> = Mutex::new(Vec::with_capacity(runs.len()));
+    let resumed = if resume {
+        resume::resume(path, format, meta)?
+    } else {
+        None
+    };
+    let Some(r) = resumed else {
+        if resume {
+            eprintln!("{}: nothing to resume, starting it", path.display());
+        }
+        return Ok(Opened {
+            writer: Some(RecordWriter::create(path, format, meta)?),
+            lines: Vec::new(),
+            held: HashSet::new(),
+        });
+    };
+    if r.dropped > 0 {
+        eprintln!(
+            "{}: cut a partial last line ({} bytes)",
+            path.display(),
+            r.dropped
+        );
+    }
+    eprintln!(
+        "{}: resuming after the {} runs it holds",
+        path.display(),
+        r.file.records.len()
+    );
+    Ok(Opened {
+        writer: Some(RecordWriter::append(path, format, meta)?),
+        held: r.held(),
+        lines: r.file.records.into_iter().map(|(_, l, _)| l).collect(),
+    })
+}
+
+/// Runs `todo` on the current pool, writes each record as it finishes and returns the lines.
+fn execute(
+    job: &Job,
+    meta: &Meta,
+    variants: &[Option<Variant>],
+    todo: &[(usize, u64)],
+    writer: Option<RecordWriter>,
+    cancel: &Arc<AtomicBool>,
+) -> anyhow::Result<Vec<String>> {
+    let format: Format = job.runs.format.into();
+    let encoder = RecordWriter::new(Box::new(std::io::sink()), format, meta, "memory".into())?;
+    let file = writer.map(Mutex::new);
+    let lines: Mutex<Vec<String>> = Mutex::new(Vec::with_capacity(todo.len()));
     let write_error: Mutex<Option<StudyError>> = Mutex::new(None);
-    let progress = Progress::new(label, runs.len() as u64);
-    pool.install(|| {
-        run_missions(
-            &variants,
-            &runs,
-            runs_args.no_wall_time,
-            &|p, r: MissionReport| {
-                let rec = Record::new(p, meta.points[p].clone(), r);
-                let line = encoder.encode(&rec);
-                if let Some(f) = &file {
-                    if let Err(e) = f.lock().expect("records lock").write_line(&line) {
-                        write_error.lock().expect("error lock").get_or_insert(e);
-                    }
+    let progress = Progress::new(&job.label, todo.len() as u64);
+    run_missions(
+        variants,
+        todo,
+        job.runs.no_wall_time,
+        Some(cancel),
+        &|p, r: MissionReport| {
+            let rec = Record::new(p, meta.points[p].clone(), r);
+            let line = encoder.encode(&rec);
+            if let Some(f) = &file {
+                if let Err(e) = f.lock().expect("records lock").write_line(&line) {
+                    write_error.lock().expect("error lock").get_or_insert(e);
                 }
-                progress.inc(rec.is_failure());
-                lines.lock().expect("lines lock").push(line);
-            },
-        )
-    });
-    progress.finish();
+            }
+            progress.inc(rec.is_failure());
+            lines.lock().expect("lines lock").push(line);
+        },
+    );
+    progress.finish(super::interrupt::is_set(cancel));
     if let Some(e) = write_error.into_inner().expect("error lock") {
         return Err(e.into());
     }
-    // Read the lines back: the summary comes from the records as written.
+    Ok(lines.into_inner().expect("lines lock"))
+}
+
+/// The records of `lines` as read back under the header of `meta`.
+fn read_back(
+    format: Format,
+    meta: &Meta,
+    path: Option<&Path>,
+    lines: &[String],
+) -> anyhow::Result<Vec<Record>> {
     let mut text = header_lines(format, meta);
-    for l in lines.into_inner().expect("lines lock") {
-        text.push_str(&l);
+    for l in lines {
+        text.push_str(l);
         text.push('\n');
     }
-    let parsed = records::parse(
-        records_path
-            .map_or("records".into(), |p| p.display().to_string())
-            .as_str(),
-        &text,
-    )?;
+    let name = path.map_or("records".into(), |p| p.display().to_string());
+    let parsed = records::parse(&name, &text)?;
     Ok(parsed.records.into_iter().map(|(_, _, r)| r).collect())
+}
+
+/// Says that Ctrl-C cut the study short, what the records hold and how to continue.
+fn interrupted_note(out: &Outcome, records: Option<&Path>) {
+    eprintln!(
+        "interrupted: {} of the {} runs are done{}",
+        out.records.len(),
+        out.planned,
+        if out.resumed > 0 {
+            format!(" ({} of them resumed)", out.resumed)
+        } else {
+            String::new()
+        }
+    );
+    match records {
+        Some(p) => eprintln!(
+            "  {} holds complete runs only; run the same command with --resume to continue it",
+            p.display()
+        ),
+        None => eprintln!(
+            "  no records were kept: --records FILE keeps them, and --resume continues them"
+        ),
+    }
 }
 
 struct VecSink(Arc<Mutex<Vec<u8>>>);
@@ -297,18 +451,8 @@ fn print_batch(b: &BatchReport, meta: &Meta, noise: &str) {
     }
 }
 
-pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
-    if a.seeds == 0 {
-        bail!("--seeds must be at least 1");
-    }
-    if a.first_seed.checked_add(a.seeds - 1).is_none() {
-        bail!(
-            "--first-seed {} --seeds {}: the last seed would pass {} (the largest seed)",
-            a.first_seed,
-            a.seeds,
-            u64::MAX
-        );
-    }
+/// The overrides of a batch: `--noise`, then every `--set`.
+fn batch_sets(a: &BatchArgs) -> anyhow::Result<Vec<Override>> {
     let mut sets = Vec::new();
     if let Some(n) = a.noise {
         let name = match n {
@@ -322,6 +466,22 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
         )?);
     }
     sets.extend(a.set.parse()?);
+    Ok(sets)
+}
+
+pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
+    if a.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    if a.first_seed.checked_add(a.seeds - 1).is_none() {
+        bail!(
+            "--first-seed {} --seeds {}: the last seed would pass {} (the largest seed)",
+            a.first_seed,
+            a.seeds,
+            u64::MAX
+        );
+    }
+    let sets = batch_sets(&a)?;
     let input = ScenarioInput::load(a.scenario.as_deref())?;
     let scn = input.scenario(&sets, a.budget.max_cells)?;
     let meta = Meta {
@@ -333,20 +493,24 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
         first_seed: a.first_seed,
         shard: a.runs.shard.unwrap_or(Shard::ALL),
         plots: Vec::new(),
+        fingerprint: None,
     };
+    let cancel = super::interrupt::flag("no new run starts, the runs under way stop");
     let start = Instant::now();
-    let records = run_study(
-        "batch",
-        &input,
-        &[],
-        std::slice::from_ref(&sets),
-        &meta,
-        &a.runs,
-        a.records.as_deref(),
-        a.jobs,
-        a.budget.max_cells,
-    )?;
-    let sums = summary::summarize(&meta, &records);
+    let job = Job {
+        label: "batch".into(),
+        input: &input,
+        base: &[],
+        points: std::slice::from_ref(&sets),
+        meta,
+        runs: &a.runs,
+        records: a.records.as_deref(),
+        resume: a.resume,
+        jobs: a.jobs,
+        max_cells: a.budget.max_cells,
+    };
+    let out = run_study(&job, &cancel)?;
+    let sums = summary::summarize(&out.meta, &out.records);
     let b = sums
         .first()
         .map(|s| s.batch.clone())
@@ -354,11 +518,15 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&b)?);
     } else {
-        print_batch(&b, &meta, scn.sim.noise.name());
+        print_batch(&b, &out.meta, scn.sim.noise.name());
         println!("  wall time {:.1} s", start.elapsed().as_secs_f64());
         if let Some(p) = &a.records {
             println!("  records: {}", p.display());
         }
+    }
+    if out.interrupted {
+        interrupted_note(&out, a.records.as_deref());
+        return Ok(super::interrupt::exit_code());
     }
     Ok(exit_code(&sums))
 }
@@ -377,6 +545,11 @@ pub struct SweepArgs {
     /// Print the per-point summaries as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Continue the records in --out: skip the (point, seed) runs they hold, cut a partial
+    /// last line, append the rest; refused (exit 2) when their header is not the one this
+    /// sweep would write.
+    #[arg(long)]
+    pub resume: bool,
     #[command(flatten)]
     pub runs: RunsArgs,
     #[command(flatten)]
@@ -384,10 +557,7 @@ pub struct SweepArgs {
 }
 
 fn records_name(format: Format, shard: Shard) -> String {
-    let ext = match format {
-        Format::Jsonl => "jsonl",
-        Format::Csv => "csv",
-    };
+    let ext = format.name();
     if shard == Shard::ALL {
         format!("records.{ext}")
     } else {
@@ -438,10 +608,46 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
         first_seed: study.first_seed,
         shard,
         plots: study.plots.clone(),
+        fingerprint: None,
     };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
     let records_path = a.out.join(records_name(a.runs.format.into(), shard));
+    announce(&study, &meta);
+    let cancel = super::interrupt::flag("no new run starts, the runs under way stop");
+    let job = Job {
+        label: format!("sweep {}", study.name),
+        input: &study.input,
+        base: &study.base,
+        points: &study.points,
+        meta,
+        runs: &a.runs,
+        records: Some(&records_path),
+        resume: a.resume,
+        jobs: a.jobs,
+        max_cells: a.budget.max_cells,
+    };
+    let out = run_study(&job, &cancel)?;
+    eprintln!("wrote {}", records_path.display());
+    let sums = summary::summarize(&out.meta, &out.records);
+    if out.interrupted {
+        // Tables and plots of a part of the runs would pass for the study's: print only.
+        report(&out.meta, &sums, None, a.json)?;
+        interrupted_note(&out, Some(&records_path));
+        return Ok(super::interrupt::exit_code());
+    }
+    if shard == Shard::ALL {
+        report(&out.meta, &sums, Some(&a.out), a.json)?;
+    } else {
+        eprintln!("shard {shard} done; put the shards together with: rescue-sim merge --out DIR RECORDS...");
+        report(&out.meta, &sums, None, a.json)?;
+    }
+    Ok(exit_code(&sums))
+}
+
+/// The study's size on stderr.
+fn announce(study: &Study, meta: &Meta) {
+    let shard = meta.shard;
     eprintln!(
         "study '{}': {} points x {} seeds = {} runs{}",
         study.name,
@@ -451,32 +657,9 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
         if shard == Shard::ALL {
             String::new()
         } else {
-            format!(
-                ", shard {shard}: {} of them",
-                shard_runs(&meta, shard).len()
-            )
+            format!(", shard {shard}: {} of them", shard_runs(meta, shard).len())
         }
     );
-    let records = run_study(
-        &format!("sweep {}", study.name),
-        &study.input,
-        &study.base,
-        &study.points,
-        &meta,
-        &a.runs,
-        Some(&records_path),
-        a.jobs,
-        a.budget.max_cells,
-    )?;
-    eprintln!("wrote {}", records_path.display());
-    let sums = summary::summarize(&meta, &records);
-    if shard == Shard::ALL {
-        report(&meta, &sums, Some(&a.out), a.json)?;
-    } else {
-        eprintln!("shard {shard} done; put the shards together with: rescue-sim merge --out DIR RECORDS...");
-        report(&meta, &sums, None, a.json)?;
-    }
-    Ok(exit_code(&sums))
 }
 
 /// `rescue-sim merge`: shards of a batch or a sweep put together.

@@ -8,18 +8,22 @@
 //! records only, so merged shards give exactly the summary of one unsharded run.
 
 mod error;
+pub mod fingerprint;
 pub mod input;
 pub mod overrides;
 pub mod plots;
 pub mod records;
+pub mod resume;
 pub mod spec;
 pub mod summary;
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
 pub use error::StudyError;
+pub use fingerprint::Fingerprint;
 pub use input::ScenarioInput;
 pub use overrides::Override;
 pub use records::{Format, Meta, Param, PlotSpec, Record, Shard};
@@ -41,6 +45,15 @@ pub struct Variant {
     pub prepared: Arc<Prepared>,
 }
 
+/// The variants of a study's points and the fingerprint of every point's scenario.
+#[derive(Debug, Clone)]
+pub struct Points {
+    /// Each point's variant, `None` for a point the shard does not run.
+    pub variants: Vec<Option<Variant>>,
+    /// Every point's scenario text and map (the plans file is the caller's to add).
+    pub fingerprint: Fingerprint,
+}
+
 /// The runs of `meta` that `shard` holds: (point, seed), in run order.
 pub fn shard_runs(meta: &Meta, shard: Shard) -> Vec<(usize, u64)> {
     (0..meta.points.len())
@@ -51,7 +64,7 @@ pub fn shard_runs(meta: &Meta, shard: Shard) -> Vec<(usize, u64)> {
 
 /// Builds the variant of every point that `needed` marks: the scenario with `base` and the
 /// point's overrides, plans from `solve` (called once per distinct planning input: the
-/// scenario without `[sim]`), and the prepared setup.
+/// scenario without `[sim]`), and the prepared setup; and the fingerprint of every point.
 pub fn prepare_variants(
     input: &ScenarioInput,
     base: &[Override],
@@ -59,14 +72,16 @@ pub fn prepare_variants(
     needed: &[bool],
     max_cells: Option<u64>,
     solve: &dyn Fn(&Scenario) -> Result<Plans, StudyError>,
-) -> Result<Vec<Option<Variant>>, StudyError> {
+) -> Result<Points, StudyError> {
     let mut cache: Vec<(String, Arc<Plans>)> = Vec::new();
     let mut out = Vec::with_capacity(points.len());
+    let mut fingerprint = Fingerprint::default();
     for (p, sets) in points.iter().enumerate() {
         let all: Vec<Override> = base.iter().chain(sets).cloned().collect();
         // Every point is validated, even one this shard does not run: a bad point is an error
-        // in every shard.
+        // in every shard, and every shard writes the same fingerprint.
         let scn = input.scenario(&all, max_cells)?;
+        fingerprint.scenario(&input.variant_text(&all)?, &scn);
         if !needed[p] {
             out.push(None);
             continue;
@@ -87,19 +102,32 @@ pub fn prepare_variants(
             prepared,
         }));
     }
-    Ok(out)
+    Ok(Points {
+        variants: out,
+        fingerprint,
+    })
 }
 
 /// Runs every (point, seed) of `runs` in parallel (on the current rayon pool) and hands each
 /// report to `done` as it finishes; `no_wall_time` zeroes the one field that differs between
 /// runs with the same seed, so that records are reproducible byte for byte.
+///
+/// Once `cancel` is set, no run starts, runs under way end early (`MissionOptions::cancel`),
+/// and a run that ends without success while it is set is not handed on: it may have been cut
+/// short, and its report would be a failure that never happened. (Runs are deterministic, so
+/// running it again later gives the report it would have had.)
 pub fn run_missions(
     variants: &[Option<Variant>],
     runs: &[(usize, u64)],
     no_wall_time: bool,
+    cancel: Option<&Arc<AtomicBool>>,
     done: &(dyn Fn(usize, MissionReport) + Sync),
 ) {
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     runs.par_iter().for_each(|&(p, seed)| {
+        if cancelled() {
+            return;
+        }
         let v = variants[p]
             .as_ref()
             .expect("every point of the shard is prepared");
@@ -109,10 +137,14 @@ pub fn run_missions(
             MissionOptions {
                 seed: Some(seed),
                 prepared: Some(v.prepared.clone()),
+                cancel: cancel.cloned(),
                 ..Default::default()
             },
         )
         .run(&mut NoopRecorder);
+        if cancelled() && !r.success {
+            return;
+        }
         if no_wall_time {
             r.wall_time_s = 0.0;
         }

@@ -22,6 +22,16 @@ pub enum Format {
     Csv,
 }
 
+impl Format {
+    /// Its name, also the records file's extension: `jsonl` or `csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Jsonl => "jsonl",
+            Format::Csv => "csv",
+        }
+    }
+}
+
 impl std::str::FromStr for Format {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -116,6 +126,10 @@ pub struct Meta {
     /// Plots of the study.
     #[serde(default)]
     pub plots: Vec<PlotSpec>,
+    /// Fingerprint of every point's scenario (text with its overrides, map cells) and of the
+    /// plans file, if one was given (absent in files of older builds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
 }
 
 impl Meta {
@@ -142,11 +156,42 @@ impl Meta {
 
     /// The same study, whatever the shard.
     pub fn same_study(&self, o: &Meta) -> bool {
-        Meta {
-            shard: o.shard,
-            ..self.clone()
-        } == *o
+        self.mismatch(o, false).is_none()
     }
+
+    /// The first header field in which `other` differs from `self` (the shard too, when
+    /// `shard`): its name, its value in `self` and in `other`.
+    pub fn mismatch(&self, other: &Meta, shard: bool) -> Option<(&'static str, String, String)> {
+        let fp = |m: &Meta| m.fingerprint.clone().unwrap_or_else(|| "none".into());
+        let fields: [(&'static str, String, String); 9] = [
+            (
+                "rescue_sim_records",
+                self.rescue_sim_records.to_string(),
+                other.rescue_sim_records.to_string(),
+            ),
+            ("kind", self.kind.clone(), other.kind.clone()),
+            ("study", self.study.clone(), other.study.clone()),
+            ("points", json(&self.points), json(&other.points)),
+            ("seeds", self.seeds.to_string(), other.seeds.to_string()),
+            (
+                "first_seed",
+                self.first_seed.to_string(),
+                other.first_seed.to_string(),
+            ),
+            ("shard", self.shard.to_string(), other.shard.to_string()),
+            ("plots", json(&self.plots), json(&other.plots)),
+            ("scenario and plans fingerprint", fp(self), fp(other)),
+        ];
+        fields
+            .into_iter()
+            .filter(|(name, _, _)| shard || *name != "shard")
+            .find(|(_, a, b)| a != b)
+    }
+}
+
+/// A header field as compact JSON, for messages.
+fn json<T: Serialize>(v: &T) -> String {
+    serde_json::to_string(v).expect("header fields serialise")
 }
 
 /// One mission's record: its point, the point's parameters, and every report field (with the
@@ -218,19 +263,39 @@ pub struct RecordWriter {
 }
 
 impl RecordWriter {
-    /// A writer to `path` (created or truncated), its header written.
+    /// A writer to `path` (created or truncated), its header written and flushed.
     pub fn create(path: &Path, format: Format, meta: &Meta) -> Result<Self, StudyError> {
         let file = std::fs::File::create(path).map_err(|e| StudyError::Io {
             path: path.to_path_buf(),
             what: "cannot create the records file",
             source: e,
         })?;
-        Self::new(
+        let mut w = Self::new(
             Box::new(std::io::BufWriter::new(file)),
             format,
             meta,
             path.display().to_string(),
-        )
+        )?;
+        w.flush()?;
+        Ok(w)
+    }
+
+    /// A writer that appends records to `path`, which already holds the header of `meta`.
+    pub fn append(path: &Path, format: Format, meta: &Meta) -> Result<Self, StudyError> {
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| StudyError::Io {
+                path: path.to_path_buf(),
+                what: "cannot open the records file to append",
+                source: e,
+            })?;
+        Ok(Self {
+            out: Box::new(std::io::BufWriter::new(file)),
+            format,
+            params: meta.param_keys(),
+            path: path.display().to_string(),
+        })
     }
 
     /// A writer to any stream.
