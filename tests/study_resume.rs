@@ -1,7 +1,7 @@
-//! Records files that a study continues or refuses: `--resume` of a batch or a sweep cut short
-//! (a partial last line, a subset of the runs; JSONL and CSV) against the uninterrupted run,
-//! headers that do not match, and the real Ctrl-C path (SIGINT to the binary, exit 130, then
-//! `--resume`).
+//! Records files that a study continues or refuses: forged headers given to `merge` (overflow,
+//! absurd counts), `--resume` of a batch or a sweep cut short (a partial last line, a subset of
+//! the runs; JSONL and CSV) against the uninterrupted run, headers that do not match, and the
+//! real Ctrl-C path (SIGINT to the binary, exit 130, then `--resume`).
 
 mod common;
 
@@ -252,6 +252,159 @@ fn resume_refuses_a_header_that_does_not_match_naming_the_field() {
         "{}",
         text(&out.stderr)
     );
+}
+
+/// The header of a real one-point batch file with `edit` applied to its JSON, then the record
+/// lines of its first `keep` seeds (JSONL; CSV: any `keep`); in CSV when `csv`.
+fn forge(p: &Path, name: &str, csv: bool, keep: usize, edit: &dyn Fn(&mut serde_json::Value)) {
+    let src = if csv { "real.csv" } else { "real.jsonl" };
+    let (head, mut recs) = split(&p.join(src));
+    // Runs finish in any order; keep the first seeds.
+    let seed = |l: &String| {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap_or_default();
+        v["seed"].as_u64().unwrap_or(u64::MAX)
+    };
+    recs.sort_by_key(seed);
+    let json = head[0].strip_prefix("# ").unwrap_or(&head[0]);
+    let mut v: serde_json::Value = serde_json::from_str(json).unwrap();
+    edit(&mut v);
+    let mut t = if csv {
+        format!("# {v}\n{}\n", head[1])
+    } else {
+        format!("{v}\n")
+    };
+    for l in &recs[..keep] {
+        t.push_str(l);
+        t.push('\n');
+    }
+    std::fs::write(p.join(name), t).unwrap();
+}
+
+#[test]
+fn merge_refuses_forged_header_counts_and_never_walks_the_runs_they_claim() {
+    let d = common::tempdir().unwrap();
+    let p = d.path();
+    for f in ["real.jsonl", "real.csv"] {
+        let fmt = f.rsplit('.').next().unwrap();
+        expect(
+            &[
+                "batch",
+                "--seeds",
+                "2",
+                "--no-wall-time",
+                "--records",
+                f,
+                "--format",
+                fmt,
+            ],
+            p,
+            0,
+        );
+    }
+    let big = serde_json::json!(u64::MAX / 2);
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        (
+            "last_seed",
+            Box::new(|v: &mut serde_json::Value| v["first_seed"] = serde_json::json!(u64::MAX)),
+            "the last seed would pass 2^64 - 1",
+        ),
+        (
+            "points_x_seeds",
+            Box::new(move |v: &mut serde_json::Value| {
+                v["seeds"] = big.clone();
+                v["points"] = serde_json::json!([[], [], []]);
+            }),
+            "3 points x 9223372036854775807 seeds: more than 4294967296 runs",
+        ),
+        (
+            "absurd_seeds",
+            Box::new(|v: &mut serde_json::Value| v["seeds"] = serde_json::json!(1u64 << 40)),
+            "more than 4294967296 runs",
+        ),
+        (
+            "no_seeds",
+            Box::new(|v: &mut serde_json::Value| v["seeds"] = serde_json::json!(0)),
+            "needs at least one",
+        ),
+        (
+            "no_points",
+            Box::new(|v: &mut serde_json::Value| v["points"] = serde_json::json!([])),
+            "needs at least one",
+        ),
+        (
+            "shard",
+            Box::new(|v: &mut serde_json::Value| {
+                v["shard"] = serde_json::json!({"index": 3, "count": 3})
+            }),
+            "shard 3/3",
+        ),
+    ];
+    for csv in [false, true] {
+        for (name, edit, needle) in &cases {
+            let file = format!("{name}.{}", if csv { "csv" } else { "jsonl" });
+            forge(p, &file, csv, 0, edit.as_ref());
+            let out = run(&["merge", &file], p);
+            let err = text(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{file}: {err}");
+            assert!(!err.contains("panicked"), "{file}: {err}");
+            assert!(
+                err.contains(&format!("{file}:1: header: ")) && err.contains(needle),
+                "{file}: {err}"
+            );
+        }
+    }
+    // The largest study a header may claim, one run held: counted, not walked or listed.
+    forge(p, "huge.jsonl", false, 1, &|v: &mut serde_json::Value| {
+        v["seeds"] = serde_json::json!(1u64 << 32);
+        v["shard"] = serde_json::json!({"index": 0, "count": 1u64 << 31});
+    });
+    let out = run(&["merge", "huge.jsonl"], p);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("4294967295 of 4294967296 runs are missing")
+            && err.contains("point 0 seed 2")
+            && err.contains("0/2147483648 (1 runs), 1/2147483648 (2 runs)")
+            && err.contains("and 2147483638 more shards"),
+        "{err}"
+    );
+    let out = run(&["merge", "--allow-missing", "--json", "huge.jsonl"], p);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["runs"], 1);
+}
+
+#[test]
+fn a_study_file_or_batch_of_absurd_size_is_refused_before_it_is_expanded() {
+    let d = common::tempdir().unwrap();
+    let p = d.path();
+    // 100^6 points (10^12), refused before the grid is built.
+    let axis: Vec<String> = (0..100).map(|i| i.to_string()).collect();
+    let axis = axis.join(", ");
+    let mut study = "seeds = 1\n[scenario]\npaper = true\n[grid]\n".to_string();
+    for k in [
+        "heading_sigma_deg",
+        "speed_sigma",
+        "yield_distance",
+        "coord_margin",
+        "watchdog",
+        "time_limit",
+    ] {
+        study.push_str(&format!("sim.{k} = [{axis}]\n"));
+    }
+    std::fs::write(p.join("huge.toml"), study).unwrap();
+    let out = run(&["sweep", "huge.toml", "--out", "o"], p);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("huge.toml: grid: 1000000000000 points"),
+        "{err}"
+    );
+    let out = run(&["batch", "--seeds", "4294967297"], p);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("more than 4294967296 runs"), "{err}");
 }
 
 /// Waits until `path` holds at least `n` complete lines (at most a minute).

@@ -495,6 +495,8 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
         plots: Vec::new(),
         fingerprint: None,
     };
+    meta.check_counts()
+        .map_err(|m| anyhow::anyhow!("--seeds {}: {m}", a.seeds))?;
     let cancel = super::interrupt::flag("no new run starts, the runs under way stop");
     let start = Instant::now();
     let job = Job {

@@ -12,6 +12,12 @@ use crate::sim::{MissionReport, RobotReport};
 /// Version of the records format (the header's `rescue_sim_records`).
 pub const RECORDS_VERSION: u32 = 1;
 
+/// The most runs (points x seeds) a study may have: 2^32, years of missions on any cluster.
+pub const MAX_RUNS: u64 = 1 << 32;
+
+/// The most points a study may have: 2^20 (each is validated, its plans solved once).
+pub const MAX_POINTS: u64 = 1 << 20;
+
 /// The format of a records file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -186,6 +192,45 @@ impl Meta {
             .into_iter()
             .filter(|(name, _, _)| shard || *name != "shard")
             .find(|(_, a, b)| a != b)
+    }
+
+    /// Counts that a study can hold: at least one point and seed, the last seed at most
+    /// 2^64 - 1, at most [`MAX_RUNS`] runs, a shard `I/N` with `I < N`.
+    pub fn check_counts(&self) -> Result<(), String> {
+        if self.points.is_empty() || self.seeds == 0 {
+            return Err(format!(
+                "{} points x {} seeds: a study needs at least one of each",
+                self.points.len(),
+                self.seeds
+            ));
+        }
+        if self.first_seed.checked_add(self.seeds - 1).is_none() {
+            return Err(format!(
+                "first_seed {} + seeds {}: the last seed would pass 2^64 - 1",
+                self.first_seed, self.seeds
+            ));
+        }
+        if self.points.len() as u64 > MAX_POINTS {
+            return Err(format!(
+                "{} points: more than {MAX_POINTS}",
+                self.points.len()
+            ));
+        }
+        let runs = (self.points.len() as u64).checked_mul(self.seeds);
+        if runs.is_none_or(|n| n > MAX_RUNS) {
+            return Err(format!(
+                "{} points x {} seeds: more than {MAX_RUNS} runs",
+                self.points.len(),
+                self.seeds
+            ));
+        }
+        if self.shard.count == 0 || self.shard.index >= self.shard.count {
+            return Err(format!(
+                "shard {}/{}: expected I/N with 0 <= I < N",
+                self.shard.index, self.shard.count
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -436,9 +481,8 @@ pub fn parse(name: &str, text: &str) -> Result<RecordsFile, StudyError> {
             ),
         ));
     }
-    if meta.seeds == 0 || meta.shard.count == 0 || meta.shard.index >= meta.shard.count {
-        return Err(err(1, "header: seeds and shard out of range".into()));
-    }
+    meta.check_counts()
+        .map_err(|m| err(1, format!("header: {m}")))?;
     let mut records = Vec::new();
     match format {
         Format::Jsonl => {

@@ -26,7 +26,7 @@ use serde::Deserialize;
 use toml::{Table, Value};
 
 use super::overrides::{value_text, Override};
-use super::records::{Param, PlotSpec};
+use super::records::{Param, PlotSpec, MAX_POINTS, MAX_RUNS};
 use super::{ScenarioInput, StudyError};
 use crate::scenario::family::Family;
 
@@ -191,6 +191,30 @@ impl Study {
         }
         if list.is_empty() {
             list.push(Vec::new());
+        }
+        // Counted before the grid is expanded, so that an absurd grid is refused, not built.
+        let npoints = axes
+            .iter()
+            .try_fold(list.len() as u64, |n, (_, v)| n.checked_mul(v.len() as u64));
+        let runs = npoints.and_then(|n| n.checked_mul(raw.seeds));
+        if npoints.is_none_or(|n| n > MAX_POINTS) {
+            return Err(bad(
+                "grid",
+                format!(
+                    "{} points: more than {MAX_POINTS}",
+                    npoints.map_or("more than 2^64".into(), |n| n.to_string())
+                ),
+            ));
+        }
+        if runs.is_none_or(|n| n > MAX_RUNS) {
+            return Err(bad(
+                "seeds",
+                format!(
+                    "{} points x {} seeds: more than {MAX_RUNS} runs",
+                    npoints.unwrap_or(0),
+                    raw.seeds
+                ),
+            ));
         }
         // Every combination of the grid (the last key fastest).
         let mut combos: Vec<Vec<(String, Value)>> = vec![Vec::new()];

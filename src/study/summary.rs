@@ -225,12 +225,20 @@ pub struct Merged {
     pub records: Vec<Record>,
     /// Their lines as written, in the same order.
     pub lines: Vec<String>,
-    /// Runs of the study that no file holds: (point, seed).
-    pub missing: Vec<(usize, u64)>,
+    /// How many runs of the study no file holds.
+    pub missing: u64,
+    /// The first few of them (at most 5), (point, seed), in run order.
+    pub first_missing: Vec<(usize, u64)>,
 }
 
-/// Puts shards together: refuses files of different studies and runs held twice, lists the
-/// runs held by none.
+/// How many missing runs [`Merged::first_missing`] lists, and missing shards an error lists
+/// (so that listing them takes time in the records held, not in the runs a header claims).
+const LIST_MISSING: usize = 5;
+const LIST_SHARDS: usize = 10;
+
+/// Puts shards together: refuses files of different studies and runs held twice, counts the
+/// runs held by none. Nothing here is proportional to the runs a header claims, only to the
+/// records the files hold.
 pub fn merge(files: Vec<RecordsFile>) -> Result<Merged, StudyError> {
     let Some(first) = files.first() else {
         return Err(StudyError::Records {
@@ -244,18 +252,45 @@ pub fn merge(files: Vec<RecordsFile>) -> Result<Merged, StudyError> {
         ..first.meta.clone()
     };
     for f in &files {
-        if !f.meta.same_study(&first.meta) {
+        if let Some((field, a, b)) = first.meta.mismatch(&f.meta, false) {
             return Err(StudyError::Records {
                 file: f.name.clone(),
                 line: 1,
                 message: format!(
-                    "belongs to another study than {} (header differs: points, seeds, name or plots)",
+                    "belongs to another study than {} (header field {field}: {b} here, {a} there)",
                     first.name
                 ),
             });
         }
     }
-    let mut seen: BTreeMap<(usize, u64), (String, Record)> = BTreeMap::new();
+    let seen = unique_records(files)?;
+    let missing = meta.total() - seen.len() as u64;
+    let first_missing = (0..meta.total())
+        .map(|k| run_of(&meta, k))
+        .filter(|key| !seen.contains_key(key))
+        .take(LIST_MISSING.min(missing as usize))
+        .collect();
+    let (lines, records) = seen.into_values().unzip();
+    Ok(Merged {
+        meta,
+        records,
+        lines,
+        missing,
+        first_missing,
+    })
+}
+
+/// The (point, seed) of run `k` of the study.
+fn run_of(meta: &Meta, k: u64) -> (usize, u64) {
+    ((k / meta.seeds) as usize, meta.first_seed + k % meta.seeds)
+}
+
+/// Records with their lines, by (point, seed).
+type ByRun = BTreeMap<(usize, u64), (String, Record)>;
+
+/// Every record by (point, seed), refusing one held twice.
+fn unique_records(files: Vec<RecordsFile>) -> Result<ByRun, StudyError> {
+    let mut seen = ByRun::new();
     let mut where_from: BTreeMap<(usize, u64), String> = BTreeMap::new();
     for f in files {
         for (_, line, r) in f.records {
@@ -272,55 +307,53 @@ pub fn merge(files: Vec<RecordsFile>) -> Result<Merged, StudyError> {
             seen.insert(key, (line, r));
         }
     }
-    let mut missing = Vec::new();
-    for p in 0..meta.points.len() {
-        for k in 0..meta.seeds {
-            let seed = meta.first_seed + k;
-            if !seen.contains_key(&(p, seed)) {
-                missing.push((p, seed));
-            }
-        }
-    }
-    let (lines, records) = seen.into_values().unzip();
-    Ok(Merged {
-        meta,
-        records,
-        lines,
-        missing,
-    })
+    Ok(seen)
 }
 
 impl Merged {
     /// The error listing the missing runs (and, with the shard count of the files, which
     /// shards they belong to), if any are missing.
     pub fn missing_error(&self, shards: Option<u64>) -> Option<StudyError> {
-        if self.missing.is_empty() {
+        if self.missing == 0 {
             return None;
         }
-        let mut by_shard: BTreeMap<u64, usize> = BTreeMap::new();
-        if let Some(n) = shards {
-            for &(p, s) in &self.missing {
-                *by_shard.entry(self.meta.run_index(p, s) % n).or_default() += 1;
-            }
-        }
         let mut first: Vec<String> = self
-            .missing
+            .first_missing
             .iter()
-            .take(5)
             .map(|(p, s)| format!("point {p} seed {s}"))
             .collect();
         if let Some(n) = shards {
-            let list: Vec<String> = by_shard
-                .iter()
-                .map(|(i, k)| format!("{i}/{n} ({k} runs)"))
-                .collect();
-            first.push(format!("shards missing runs: {}", list.join(", ")));
+            first.push(format!("shards missing runs: {}", self.missing_shards(n)));
         }
         Some(StudyError::Missing {
-            missing: self.missing.len(),
+            missing: self.missing as usize,
             total: self.meta.total() as usize,
             first: first.join("; "),
         })
+    }
+
+    /// "I/N (K runs), ..." for the first shards of `n` that miss runs, and how many more do.
+    fn missing_shards(&self, n: u64) -> String {
+        let total = self.meta.total();
+        let runs_in = |i: u64| total / n + u64::from(i < total % n);
+        let mut held: BTreeMap<u64, u64> = BTreeMap::new();
+        for r in &self.records {
+            *held
+                .entry(self.meta.run_index(r.point, r.report.seed) % n)
+                .or_default() += 1;
+        }
+        let complete = held.iter().filter(|&(&i, &k)| k == runs_in(i)).count() as u64;
+        let short = n.min(total) - complete;
+        let mut list: Vec<String> = (0..n.min(total))
+            .map(|i| (i, runs_in(i) - held.get(&i).copied().unwrap_or(0)))
+            .filter(|&(_, k)| k > 0)
+            .take(LIST_SHARDS.min(short as usize))
+            .map(|(i, k)| format!("{i}/{n} ({k} runs)"))
+            .collect();
+        if short > list.len() as u64 {
+            list.push(format!("and {} more shards", short - list.len() as u64));
+        }
+        list.join(", ")
     }
 }
 
