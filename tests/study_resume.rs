@@ -125,6 +125,26 @@ fn a_resumed_batch_equals_the_uninterrupted_one_in_jsonl_and_csv() {
             x
         );
         assert_eq!(split(&p.join(&part)).1.len(), 6, "{fmt}");
+        // Killed before its header was whole: started afresh.
+        let head_only = format!("head.{fmt}");
+        std::fs::write(p.join(&head_only), &head[0][..10]).unwrap();
+        let a = batch(&[
+            "--records",
+            head_only.as_str(),
+            "--format",
+            fmt,
+            "--json",
+            "--resume",
+        ]);
+        let out = run(&strs(&a), p);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        assert!(text(&out.stderr).contains("nothing to resume"));
+        assert_eq!(
+            serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap(),
+            x
+        );
+        let (h, r) = split(&p.join(&head_only));
+        assert_eq!((h, r.len()), (head.clone(), 6), "{fmt}");
     }
 }
 
