@@ -262,6 +262,20 @@ fn resume_refuses_a_header_that_does_not_match_naming_the_field() {
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("scenario and plans fingerprint"), "{err}");
+    // The same text on a changed map file (a cell of its top wall opened): the fingerprint too.
+    std::fs::write(p.join("paper.toml"), &toml).unwrap();
+    expect(&with("2", &[], true), p, 0);
+    let map = std::fs::read_to_string(p.join("paper.txt")).unwrap();
+    assert_eq!(&map[50..51], "#");
+    std::fs::write(
+        p.join("paper.txt"),
+        format!("{}.{}", &map[..50], &map[51..]),
+    )
+    .unwrap();
+    let out = run(&with("2", &[], true), p);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("scenario and plans fingerprint"), "{err}");
     // Refused files are left as they were.
     assert_eq!(split(&p.join("r.jsonl")), (head, recs));
     // --resume needs a records file.

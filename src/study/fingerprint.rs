@@ -28,23 +28,24 @@ impl Fingerprint {
         self.bytes(b);
     }
 
-    /// Adds a point's scenario: its TOML text with the overrides applied, and its map's cells
-    /// (the map file is named in the text, its content is not).
+    /// Adds a point's scenario: its TOML text with the overrides applied, and its map's size,
+    /// resolution, origin and cells (the map file is named in the text, its content is not).
     pub fn scenario(&mut self, text: &str, scn: &Scenario) {
         self.chunk(text.as_bytes());
         let g = &scn.grid;
         self.bytes(&(g.width() as u64).to_le_bytes());
         self.bytes(&(g.height() as u64).to_le_bytes());
-        let cells: Vec<u8> = g
-            .cells()
-            .iter()
-            .map(|c| match c {
+        // A ROS map's resolution and origin are in its YAML file, not in the scenario's text.
+        for x in [g.resolution(), g.origin()[0], g.origin()[1]] {
+            self.bytes(&x.to_bits().to_le_bytes());
+        }
+        for c in g.cells() {
+            self.bytes(&[match c {
                 Cell::Free => 0,
                 Cell::Occupied => 1,
                 Cell::Unknown => 2,
-            })
-            .collect();
-        self.chunk(&cells);
+            }]);
+        }
     }
 
     /// Adds the plans: the bytes of the plans file, or none when the plans are solved.
