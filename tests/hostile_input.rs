@@ -1,6 +1,7 @@
 //! Hostile input: mutations of valid files of every format (ASCII `.txt`, MovingAI `.map`, ROS
-//! `.yaml`, PGM `P2`/`P5`, PNG, scenario TOML) give `Ok` or a typed error naming the file, never
-//! a panic; sizes claimed by headers beyond the cell budget are refused before allocation; the
+//! `.yaml`, PGM `P2`/`P5`, PNG, scenario TOML, records JSONL and CSV) give `Ok` or a typed error
+//! naming the file, never a panic (and records, whatever runs their header claims, merge in time
+//! that grows with the records held); sizes claimed by headers beyond the cell budget are refused before allocation; the
 //! grid and MDP constructors refuse `width * height` overflows; every file in
 //! `tests/data/crashes/` (inputs that once crashed a parser) is replayed.
 //!
@@ -354,6 +355,94 @@ proptest! {
                 prop_assert!(msg.contains("mutated-"), "error does not name the file: {}", msg);
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Records files (of `batch --records`): hostile header counts, then byte mutations.
+
+/// A real records file of two runs in JSONL and in CSV, written once by the binary.
+fn records_seeds() -> &'static [(&'static str, String); 2] {
+    static SEEDS: std::sync::OnceLock<[(&'static str, String); 2]> = std::sync::OnceLock::new();
+    SEEDS.get_or_init(|| {
+        let dir = common::tempdir().unwrap();
+        let one = |fmt: &'static str| {
+            let file = dir.path().join(format!("r.{fmt}"));
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_rescue-sim"))
+                .args(["batch", "--seeds", "2", "--no-wall-time", "--format", fmt])
+                .arg("--records")
+                .arg(&file)
+                .output()
+                .unwrap();
+            assert_eq!(out.status.code(), Some(0));
+            (fmt, std::fs::read_to_string(&file).unwrap())
+        };
+        [one("jsonl"), one("csv")]
+    })
+}
+
+/// Header counts no study has, or the largest one may have.
+const HOSTILE_COUNTS: [u64; 7] = [0, 1, 3, u32::MAX as u64, 1 << 32, (1 << 32) + 1, u64::MAX];
+
+/// The records text with `field` of its header set to a hostile count.
+fn hostile_header(text: &str, field: usize, value: u64) -> String {
+    let (prefix, rest) = match text.strip_prefix("# ") {
+        Some(r) => ("# ", r),
+        None => ("", text),
+    };
+    let (head, body) = rest.split_once('\n').unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(head).unwrap();
+    match field {
+        0 => v["seeds"] = value.into(),
+        1 => v["first_seed"] = value.into(),
+        2 => v["shard"] = serde_json::json!({"index": value / 2, "count": value}),
+        _ => v["points"] = vec![serde_json::json!([]); (value % 5) as usize].into(),
+    }
+    format!("{prefix}{v}\n{body}")
+}
+
+/// Parses, merges and summarises; errors must name the file.
+fn check_records(name: &str, text: &str) -> Result<(), TestCaseError> {
+    use rescue_sim::study::{records, summary};
+    let file = match records::parse(name, text) {
+        Ok(f) => f,
+        Err(e) => {
+            prop_assert!(e.to_string().contains(name), "{}", e);
+            return Ok(());
+        }
+    };
+    let shards = file.meta.shard.count;
+    match summary::merge(vec![file]) {
+        Ok(m) => {
+            prop_assert!(m.missing <= m.meta.total());
+            let _ = m.missing_error(Some(shards)).map(|e| e.to_string());
+            let sums = summary::summarize(&m.meta, &m.records);
+            let _ = (
+                summary::markdown(&m.meta, &sums),
+                summary::csv_table(&m.meta, &sums),
+            );
+        }
+        Err(e) => prop_assert!(e.to_string().contains(name), "{}", e),
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn hostile_record_headers_are_refused_or_merged_without_walking_their_runs(
+        seed in 0..2usize,
+        field in 0..4usize,
+        value in 0..HOSTILE_COUNTS.len(),
+        ms in prop::collection::vec(mutation(), 0..3),
+    ) {
+        let (fmt, text) = &records_seeds()[seed];
+        let text = hostile_header(text, field, HOSTILE_COUNTS[value]);
+        let Ok(text) = String::from_utf8(apply(text.as_bytes(), &ms)) else {
+            return Ok(());
+        };
+        check_records(&format!("mutated.{fmt}"), &text)?;
     }
 }
 
