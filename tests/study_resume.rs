@@ -1,7 +1,8 @@
 //! Records files that a study continues or refuses: forged headers given to `merge` (overflow,
 //! absurd counts), `--resume` of a batch or a sweep cut short (a partial last line, a subset of
 //! the runs; JSONL and CSV) against the uninterrupted run, headers that do not match, and the
-//! real Ctrl-C path (SIGINT to the binary, exit 130, then `--resume`).
+//! real Ctrl-C path (SIGINT to the binary, exit 130, then `--resume`; `run`'s exit 130 is
+//! checked in recording_exits.rs).
 
 mod common;
 
@@ -515,26 +516,4 @@ fn ctrl_c_in_a_batch_prints_the_summary_keeps_complete_runs_and_resume_finishes_
     let y: serde_json::Value = serde_json::from_str(&resumed).unwrap();
     assert_eq!(x, y);
     assert_eq!(y["runs"], 60);
-}
-
-#[test]
-fn ctrl_c_in_a_run_ends_the_mission_with_exit_130() {
-    let d = common::tempdir().unwrap();
-    // Paced at real time, the paper mission takes minutes; Ctrl-C after a second.
-    let child = bin()
-        .args(["run", "--speed", "1"])
-        .current_dir(d.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1000));
-    interrupt(&child);
-    let out = child.wait_with_output().unwrap();
-    let (so, se) = (text(&out.stdout), text(&out.stderr));
-    assert_eq!(out.status.code(), Some(130), "{so}{se}");
-    assert!(
-        so.contains("FAILED") && so.contains("interrupted at"),
-        "{so}"
-    );
 }
