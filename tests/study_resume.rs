@@ -1,8 +1,8 @@
 //! Records files that a study continues or refuses: forged headers given to `merge` (overflow,
 //! absurd counts), `--resume` of a batch or a sweep cut short (a partial last line, a subset of
 //! the runs; JSONL and CSV) against the uninterrupted run, headers that do not match, and the
-//! real Ctrl-C path (SIGINT to the binary, exit 130, then `--resume`; `run`'s exit 130 is
-//! checked in recording_exits.rs).
+//! real Ctrl-C path (SIGINT to the binary, exit 130, then `--resume`; a second Ctrl-C; `run`'s
+//! exit 130 is checked in recording_exits.rs).
 
 mod common;
 
@@ -516,4 +516,28 @@ fn ctrl_c_in_a_batch_prints_the_summary_keeps_complete_runs_and_resume_finishes_
     let y: serde_json::Value = serde_json::from_str(&resumed).unwrap();
     assert_eq!(x, y);
     assert_eq!(y["runs"], 60);
+}
+
+#[test]
+fn a_second_ctrl_c_ends_the_process_at_once() {
+    let d = common::tempdir().unwrap();
+    // Paced at 1/1000 of real time, a physics step takes 17 s of wall time: the first Ctrl-C
+    // ends the mission only after the step it waits for, the second ends the process now,
+    // before any report is printed.
+    let child = bin()
+        .args(["run", "--speed", "0.001"])
+        .current_dir(d.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    interrupt(&child);
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    interrupt(&child);
+    let out = child.wait_with_output().unwrap();
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(130), "{so}{se}");
+    assert!(se.contains("Ctrl-C again quits at once"), "{se}");
+    assert!(!so.contains("rescue-sim:"), "the report was printed: {so}");
 }
