@@ -436,6 +436,18 @@ fn a_study_file_or_batch_of_absurd_size_is_refused_before_it_is_expanded() {
         err.contains("huge.toml: grid: 1000000000000 points"),
         "{err}"
     );
+    std::fs::write(
+        p.join("long.toml"),
+        "seeds = 4294967296\n[scenario]\npaper = true\n[grid]\nsim.safety = [true, false]\n",
+    )
+    .unwrap();
+    let out = run(&["sweep", "long.toml", "--out", "o"], p);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("long.toml: seeds: 2 points x 4294967296 seeds: more than 4294967296 runs"),
+        "{err}"
+    );
     let out = run(&["batch", "--seeds", "4294967297"], p);
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");

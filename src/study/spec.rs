@@ -193,29 +193,8 @@ impl Study {
             list.push(Vec::new());
         }
         // Counted before the grid is expanded, so that an absurd grid is refused, not built.
-        let npoints = axes
-            .iter()
-            .try_fold(list.len() as u64, |n, (_, v)| n.checked_mul(v.len() as u64));
-        let runs = npoints.and_then(|n| n.checked_mul(raw.seeds));
-        if npoints.is_none_or(|n| n > MAX_POINTS) {
-            return Err(bad(
-                "grid",
-                format!(
-                    "{} points: more than {MAX_POINTS}",
-                    npoints.map_or("more than 2^64".into(), |n| n.to_string())
-                ),
-            ));
-        }
-        if runs.is_none_or(|n| n > MAX_RUNS) {
-            return Err(bad(
-                "seeds",
-                format!(
-                    "{} points x {} seeds: more than {MAX_RUNS} runs",
-                    npoints.unwrap_or(0),
-                    raw.seeds
-                ),
-            ));
-        }
+        let sizes = axes.iter().map(|(_, v)| v.len());
+        check_size(list.len(), sizes, raw.seeds).map_err(|(key, m)| bad(key, m))?;
         // Every combination of the grid (the last key fastest).
         let mut combos: Vec<Vec<(String, Value)>> = vec![Vec::new()];
         for (k, vals) in &axes {
@@ -303,6 +282,34 @@ impl Study {
             plots,
         })
     }
+}
+
+/// A study of `list` points, each crossed with a grid of axes of `sizes`, over `seeds` seeds:
+/// at most `MAX_POINTS` points and `MAX_RUNS` runs, else the key to blame and the message.
+fn check_size(
+    list: usize,
+    sizes: impl Iterator<Item = usize>,
+    seeds: u64,
+) -> Result<(), (&'static str, String)> {
+    let mut points = Some(list as u64);
+    for n in sizes {
+        points = points.and_then(|p| p.checked_mul(n as u64));
+    }
+    match points {
+        Some(p) if p <= MAX_POINTS => {}
+        _ => {
+            let p = points.map_or("more than 2^64".into(), |p| p.to_string());
+            return Err(("grid", format!("{p} points: more than {MAX_POINTS}")));
+        }
+    }
+    let points = points.unwrap_or(0);
+    if points.checked_mul(seeds).is_none_or(|n| n > MAX_RUNS) {
+        return Err((
+            "seeds",
+            format!("{points} points x {seeds} seeds: more than {MAX_RUNS} runs"),
+        ));
+    }
+    Ok(())
 }
 
 /// A key as a file name: `sim.heading_sigma_deg` -> `sim_heading_sigma_deg`.
