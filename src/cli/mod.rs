@@ -6,6 +6,8 @@ mod bench_coord;
 mod commands;
 mod demo;
 mod generate;
+mod input;
+mod interrupt;
 mod study;
 mod viewer;
 
@@ -101,7 +103,7 @@ pub struct CheckArgs {
     /// Scenario file (TOML); the embedded paper scenario when omitted.
     pub scenario: Option<PathBuf>,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
 }
@@ -146,7 +148,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub plans: Option<PathBuf>,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -175,10 +177,15 @@ pub struct BatchArgs {
     /// Write one record per mission to this file as it finishes (see --format).
     #[arg(long, value_name = "FILE")]
     pub records: Option<PathBuf>,
+    /// Continue the --records file: skip the (point, seed) runs it holds, cut a partial last
+    /// line, append the rest; refused (exit 2) when its header is not the one this batch
+    /// would write.
+    #[arg(long, requires = "records")]
+    pub resume: bool,
     #[command(flatten)]
     pub runs: study::RunsArgs,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
 }
@@ -246,7 +253,7 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "goal")]
     pub save_plans: Option<PathBuf>,
     #[command(flatten)]
-    pub set: study::SetArgs,
+    pub set: input::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -308,7 +315,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             events: false,
             speed: None,
             plans: None,
-            set: study::SetArgs::default(),
+            set: input::SetArgs::default(),
             viewer: ViewerArgs::default(),
             budget: BudgetArgs::default(),
         }),

@@ -12,6 +12,12 @@ use crate::sim::{MissionReport, RobotReport};
 /// Version of the records format (the header's `rescue_sim_records`).
 pub const RECORDS_VERSION: u32 = 1;
 
+/// The most runs (points x seeds) a study may have: 2^32, years of missions on any cluster.
+pub const MAX_RUNS: u64 = 1 << 32;
+
+/// The most points a study may have: 2^20 (each is validated, its plans solved once).
+pub const MAX_POINTS: u64 = 1 << 20;
+
 /// The format of a records file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -20,6 +26,16 @@ pub enum Format {
     Jsonl,
     /// Comma-separated values with a header row.
     Csv,
+}
+
+impl Format {
+    /// Its name, also the records file's extension: `jsonl` or `csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Jsonl => "jsonl",
+            Format::Csv => "csv",
+        }
+    }
 }
 
 impl std::str::FromStr for Format {
@@ -116,6 +132,10 @@ pub struct Meta {
     /// Plots of the study.
     #[serde(default)]
     pub plots: Vec<PlotSpec>,
+    /// Fingerprint of every point's scenario (text with its overrides, map cells) and of the
+    /// plans file, if one was given (absent in files of older builds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
 }
 
 impl Meta {
@@ -142,11 +162,81 @@ impl Meta {
 
     /// The same study, whatever the shard.
     pub fn same_study(&self, o: &Meta) -> bool {
-        Meta {
-            shard: o.shard,
-            ..self.clone()
-        } == *o
+        self.mismatch(o, false).is_none()
     }
+
+    /// The first header field in which `other` differs from `self` (the shard too, when
+    /// `shard`): its name, its value in `self` and in `other`.
+    pub fn mismatch(&self, other: &Meta, shard: bool) -> Option<(&'static str, String, String)> {
+        let fp = |m: &Meta| m.fingerprint.clone().unwrap_or_else(|| "none".into());
+        let fields: [(&'static str, String, String); 9] = [
+            (
+                "rescue_sim_records",
+                self.rescue_sim_records.to_string(),
+                other.rescue_sim_records.to_string(),
+            ),
+            ("kind", self.kind.clone(), other.kind.clone()),
+            ("study", self.study.clone(), other.study.clone()),
+            ("points", json(&self.points), json(&other.points)),
+            ("seeds", self.seeds.to_string(), other.seeds.to_string()),
+            (
+                "first_seed",
+                self.first_seed.to_string(),
+                other.first_seed.to_string(),
+            ),
+            ("shard", self.shard.to_string(), other.shard.to_string()),
+            ("plots", json(&self.plots), json(&other.plots)),
+            ("scenario and plans fingerprint", fp(self), fp(other)),
+        ];
+        fields
+            .into_iter()
+            .filter(|(name, _, _)| shard || *name != "shard")
+            .find(|(_, a, b)| a != b)
+    }
+
+    /// Counts that a study can hold: at least one point and seed, the last seed at most
+    /// 2^64 - 1, at most [`MAX_RUNS`] runs, a shard `I/N` with `I < N`.
+    pub fn check_counts(&self) -> Result<(), String> {
+        if self.points.is_empty() || self.seeds == 0 {
+            return Err(format!(
+                "{} points x {} seeds: a study needs at least one of each",
+                self.points.len(),
+                self.seeds
+            ));
+        }
+        if self.first_seed.checked_add(self.seeds - 1).is_none() {
+            return Err(format!(
+                "first_seed {} + seeds {}: the last seed would pass 2^64 - 1",
+                self.first_seed, self.seeds
+            ));
+        }
+        if self.points.len() as u64 > MAX_POINTS {
+            return Err(format!(
+                "{} points: more than {MAX_POINTS}",
+                self.points.len()
+            ));
+        }
+        let runs = (self.points.len() as u64).checked_mul(self.seeds);
+        if runs.is_none_or(|n| n > MAX_RUNS) {
+            return Err(format!(
+                "{} points x {} seeds: more than {MAX_RUNS} runs",
+                self.points.len(),
+                self.seeds
+            ));
+        }
+        if self.shard.count == 0 || self.shard.index >= self.shard.count {
+            return Err(format!(
+                "shard {}/{}: expected I/N with 0 <= I < N",
+                self.shard.index, self.shard.count
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A header field as compact JSON, for messages.
+fn json<T: Serialize>(v: &T) -> String {
+    serde_json::to_string(v).expect("header fields serialise")
 }
 
 /// One mission's record: its point, the point's parameters, and every report field (with the
@@ -218,19 +308,39 @@ pub struct RecordWriter {
 }
 
 impl RecordWriter {
-    /// A writer to `path` (created or truncated), its header written.
+    /// A writer to `path` (created or truncated), its header written and flushed.
     pub fn create(path: &Path, format: Format, meta: &Meta) -> Result<Self, StudyError> {
         let file = std::fs::File::create(path).map_err(|e| StudyError::Io {
             path: path.to_path_buf(),
             what: "cannot create the records file",
             source: e,
         })?;
-        Self::new(
+        let mut w = Self::new(
             Box::new(std::io::BufWriter::new(file)),
             format,
             meta,
             path.display().to_string(),
-        )
+        )?;
+        w.flush()?;
+        Ok(w)
+    }
+
+    /// A writer that appends records to `path`, which already holds the header of `meta`.
+    pub fn append(path: &Path, format: Format, meta: &Meta) -> Result<Self, StudyError> {
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| StudyError::Io {
+                path: path.to_path_buf(),
+                what: "cannot open the records file to append",
+                source: e,
+            })?;
+        Ok(Self {
+            out: Box::new(std::io::BufWriter::new(file)),
+            format,
+            params: meta.param_keys(),
+            path: path.display().to_string(),
+        })
     }
 
     /// A writer to any stream.
@@ -371,9 +481,8 @@ pub fn parse(name: &str, text: &str) -> Result<RecordsFile, StudyError> {
             ),
         ));
     }
-    if meta.seeds == 0 || meta.shard.count == 0 || meta.shard.index >= meta.shard.count {
-        return Err(err(1, "header: seeds and shard out of range".into()));
-    }
+    meta.check_counts()
+        .map_err(|m| err(1, format!("header: {m}")))?;
     let mut records = Vec::new();
     match format {
         Format::Jsonl => {
