@@ -1,10 +1,10 @@
 //! Writes the paper demo: `cargo run --release --example paper_demo -- --out DIR [--seed N]
-//! [--time-limit S] [--quick]`. See `rescue_sim::demo::paper_demo`.
+//! [--time-limit S] [--quick]`. See `rescue_sim::app::demo::paper_demo`.
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use rescue_sim::demo::{paper_demo, DemoOptions};
+use rescue_sim::app::demo::{paper_demo, DemoOptions};
 
 /// The paper's two-robot rescue: a Rerun recording, Figs. 4-10 from our run, the epsilon study
 /// and the model comparison.

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use rescue_sim::demo::{report_text, showcase, ShowcaseOptions};
-use rescue_sim::scenario::auto::AutoLayout;
+use rescue_sim::app::demo::{report_text, showcase, ShowcaseOptions};
+use rescue_sim::generate::auto::AutoLayout;
 use rescue_sim::scenario::Scenario;
 
 /// Records a multi-robot rescue to DIR/<name>.rrd and DIR/<name>_trajectories.png.

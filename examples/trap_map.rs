@@ -5,7 +5,8 @@
 //! `cargo run --release --example trap_map -- [SCENARIO.toml]` (the paper scenario by default).
 use rescue_sim::map::Cell;
 use rescue_sim::mdp::analysis::{RolloutEnd, Rollouts};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 
 fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1);

@@ -5,19 +5,27 @@
 //! every goal, disc robots drive the policies in a Rapier physics world with actuation noise,
 //! parry proximity queries make one robot yield to another, and the whole run streams to Rerun.
 //!
-//! Modules, one concept each:
-//! - [`map`]: occupancy grids, their file formats, the clearance field and inflation.
-//! - [`mdp`]: the grid MDP problem, the value-iteration solver, and the policy.
+//! Modules, one concept each; each uses only the modules below it in this list:
+//! - [`app`]: the application layer beside the binary: the paper demo and the showcase.
+//! - [`study`]: overrides by TOML path, sweeps, per-run records, shards, merges, resumes.
+//! - [`viz`]: implements the simulation's recorder for Rerun, and PNG figures.
+//! - [`sim`]: the mission: a Rapier world of disc robots, its tick of phases (building
+//!   events, trips, intent, coordination, actuation with noise and the collision monitor,
+//!   physics and measurement), planned coordination by default or the paper's reactive rule.
+//! - [`tasks`]: which robot rescues which victim, in rounds of assignment.
+//! - [`generate`]: generated floors and scenario families, automatic layouts on any map.
+//! - [`plans`]: the solved MDP of every goal, re-solved after a change, saved and loaded.
 //! - [`scenario`]: typed, validated scenarios (TOML) with the embedded paper scenario.
-//! - [`sim`]: the Rapier world, controller, noise, yielding and mission logic.
-//! - [`study`]: overrides by TOML path, sweeps, per-run records, shards and merges.
-//! - [`viz`]: the recorder trait (Rerun, in-memory, no-op) and PNG figures.
-//! - [`demo`]: the paper demo and the showcase (recordings, figures, reports).
+//! - [`coord`]: joint plans of the team (LaCAM) and their execution order (temporal plan graph).
+//! - [`mdp`]: the grid MDP problem, the value-iteration solver, and the policy.
+//! - [`map`]: occupancy grids, their file formats, the clearance field and inflation.
+//! - [`geom`], [`text`]: small helpers.
 //!
 //! The paper's rescue, headless:
 //!
 //! ```
-//! use rescue_sim::scenario::{Plans, Scenario};
+//! use rescue_sim::scenario::Scenario;
+//! use rescue_sim::plans::Plans;
 //! use rescue_sim::sim::{Mission, MissionOptions};
 //! use rescue_sim::viz::MemoryRecorder;
 //!
@@ -31,11 +39,13 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod app;
 pub mod coord;
-pub mod demo;
+pub mod generate;
 pub mod geom;
 pub mod map;
 pub mod mdp;
+pub mod plans;
 pub mod scenario;
 pub mod sim;
 pub mod study;

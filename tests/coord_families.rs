@@ -5,8 +5,9 @@
 use rayon::prelude::*;
 
 use rescue_sim::coord::CoordError;
-use rescue_sim::scenario::family::{generate, Family};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::generate::family::{generate, Family};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{
     plan_coordination, run_seeds, Mission, MissionOptions, MissionReport, Prepared,
 };
@@ -14,7 +15,7 @@ use rescue_sim::viz::NoopRecorder;
 
 fn scenario(kind: Family, seed: u64, robots: usize) -> Scenario {
     let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
-    Scenario::from_generated(&g).unwrap_or_else(|e| panic!("{}: {e}", g.name))
+    g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name))
 }
 
 /// Runs `seeds` missions of one generated scenario (one floor); returns the reports.
@@ -142,7 +143,7 @@ fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots(
     // The dead-end family is a straight one-lane corridor along y = 2.5 (r1 at x = 6.5): moving
     // r2 to x = 8.4 puts it on an admissible cell, 1.9 m from r1, less than 0.8 + 0.8 + 0.4.
     let g = generate(Family::DeadEnd, 2, 2).unwrap();
-    let scn0 = Scenario::from_generated(&g).unwrap();
+    let scn0 = g.scenario().unwrap();
     let p = scn0.robots[0].start;
     let old = format!(
         "start = [{:.1}, {:.1}]",
@@ -154,7 +155,7 @@ fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots(
         &format!("start = [{:.1}, {:.1}]", p[0] + 1.9, p[1]),
         1,
     );
-    let scn = Scenario::from_generated(&g2).expect("the moved start is admissible");
+    let scn = g2.scenario().expect("the moved start is admissible");
     let plans = Plans::solve(&scn).expect("plans");
     match plan_coordination(&scn, &plans) {
         Err(e @ CoordError::StartsTooClose { .. }) => {
@@ -235,7 +236,7 @@ fn the_strict_heuristic_alone_keeps_the_transition_rule() {
                 }
             })
             .collect();
-        let plans = rescue_sim::scenario::Plans::solve(&scn).expect("plans");
+        let plans = rescue_sim::plans::Plans::solve(&scn).expect("plans");
         let trips = rescue_sim::tasks::initial_trips(&scn, &plans);
         let agents: Vec<AgentSpec> = scn
             .robots

@@ -4,8 +4,9 @@
 
 mod common;
 
-use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{run_seeds, Prepared};
 
 fn auto(map: &str, robots: usize) -> Scenario {

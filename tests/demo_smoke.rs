@@ -3,7 +3,7 @@ mod common;
 
 use std::path::Path;
 
-use rescue_sim::demo::{paper_demo, showcase, DemoOptions, ShowcaseOptions};
+use rescue_sim::app::demo::{paper_demo, showcase, DemoOptions, ShowcaseOptions};
 
 fn assert_files(dir: &Path, names: &[&str]) {
     for n in names {

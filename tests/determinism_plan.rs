@@ -3,9 +3,8 @@
 //! Gauss-Seidel agree on the greedy policy of the paper map (shortest model).
 
 use rescue_sim::mdp::{Policy, SolverOptions, Sweep, ValueIteration};
-use rescue_sim::scenario::{
-    build_mdp, plan_goal, planning_mask, solver_options, ModelKind, PlannerConfig, Scenario,
-};
+use rescue_sim::plans::{build_mdp, plan_goal, solver_options};
+use rescue_sim::scenario::{planning_mask, ModelKind, PlannerConfig, Scenario};
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()

@@ -11,7 +11,8 @@
 
 use std::path::{Path, PathBuf};
 
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{Event, EventKind, Frame, Mission, MissionOptions, MissionReport, Recorder};
 use serde_json::{json, Value};
 

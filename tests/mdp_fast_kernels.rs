@@ -7,12 +7,13 @@
 mod common;
 
 use common::XorShift;
-use rescue_sim::map::generate::rooms_and_doors;
+use rescue_sim::generate::floors::rooms_and_doors;
 use rescue_sim::mdp::{
-    set_tile_sweeps, ActionSet, GridMdp, Model, Policy, Solution, SolverOptions, StopRule, Sweep,
+    ActionSet, GridMdp, Model, Policy, Solution, SolverOptions, StopRule, Sweep,
     ValueIteration,
 };
-use rescue_sim::scenario::{plan_goal, ModelKind, Plans, Scenario};
+use rescue_sim::plans::{plan_goal, Plans};
+use rescue_sim::scenario::{ModelKind, Scenario};
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
@@ -152,21 +153,21 @@ fn blocked_jacobi_equals_generic_backup() {
                 max_sweeps: 100_000,
                 parallel: false,
                 fast: false,
+                tile_sweeps: 0,
             };
             let generic = run(&mdp, base);
             for parallel in [false, true] {
                 // Passes of 1, 2, 3, 5, 8 and 13 sweeps, and the default.
                 for t in [1usize, 2, 3, 5, 8, 13, 0] {
-                    set_tile_sweeps(t);
                     let fast = run(
                         &mdp,
                         SolverOptions {
                             parallel,
                             fast: true,
+                            tile_sweeps: t,
                             ..base
                         },
                     );
-                    set_tile_sweeps(0);
                     same(
                         &mdp,
                         &fast,
@@ -197,6 +198,7 @@ fn blocked_jacobi_sweep_cap_is_exact() {
             max_sweeps: cap,
             parallel: true,
             fast: true,
+            tile_sweeps: 0,
         };
         let fast = ValueIteration::new(o).solve(&mdp, |_, _| {});
         let generic =
@@ -311,7 +313,7 @@ fn repo_scenarios_plan_identically() {
                 let generic = ValueIteration::new(SolverOptions {
                     fast: false,
                     parallel: false,
-                    ..rescue_sim::scenario::solver_options(&cfg)
+                    ..rescue_sim::plans::solver_options(&cfg)
                 })
                 .solve(&a.mdp, |_, _| {})
                 .unwrap();

@@ -337,6 +337,7 @@ fn opts(epsilon: f64, stop: StopRule, sweep: Sweep) -> SolverOptions {
         max_sweeps: 1_000_000,
         parallel: false,
         fast: true,
+        tile_sweeps: 0,
     }
 }
 
@@ -752,6 +753,7 @@ fn hitting_max_sweeps_is_an_error_for_every_rule_and_sweep() {
                     max_sweeps: 3,
                     parallel,
                     fast: parallel,
+                    tile_sweeps: 0,
                 })
                 .solve(m, |_, _| {});
                 match r {

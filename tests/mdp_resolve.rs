@@ -15,10 +15,11 @@
 
 mod common;
 
-use rescue_sim::map::generate::rooms_and_doors;
+use rescue_sim::generate::floors::rooms_and_doors;
 use rescue_sim::map::{Cell, InflatedMap, OccupancyGrid};
 use rescue_sim::mdp::ValueIteration;
-use rescue_sim::scenario::{plan_goal, BareMap, GoalPlan, ModelKind, Plans, Scenario};
+use rescue_sim::plans::{plan_goal, GoalPlan, Plans};
+use rescue_sim::scenario::{BareMap, ModelKind, Scenario};
 
 const EPS: f64 = 1e-6;
 const VALUE_TOL: f64 = 20.0 * EPS;
@@ -180,7 +181,7 @@ fn change_and_check(
     p: &mut Plans,
     cells: &[usize],
     blocked: bool,
-) -> rescue_sim::scenario::ResolveStats {
+) -> rescue_sim::plans::ResolveStats {
     let changed = scn.set_cells(cells, blocked);
     let st = p.resolve(scn, &changed).unwrap();
     let worst = check(p, scn, &st.buried);

@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use common::maps_dir;
 use rescue_sim::map::{load_map, CellIndex, InflatedMap, LoadOptions, OccupancyGrid};
-use rescue_sim::scenario::{plan_goal, summarize, ModelKind, Plans, Scenario};
+use rescue_sim::plans::{plan_goal, summarize, Plans};
+use rescue_sim::scenario::{ModelKind, Scenario};
 
 /// The goal chosen for a map: the admissible cell of the largest 4-connected admissible
 /// component closest to the component's centroid (ties: lowest index), as world metres.

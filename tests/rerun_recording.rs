@@ -9,7 +9,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{Mission, MissionOptions};
 use rescue_sim::viz::rerun_recorder::{
     arrow_cells, blueprint, log_plans, RerunRecorder, MAX_ARROWS, TRAIL_EVERY,

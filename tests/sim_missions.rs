@@ -5,8 +5,9 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
-use rescue_sim::scenario::{CoordinationMode, Plans, Scenario};
+use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::{CoordinationMode, Scenario};
 use rescue_sim::sim::{EventKind, Mission, MissionOptions, MissionReport};
 use rescue_sim::viz::MemoryRecorder;
 

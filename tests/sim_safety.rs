@@ -1,7 +1,8 @@
 //! The collision monitor: with it on (the default), actuation noise at the paper's slip figure
 //! doubled and heading noise of 90 degrees touch no wall and no robot on the paper map.
 
-use rescue_sim::scenario::{NoiseConfig, Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::{NoiseConfig, Scenario};
 use rescue_sim::sim::{run_seeds, Prepared};
 
 fn contacts(noise: NoiseConfig, safety: bool, seeds: u64) -> (u32, u32, usize) {
@@ -46,9 +47,9 @@ fn without_the_monitor_slip_noise_does_touch_walls() {
 
 fn rooms_with_heavy_noise(replan_deviation: f64) -> (Scenario, Plans) {
     let g =
-        rescue_sim::scenario::family::generate(rescue_sim::scenario::family::Family::Rooms, 5, 8)
+        rescue_sim::generate::family::generate(rescue_sim::generate::family::Family::Rooms, 5, 8)
             .expect("layout");
-    let mut scn = Scenario::from_generated(&g).expect("scenario");
+    let mut scn = g.scenario().expect("scenario");
     scn.sim.noise = NoiseConfig::Gaussian {
         speed_sigma: 0.1,
         heading_sigma_deg: 90.0,

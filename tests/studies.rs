@@ -6,7 +6,8 @@ mod common;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::study::records;
 
 fn bin() -> Command {

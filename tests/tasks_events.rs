@@ -6,7 +6,8 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{EventKind, MemoryRecorder, Mission, MissionOptions, MissionReport};
 
 /// A text map `w` x `h` (1 m cells) with walls around and the given blocked rectangles
@@ -382,8 +383,8 @@ fn check_rejects_malformed_events_with_place_and_problem() {
 #[test]
 fn random_events_on_generated_floors_end_cleanly() {
     use rand::{RngExt, SeedableRng};
-    use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
-    use rescue_sim::scenario::family::{generate, Family};
+    use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
+    use rescue_sim::generate::family::{generate, Family};
     let mut outcomes = (0, 0);
     for (k, family) in [
         Family::Rooms,

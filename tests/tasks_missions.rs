@@ -3,8 +3,9 @@
 
 mod common;
 
-use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{run_seeds, MissionReport, Prepared};
 
 /// A scenario on `map` (a path) with `robots` robots by the entrance, `victims` victims spread
@@ -81,10 +82,10 @@ fn three_robots_ten_victims_on_real_maps() {
 
 /// The map of a generated family floor, written to a temporary folder.
 fn family_map(
-    family: rescue_sim::scenario::family::Family,
+    family: rescue_sim::generate::family::Family,
     seed: u64,
 ) -> (common::TempDir, std::path::PathBuf) {
-    let g = rescue_sim::scenario::family::generate(family, seed, 4).unwrap();
+    let g = rescue_sim::generate::family::generate(family, seed, 4).unwrap();
     let dir = common::tempdir().unwrap();
     let path = dir.path().join(&g.map_file);
     std::fs::write(&path, &g.map_text).unwrap();
@@ -93,7 +94,7 @@ fn family_map(
 
 #[test]
 fn three_robots_ten_victims_on_generated_floors() {
-    use rescue_sim::scenario::family::Family;
+    use rescue_sim::generate::family::Family;
     for family in [Family::Rooms, Family::Warehouse, Family::Crowd] {
         for seed in [3, 11] {
             let (_dir, map) = family_map(family, seed);
@@ -127,7 +128,7 @@ fn with_tasks(scn_map: &std::path::Path, robots: usize, victims: usize, tasks: &
 
 #[test]
 fn optimal_first_round_is_never_worse_than_greedy_and_missions_compare() {
-    use rescue_sim::scenario::family::Family;
+    use rescue_sim::generate::family::Family;
     for seed in [3, 5, 8] {
         let (_dir, map) = family_map(Family::Rooms, seed);
         let mut rounds = Vec::new();
@@ -194,7 +195,7 @@ fn optimal_first_round_is_never_worse_than_greedy_and_missions_compare() {
 
 #[test]
 fn capacity_two_carries_two_victims_in_one_trip() {
-    use rescue_sim::scenario::family::Family;
+    use rescue_sim::generate::family::Family;
     let (_dir, map) = family_map(Family::Crowd, 3);
     let toml = auto_scenario_toml(
         &map,
@@ -241,7 +242,7 @@ fn capacity_two_carries_two_victims_in_one_trip() {
 
 #[test]
 fn higher_priority_victims_are_rescued_first() {
-    use rescue_sim::scenario::family::Family;
+    use rescue_sim::generate::family::Family;
     let (_dir, map) = family_map(Family::Rooms, 5);
     let base = layout(&map, 1, 4, "");
     // The victim the optimal rule takes last with equal priorities gets the highest priority.
@@ -275,7 +276,7 @@ fn higher_priority_victims_are_rescued_first() {
 
 #[test]
 fn assignment_missions_are_deterministic() {
-    use rescue_sim::scenario::family::Family;
+    use rescue_sim::generate::family::Family;
     let (_dir, map) = family_map(Family::Warehouse, 7);
     let scn = layout(&map, 3, 10, "");
     let mut a = run_all(&scn, 2);

@@ -13,9 +13,10 @@
 mod common;
 
 use rand::{RngExt, SeedableRng};
-use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
-use rescue_sim::scenario::family::{generate, Family};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::generate::family::{generate, Family};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions, MissionReport};
 
 /// The scenario TOML of one random case on `map`, or `None` when the floor takes no layout.

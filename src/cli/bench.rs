@@ -8,12 +8,13 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 
-use rescue_sim::map::generate::rooms_and_doors;
+use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::generate::floors::rooms_and_doors;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
 use rescue_sim::mdp::{ActionSet, GridMdp, Model, SolverOptions, ValueIteration};
-use rescue_sim::scenario::auto::{auto_scenario_toml, AutoLayout};
+use rescue_sim::plans::Plans;
 use rescue_sim::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
-use rescue_sim::scenario::{default_crash_cost, Plans, Scenario};
+use rescue_sim::scenario::{default_crash_cost, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions};
 use rescue_sim::viz::NoopRecorder;
 
@@ -263,15 +264,15 @@ fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
         "Jacobi, temporal blocking",
         SolverOptions::paper(),
     )?;
-    rescue_sim::mdp::set_tile_sweeps(1);
     let one = solve_row(
         p,
         "paper",
         "Jacobi, 1 sweep per pass",
-        SolverOptions::paper(),
-    );
-    rescue_sim::mdp::set_tile_sweeps(0);
-    let one = one?;
+        SolverOptions {
+            tile_sweeps: 1,
+            ..SolverOptions::paper()
+        },
+    )?;
     let generic = ValueIteration::new(SolverOptions {
         fast: false,
         ..SolverOptions::paper()
@@ -921,7 +922,7 @@ fn replan_row(
         f64,
         Scenario,
         Plans,
-        rescue_sim::scenario::ResolveStats,
+        rescue_sim::plans::ResolveStats,
         usize,
     )> = None;
     for _ in 0..reps {

@@ -5,8 +5,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use rescue_sim::scenario::family::{generate, Family};
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::generate::family::{generate, Family};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{run_seeds, Mission, MissionOptions, MissionReport, Prepared};
 use rescue_sim::viz::NoopRecorder;
 
@@ -148,7 +149,7 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
             }
             let scenarios: Vec<Scenario> = (0..floors)
                 .filter_map(|f| generate(family, 1000 + f, n).ok())
-                .map(|g| Scenario::from_generated(&g))
+                .map(|g| g.scenario())
                 .collect::<Result<_, _>>()?;
             if scenarios.is_empty() {
                 println!(
@@ -165,10 +166,10 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
         println!("## Coordination: den520d, the showcase's auto layout with 2 exits ({seeds} seeds per row)\n");
         header();
         for n in [16usize, 32, 64] {
-            let toml = rescue_sim::scenario::auto::auto_scenario_toml(
+            let toml = rescue_sim::generate::auto::auto_scenario_toml(
                 map,
                 &std::fs::canonicalize(map)?.display().to_string(),
-                &rescue_sim::scenario::auto::AutoLayout {
+                &rescue_sim::generate::auto::AutoLayout {
                     robots: n,
                     exits: 2,
                     ..Default::default()

@@ -7,11 +7,9 @@ use anyhow::{bail, Context};
 use rescue_sim::map::formats::DEFAULT_MAX_CELLS;
 use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
 use rescue_sim::mdp::ActionSet;
+use rescue_sim::plans::{plan_goal, summarize, PlanSummary, Plans};
 use rescue_sim::scenario::defaults::{self, SPEED_RANGE};
-use rescue_sim::scenario::{
-    plan_goal, summarize, BareMap, CoordinationMode, ModelKind, NoiseConfig, PlanSummary, Plans,
-    Scenario,
-};
+use rescue_sim::scenario::{BareMap, CoordinationMode, ModelKind, NoiseConfig, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions, MissionReport};
 use rescue_sim::text::opt_seconds;
 use rescue_sim::viz::Recorder;

@@ -1,7 +1,7 @@
-//! `rescue-sim demo`: a thin wrapper over [`rescue_sim::demo::paper_demo`].
+//! `rescue-sim demo`: a thin wrapper over [`rescue_sim::app::demo::paper_demo`].
 use std::path::Path;
 
-use rescue_sim::demo::{paper_demo as run, DemoOptions};
+use rescue_sim::app::demo::{paper_demo as run, DemoOptions};
 
 /// Writes the paper demo into `out` and prints where its summary is.
 pub fn paper_demo(

@@ -6,8 +6,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use rescue_sim::scenario::family::{self, Family};
-use rescue_sim::scenario::Scenario;
+use rescue_sim::generate::family::{self, Family};
 
 #[derive(Debug, Args)]
 pub struct GenerateArgs {
@@ -34,7 +33,7 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
         }
     };
     // What is written must load: validate before writing.
-    Scenario::from_generated(&g)
+    g.scenario()
         .with_context(|| format!("generated scenario {} is invalid", g.name))?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;

@@ -13,7 +13,8 @@ use anyhow::{bail, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use rescue_sim::scenario::{Plans, Scenario};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{BatchReport, MissionReport};
 use rescue_sim::study::records::{self, RecordWriter, RECORDS_VERSION};
 use rescue_sim::study::summary::{self, PointSummary};

@@ -7,7 +7,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use rescue_sim::scenario::{GoalPlan, Plans, Scenario};
+use rescue_sim::plans::{GoalPlan, Plans};
+use rescue_sim::scenario::Scenario;
 use rescue_sim::viz::rerun_recorder::{self, blueprint, RerunRecorder};
 use rescue_sim::viz::{NoopRecorder, Recorder};
 

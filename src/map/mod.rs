@@ -2,7 +2,6 @@
 
 mod error;
 pub mod formats;
-pub mod generate;
 mod grid;
 pub mod inflate;
 

@@ -159,7 +159,7 @@ pub fn shortest_lengths(mdp: &GridMdp) -> Vec<f64> {
     dist
 }
 
-/// [`shortest_lengths`] rounded to `f32`, as [`crate::scenario::GoalPlan`] stores them (4
+/// [`shortest_lengths`] rounded to `f32`, as [`crate::plans::GoalPlan`] stores them (4
 /// bytes a cell instead of 8): bit for bit `shortest_lengths(mdp)[i] as f32`, without the `f64`
 /// array. The sums are formed in `f64` as there and each is rounded once when stored: with 4
 /// actions by the same breadth-first search; with 8 by Dijkstra with lazy deletion, where a

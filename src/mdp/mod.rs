@@ -20,7 +20,7 @@ pub use mask::Mask;
 pub use policy::Policy;
 pub use problem::{Action, ActionSet, GridMdp, Model, Outcome};
 pub use resolve::{resolve_shortest, Resolve, Resolved, FALLBACK_SHARE};
-pub use solver::{set_tile_sweeps, Solution, SolverOptions, StopRule, Sweep, ValueIteration};
+pub use solver::{Solution, SolverOptions, StopRule, Sweep, ValueIteration};
 
 /// The paper model's payoff of a move into each cell that brings the robot closer to the goal
 /// (-1000 into a blocked cell; empty for the shortest model), for the C reference of

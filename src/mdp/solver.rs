@@ -57,6 +57,10 @@ pub struct SolverOptions {
     /// sweeps, AVX2 where the CPU has it); they give bit-identical values (off for comparison
     /// only).
     pub fast: bool,
+    /// Sweeps per pass of the paper model's temporally blocked Jacobi kernel (0: chosen from
+    /// the row length so that a pass stays in cache); the values do not depend on it (tests and
+    /// benchmarks vary it).
+    pub tile_sweeps: usize,
 }
 
 impl SolverOptions {
@@ -69,6 +73,7 @@ impl SolverOptions {
             max_sweeps: 100_000,
             parallel: true,
             fast: true,
+            tile_sweeps: 0,
         }
     }
     /// Shortest-model settings: max change below 1e-6 m, ordered Gauss-Seidel.
@@ -80,6 +85,7 @@ impl SolverOptions {
             max_sweeps: 100_000,
             parallel: true,
             fast: true,
+            tile_sweeps: 0,
         }
     }
     /// The threshold the residual must fall below, for discount `gamma`.
@@ -102,17 +108,6 @@ pub struct Solution {
     pub residual: f64,
     /// Wall-clock seconds of the solve.
     pub seconds: f64,
-}
-
-/// Sweeps per pass of the blocked Jacobi kernel (0: chosen from the row length); a knob for
-/// `rescue-sim bench` only.
-static TILE_SWEEPS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-
-/// Sets the sweeps per pass of the paper model's blocked Jacobi kernel (0 restores the
-/// default); the values do not depend on it. For benchmarks.
-#[doc(hidden)]
-pub fn set_tile_sweeps(t: usize) {
-    TILE_SWEEPS.store(t, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// Updated cells from which the ordered sweep of the shortest model runs on two threads.
@@ -434,7 +429,7 @@ impl ValueIteration {
         let mut sweeps = 0;
         match o.sweep {
             Sweep::Jacobi if blocked_jacobi => {
-                let tiles = TILE_SWEEPS.load(std::sync::atomic::Ordering::Relaxed);
+                let tiles = o.tile_sweeps;
                 let t_max = if tiles > 0 {
                     tiles
                 } else {

@@ -1,7 +1,6 @@
 //! Changing a building's map during a mission (a collapse blocks cells, a clear frees them).
 
-use super::plan::planning_mask;
-use super::Scenario;
+use super::{planning_mask, Scenario};
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
 
 impl Scenario {

@@ -3,25 +3,17 @@
 //! Parsing is strict (`deny_unknown_fields`); validation loads and inflates the map and checks
 //! every robot, victim and exit against it, so that a [`Scenario`] value is always runnable.
 
-pub mod auto;
 mod change;
 pub use change::set_cells;
 pub mod defaults;
 mod error;
-pub mod family;
 mod file;
-mod plan;
-mod plans_io;
 mod validate;
 
 use std::path::{Path, PathBuf};
 
 pub use error::ScenarioError;
-pub use plan::{
-    build_mdp, plan_goal, plan_goal_on, planning_mask, solver_options, summarize, GoalPlan,
-    PlanSummary, Plans, ResolveStats, StartReport,
-};
-pub use plans_io::{fingerprint, PlansFileError};
+pub(crate) use validate::bfs;
 pub use validate::default_crash_cost;
 pub(crate) use validate::nearest_admissible;
 
@@ -365,6 +357,20 @@ impl Default for BareMap {
     }
 }
 
+/// The blocked mask the planner uses: the inflated map, or the raw map with `inflate = false`.
+pub fn planning_mask(
+    grid: &OccupancyGrid,
+    inflated: &InflatedMap,
+    unknown_is_free: bool,
+    inflate: bool,
+) -> Vec<bool> {
+    if inflate {
+        inflated.admissible.iter().map(|a| !a).collect()
+    } else {
+        grid.blocked_mask(unknown_is_free)
+    }
+}
+
 /// A building's floor as planning reads it: a grid, its inflation, and the scenario's settings
 /// that read them. [`Scenario::floor`] is the floor a scenario gives; a mission whose building
 /// changes keeps its own grid and inflation and plans on their floor, so that the scenario
@@ -386,7 +392,7 @@ pub struct Floor<'a> {
 impl Floor<'_> {
     /// Where robot centres may stand, per cell (see [`Scenario::admissible_mask`]).
     pub fn admissible_mask(&self) -> Vec<bool> {
-        plan::planning_mask(self.grid, self.inflated, self.unknown_is_free, self.inflate)
+        planning_mask(self.grid, self.inflated, self.unknown_is_free, self.inflate)
             .iter()
             .map(|b| !b)
             .collect()
@@ -469,22 +475,28 @@ impl Scenario {
         )
     }
 
-    /// A generated scenario ([`family::generate`]), validated as if its files were written
-    /// to the current folder.
-    pub fn from_generated(g: &family::Generated) -> Result<Self, ScenarioError> {
-        let path = PathBuf::from(format!("{}.toml", g.name));
+    /// A scenario from its text `toml`, named `name`, whose map file `map_file` holds the
+    /// ASCII map `map_text` (a generated scenario, [`crate::generate::family`]), validated as
+    /// if its files were written to the current folder.
+    pub fn from_texts(
+        name: &str,
+        toml: &str,
+        map_file: &str,
+        map_text: &str,
+    ) -> Result<Self, ScenarioError> {
+        let path = PathBuf::from(format!("{name}.toml"));
         let source = Source::File(path.clone());
-        let raw = file::parse(&g.toml, &source)?;
+        let raw = file::parse(toml, &source)?;
         let grid = crate::map::formats::parse_ascii(
-            &g.map_text,
-            Path::new(&g.map_file),
+            map_text,
+            Path::new(map_file),
             &crate::map::LoadOptions {
                 resolution: raw.map.resolution.unwrap_or(1.0),
                 origin: raw.map.origin.unwrap_or([0.0, 0.0]),
                 ..Default::default()
             },
         )?;
-        validate::validate(raw, source, PathBuf::from(&g.map_file), grid, &g.toml)
+        validate::validate(raw, source, PathBuf::from(map_file), grid, toml)
     }
 
     /// Parses scenario text against the schema only (unknown keys, wrong types), without
@@ -625,7 +637,7 @@ impl Scenario {
             },
         )?;
         let inflated = InflatedMap::new(&grid, radius, margin, false);
-        let admissible: Vec<bool> = plan::planning_mask(&grid, &inflated, false, inflate)
+        let admissible: Vec<bool> = planning_mask(&grid, &inflated, false, inflate)
             .iter()
             .map(|b| !b)
             .collect();

@@ -3,7 +3,7 @@
 use std::collections::VecDeque;
 
 use crate::map::OccupancyGrid;
-use crate::scenario::GoalPlan;
+use crate::plans::GoalPlan;
 
 /// Steering targets from policies, and the way back from inadmissible cells.
 pub struct Navigator {

@@ -6,7 +6,8 @@
 use super::world::Rect;
 use super::{Event, Frame, MissionReport};
 use crate::coord::Coordination;
-use crate::scenario::{Floor, Plans, Scenario};
+use crate::plans::Plans;
+use crate::scenario::{Floor, Scenario};
 
 /// The static scene of a mission, handed to [`Recorder::scene`] once.
 pub struct Scene<'a> {

@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use crate::scenario::family::FamilyError;
+use crate::generate::family::FamilyError;
 use crate::scenario::ScenarioError;
 
 /// Why a study, an override or a records file cannot be used.
@@ -82,7 +82,7 @@ pub enum StudyError {
     },
     /// A plans file cannot be used.
     #[error(transparent)]
-    PlansFile(#[from] crate::scenario::PlansFileError),
+    PlansFile(#[from] crate::plans::PlansFileError),
     /// A figure could not be written.
     #[error(transparent)]
     Figure(#[from] crate::viz::figures::FigureError),

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::overrides::{apply_all, Override};
 use super::StudyError;
-use crate::scenario::family::{self, Family, Generated};
+use crate::generate::family::{self, Family, Generated};
 use crate::scenario::{Scenario, Source, PAPER_TOML};
 
 /// A scenario before validation: its TOML text and how to read its map.
@@ -80,10 +80,9 @@ impl ScenarioInput {
         let r = match self {
             ScenarioInput::Paper => Scenario::paper_from_toml(&text),
             ScenarioInput::File { path, .. } => Scenario::from_toml_with(&text, path, max_cells),
-            ScenarioInput::Family(g) => Scenario::from_generated(&Generated {
-                toml: text,
-                ..(**g).clone()
-            }),
+            ScenarioInput::Family(g) => {
+                Scenario::from_texts(&g.name, &text, &g.map_file, &g.map_text)
+            }
         };
         r.map_err(|e| match e {
             // The line and column would be those of the edited document, not of the file:

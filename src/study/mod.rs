@@ -30,7 +30,8 @@ pub use records::{Format, Meta, Param, PlotSpec, Record, Shard};
 pub use spec::Study;
 pub use summary::{wilson, PointSummary};
 
-use crate::scenario::{Plans, Scenario};
+use crate::plans::Plans;
+use crate::scenario::Scenario;
 use crate::sim::{Mission, MissionOptions, MissionReport, Prepared};
 use crate::viz::NoopRecorder;
 

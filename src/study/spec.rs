@@ -28,7 +28,7 @@ use toml::{Table, Value};
 use super::overrides::{value_text, Override};
 use super::records::{Param, PlotSpec, MAX_POINTS, MAX_RUNS};
 use super::{ScenarioInput, StudyError};
-use crate::scenario::family::Family;
+use crate::generate::family::Family;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

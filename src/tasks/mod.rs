@@ -14,7 +14,8 @@ pub mod assign;
 
 use std::sync::Arc;
 
-use crate::scenario::{AssignmentRule, GoalPlan, Objective, Plans, Scenario, TaskConfig};
+use crate::plans::{GoalPlan, Plans};
+use crate::scenario::{AssignmentRule, Objective, Scenario, TaskConfig};
 
 /// One robot's trip.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -4,7 +4,8 @@
 use super::figures::{palette, Arrow, Background, MapFigure, Marker, MarkerShape, Trajectory};
 use crate::map::Cell;
 use crate::mdp::analysis::{RolloutEnd, Rollouts};
-use crate::scenario::{GoalPlan, Scenario};
+use crate::plans::GoalPlan;
+use crate::scenario::Scenario;
 
 /// Up to this many robots (and victims), figures label each; beyond, labels would overlap and
 /// the legend would list every robot, so they are left out (markers stay).

@@ -63,7 +63,8 @@ use rerun::{
 };
 
 use crate::map::Cell;
-use crate::scenario::{Floor, GoalPlan, Plans, Scenario};
+use crate::plans::{GoalPlan, Plans};
+use crate::scenario::{Floor, Scenario};
 use crate::sim::{Event, EventKind, Frame, MissionReport, Phase, RobotView, YieldStatus};
 use crate::viz::{Recorder, Scene};
 

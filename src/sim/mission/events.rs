@@ -7,7 +7,7 @@
 //!   a robot in the building (its radius plus the inflation distance plus one and a half cells
 //!   and 0.5 m, so that no robot, nor the stop it stands at, ends up inside rubble or the
 //!   inflated zone): those close together, in one batch, once no robot is within that reach of
-//!   any of them. Every change re-solves the plans (warm-started, [`crate::scenario::Plans::resolve`]),
+//!   any of them. Every change re-solves the plans (warm-started, [`crate::plans::Plans::resolve`]),
 //!   rebuilds the Rapier walls and calls a round of assignment and a new joint plan.
 //! - **Clear.** The cells become free at once (and leave any batch still waiting to close).
 //! - **Victim.** The robots are told `report_delay` seconds later; its plan is solved then.
@@ -17,7 +17,8 @@
 //!   back to the pool.
 
 use super::state::{MissionState, Victim, VictimStatus};
-use crate::scenario::{EventSpec, GoalPlan, GoalSpec};
+use crate::plans::GoalPlan;
+use crate::scenario::{EventSpec, GoalSpec};
 use crate::sim::controller::dist;
 use crate::sim::recorder::Recorder;
 use crate::sim::EventKind;
@@ -267,7 +268,7 @@ impl MissionState<'_> {
         self.victims[v].pos = p;
         self.victims[v].status = VictimStatus::Waiting;
         let name = self.victim_name(v).to_string();
-        match crate::scenario::plan_goal_on(&floor, &self.scn.planner, &name, p, |_, _| {}) {
+        match crate::plans::plan_goal_on(&floor, &self.scn.planner, &name, p, |_, _| {}) {
             Ok(plan) => {
                 self.victims[v].spec.position = p;
                 self.plans.victims[v] = std::sync::Arc::new(plan);
@@ -288,7 +289,7 @@ impl MissionState<'_> {
                 .map(|(p, _)| p),
         };
         goal.and_then(|p| {
-            crate::scenario::plan_goal_on(&floor, &self.scn.planner, &g.name, p, |_, _| {}).ok()
+            crate::plans::plan_goal_on(&floor, &self.scn.planner, &g.name, p, |_, _| {}).ok()
         })
     }
 

@@ -2,7 +2,8 @@
 //! [`crate::coord`] that plans them together.
 
 use crate::coord::{CoordError, Coordination, GoalInput, RobotInput};
-use crate::scenario::{Floor, ModelKind, Plans, Scenario};
+use crate::plans::Plans;
+use crate::scenario::{Floor, ModelKind, Scenario};
 use crate::tasks::Trip;
 
 /// Plans the scenario's robots together from their starts on their first trips
@@ -83,7 +84,7 @@ pub fn plan_from_on(
         used.binary_search(&g)
             .expect("every goal of a trip is listed")
     };
-    let all: Vec<&crate::scenario::GoalPlan> = plans
+    let all: Vec<&crate::plans::GoalPlan> = plans
         .victims
         .iter()
         .chain(plans.exits.iter())

@@ -39,7 +39,8 @@ use self::coordinator::Coordinator;
 use self::state::MissionState;
 use super::recorder::{Recorder, Scene};
 use super::{EventKind, Frame, MissionReport};
-use crate::scenario::{CoordinationMode, NoiseConfig, Plans, Scenario};
+use crate::plans::Plans;
+use crate::scenario::{CoordinationMode, NoiseConfig, Scenario};
 
 pub use joint::{plan_coordination, plan_coordination_with, plan_from, PlanState};
 pub use outcome::End;

@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use super::joint::plan_coordination_with;
 use crate::coord::{CoordError, Coordination};
-use crate::scenario::{AssignmentRule, CoordinationMode, Floor, Plans, Scenario};
+use crate::plans::Plans;
+use crate::scenario::{AssignmentRule, CoordinationMode, Floor, Scenario};
 use crate::sim::controller::Navigator;
 use crate::sim::world::{wall_rects, Rect};
 use crate::tasks::Trip;

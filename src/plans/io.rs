@@ -5,9 +5,9 @@
 
 use std::path::Path;
 
-use super::plan::{build_mdp, planning_mask, solver_options, GoalPlan, Plans};
-use super::Scenario;
+use super::{build_mdp, solver_options, GoalPlan, Plans};
 use crate::mdp::{GridMdp, Policy, Solution, SolverOptions};
+use crate::scenario::{planning_mask, Scenario};
 
 const MAGIC: &[u8; 8] = b"RSPLANS\0";
 /// Version 2: path lengths as 4-byte floats (`GoalPlan::distances` is `Vec<f32>`); version 1

@@ -1,6 +1,6 @@
 //! Generated floors for tests and benchmarks.
 
-use super::{Cell, OccupancyGrid};
+use crate::map::{Cell, OccupancyGrid};
 
 /// A rooms-and-doors floor: a `width x height` grid (cells) of square rooms of `room` cells
 /// separated by 1-cell walls, each wall between neighbouring rooms with a door of `door` cells

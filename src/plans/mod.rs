@@ -1,12 +1,18 @@
-//! Planning every goal of a scenario: one MDP per victim and per exit.
+//! Planning every goal of a scenario: one MDP per victim and per exit, solved by value
+//! iteration ([`Plans`]), re-solved after a change of map ([`Plans::resolve_on`]), saved and
+//! loaded with a fingerprint of each goal's MDP (`io.rs`).
+
+mod io;
+
+pub use io::{fingerprint, PlansFileError};
 
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::{Floor, ModelKind, PlannerConfig, Scenario, ScenarioError};
-use crate::map::{InflatedMap, OccupancyGrid};
+use crate::map::OccupancyGrid;
 use crate::mdp::{GridMdp, Mask, Model, Policy, Solution, SolverOptions, ValueIteration};
+use crate::scenario::{planning_mask, Floor, ModelKind, PlannerConfig, Scenario, ScenarioError};
 
 /// The solved MDP of one goal.
 #[derive(Debug, Clone)]
@@ -330,20 +336,6 @@ fn resolve_goal(
     }
 }
 
-/// The blocked mask the planner uses: the inflated map, or the raw map with `inflate = false`.
-pub fn planning_mask(
-    grid: &OccupancyGrid,
-    inflated: &InflatedMap,
-    unknown_is_free: bool,
-    inflate: bool,
-) -> Vec<bool> {
-    if inflate {
-        inflated.admissible.iter().map(|a| !a).collect()
-    } else {
-        grid.blocked_mask(unknown_is_free)
-    }
-}
-
 /// Builds and solves the MDP of one goal with planner settings `cfg`.
 pub fn plan_goal(
     scn: &Scenario,
@@ -461,6 +453,7 @@ pub fn solver_options(cfg: &PlannerConfig) -> SolverOptions {
         max_sweeps: cfg.max_sweeps,
         parallel: true,
         fast: true,
+        tile_sweeps: 0,
     }
 }
 

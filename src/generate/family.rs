@@ -87,6 +87,18 @@ pub struct Generated {
     pub toml: String,
 }
 
+impl Generated {
+    /// The scenario, validated as if its files were written to the current folder.
+    pub fn scenario(&self) -> Result<crate::scenario::Scenario, crate::scenario::ScenarioError> {
+        crate::scenario::Scenario::from_texts(
+            &self.name,
+            &self.toml,
+            &self.map_file,
+            &self.map_text,
+        )
+    }
+}
+
 /// Why a family could not be laid out with these parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("cannot lay out {family} with {robots} robots (seed {seed}): {why}")]

@@ -12,12 +12,10 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
+use crate::generate::auto::{auto_scenario_toml, AutoLayout};
 use crate::mdp::StopRule;
-use crate::scenario::auto::{auto_scenario_toml, AutoLayout};
-use crate::scenario::{
-    plan_goal, summarize, GoalPlan, ModelKind, PlanSummary, PlannerConfig, Plans, Scenario,
-    ScenarioError,
-};
+use crate::plans::{plan_goal, summarize, GoalPlan, PlanSummary, Plans};
+use crate::scenario::{ModelKind, PlannerConfig, Scenario, ScenarioError};
 use crate::sim::{BatchReport, Event, EventKind, Frame, Mission, MissionOptions, MissionReport};
 use crate::viz::figures::{
     palette, FigureError, LineChart, MapFigure, Marker, MarkerShape, Series, Trajectory,

@@ -5,10 +5,10 @@ use std::collections::VecDeque;
 use std::fmt::Write;
 use std::path::Path;
 
-use super::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
-use super::ScenarioError;
 use crate::geom::dist;
 use crate::map::{load_map, InflatedMap, LoadOptions, OccupancyGrid};
+use crate::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
+use crate::scenario::ScenarioError;
 
 /// What [`auto_scenario_toml`] lays out.
 #[derive(Debug, Clone, PartialEq)]
@@ -239,7 +239,7 @@ fn argmax(cells: &[usize], d: &[u32]) -> usize {
 }
 
 fn bfs(grid: &OccupancyGrid, admissible: &[bool], from: usize) -> Vec<u32> {
-    super::validate::bfs(grid, admissible, from)
+    crate::scenario::bfs(grid, admissible, from)
 }
 
 fn largest_component(grid: &OccupancyGrid, admissible: &[bool]) -> Vec<usize> {
