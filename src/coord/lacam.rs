@@ -132,16 +132,15 @@ struct HNode {
     config: Vec<u32>,
     prio: Vec<f64>,
     order: Vec<u32>,
-    tree: VecDeque<u32>,
+    /// Its constraint nodes still to try, breadth first; each is dropped (freed) once used.
+    tree: VecDeque<LNode>,
     parent: u32,
 }
 
-#[derive(Clone, Copy)]
+/// A low-level (constraint) node, as lacam3 keeps them: the constraints from the root, in
+/// order (robot, where it must go), owned by the node and freed with it.
 struct LNode {
-    parent: u32,
-    who: u32,
-    at: u32,
-    depth: u32,
+    cons: Vec<(usize, u32)>,
 }
 
 /// Plans all robots together. Deterministic: the same problem gives the same plan.
@@ -160,15 +159,18 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
             }
         })
         .collect();
-    // Memory: a configuration node holds its configuration twice (node and explored set), its
-    // priorities and order (about 24 bytes a robot, plus fixed overhead); a constraint node 16
-    // bytes plus its 4-byte slot in a tree. Both count against one budget.
+    // The budget counts every node ever created, never live bytes (constraint nodes are freed
+    // once used, and a count of live memory would make the search's end depend on how much was
+    // freed when): a configuration node as 24 bytes a robot plus 200 (its configuration twice,
+    // in the node and the explored set, its priorities and order), a constraint node as 20.
+    // The same problem so stops at the same node on every machine.
     let node_bytes = 24 * n + 200;
     let lnode_bytes = 20;
     let over_budget =
         |nodes: usize, lnodes: usize| nodes * node_bytes + lnodes * lnode_bytes >= p.memory_budget;
     let mut nodes: Vec<HNode> = Vec::new();
-    let mut lnodes: Vec<LNode> = Vec::new();
+    // Constraint nodes created so far (the budget's count; they themselves are freed).
+    let mut lnodes = 0usize;
     let mut explored: HashMap<Vec<u32>, u32> = HashMap::new();
     let mut open: Vec<u32> = Vec::new();
     let prio0: Vec<f64> = p.agents.iter().map(|a| a.priority).collect();
@@ -178,7 +180,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
     let mut best = (gen.remaining(&nodes[0].config), root);
     let mut exhausted = true;
     while let Some(&top) = open.last() {
-        if over_budget(nodes.len(), lnodes.len()) {
+        if over_budget(nodes.len(), lnodes) {
             exhausted = false;
             break;
         }
@@ -190,32 +192,20 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
             open.pop();
             continue;
         };
-        let cnode = lnodes[c as usize];
-        if (cnode.depth as usize) < n {
-            let i = nodes[ni].order[cnode.depth as usize] as usize;
+        let depth = c.cons.len();
+        if depth < n {
+            let i = nodes[ni].order[depth] as usize;
             let s = nodes[ni].config[i];
             for at in gen.successors(i, s) {
-                let id = lnodes.len() as u32;
-                lnodes.push(LNode {
-                    parent: c,
-                    who: i as u32,
-                    at,
-                    depth: cnode.depth + 1,
-                });
-                nodes[ni].tree.push_back(id);
+                let mut cons = Vec::with_capacity(depth + 1);
+                cons.extend_from_slice(&c.cons);
+                cons.push((i, at));
+                nodes[ni].tree.push_back(LNode { cons });
+                lnodes += 1;
             }
         }
-        let mut cons = Vec::new();
-        let mut x = c;
-        while x != NONE {
-            let l = lnodes[x as usize];
-            if l.who != NONE {
-                cons.push((l.who as usize, l.at));
-            }
-            x = l.parent;
-        }
-        cons.reverse();
-        let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &cons) else {
+        // `c` is used here for the last time and freed at the end of this pass.
+        let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &c.cons) else {
             continue;
         };
         // The rule is checked on every step the search keeps, whatever the heuristics did.
@@ -247,7 +237,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
 
 fn new_node(
     nodes: &mut Vec<HNode>,
-    lnodes: &mut Vec<LNode>,
+    lnodes: &mut usize,
     config: Vec<u32>,
     prio: Vec<f64>,
     parent: u32,
@@ -258,18 +248,12 @@ fn new_node(
             .total_cmp(&prio[a as usize])
             .then(a.cmp(&b))
     });
-    let root = lnodes.len() as u32;
-    lnodes.push(LNode {
-        parent: NONE,
-        who: NONE,
-        at: NONE,
-        depth: 0,
-    });
+    *lnodes += 1;
     nodes.push(HNode {
         config,
         prio,
         order,
-        tree: VecDeque::from([root]),
+        tree: VecDeque::from([LNode { cons: Vec::new() }]),
         parent,
     });
     (nodes.len() - 1) as u32
