@@ -9,8 +9,7 @@ mod common;
 use common::XorShift;
 use rescue_sim::generate::floors::rooms_and_doors;
 use rescue_sim::mdp::{
-    ActionSet, GridMdp, Model, Policy, Solution, SolverOptions, StopRule, Sweep,
-    ValueIteration,
+    ActionSet, GridMdp, Model, Policy, Solution, SolverOptions, StopRule, Sweep, ValueIteration,
 };
 use rescue_sim::plans::{plan_goal, Plans};
 use rescue_sim::scenario::{ModelKind, Scenario};

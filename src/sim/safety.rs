@@ -53,38 +53,55 @@ pub fn limit(
     if speed < 1e-9 {
         return v;
     }
-    let ball = Ball::new(radius as Real);
-    let pose = Pose::from_translation(Vector::new(pos[0] as Real, pos[1] as Real));
-    let mut v = v;
-    // Walls: slide along the first wall met (drop the velocity component into it), twice at
-    // most (a corner), then scale what is left to stop short of the next one.
+    let disc = Disc {
+        ball: Ball::new(radius as Real),
+        pose: Pose::from_translation(Vector::new(pos[0] as Real, pos[1] as Real)),
+        tick,
+    };
+    let v = slide(world, &disc, v);
+    let frac = wall_fraction(world, &disc, v, speed).min(disc_fraction(&disc, v, others));
+    [v[0] * frac, v[1] * frac]
+}
+
+/// The robot's disc where it stands, and the tick it is cast over.
+struct Disc {
+    ball: Ball,
+    pose: Pose,
+    tick: f64,
+}
+
+/// Walls: slides `v` along the first wall met (drops the velocity component into it), twice at
+/// most (a corner).
+fn slide(world: &World, d: &Disc, mut v: [f64; 2]) -> [f64; 2] {
     for _ in 0..2 {
         let vel = Vector::new(v[0] as Real, v[1] as Real);
-        match world.physics.cast_shape(
-            &pose,
+        let Some((_, hit)) = world.physics.cast_shape(
+            &d.pose,
             vel,
-            &ball,
-            options(tick, BUFFER),
+            &d.ball,
+            options(d.tick, BUFFER),
             QueryFilter::only_fixed(),
-        ) {
-            Some((_, hit)) => {
-                // The pipeline's `normal1` is the wall's, pointing at the robot.
-                let n = -hit.normal1;
-                let into = v[0] * n.x as f64 + v[1] * n.y as f64;
-                if into > 0.0 {
-                    v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
-                } else {
-                    break;
-                }
-            }
-            None => break,
+        ) else {
+            break;
+        };
+        // The pipeline's `normal1` is the wall's, pointing at the robot.
+        let n = -hit.normal1;
+        let into = v[0] * n.x as f64 + v[1] * n.y as f64;
+        if into <= 0.0 {
+            break;
         }
+        v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
     }
-    let mut frac = 1.0f64;
+    v
+}
+
+/// The fraction of the slid command `v` that stops the disc short of the next wall.
+///
+/// The pipeline reports the earliest hit only: a wall the disc already slides along (hit at
+/// time 0, not approached) would hide the next wall of a corner, so such walls are left out
+/// and the cast repeated.
+fn wall_fraction(world: &World, d: &Disc, v: [f64; 2], speed: f64) -> f64 {
     let vel = Vector::new(v[0] as Real, v[1] as Real);
-    // The pipeline reports the earliest hit only: a wall the disc already slides along (hit at
-    // time 0, not approached) would hide the next wall of a corner, so such walls are left out
-    // and the cast repeated.
     // At most one a pass (four passes): a fixed array, so the monitor allocates nothing.
     let mut skip: [Option<rapier2d::prelude::ColliderHandle>; 4] = [None; 4];
     for pass in 0..4 {
@@ -92,9 +109,10 @@ pub fn limit(
             !skip.contains(&Some(h))
         };
         let filter = QueryFilter::only_fixed().predicate(&keep);
-        let first = world
-            .physics
-            .cast_shape(&pose, vel, &ball, options(tick, BUFFER), filter);
+        let first =
+            world
+                .physics
+                .cast_shape(&d.pose, vel, &d.ball, options(d.tick, BUFFER), filter);
         let Some((handle, hit)) = first else {
             break;
         };
@@ -111,36 +129,42 @@ pub fn limit(
             world
                 .physics
                 .cast_shape(
-                    &pose,
+                    &d.pose,
                     vel,
-                    &ball,
-                    options(tick, target),
+                    &d.ball,
+                    options(d.tick, target),
                     QueryFilter::only_fixed().predicate(&keep),
                 )
                 .map(|(_, hit)| hit)
         };
-        frac = frac.min(fraction(wall, v, tick, -1.0));
-        break;
+        return fraction(wall, v, d.tick, -1.0);
     }
+    1.0
+}
+
+/// The fraction of `v` that keeps the disc [`BUFFER`] short of every grown disc of `others`.
+fn disc_fraction(d: &Disc, v: [f64; 2], others: &[Obstacle]) -> f64 {
+    let vel = Vector::new(v[0] as Real, v[1] as Real);
+    let mut frac = 1.0f64;
     for o in others {
         let other = Ball::new(o.radius as Real);
         let op = Pose::from_translation(Vector::new(o.centre[0] as Real, o.centre[1] as Real));
-        let disc = |target: f64| {
+        let cast = |target: f64| {
             query::cast_shapes(
-                &pose,
+                &d.pose,
                 vel,
-                &ball,
+                &d.ball,
                 &op,
                 Vector::ZERO,
                 &other,
-                options(tick, target),
+                options(d.tick, target),
             )
             .ok()
             .flatten()
         };
-        frac = frac.min(fraction(disc, v, tick, 1.0));
+        frac = frac.min(fraction(cast, v, d.tick, 1.0));
     }
-    [v[0] * frac, v[1] * frac]
+    frac
 }
 
 /// The fraction of the command that keeps the disc [`BUFFER`] short of the obstacle `cast`

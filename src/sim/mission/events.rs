@@ -43,47 +43,7 @@ impl MissionState<'_> {
             let Some(e) = self.agenda.pending.pop_front() else {
                 break;
             };
-            let line = match e.kind {
-                EventSpec::Collapse { cells } => {
-                    let (now, later) = self.collapse(&cells, &mut changed);
-                    self.emit(
-                        rec,
-                        EventKind::Collapse {
-                            cells: now,
-                            deferred: later,
-                        },
-                    );
-                    format!(
-                        "collapse of {} cells ({later} after robots left)",
-                        cells.len()
-                    )
-                }
-                EventSpec::Clear { cells } => {
-                    for batch in &mut self.agenda.deferred {
-                        batch.retain(|c| !cells.contains(c));
-                    }
-                    self.agenda.deferred.retain(|b| !b.is_empty());
-                    changed.extend(self.building.set_cells(&cells, false));
-                    self.emit(rec, EventKind::Clear { cells: cells.len() });
-                    format!("clear of {} cells", cells.len())
-                }
-                EventSpec::Victim {
-                    victim,
-                    report_delay,
-                } => {
-                    let line = format!(
-                        "victim {} found at [{:.1}, {:.1}], reported after {report_delay} s",
-                        victim.name, victim.position[0], victim.position[1]
-                    );
-                    self.agenda.unreported.push((e.time + report_delay, victim));
-                    line
-                }
-                EventSpec::RobotFailure { robot } => {
-                    let name = self.robots[robot].name.clone();
-                    set_down.extend(self.fail_robot(rec, robot, &mut changed));
-                    format!("robot {name} failed")
-                }
-            };
+            let line = self.apply_event(rec, e.time, e.kind, &mut changed, &mut set_down);
             self.event_log.push(format!("{:.2} s: {line}", e.time));
         }
         self.close_deferred(rec, &mut changed);
@@ -95,24 +55,78 @@ impl MissionState<'_> {
         for (v, at) in set_down {
             self.set_down(v, at);
         }
-        // Victims whose report delay is over (this runs every tick: nothing moves when none is).
-        if self
-            .agenda
-            .unreported
-            .iter()
-            .any(|(t, _)| *t <= self.clock.time + 1e-9)
-        {
+        self.report_victims(rec);
+        if !self.robots.iter().any(|r| r.active()) {
+            // Nobody inside is stuck: the team waits outside for what comes.
+            self.last_progress = self.clock.time;
+        }
+    }
+
+    /// One scenario event of time `time`: cells changed go into `changed`, victims a failed
+    /// robot carried into `set_down`; returns the line of the report's event log.
+    fn apply_event(
+        &mut self,
+        rec: &mut dyn Recorder,
+        time: f64,
+        kind: EventSpec,
+        changed: &mut Vec<usize>,
+        set_down: &mut Vec<(usize, [f64; 2])>,
+    ) -> String {
+        match kind {
+            EventSpec::Collapse { cells } => {
+                let (now, later) = self.collapse(&cells, changed);
+                self.emit(
+                    rec,
+                    EventKind::Collapse {
+                        cells: now,
+                        deferred: later,
+                    },
+                );
+                format!(
+                    "collapse of {} cells ({later} after robots left)",
+                    cells.len()
+                )
+            }
+            EventSpec::Clear { cells } => {
+                for batch in &mut self.agenda.deferred {
+                    batch.retain(|c| !cells.contains(c));
+                }
+                self.agenda.deferred.retain(|b| !b.is_empty());
+                changed.extend(self.building.set_cells(&cells, false));
+                self.emit(rec, EventKind::Clear { cells: cells.len() });
+                format!("clear of {} cells", cells.len())
+            }
+            EventSpec::Victim {
+                victim,
+                report_delay,
+            } => {
+                let line = format!(
+                    "victim {} found at [{:.1}, {:.1}], reported after {report_delay} s",
+                    victim.name, victim.position[0], victim.position[1]
+                );
+                self.agenda.unreported.push((time + report_delay, victim));
+                line
+            }
+            EventSpec::RobotFailure { robot } => {
+                let name = self.robots[robot].name.clone();
+                set_down.extend(self.fail_robot(rec, robot, changed));
+                format!("robot {name} failed")
+            }
+        }
+    }
+
+    /// The robots are told of the victims whose report delay is over (this runs every tick:
+    /// nothing moves when none is).
+    fn report_victims(&mut self, rec: &mut dyn Recorder) {
+        let now = self.clock.time;
+        if self.agenda.unreported.iter().any(|(t, _)| *t <= now + 1e-9) {
             let (due, later): (Vec<_>, Vec<_>) = std::mem::take(&mut self.agenda.unreported)
                 .into_iter()
-                .partition(|(t, _)| *t <= self.clock.time + 1e-9);
+                .partition(|(t, _)| *t <= now + 1e-9);
             self.agenda.unreported = later;
             for (_, g) in due {
                 self.add_victim(rec, g);
             }
-        }
-        if !self.robots.iter().any(|r| r.active()) {
-            // Nobody inside is stuck: the team waits outside for what comes.
-            self.last_progress = self.clock.time;
         }
     }
 
