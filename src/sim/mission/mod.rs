@@ -117,7 +117,26 @@ struct Buffers {
 ///
 /// [`Mission::run`] runs it to its end. A caller that steps it itself (a viewer, a learning
 /// environment, a benchmark) calls [`Mission::start`], then [`Mission::tick`] until it returns
-/// an [`End`], then [`Mission::finish`].
+/// an [`End`], then [`Mission::finish`]:
+///
+/// ```
+/// use rescue_sim::plans::Plans;
+/// use rescue_sim::scenario::Scenario;
+/// use rescue_sim::sim::{End, Mission, MissionOptions, NoopRecorder};
+///
+/// let scn = Scenario::paper().unwrap();
+/// let plans = Plans::solve(&scn).unwrap();
+/// let mut mission = Mission::new(&scn, &plans, MissionOptions::default());
+/// let mut rec = NoopRecorder;
+/// mission.start(&mut rec);
+/// let mut ticks = 0;
+/// while mission.tick(&mut rec).is_none() {
+///     ticks += 1; // one control tick (0.1 s): read the state, change nothing
+/// }
+/// assert_eq!(mission.end(), Some(&End::Success));
+/// let report = mission.finish(&mut rec);
+/// assert!(report.success && ticks > 1000);
+/// ```
 pub struct Mission<'a> {
     st: MissionState<'a>,
     coord: Box<dyn Coordinator + 'a>,
