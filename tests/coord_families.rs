@@ -85,23 +85,39 @@ fn dead_end_head_on_is_reported_infeasible_before_and_during_the_mission() {
         let plans = Plans::solve(&scn).expect("plans");
         match plan_coordination(&scn, &plans) {
             Err(CoordError::Infeasible {
-                robots, exhausted, ..
+                robots,
+                starts,
+                exhausted,
+                ..
             }) => {
                 assert!(
                     exhausted,
                     "seed {seed}: the search must prove it, not run out of budget"
                 );
                 assert_eq!(robots, vec!["r1".to_string(), "r2".to_string()]);
+                let own: Vec<[f64; 2]> = scn.robots.iter().map(|r| r.start).collect();
+                assert_eq!(
+                    starts, own,
+                    "seed {seed}: the starts named are the robots' own"
+                );
             }
             other => panic!("seed {seed}: expected infeasible, got {other:?}"),
         }
         let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder);
         let why = r.failure.clone().unwrap_or_default();
         assert!(!r.success && !r.deadlock, "seed {seed}: {r:?}");
-        assert!(
-            why.starts_with("infeasible:") && why.contains("r1") && why.contains("r2"),
-            "{why}"
+        // Who cannot pass whom, from where they start; then where the search left them.
+        let [a, b] = [scn.robots[0].start, scn.robots[1].start];
+        let head = format!(
+            "infeasible: r1 (start [{:.1}, {:.1}]) and r2 (start [{:.1}, {:.1}]) cannot pass each other: no joint plan exists",
+            a[0], a[1], b[0], b[1]
         );
+        assert!(why.starts_with(&head), "{why}\nexpected: {head}");
+        let deepest = why
+            .split_once("; most advanced configuration searched: r1 at [")
+            .unwrap_or_else(|| panic!("{why}"))
+            .1;
+        assert!(deepest.contains("], r2 at ["), "{why}");
         assert!(
             r.sim_time_s < 1.0,
             "an infeasible mission ends at once, not by the watchdog"

@@ -90,8 +90,13 @@ impl Recorder for Digest {
     fn event(&mut self, e: &Event) {
         self.event_count += 1;
         let mut e = e.clone();
-        if let EventKind::Resolved { millis, .. } = &mut e.kind {
-            *millis = 0.0;
+        match &mut e.kind {
+            EventKind::Resolved { millis, .. } => *millis = 0.0,
+            // Its wording may change (issue 18); that it is infeasible may not.
+            EventKind::Failure { reason } if reason.starts_with("infeasible:") => {
+                *reason = "infeasible:".to_string()
+            }
+            _ => {}
         }
         fnv(
             &mut self.events,

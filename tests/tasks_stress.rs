@@ -13,59 +13,10 @@
 mod common;
 
 use rand::{RngExt, SeedableRng};
-use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions, MissionReport};
-
-/// The scenario TOML of one random case on `map`, or `None` when the floor takes no layout.
-fn case_toml(
-    map: &std::path::Path,
-    rng: &mut rand_chacha::ChaCha8Rng,
-    robots: usize,
-    seed: u64,
-) -> Option<String> {
-    let victims = rng.random_range(robots..=robots + 8);
-    let toml = auto_scenario_toml(
-        map,
-        &map.display().to_string(),
-        &AutoLayout {
-            robots,
-            victims: Some(victims),
-            exits: 1 + (seed as usize % 2),
-            ..Default::default()
-        },
-    )
-    .ok()?;
-    let cap = rng.random_range(1..=3usize);
-    let mut toml = toml.replace("[[robots]]\n", &format!("[[robots]]\ncapacity = {cap}\n"));
-    if rng.random_bool(0.4) {
-        toml = toml.replace("assignment = \"optimal\"", "assignment = \"greedy\"");
-    }
-    if rng.random_bool(0.3) {
-        toml = toml.replace("[tasks]\n", "[tasks]\nobjective = \"sum_of_times\"\n");
-    }
-    if rng.random_bool(0.2) {
-        toml = toml.replace("model = \"shortest\"", "model = \"paper\"");
-    }
-    let noise = ["gaussian", "slip", "none"][rng.random_range(0..3)];
-    toml = toml.replace("[sim]\n", &format!("[sim]\nnoise = \"{noise}\"\n"));
-    // Time enough for one robot to do everything alone.
-    Some(
-        toml.lines()
-            .map(|l| {
-                if l.starts_with("time_limit = ") {
-                    "time_limit = 5000".to_string()
-                } else {
-                    l.to_string()
-                }
-            })
-            .collect::<Vec<_>>()
-            .join("\n")
-            + "\n",
-    )
-}
 
 /// Random events for `base`: up to three collapses, some cleared later, up to two victims found
 /// late, maybe a robot failure.
@@ -151,7 +102,7 @@ fn run_case(seed: u64, k: usize, most: usize) -> Option<(MissionReport, Option<S
     let dir = common::tempdir().unwrap();
     let map = dir.path().join(&g.map_file);
     std::fs::write(&map, &g.map_text).unwrap();
-    let toml = case_toml(&map, &mut rng, robots, seed)?;
+    let toml = common::stress_case_toml(&map, &mut rng, robots, seed)?;
     let base_path = dir.path().join("base.toml");
     std::fs::write(&base_path, &toml).unwrap();
     let base = Scenario::load(&base_path).unwrap_or_else(|e| panic!("{e}"));

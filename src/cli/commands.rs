@@ -9,8 +9,8 @@ use rescue_sim::map::{load_map, InflatedMap, LoadOptions};
 use rescue_sim::mdp::ActionSet;
 use rescue_sim::plans::{plan_goal, summarize, PlanSummary, Plans};
 use rescue_sim::scenario::defaults::{self, SPEED_RANGE};
-use rescue_sim::scenario::{BareMap, CoordinationMode, ModelKind, NoiseConfig, Scenario};
-use rescue_sim::sim::{Mission, MissionOptions, MissionReport};
+use rescue_sim::scenario::{BareMap, ModelKind, NoiseConfig, Scenario};
+use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Prepared, Start};
 use rescue_sim::text::opt_seconds;
 use rescue_sim::viz::Recorder;
 
@@ -271,8 +271,41 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
         println!("  event at {} s: {}", e.time, describe_event(&scn, &e.kind));
     }
     let plans = solve_plans(&scn)?;
-    let trips = rescue_sim::tasks::initial_trips(&scn, &plans);
-    for (r, t) in scn.robots.iter().zip(&trips) {
+    // What `run` does at time 0, from the code the mission starts from.
+    let prep = Prepared::new(&scn, &plans);
+    print_first_trips(&scn, &prep);
+    match prep.start() {
+        Start::Reactive => Ok(ExitCode::SUCCESS),
+        Start::Planned {
+            coordination: c, ..
+        } => {
+            println!(
+                "  joint plan ({}): {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
+                c.plan.method,
+                c.plan.routes.len(),
+                c.plan.makespan,
+                c.graph.cell,
+                c.plan.nodes
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Start::Fails(why) => {
+            println!("  a mission fails at time 0: {why}");
+            eprintln!(
+                "{}: a mission fails at time 0 (exit code 1): {why}",
+                scn.source
+            );
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
+/// Each robot's first trip, as the mission starts it.
+fn print_first_trips(scn: &Scenario, prep: &Prepared) {
+    if prep.everyone_out_first() {
+        println!("  the first trips admit no joint plan: every robot goes out first by its best exit, and the rounds after the exits send robots back in");
+    }
+    for (r, t) in scn.robots.iter().zip(prep.trips()) {
         match t {
             Some(t) => println!(
                 "  first trip of {}: {} -> exit {}",
@@ -290,23 +323,6 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
             ),
         }
     }
-    if scn.sim.coordination == CoordinationMode::Planned {
-        match rescue_sim::sim::plan_coordination_with(&scn, &plans, &trips) {
-            Ok(c) => println!(
-                "  joint plan ({}): {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
-                c.plan.method,
-                c.plan.routes.len(),
-                c.plan.makespan,
-                c.graph.cell,
-                c.plan.nodes
-            ),
-            Err(e) => {
-                eprintln!("error: {}: {e}", scn.source);
-                return Ok(ExitCode::from(2));
-            }
-        }
-    }
-    Ok(ExitCode::SUCCESS)
 }
 
 #[derive(serde::Serialize)]

@@ -123,11 +123,14 @@ pub enum CoordError {
         required: f64,
     },
     /// No joint plan exists (or none was found within the budget).
-    #[error("infeasible: {}", infeasible_message(.robots, .places, *.exhausted, *.nodes))]
+    #[error("infeasible: {}", infeasible_message(.robots, .starts, .places, *.exhausted, *.nodes))]
     Infeasible {
-        /// Robots that cannot all finish.
+        /// Robots that cannot all finish: those still in the building in the most advanced
+        /// joint configuration the search reached.
         robots: Vec<String>,
-        /// Where they are stuck, world metres.
+        /// Where they start (where they stood when planned), world metres.
+        starts: Vec<[f64; 2]>,
+        /// Where they stand in that configuration, world metres.
         places: Vec<[f64; 2]>,
         /// Every reachable joint configuration was explored.
         exhausted: bool,
@@ -136,26 +139,47 @@ pub enum CoordError {
     },
 }
 
+/// `a`, `a and b`, `a, b and c`.
+fn and_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+/// The robots stuck, from where they start; then where the search left them.
 fn infeasible_message(
     robots: &[String],
+    starts: &[[f64; 2]],
     places: &[[f64; 2]],
     exhausted: bool,
     nodes: usize,
 ) -> String {
+    let at = |p: &[f64; 2]| format!("[{:.1}, {:.1}]", p[0], p[1]);
     let who: Vec<String> = robots
         .iter()
-        .zip(places)
-        .map(|(r, p)| format!("{r} at [{:.1}, {:.1}]", p[0], p[1]))
+        .zip(starts)
+        .map(|(r, p)| format!("{r} (start {})", at(p)))
         .collect();
+    let deepest: Vec<String> = robots
+        .iter()
+        .zip(places)
+        .map(|(r, p)| format!("{r} at {}", at(p)))
+        .collect();
+    let (who, deepest) = (and_list(&who), deepest.join(", "));
+    let blocked = match robots.len() {
+        1 => "cannot finish its trip",
+        2 => "cannot pass each other",
+        _ => "cannot all pass each other",
+    };
     if exhausted {
         format!(
-            "no joint plan exists for {} (all {nodes} reachable joint configurations explored; no passing place lets them pass each other)",
-            who.join(", ")
+            "{who} {blocked}: no joint plan exists (all {nodes} reachable joint configurations explored, no passing place lets them through); most advanced configuration searched: {deepest}"
         )
     } else {
         format!(
-            "no joint plan found for {} within the search budget ({nodes} joint configurations)",
-            who.join(", ")
+            "no joint plan found for {who} within the search budget ({nodes} joint configurations; they did not get past each other); most advanced configuration searched: {deepest}"
         )
     }
 }
@@ -350,6 +374,11 @@ impl Coordination {
 fn infeasible(f: &SearchFailure, robots: &[RobotInput], graph: &CoordGraph) -> CoordError {
     CoordError::Infeasible {
         robots: f.stuck.iter().map(|&i| robots[i].name.clone()).collect(),
+        starts: f
+            .stuck
+            .iter()
+            .map(|&i| robots[i].position.unwrap_or([f64::NAN; 2]))
+            .collect(),
         places: f.at.iter().map(|&v| graph.point(v)).collect(),
         exhausted: f.exhausted,
         nodes: f.nodes,

@@ -135,3 +135,52 @@ pub fn falsely_unreachable(
     }
     wrong
 }
+
+/// The scenario TOML of one random case of `tasks_stress` on `map`, or `None` when the floor takes no layout.
+pub fn stress_case_toml(
+    map: &std::path::Path,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    robots: usize,
+    seed: u64,
+) -> Option<String> {
+    use rand::RngExt as _;
+    let victims = rng.random_range(robots..=robots + 8);
+    let toml = rescue_sim::generate::auto::auto_scenario_toml(
+        map,
+        &map.display().to_string(),
+        &rescue_sim::generate::auto::AutoLayout {
+            robots,
+            victims: Some(victims),
+            exits: 1 + (seed as usize % 2),
+            ..Default::default()
+        },
+    )
+    .ok()?;
+    let cap = rng.random_range(1..=3usize);
+    let mut toml = toml.replace("[[robots]]\n", &format!("[[robots]]\ncapacity = {cap}\n"));
+    if rng.random_bool(0.4) {
+        toml = toml.replace("assignment = \"optimal\"", "assignment = \"greedy\"");
+    }
+    if rng.random_bool(0.3) {
+        toml = toml.replace("[tasks]\n", "[tasks]\nobjective = \"sum_of_times\"\n");
+    }
+    if rng.random_bool(0.2) {
+        toml = toml.replace("model = \"shortest\"", "model = \"paper\"");
+    }
+    let noise = ["gaussian", "slip", "none"][rng.random_range(0..3)];
+    toml = toml.replace("[sim]\n", &format!("[sim]\nnoise = \"{noise}\"\n"));
+    // Time enough for one robot to do everything alone.
+    Some(
+        toml.lines()
+            .map(|l| {
+                if l.starts_with("time_limit = ") {
+                    "time_limit = 5000".to_string()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n",
+    )
+}

@@ -40,12 +40,12 @@ use self::state::MissionState;
 use super::recorder::{Recorder, Scene};
 use super::{EventKind, Frame, MissionReport};
 use crate::plans::Plans;
-use crate::scenario::{CoordinationMode, NoiseConfig, Scenario};
+use crate::scenario::{NoiseConfig, Scenario};
 
 pub use joint::{plan_coordination, plan_coordination_with, plan_from, PlanState};
 pub use outcome::End;
 pub use planned::{CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT};
-pub use prepared::Prepared;
+pub use prepared::{Prepared, Start};
 
 /// Options that are not part of the scenario.
 #[derive(Debug, Clone, Default)]
@@ -157,14 +157,17 @@ impl<'a> Mission<'a> {
             .prepared
             .clone()
             .unwrap_or_else(|| Arc::new(Prepared::new(scn, plans)));
-        let coord: Box<dyn Coordinator> = match (scn.sim.coordination, prep.coordination()) {
-            (CoordinationMode::Reactive, _) => Box::new(reactive::Reactive::new(scn.robots.len())),
-            (CoordinationMode::Planned, Some(c)) => {
-                Box::new(planned::Planned::new(c.clone(), tasks::TaskRounds))
-            }
-            (CoordinationMode::Planned, None) => Box::new(coordinator::NoPlan),
+        let (coord, unplannable): (Box<dyn Coordinator>, _) = match prep.start() {
+            Start::Reactive => (Box::new(reactive::Reactive::new(scn.robots.len())), None),
+            Start::Planned { coordination, .. } => (
+                Box::new(planned::Planned::new(
+                    coordination.clone(),
+                    tasks::TaskRounds,
+                )),
+                None,
+            ),
+            Start::Fails(why) => (Box::new(coordinator::NoPlan), Some(why.to_string())),
         };
-        let unplannable = prep.coordination_error().map(str::to_string);
         let st = MissionState::new(
             scn,
             plans,

@@ -116,4 +116,33 @@ impl Prepared {
             .and_then(|c| c.as_ref().err())
             .map(|s| s.as_str())
     }
+
+    /// What a mission of this scenario does at time 0: the one answer [`super::Mission`]
+    /// starts from and `rescue-sim check` reports.
+    pub fn start(&self) -> Start<'_> {
+        match &self.coordination {
+            None => Start::Reactive,
+            Some(Ok(c)) => Start::Planned {
+                coordination: c,
+                everyone_out_first: self.everyone_out_first,
+            },
+            Some(Err(why)) => Start::Fails(why),
+        }
+    }
+}
+
+/// What a mission does at time 0 ([`Prepared::start`]).
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// The paper's reactive rule: the robots set off on their first trips, no joint plan.
+    Reactive,
+    /// Planned coordination: the robots set off on this joint plan.
+    Planned {
+        /// The joint plan of the first trips, or of every robot going out.
+        coordination: &'a Arc<Coordination>,
+        /// The first trips admitted no joint plan, so every robot goes out first.
+        everyone_out_first: bool,
+    },
+    /// No joint plan: the mission ends at time 0 with this failure (`infeasible: ...`).
+    Fails(&'a str),
 }
