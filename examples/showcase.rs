@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use rescue_sim::app::demo::{report_text, showcase, ShowcaseOptions};
+use rescue_sim::app::demo::{showcase, ShowcaseOptions};
 use rescue_sim::generate::auto::AutoLayout;
-use rescue_sim::scenario::Scenario;
+use rescue_sim::sim::TableStyle;
 
 /// Records a multi-robot rescue to DIR/<name>.rrd and DIR/<name>_trajectories.png.
 #[derive(Debug, Parser)]
@@ -68,10 +68,7 @@ fn main() -> ExitCode {
     for e in &s.events {
         println!("{e}");
     }
-    match Scenario::load(&s.scenario) {
-        Ok(scn) => print!("{}", report_text(&scn, &s.report)),
-        Err(e) => eprintln!("showcase: {e}"),
-    }
+    print!("{}", s.report.summary(TableStyle::Aligned));
     for f in &s.files {
         println!("{}: {}", a.out.join(&f.name).display(), f.what);
     }

@@ -566,57 +566,6 @@ fn yes(b: bool) -> &'static str {
     }
 }
 
-/// A plain-text mission report (what `rescue-sim run` prints, in short).
-pub fn report_text(_scn: &Scenario, r: &MissionReport) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "scenario '{}', seed {}: {} after {:.1} s simulated{}",
-        r.scenario,
-        r.seed,
-        if r.success { "success" } else { "FAILED" },
-        r.sim_time_s,
-        r.failure
-            .as_deref()
-            .map_or(String::new(), |f| format!(" ({f})"))
-    );
-    let _ = writeln!(
-        s,
-        "| robot | victim | rescued | pick-up | exit | path | wall contacts | min wall clearance | yields | yielding |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
-    for (k, x) in r.robots.iter().enumerate() {
-        let _ = k;
-        let victim = if x.victims.is_empty() {
-            "-".to_string()
-        } else {
-            x.victims.join(", ")
-        };
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {:.1} m | {} | {:.2} m | {} | {:.1} s |",
-            x.name,
-            victim,
-            yes(x.rescued),
-            crate::text::opt_seconds(x.pickup_time_s),
-            crate::text::opt_seconds(x.exit_time_s),
-            x.path_length_m,
-            x.wall_contacts,
-            x.min_wall_clearance_m,
-            x.yield_events,
-            x.yield_time_s
-        );
-    }
-    let _ = writeln!(
-        s,
-        "robot contacts: {}; smallest separation between robots: {}",
-        r.robot_contacts,
-        r.min_separation_m
-            .map_or("-".to_string(), |m| format!("{m:.2} m"))
-    );
-    s
-}
-
 fn describe_yields(scn: &Scenario, yields: &[YieldPoint]) -> String {
     let name = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
     let mut s = String::new();
@@ -1063,7 +1012,11 @@ fn summary_md(scn: &Scenario, d: &DemoSummary) -> String {
     for f in &d.files {
         let _ = writeln!(s, "| `{}` | {} |", f.name, f.what);
     }
-    let _ = writeln!(s, "\n## Mission\n\n{}", report_text(scn, &d.mission));
+    let _ = writeln!(
+        s,
+        "\n## Mission\n\n{}",
+        d.mission.summary(crate::sim::TableStyle::Markdown)
+    );
     let _ = writeln!(s, "Yield points:\n\n{}", describe_yields(scn, &d.yields));
     for (fig, p) in [("Fig. 6", &d.fig6), ("Fig. 7", &d.fig7)] {
         let _ = writeln!(

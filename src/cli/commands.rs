@@ -10,8 +10,7 @@ use rescue_sim::mdp::ActionSet;
 use rescue_sim::plans::{plan_goal, summarize, PlanSummary, Plans};
 use rescue_sim::scenario::defaults::{self, SPEED_RANGE};
 use rescue_sim::scenario::{BareMap, ModelKind, NoiseConfig, Scenario};
-use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Prepared, Start};
-use rescue_sim::text::opt_seconds;
+use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Prepared, Start, TableStyle};
 use rescue_sim::viz::Recorder;
 
 use super::input::{load_scenario, plans_for, solve_plans, spinner};
@@ -88,7 +87,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         println!("{json}");
     } else {
-        print_mission(&scn, &report, opts.noise.unwrap_or(scn.sim.noise));
+        print_mission(&report, opts.noise.unwrap_or(scn.sim.noise));
         if let Some(p) = &a.viewer.save {
             println!(
                 "recording saved to {} (open it with: rerun {})",
@@ -139,56 +138,19 @@ impl Recorder for EventPrinter<'_> {
     }
 }
 
-fn print_mission(_scn: &Scenario, r: &MissionReport, noise: NoiseConfig) {
-    println!(
-        "rescue-sim: scenario '{}', seed {}, noise {}",
-        r.scenario,
-        r.seed,
-        noise.name()
-    );
+fn print_mission(r: &MissionReport, noise: NoiseConfig) {
     let rtf = if r.wall_time_s > 0.0 {
         r.sim_time_s / r.wall_time_s
     } else {
         f64::INFINITY
     };
-    if r.success {
-        println!("  success: every victim is out after {:.1} s simulated ({:.2} s wall, {:.0}x real time)", r.sim_time_s, r.wall_time_s, rtf);
-    } else {
-        println!(
-            "  FAILED after {:.1} s simulated: {}",
-            r.sim_time_s,
-            r.failure.as_deref().unwrap_or("unknown")
-        );
-    }
     println!(
-        "  {:<8} {:<8} {:>9} {:>9} {:>9} {:>6} {:>10} {:>7} {:>9}",
-        "robot", "rescued", "pick-up", "exit", "path", "walls", "clearance", "yields", "yielding"
+        "rescue-sim: noise {}, {:.2} s wall ({rtf:.0}x real time)",
+        noise.name(),
+        r.wall_time_s
     );
-    for x in &r.robots {
-        let victim = x.victims.join(", ");
-        println!(
-            "  {:<8} {:<8} {:>9} {:>9} {:>7.1} m {:>6} {:>8.2} m {:>7} {:>7.1} s",
-            x.name,
-            if x.rescued {
-                format!("yes ({victim})")
-            } else {
-                "no".into()
-            },
-            opt_seconds(x.pickup_time_s),
-            opt_seconds(x.exit_time_s),
-            x.path_length_m,
-            x.wall_contacts,
-            x.min_wall_clearance_m,
-            x.yield_events,
-            x.yield_time_s
-        );
-    }
-    match r.min_separation_m {
-        Some(s) => println!(
-            "  robot contacts: {}, smallest separation between robots: {s:.2} m",
-            r.robot_contacts
-        ),
-        None => println!("  robot contacts: {}", r.robot_contacts),
+    for line in r.summary(TableStyle::Aligned).lines() {
+        println!("  {line}");
     }
 }
 

@@ -20,7 +20,8 @@ pub use mission::{
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{
-    f64_or_infinity, BatchReport, MissionReport, RobotReport, TripReport, VictimReport,
+    f64_or_infinity, BatchReport, MissionReport, RobotReport, TableStyle, TripReport, VictimReport,
+    ROBOT_COLUMNS,
 };
 
 /// The unit vector of `v` (zero for a vector shorter than 1e-12).

@@ -211,3 +211,126 @@ impl BatchReport {
         }
     }
 }
+
+/// How [`MissionReport::summary`] lays out its robot table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableStyle {
+    /// Columns padded to their widest cell, two spaces apart (a terminal).
+    Aligned,
+    /// A Markdown table.
+    Markdown,
+}
+
+/// The columns of the robot table; the first three are text (left-aligned), the others numbers.
+pub const ROBOT_COLUMNS: [&str; 11] = [
+    "robot",
+    "rescued",
+    "victims",
+    "trips",
+    "first pick-up",
+    "last exit",
+    "path",
+    "walls",
+    "min clearance",
+    "yields",
+    "yielding",
+];
+
+/// Columns of [`ROBOT_COLUMNS`] that are text, left-aligned.
+const TEXT_COLUMNS: usize = 3;
+
+impl MissionReport {
+    /// The mission's summary, the one text of it that `run` and the demo print: how it
+    /// ended, one row per robot ([`MissionReport::robot_rows`]) and the robot contacts.
+    pub fn summary(&self, style: TableStyle) -> String {
+        let outcome = if self.success {
+            format!(
+                "success, every victim is out after {:.1} s simulated",
+                self.sim_time_s
+            )
+        } else {
+            format!(
+                "FAILED after {:.1} s simulated: {}",
+                self.sim_time_s,
+                self.failure.as_deref().unwrap_or("unknown")
+            )
+        };
+        let rows = self.robot_rows();
+        let table = match style {
+            TableStyle::Aligned => aligned(&rows),
+            // A blank line on either side, or the table is read as part of a paragraph.
+            TableStyle::Markdown => format!("\n{}\n", markdown(&rows)),
+        };
+        let separation = self.min_separation_m.map_or(String::new(), |m| {
+            format!(", smallest separation between robots: {m:.2} m")
+        });
+        format!(
+            "scenario '{}', seed {}: {outcome}\n{table}robot contacts: {}{separation}\n",
+            self.scenario, self.seed, self.robot_contacts
+        )
+    }
+
+    /// One row of cells per robot, under [`ROBOT_COLUMNS`]: the first pick-up and the last
+    /// exit (every one is in [`RobotReport::trips`]).
+    pub fn robot_rows(&self) -> Vec<[String; 11]> {
+        self.robots.iter().map(robot_row).collect()
+    }
+}
+
+fn robot_row(x: &RobotReport) -> [String; 11] {
+    let seconds = crate::text::opt_seconds;
+    [
+        x.name.clone(),
+        if x.rescued { "yes" } else { "no" }.to_string(),
+        if x.victims.is_empty() {
+            "-".to_string()
+        } else {
+            x.victims.join(", ")
+        },
+        x.trips.len().to_string(),
+        seconds(x.pickup_time_s),
+        seconds(x.exit_time_s),
+        format!("{:.1} m", x.path_length_m),
+        x.wall_contacts.to_string(),
+        format!("{:.2} m", x.min_wall_clearance_m),
+        x.yield_events.to_string(),
+        format!("{:.1} s", x.yield_time_s),
+    ]
+}
+
+/// The header and `rows`, each column as wide as its widest cell, two spaces apart.
+fn aligned(rows: &[[String; 11]]) -> String {
+    let header = ROBOT_COLUMNS.map(str::to_string);
+    let all: Vec<&[String; 11]> = std::iter::once(&header).chain(rows).collect();
+    let width = |k: usize| all.iter().map(|r| r[k].chars().count()).max().unwrap_or(0);
+    let widths: Vec<usize> = (0..ROBOT_COLUMNS.len()).map(width).collect();
+    let mut out = String::new();
+    for row in all {
+        let cells: Vec<String> = row
+            .iter()
+            .zip(&widths)
+            .enumerate()
+            .map(|(k, (c, &w))| {
+                if k < TEXT_COLUMNS {
+                    format!("{c:<w$}")
+                } else {
+                    format!("{c:>w$}")
+                }
+            })
+            .collect();
+        out.push_str(&cells.join("  "));
+        out.push('\n');
+    }
+    out
+}
+
+/// The header and `rows` as a Markdown table.
+fn markdown(rows: &[[String; 11]]) -> String {
+    let line = |cells: &[String]| format!("| {} |\n", cells.join(" | "));
+    let mut out = line(&ROBOT_COLUMNS.map(str::to_string));
+    out.push_str(&format!("|{}\n", "---|".repeat(ROBOT_COLUMNS.len())));
+    for r in rows {
+        out.push_str(&line(r));
+    }
+    out
+}
