@@ -1,11 +1,15 @@
 //! What the command line prints: the mission table keeps its columns aligned however long its
 //! cells (a robot of capacity 5 that rescues 5 victims), and the event log speaks the one text
-//! of each event.
+//! of each event ([`rescue_sim::sim::Event::display`]).
 
 mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::Scenario;
+use rescue_sim::sim::{MemoryRecorder, Mission, MissionOptions, Names};
 
 const ROOM: &str = "\
 ########################
@@ -113,4 +117,40 @@ fn the_mission_table_stays_aligned_when_a_robot_rescues_five_victims() {
             assert_eq!(a.1, b.1, "column {k} ends apart:\n{header}\n{row}");
         }
     }
+}
+
+/// `run --events` prints each event's one text (`Event::log_line`), with the names of victims
+/// found during the mission: on the rescue floor (a collapse, a late victim, a failure) its lines
+/// are those of the same mission run here, the re-solve times (wall clock) aside.
+#[test]
+fn the_event_log_is_the_events_one_text() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml");
+    let scn = Scenario::load(&path).unwrap();
+    let plans = Plans::solve(&scn).unwrap();
+    let mut mem = MemoryRecorder::default();
+    let report = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut mem);
+    let mut names = Names::of(&scn);
+    let wall_clock = |l: &String| l.contains("plans solved again in");
+    let want: Vec<String> = mem
+        .events
+        .iter()
+        .map(|e| {
+            names.note(e);
+            e.log_line(&names)
+        })
+        .filter(|l| !wall_clock(l))
+        .collect();
+    let (code, out, err) = cli(&["run".as_ref(), path.as_os_str(), "--events".as_ref()]);
+    assert_eq!(code, i32::from(!report.success), "{out}{err}");
+    let got: Vec<String> = err
+        .lines()
+        .map(str::to_string)
+        .filter(|l| !wall_clock(l))
+        .collect();
+    assert_eq!(got, want);
+    // The late victim is named in the events after it was found.
+    assert!(
+        got.iter().any(|l| l.contains("picked up victim v9")),
+        "{got:#?}"
+    );
 }

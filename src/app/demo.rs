@@ -16,7 +16,9 @@ use crate::generate::auto::{auto_scenario_toml, AutoLayout};
 use crate::mdp::StopRule;
 use crate::plans::{plan_goal, summarize, GoalPlan, PlanSummary, Plans};
 use crate::scenario::{ModelKind, PlannerConfig, Scenario, ScenarioError};
-use crate::sim::{BatchReport, Event, EventKind, Frame, Mission, MissionOptions, MissionReport};
+use crate::sim::{
+    BatchReport, Event, EventKind, Frame, Mission, MissionOptions, MissionReport, Names,
+};
 use crate::viz::figures::{
     palette, FigureError, LineChart, MapFigure, Marker, MarkerShape, Series, Trajectory,
 };
@@ -53,6 +55,9 @@ pub enum DemoError {
     /// An option is out of range.
     #[error("{0}")]
     Invalid(String),
+    /// The time limit is out of range.
+    #[error(transparent)]
+    TimeLimit(#[from] crate::scenario::defaults::TimeLimitError),
 }
 
 /// Options of [`paper_demo`].
@@ -94,6 +99,27 @@ pub struct YieldPoint {
     pub distance: Option<f64>,
     /// Position of the yielding robot, world metres.
     pub position: [f64; 2],
+}
+
+impl YieldPoint {
+    /// The event it was taken from: a stop ([`EventKind::Yield`]), a hold at a stop of the
+    /// joint plan ([`EventKind::Hold`]: a stop without a distance) or a way cleared.
+    pub fn event_kind(&self) -> EventKind {
+        let (robot, other) = (self.robot, self.other);
+        match (self.stopped, self.distance) {
+            (true, Some(distance)) => EventKind::Yield {
+                robot,
+                other,
+                distance,
+            },
+            (true, None) => EventKind::Hold {
+                robot,
+                other,
+                at: self.position,
+            },
+            (false, _) => EventKind::ClearWay { robot, other },
+        }
+    }
 }
 
 /// One row of the epsilon study.
@@ -264,13 +290,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DemoError + '_ {
 
 fn write_text(path: &Path, text: &str) -> Result<(), DemoError> {
     std::fs::write(path, text).map_err(io_err(path))
-}
-
-fn check_time_limit(t: Option<f64>) -> Result<(), DemoError> {
-    match t.and_then(crate::scenario::defaults::time_limit_problem) {
-        Some(m) => Err(DemoError::Invalid(format!("the time limit {m}"))),
-        None => Ok(()),
-    }
 }
 
 /// Runs a mission, recording it to the .rrd file at `rrd` and into memory.
@@ -567,26 +586,16 @@ fn yes(b: bool) -> &'static str {
 }
 
 fn describe_yields(scn: &Scenario, yields: &[YieldPoint]) -> String {
-    let name = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
+    let names = Names::of(scn);
     let mut s = String::new();
     for y in yields {
-        let _ = writeln!(
-            s,
-            "- {:.1} s: {} {} {} at [{:.1}, {:.1}]{}",
-            y.time,
-            name(y.robot),
-            if y.stopped {
-                "stops for"
-            } else {
-                "clears the way for"
-            },
-            name(y.other),
-            y.position[0],
-            y.position[1],
-            y.distance.map_or(String::new(), |d| format!(
-                ", {d:.2} m apart (disc surfaces)"
-            ))
-        );
+        let what = y.event_kind();
+        let _ = write!(s, "- {:.1} s: {}", y.time, what.display(&names));
+        // A hold names its stop; a stop or a way cleared is placed here.
+        if !matches!(what, EventKind::Hold { .. }) {
+            let _ = write!(s, " at [{:.1}, {:.1}]", y.position[0], y.position[1]);
+        }
+        s.push('\n');
     }
     if yields.is_empty() {
         s.push_str("- no robot yielded\n");
@@ -601,7 +610,7 @@ fn create_dir(out: &Path) -> Result<(), DemoError> {
 /// Writes the paper demo into `out` (created if missing): `paper.rrd`, the paper's Figs. 4-10
 /// from our run, the epsilon study and model comparison (unless `quick`), and `summary.md`.
 pub fn paper_demo(out: &Path, opts: &DemoOptions) -> Result<DemoSummary, DemoError> {
-    check_time_limit(opts.time_limit)?;
+    crate::scenario::defaults::check_time_limit(opts.time_limit)?;
     create_dir(out)?;
     let scn = Scenario::paper()?;
     let plans = Plans::solve(&scn)?;
@@ -1113,7 +1122,7 @@ fn summary_md(scn: &Scenario, d: &DemoSummary) -> String {
 /// scenario out with [`auto_scenario_toml`] and writes it as `out/scenario.toml`, so it can be
 /// edited and rerun with `rescue-sim run out/scenario.toml`.
 pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, DemoError> {
-    check_time_limit(opts.time_limit)?;
+    crate::scenario::defaults::check_time_limit(opts.time_limit)?;
     create_dir(out)?;
     let mut files = Vec::new();
     let path = match &opts.map {
@@ -1180,15 +1189,13 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
         name: png,
         what: "trajectories, last positions, yield points, victims and exits".into(),
     });
-    let mut found = Vec::new();
+    let mut names = Names::of(&scn);
     let events = mem
         .events
         .iter()
         .map(|e| {
-            if let Some(n) = e.found_victim() {
-                found.push(n.to_string());
-            }
-            e.describe_with(&scn, &found)
+            names.note(e);
+            e.log_line(&names)
         })
         .collect();
     Ok(ShowcaseSummary {

@@ -10,7 +10,7 @@ use rescue_sim::mdp::ActionSet;
 use rescue_sim::plans::{plan_goal, summarize, PlanSummary, Plans};
 use rescue_sim::scenario::defaults::{self, SPEED_RANGE};
 use rescue_sim::scenario::{BareMap, ModelKind, NoiseConfig, Scenario};
-use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Prepared, Start, TableStyle};
+use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Names, Prepared, Start, TableStyle};
 use rescue_sim::viz::Recorder;
 
 use super::input::{load_scenario, plans_for, solve_plans, spinner};
@@ -31,18 +31,13 @@ fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
     })
 }
 
-fn check_time_limit(t: Option<f64>) -> anyhow::Result<()> {
-    if let Some(m) = t.and_then(defaults::time_limit_problem) {
-        bail!("--time-limit {m}");
-    }
-    Ok(())
-}
-
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // Ctrl-C ends the mission early as a failure, so the recording is still finished (and one
     // during planning ends it at its start).
     let cancel = super::interrupt::flag("the mission ends now, its report follows");
-    check_time_limit(a.time_limit)?;
+    if let Err(e) = defaults::check_time_limit(a.time_limit) {
+        bail!("--time-limit {}", e.0);
+    }
     if let Some(x) = a.speed {
         let (lo, hi) = SPEED_RANGE;
         if !(x.is_finite() && (lo..=hi).contains(&x)) {
@@ -68,9 +63,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         let mut sink = super::viewer::sink(stream);
         let report = if a.events {
             let mut printer = EventPrinter {
-                scn: &scn,
                 inner: sink.recorder(),
-                found: Vec::new(),
+                names: Names::of(&scn),
             };
             Mission::new(&scn, &plans, opts.clone()).run(&mut printer)
         } else {
@@ -107,10 +101,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
 
 /// Prints each event, then hands everything on.
 struct EventPrinter<'a> {
-    scn: &'a Scenario,
     inner: &'a mut dyn Recorder,
-    /// Names of the victims found during the mission, in order.
-    found: Vec<String>,
+    /// Robot, victim and exit names, with the victims found so far.
+    names: Names,
 }
 
 impl Recorder for EventPrinter<'_> {
@@ -121,10 +114,8 @@ impl Recorder for EventPrinter<'_> {
         self.inner.frame(f)
     }
     fn event(&mut self, e: &rescue_sim::sim::Event) {
-        if let Some(name) = e.found_victim() {
-            self.found.push(name.to_string());
-        }
-        eprintln!("{}", e.describe_with(self.scn, &self.found));
+        self.names.note(e);
+        eprintln!("{}", e.log_line(&self.names));
         self.inner.event(e)
     }
     fn plan(&mut self, c: &rescue_sim::coord::Coordination) {

@@ -90,22 +90,6 @@ impl Schedule {
         }
     }
 
-    /// The robots whose progress does not yet allow robot `i`, at `progress[i]`, to head for
-    /// its next stop (empty: it may go). A robot at its last stop has no next stop.
-    pub fn waiting_for<'s>(
-        &'s self,
-        i: usize,
-        progress: &'s [u32],
-    ) -> impl Iterator<Item = usize> + 's {
-        let k = progress[i] as usize + 1;
-        self.deps[i]
-            .get(k)
-            .into_iter()
-            .flatten()
-            .filter(move |&&(j, m)| progress[j as usize] < m)
-            .map(|&(j, _)| j as usize)
-    }
-
     /// Checks that executing in any order the schedule allows never puts two robots on stops
     /// too close together: an exhaustive check, for tests, of the invariant the execution
     /// relies on. Returns the first violating pair `(i, k, j, m)`.

@@ -143,6 +143,21 @@ pub fn time_limit_problem(t: f64) -> Option<String> {
     }
 }
 
+/// A time limit given beside the scenario (`--time-limit`, the demo's option) that is out of
+/// range: [`time_limit_problem`] says why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the time limit {0}")]
+pub struct TimeLimitError(pub String);
+
+/// Checks a time limit given beside the scenario (`None`: the scenario's own, which validation
+/// checked), the one check the command line and the demo make.
+pub fn check_time_limit(t: Option<f64>) -> Result<(), TimeLimitError> {
+    match t.and_then(time_limit_problem) {
+        Some(why) => Err(TimeLimitError(why)),
+        None => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,9 +179,12 @@ mod tests {
     #[test]
     fn time_limits() {
         assert_eq!(time_limit_problem(900.0), None);
+        assert_eq!(check_time_limit(None), Ok(()));
+        assert_eq!(check_time_limit(Some(900.0)), Ok(()));
         assert_eq!(time_limit_problem(MAX_TIME_LIMIT), None);
         for t in [0.0, -1.0, f64::NAN, f64::INFINITY, MAX_TIME_LIMIT * 2.0] {
             assert!(time_limit_problem(t).is_some(), "{t}");
+            assert!(check_time_limit(Some(t)).is_err(), "{t}");
         }
     }
 }

@@ -3,9 +3,11 @@
 //!
 //! The simulation never calls a viewer: [`Mission::run`] hands [`Frame`]s and [`Event`]s to a
 //! [`Recorder`] (its own trait, [`recorder`]), which may stream them to Rerun (`crate::viz`), keep
-//! them in memory, or drop them.
+//! them in memory, or drop them. Each event has one text, [`Event::display`] with the
+//! scenario's [`Names`], which the event log, Rerun's text log and the demo print.
 
 mod controller;
+mod event_text;
 mod mission;
 pub mod noise;
 pub mod recorder;
@@ -14,6 +16,7 @@ pub mod safety;
 pub mod world;
 
 pub use controller::{dist, dist_to_path, Navigator};
+pub use event_text::{EventText, Names};
 pub use mission::{
     plan_coordination, plan_coordination_with, plan_from, run_seeds, End, Mission, MissionOptions,
     PlanState, Prepared, Probe, Start, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
@@ -301,123 +304,5 @@ impl Event {
             EventKind::VictimFound { name, .. } => Some(name),
             _ => None,
         }
-    }
-
-    /// A one-line description with robot, victim and exit names.
-    pub fn describe(&self, scn: &crate::scenario::Scenario) -> String {
-        self.describe_with(scn, &[])
-    }
-
-    /// [`Event::describe`] for a mission where the victims `found` were found after the
-    /// scenario's own (their names in order; see [`Event::found_victim`]).
-    pub fn describe_with(&self, scn: &crate::scenario::Scenario, found: &[String]) -> String {
-        let r = |i: usize| scn.robots.get(i).map_or("?", |r| r.name.as_str());
-        let v = |i: usize| {
-            scn.victims.get(i).map_or_else(
-                || {
-                    i.checked_sub(scn.victims.len())
-                        .and_then(|k| found.get(k))
-                        .map_or("?", |s| s.as_str())
-                },
-                |v| v.name.as_str(),
-            )
-        };
-        let what = match &self.kind {
-            EventKind::PickedUp { robot, victim } => {
-                format!("{} picked up victim {}", r(*robot), v(*victim))
-            }
-            EventKind::Yield {
-                robot,
-                other,
-                distance,
-            } => {
-                format!(
-                    "{} stops for {} ({distance:.2} m apart)",
-                    r(*robot),
-                    r(*other)
-                )
-            }
-            EventKind::ClearWay { robot, other } => {
-                format!("{} clears the way for {}", r(*robot), r(*other))
-            }
-            EventKind::GoFirst { robot, other } => {
-                format!(
-                    "{} has no room to clear the way for {} and goes first",
-                    r(*robot),
-                    r(*other)
-                )
-            }
-            EventKind::Hold { robot, other, at } => format!(
-                "{} holds for {} at [{:.1}, {:.1}]",
-                r(*robot),
-                r(*other),
-                at[0],
-                at[1]
-            ),
-            EventKind::Replanned { robot } => {
-                format!("joint plan made again: {} left its route", r(*robot))
-            }
-            EventKind::Resume { robot } => format!("{} drives on", r(*robot)),
-            EventKind::WallContact { robot } => format!("{} touched a wall", r(*robot)),
-            EventKind::RobotContact { a, b } => format!("{} and {} touched", r(*a), r(*b)),
-            EventKind::Exited { robot, exit } => {
-                format!(
-                    "{} left through exit {}",
-                    r(*robot),
-                    scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
-                )
-            }
-            EventKind::Rescued { victim, robot } => {
-                format!("victim {} is out with {}", v(*victim), r(*robot))
-            }
-            EventKind::Assigned {
-                robot,
-                victims,
-                exit,
-            } => format!(
-                "{} is to rescue {} and leave by {}",
-                r(*robot),
-                victims.iter().map(|&k| v(k)).collect::<Vec<_>>().join(", "),
-                scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
-            ),
-            EventKind::Reentered { robot, exit } => format!(
-                "{} goes back in through {}",
-                r(*robot),
-                scn.exits.get(*exit).map_or("?", |e| e.name.as_str())
-            ),
-            EventKind::Collapse { cells, deferred } => {
-                if *deferred > 0 {
-                    format!("collapse: {cells} cells blocked, {deferred} more once the robots near them have left")
-                } else {
-                    format!("collapse: {cells} cells blocked")
-                }
-            }
-            EventKind::CellsClosed { cells } => {
-                format!("collapse: {cells} cells blocked after the robots left them")
-            }
-            EventKind::Clear { cells } => format!("clear: {cells} cells opened"),
-            EventKind::VictimFound { name, position, .. } => format!(
-                "victim {name} found at [{:.1}, {:.1}]",
-                position[0], position[1]
-            ),
-            EventKind::RobotFailed { robot, why } if why == "trapped" => {
-                format!("{} is cut off from every exit: it waits", r(*robot))
-            }
-            EventKind::RobotFailed { robot, why } => {
-                format!("{} stopped for good ({why})", r(*robot))
-            }
-            EventKind::RobotFreed { robot } => {
-                format!("{} can reach an exit again and drives on", r(*robot))
-            }
-            EventKind::VictimUnreachable { victim } => {
-                format!("victim {} cannot be reached", v(*victim))
-            }
-            EventKind::Resolved { goals, millis } => {
-                format!("{goals} plans solved again in {millis:.1} ms")
-            }
-            EventKind::Success => "mission succeeded: every victim is out".to_string(),
-            EventKind::Failure { reason } => format!("mission failed: {reason}"),
-        };
-        format!("{:8.2} s  {what}", self.time)
     }
 }

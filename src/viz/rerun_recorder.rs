@@ -18,7 +18,7 @@
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
 //! | `world/routes/<name>` | `LineStrips3D` of the robot's route in the joint plan (planned coordination) | at t = 0 and at every replan |
 //! | `world/robots/<name>/yields_to` | `LineStrips3D` from the robot to the robot it holds for / waits for / clears the way for | when it starts yielding; cleared when it drives on |
-//! | `events` | `TextLog` | every event |
+//! | `events` | `TextLog`: each event's one text ([`crate::sim::Event::display`]) | every event |
 //! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` (`yield`: "driving", "holds for r3", "waits for r1", "clears the way for r1") | on change |
 //! | `metrics/separation/<a>-<b>`, `metrics/speed/<name>`, `metrics/wall_clearance/<name>` | `Scalars` (+ static `SeriesLines` colours) | every frame |
 //!
@@ -65,8 +65,9 @@ use rerun::{
 use crate::map::Cell;
 use crate::plans::{GoalPlan, Plans};
 use crate::scenario::{Floor, Scenario};
-use crate::sim::{Event, EventKind, Frame, MissionReport, Phase, RobotView, YieldStatus};
+use crate::sim::{Event, EventKind, Frame, MissionReport, Names, Phase, RobotView, YieldStatus};
 use crate::viz::{Recorder, Scene};
+use rerun::components::TextLogLevel;
 
 /// The duration timeline (simulated seconds).
 pub const TIMELINE_TIME: &str = "sim_time";
@@ -926,7 +927,8 @@ pub struct RerunRecorder {
     send_blueprint: bool,
     robots: Vec<RobotTrack>,
     victim_names: Vec<String>,
-    exit_names: Vec<String>,
+    /// Names for the events' text.
+    names: Names,
     victims: Vec<Option<[f64; 2]>>,
     victim_rows: Vec<VictimRows>,
     separations: HashMap<(usize, usize), ScalarRows>,
@@ -952,7 +954,7 @@ impl RerunRecorder {
             planned: false,
             robots: Vec::new(),
             victim_names: Vec::new(),
-            exit_names: Vec::new(),
+            names: Names::default(),
             victims: Vec::new(),
             victim_rows: Vec::new(),
             separations: HashMap::new(),
@@ -1324,8 +1326,18 @@ impl RerunRecorder {
     fn log_event(&mut self, e: &Event) -> RecordingStreamResult<()> {
         self.set_now(Stamp::new(e.step, e.time));
         self.stamp();
-        use rerun::components::TextLogLevel as L;
-        let (text, level) = match &e.kind {
+        self.names.note(e);
+        let level = self.event_effects(e)?;
+        let text = e.display(&self.names).to_string();
+        self.rec
+            .log("events", &TextLog::new(text).with_level(level))
+    }
+
+    /// What an event changes in the scene (who carries whom, a robot gone out or back in, a
+    /// victim found, a sensor off), and the level of its line in the text log.
+    fn event_effects(&mut self, e: &Event) -> RecordingStreamResult<&'static str> {
+        use TextLogLevel as L;
+        Ok(match &e.kind {
             EventKind::PickedUp { robot, victim } => {
                 self.carrier.insert(*victim, *robot);
                 let label = format!(
@@ -1336,192 +1348,46 @@ impl RerunRecorder {
                 if let Some(rows) = self.victim_rows.get_mut(*victim) {
                     rows.label = Text::from(label);
                 }
-                (
-                    format!(
-                        "{} picked up {}",
-                        self.robot_name(*robot),
-                        self.victim_name(*victim)
-                    ),
-                    L::INFO,
-                )
+                L::INFO
             }
-            EventKind::Yield {
-                robot,
-                other,
-                distance,
-            } => (
-                format!(
-                    "{} waits for {} ({distance:.2} m apart)",
-                    self.robot_name(*robot),
-                    self.robot_name(*other)
-                ),
-                L::INFO,
-            ),
-            EventKind::Hold { robot, other, at } => (
-                format!(
-                    "{} holds for {} at [{:.1}, {:.1}]",
-                    self.robot_name(*robot),
-                    self.robot_name(*other),
-                    at[0],
-                    at[1]
-                ),
-                L::INFO,
-            ),
-            EventKind::ClearWay { robot, other } => (
-                format!(
-                    "{} clears the way for {}",
-                    self.robot_name(*robot),
-                    self.robot_name(*other)
-                ),
-                L::INFO,
-            ),
-            EventKind::GoFirst { robot, other } => (
-                format!(
-                    "{} has no room to clear the way for {} and goes first",
-                    self.robot_name(*robot),
-                    self.robot_name(*other)
-                ),
-                L::WARN,
-            ),
-            EventKind::Resume { robot } => {
-                (format!("{} drives on", self.robot_name(*robot)), L::INFO)
-            }
-            EventKind::Replanned { robot } => (
-                format!(
-                    "joint plan made again: {} left its route",
-                    self.robot_name(*robot)
-                ),
-                L::WARN,
-            ),
-            EventKind::WallContact { robot } => (
-                format!("{} touched a wall", self.robot_name(*robot)),
-                L::WARN,
-            ),
-            EventKind::RobotContact { a, b } => (
-                format!(
-                    "{} and {} touched",
-                    self.robot_name(*a),
-                    self.robot_name(*b)
-                ),
-                L::WARN,
-            ),
-            EventKind::Exited { robot, exit } => {
-                let exit = self
-                    .exit_names
-                    .get(*exit)
-                    .cloned()
-                    .unwrap_or_else(|| format!("exit {exit}"));
-                let victim = self.carried_names(*robot);
+            EventKind::Exited { robot, .. } => {
                 self.log_exit(*robot)?;
-                let with = victim.map(|v| format!(" with {v}")).unwrap_or_default();
-                (
-                    format!("{} left through {exit}{with}", self.robot_name(*robot)),
-                    L::INFO,
-                )
+                L::INFO
             }
-            EventKind::Rescued { victim, robot } => {
+            EventKind::Rescued { victim, .. } => {
                 self.carrier.remove(victim);
-                (
-                format!(
-                    "{} is out with {}",
-                    self.victim_name(*victim),
-                    self.robot_name(*robot)
-                ),
-                L::INFO,
-            )
+                L::INFO
             }
-            EventKind::Assigned {
-                robot,
-                victims,
-                exit,
-            } => (
-                format!(
-                    "{} is to rescue {} and leave by {}",
-                    self.robot_name(*robot),
-                    victims
-                        .iter()
-                        .map(|&v| self.victim_name(v))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    self.exit_names
-                        .get(*exit)
-                        .cloned()
-                        .unwrap_or_else(|| format!("exit {exit}"))
-                ),
-                L::INFO,
-            ),
-            EventKind::Reentered { robot, exit } => {
+            EventKind::Reentered { robot, .. } => {
                 self.log_reentry(*robot)?;
-                (
-                format!(
-                    "{} goes back in through {}",
-                    self.robot_name(*robot),
-                    self.exit_names
-                        .get(*exit)
-                        .cloned()
-                        .unwrap_or_else(|| format!("exit {exit}"))
-                ),
-                L::INFO,
-            )
+                L::INFO
             }
-            EventKind::Collapse { cells, deferred } => (
-                format!("collapse: {cells} cells blocked, {deferred} once the robots near them have left"),
-                L::WARN,
-            ),
-            EventKind::CellsClosed { cells } => (
-                format!("collapse: {cells} cells blocked after the robots left them"),
-                L::WARN,
-            ),
-            EventKind::Clear { cells } => (format!("clear: {cells} cells opened"), L::INFO),
             EventKind::VictimFound {
                 victim,
                 name,
                 position,
             } => {
                 self.add_victim(*victim, name, *position)?;
-                (
-                    format!(
-                        "victim {name} found at [{:.1}, {:.1}]",
-                        position[0], position[1]
-                    ),
-                    L::WARN,
-                )
+                L::WARN
             }
-            EventKind::RobotFreed { robot } => (
-                format!(
-                    "{} can reach an exit again and drives on",
-                    self.robot_name(*robot)
-                ),
-                L::INFO,
-            ),
-            EventKind::RobotFailed { robot, why } => {
+            EventKind::RobotFailed { robot, .. } => {
                 // It senses nothing any more: its ring goes (the disc stays, in the failed colour).
                 if let Some(r) = self.robots.get(*robot) {
                     let sensor = r.sensor_path.clone();
                     self.stamp();
                     self.rec.log(sensor, &rerun::Clear::flat())?;
                 }
-                (
-                    format!("{} stopped for good ({why})", self.robot_name(*robot)),
-                    L::ERROR,
-                )
+                L::ERROR
             }
-            EventKind::VictimUnreachable { victim } => (
-                format!("victim {} cannot be reached", self.victim_name(*victim)),
-                L::ERROR,
-            ),
-            EventKind::Resolved { goals, millis } => (
-                format!("{goals} plans solved again in {millis:.1} ms"),
-                L::INFO,
-            ),
-            EventKind::Success => (
-                "mission succeeded: every victim is out".to_string(),
-                L::INFO,
-            ),
-            EventKind::Failure { reason } => (format!("mission failed: {reason}"), L::ERROR),
-        };
-        self.rec
-            .log("events", &TextLog::new(text).with_level(level))
+            EventKind::GoFirst { .. }
+            | EventKind::Replanned { .. }
+            | EventKind::WallContact { .. }
+            | EventKind::RobotContact { .. }
+            | EventKind::Collapse { .. }
+            | EventKind::CellsClosed { .. } => L::WARN,
+            EventKind::VictimUnreachable { .. } | EventKind::Failure { .. } => L::ERROR,
+            _ => L::INFO,
+        })
     }
 
     /// The joint plan's routes, one thin line per robot in its trail colour, at `now` (on the
@@ -1558,7 +1424,7 @@ impl RerunRecorder {
             .map(|(k, r)| RobotTrack::new(k, &r.name, r.radius, r.radius + scn.sim.yield_distance))
             .collect();
         self.victim_names = scn.victims.iter().map(|v| v.name.clone()).collect();
-        self.exit_names = scn.exits.iter().map(|e| e.name.clone()).collect();
+        self.names = Names::of(scn);
         self.victims = scn.victims.iter().map(|v| Some(v.position)).collect();
         self.victim_rows = scn
             .victims
