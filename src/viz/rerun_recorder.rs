@@ -17,9 +17,9 @@
 //! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
 //! | `world/routes/<name>` | `LineStrips3D` of the robot's route in the joint plan (planned coordination) | at t = 0 and at every replan |
-//! | `world/robots/<name>/yields_to` | `LineStrips3D` from the robot to the robot it holds for / waits for / clears the way for | when it starts yielding; cleared when it drives on |
+//! | `world/robots/<name>/yields_to` | `LineStrips3D` from the robot to the robot it holds for / stops for / clears the way for | when it starts yielding; cleared when it drives on |
 //! | `events` | `TextLog`: each event's one text ([`crate::sim::Event::display`]) | every event |
-//! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` (`yield`: "driving", "holds for r3", "waits for r1", "clears the way for r1") | on change |
+//! | `state/<name>/phase`, `state/<name>/yield` | `StateChange` (`yield`: "driving", "holds for r3", "stops for r1", "clears the way for r1", the words of the events they start with) | on change |
 //! | `metrics/separation/<a>-<b>`, `metrics/speed/<name>`, `metrics/wall_clearance/<name>` | `Scalars` (+ static `SeriesLines` colours) | every frame |
 //!
 //! Time-varying data is on two timelines: `sim_time` (a duration, seconds) and `step` (the
@@ -1193,7 +1193,8 @@ impl RerunRecorder {
                     let verb = if self.planned {
                         "holds for"
                     } else {
-                        "waits for"
+                        // The word of the event it starts with (EventKind::Yield).
+                        "stops for"
                     };
                     (format!("{verb} {}", self.robot_name(j)), Some(j))
                 }
