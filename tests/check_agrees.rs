@@ -262,6 +262,11 @@ fn check_exits_as_run_would_start() {
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("joint plan (lacam)"), "{text}");
 
+    // The paper scenario runs the reactive rule: no joint plan to make, exit 0.
+    let (code, text) = cli(&["check".as_ref()]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("under the reactive rule"), "{text}");
+
     // Invalid input stays 2.
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, "name = 3\n").unwrap();

@@ -228,7 +228,10 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
     let prep = Prepared::new(&scn, &plans);
     print_first_trips(&scn, &prep);
     match prep.start() {
-        Start::Reactive => Ok(ExitCode::SUCCESS),
+        Start::Reactive => {
+            println!("  at time 0 the robots set off under the reactive rule (no joint plan)");
+            Ok(ExitCode::SUCCESS)
+        }
         Start::Planned {
             coordination: c, ..
         } => {

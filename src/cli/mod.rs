@@ -36,7 +36,8 @@ pub enum Command {
     Run(RunArgs),
     /// Run many seeds of a mission in parallel and summarise them.
     Batch(BatchArgs),
-    /// Validate a scenario and print a short summary.
+    /// Validate a scenario, print a short summary and say what `run` does at time 0 (exit 1
+    /// when it would fail there: no joint plan).
     Check(CheckArgs),
     /// Solve the MDP of goals and report the policy's quality.
     Plan(PlanArgs),
