@@ -1,5 +1,11 @@
-//! The simulation: a Rapier world of disc robots following their MDP policies, with actuation
-//! noise, parry-driven yielding and the rescue mission's phases.
+//! The simulation: a rescue mission in a Rapier world of disc robots.
+//!
+//! A [`Mission`] is a world state (its building, plans, team, victims, clock) and a tick of
+//! phases run in order (`mission/mod.rs` lists them): building events, pick-ups and drops, each
+//! robot's intent from its plan, coordination (planned by default: LaCAM joint plans executed
+//! through a temporal plan graph, replanned after rounds; or the paper's reactive rule, with
+//! parry's distance queries deciding who yields), actuation (seeded noise, the collision
+//! monitor), then Rapier's steps and the measures (contacts, clearances, separations).
 //!
 //! The simulation never calls a viewer: [`Mission::run`] hands [`Frame`]s and [`Event`]s to a
 //! [`Recorder`] (its own trait, [`recorder`]), which may stream them to Rerun (`crate::viz`), keep
