@@ -4,29 +4,12 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::Scenario;
 use rescue_sim::study::records;
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_rescue-sim"));
-    c.env("RESCUE_SIM_LOG_EVERY", "0");
-    c
-}
-
-fn run(args: &[&str], dir: &Path) -> Output {
-    bin()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use common::{bin, run, text};
 
 /// The record lines of a records file (its header line(s) left out), sorted.
 fn sorted_lines(path: &Path) -> Vec<String> {

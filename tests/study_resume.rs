@@ -7,27 +7,11 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::Stdio;
 
 use rescue_sim::study::records;
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_rescue-sim"));
-    c.env("RESCUE_SIM_LOG_EVERY", "0");
-    c
-}
-
-fn run(args: &[&str], dir: &Path) -> Output {
-    bin()
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use common::{bin, run, text};
 
 /// Runs and expects `code`; returns stdout.
 fn expect(args: &[&str], dir: &Path, code: i32) -> String {

@@ -184,3 +184,24 @@ pub fn stress_case_toml(
             + "\n",
     )
 }
+
+/// The binary under test, its progress log off.
+pub fn bin() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_rescue-sim"));
+    c.env("RESCUE_SIM_LOG_EVERY", "0");
+    c
+}
+
+/// Runs the binary with `args` in `dir`.
+pub fn run(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    bin()
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Bytes of a program's output as text.
+pub fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
