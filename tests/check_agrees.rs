@@ -273,3 +273,36 @@ fn check_exits_as_run_would_start() {
     let (code, text) = cli(&["check".as_ref(), bad.as_os_str()]);
     assert_eq!(code, 2, "{text}");
 }
+
+/// `check --plans` reads saved plans as `run --plans` does: the scenario's own are taken (the
+/// same verdict as solving them), another scenario's are refused with exit 2.
+#[test]
+fn check_takes_saved_plans_as_run_does() {
+    let dir = common::tempdir().unwrap();
+    let open = dir.path().join("open");
+    std::fs::create_dir_all(&open).unwrap();
+    let open = write_floor(&open, "corridor", 9);
+    let saved = dir.path().join("corridor.plans");
+    let (code, text) = cli(&[
+        "plan".as_ref(),
+        open.as_os_str(),
+        "--save-plans".as_ref(),
+        saved.as_os_str(),
+    ]);
+    assert!(
+        saved.is_file(),
+        "plan --save-plans wrote nothing (exit {code}): {text}"
+    );
+    let (code, text) = cli(&[
+        "check".as_ref(),
+        open.as_os_str(),
+        "--plans".as_ref(),
+        saved.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("joint plan (lacam)"), "{text}");
+    // The paper scenario with the corridor's plans: refused, naming the file.
+    let (code, text) = cli(&["check".as_ref(), "--plans".as_ref(), saved.as_os_str()]);
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("corridor.plans"), "{text}");
+}

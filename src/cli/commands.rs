@@ -13,7 +13,7 @@ use rescue_sim::scenario::{BareMap, ModelKind, NoiseConfig, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions, MissionReport, Names, Prepared, Start, TableStyle};
 use rescue_sim::viz::Recorder;
 
-use super::input::{load_scenario, plans_for, solve_plans, spinner};
+use super::input::{load_scenario, plans_for, spinner};
 use super::{CheckArgs, DemoArgs, MapInfoArgs, ModelArg, NoiseArg, PlanArgs, RunArgs};
 
 fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
@@ -223,7 +223,7 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
     for e in &scn.events {
         println!("  event at {} s: {}", e.time, describe_event(&scn, &e.kind));
     }
-    let plans = solve_plans(&scn)?;
+    let plans = plans_for(&scn, a.plans.as_deref())?;
     // What `run` does at time 0, from the code the mission starts from.
     let prep = Prepared::new(&scn, &plans);
     print_first_trips(&scn, &prep);

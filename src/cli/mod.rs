@@ -103,6 +103,10 @@ pub struct BudgetArgs {
 pub struct CheckArgs {
     /// Scenario file (TOML); the embedded paper scenario when omitted.
     pub scenario: Option<PathBuf>,
+    /// Load the plans from this file (`plan --save-plans`) instead of solving them, as `run
+    /// --plans` does (refused when solved for another scenario).
+    #[arg(long, value_name = "FILE")]
+    pub plans: Option<PathBuf>,
     #[command(flatten)]
     pub set: input::SetArgs,
     #[command(flatten)]
