@@ -183,9 +183,10 @@ impl Robot {
         std::mem::take(&mut self.carrying)
     }
 
-    /// Cut off from every exit at `time`: holds still with what it carries.
-    pub fn trap(&mut self, time: f64) {
-        self.state = RobotState::Trapped { at: None };
+    /// Cut off from every exit at `time`: holds still with what it carries; `at` is the stop it
+    /// was planned from, where a joint plan takes it from once it is freed.
+    pub fn trap(&mut self, time: f64, at: Option<[f64; 2]>) {
+        self.state = RobotState::Trapped { at };
         self.trip.clear();
         self.vel = [0.0, 0.0];
         self.report.failed_at_s = Some(time);

@@ -348,8 +348,7 @@ pub(crate) fn freeable(st: &MissionState<'_>) -> Vec<(usize, usize)> {
 fn trap_robot(st: &mut MissionState<'_>, rec: &mut dyn Recorder, k: usize, at: Option<[f64; 2]>) {
     let time = st.time();
     let r = &mut st.robots[k];
-    r.trap(time);
-    r.state = RobotState::Trapped { at };
+    r.trap(time, at);
     let (body, carried) = (r.body, r.carrying.clone());
     if let Some(b) = st.world.physics.bodies.get_mut(body) {
         b.set_linvel(rapier2d::prelude::Vector::ZERO, true);
