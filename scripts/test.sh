@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Installs what the tests need (the `rerun` CLI, for checking .rrd recordings) and runs them.
+# Installs what the tests need (the `rerun` CLI, for checking .rrd recordings; Chromium,
+# ChromeDriver and Selenium, for the web viewer's browser test) and runs them.
 # Tests run in release: Rapier and value iteration are slow unoptimised.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/ensure-rerun-cli.sh
+bash scripts/ensure-browser.sh
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 status=0

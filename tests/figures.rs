@@ -77,6 +77,7 @@ fn small_classes_map() -> MapFigure {
                 show_in_legend: false,
             },
         ],
+        legend_markers: vec![],
         image_width_px: 1000,
     }
 }
@@ -166,6 +167,7 @@ fn values_map(w: usize, h: usize, extent: [f64; 4]) -> MapFigure {
             shape: MarkerShape::Star,
             show_in_legend: true,
         }],
+        legend_markers: vec![],
         image_width_px: 1400,
     }
 }
@@ -442,6 +444,7 @@ fn building_map() -> MapFigure {
                 show_in_legend: true,
             },
         ],
+        legend_markers: vec![],
         image_width_px: 1400,
     }
 }
@@ -483,4 +486,57 @@ fn building_map_renders() {
             .render_png(&base.join("classes_small.png"))
             .unwrap();
     }
+}
+
+/// Labels of markers at one spot (robots starting side by side, the showcase's "r2 s... start"
+/// of issue 22) never overlap: each takes a free spot, farther out with a leader line.
+#[test]
+fn labels_of_crowded_markers_never_overlap() {
+    use rescue_sim::viz::figures::{place_labels, LabelWant};
+    for n in [1usize, 3, 8, 24] {
+        let wanted: Vec<LabelWant> = (0..n)
+            .map(|i| LabelWant {
+                at: (400 + (i % 3) as i32 * 4, 300 + (i / 3) as i32 * 3),
+                extent: 10,
+                size: (90, 22),
+            })
+            .collect();
+        let placed = place_labels(&wanted, &[], (800, 600), 5);
+        assert_eq!(placed.len(), n);
+        for (i, a) in placed.iter().enumerate() {
+            let [x0, y0, x1, y1] = a.bx;
+            assert!(
+                x0 >= 0 && y0 >= 0 && x1 < 800 && y1 < 600,
+                "{n}: {a:?} leaves the plot"
+            );
+            for b in &placed[i + 1..] {
+                let apart = a.bx[2] < b.bx[0]
+                    || b.bx[2] < a.bx[0]
+                    || a.bx[3] < b.bx[1]
+                    || b.bx[3] < a.bx[1];
+                assert!(apart, "{n} labels: {a:?} and {b:?} overlap");
+            }
+        }
+        // The first label goes where labels always went: up and to the right, no leader.
+        assert!(!placed[0].leader && placed[0].bx[0] > 400 && placed[0].bx[3] < 300);
+        if n > 8 {
+            assert!(
+                placed.iter().any(|p| p.leader),
+                "a crowd needs leader lines"
+            );
+        }
+    }
+}
+
+/// A label near the plot's right edge flips to the left of its marker, inside the plot.
+#[test]
+fn a_label_at_the_edge_stays_inside_the_plot() {
+    use rescue_sim::viz::figures::{place_labels, LabelWant};
+    let w = LabelWant {
+        at: (790, 300),
+        extent: 10,
+        size: (90, 22),
+    };
+    let p = place_labels(&[w], &[], (800, 600), 5)[0];
+    assert!(p.bx[2] < 790 && p.bx[0] >= 0 && !p.leader, "{p:?}");
 }

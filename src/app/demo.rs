@@ -392,6 +392,27 @@ pub fn trajectory_figure(
         }
     }
     let mut f = plots::inflated_map_figure(&after, title);
+    let rescued = rec
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::Rescued { .. }))
+        .count();
+    f.legend_markers = plots::goal_legend(
+        &after,
+        &format!("victim ({rescued} of {} rescued)", after.victims.len()),
+    );
+    f.legend_markers.push((
+        plots::START_GREY,
+        MarkerShape::Circle { radius_m: 0.0 },
+        "robot's disc at its start and at its end".into(),
+    ));
+    if !yields.is_empty() {
+        f.legend_markers.push((
+            plots::START_GREY,
+            MarkerShape::Triangle,
+            "where a robot gave way".into(),
+        ));
+    }
     change_markers(scn, &after, &mut f);
     let labelled = scn.robots.len() <= plots::LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {

@@ -34,7 +34,11 @@ fn noise_of(scn: &Scenario, arg: Option<NoiseArg>) -> Option<NoiseConfig> {
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // Ctrl-C ends the mission early as a failure, so the recording is still finished (and one
     // during planning ends it at its start).
-    let cancel = super::interrupt::flag("the mission ends now, its report follows");
+    let cancel = super::interrupt::flag(if a.web.web {
+        "the mission ends now (its report follows), or after it the server stops"
+    } else {
+        "the mission ends now, its report follows"
+    });
     if let Err(e) = defaults::check_time_limit(a.time_limit) {
         bail!("--time-limit {}", e.0);
     }
@@ -44,22 +48,26 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             bail!("--speed must be in [{lo}, {hi}] simulated seconds per second, got {x}");
         }
     }
+    a.web.check()?;
+    if a.web.web && (a.viewer.spawn || a.viewer.connect.is_some()) {
+        bail!("give --web or one of --spawn and --connect, not both (--web combines with --save)");
+    }
     let scn = load_scenario(a.scenario.as_deref(), &a.set, a.budget)?;
     let plans = plans_for(&scn, a.plans.as_deref())?;
+    let live_viewer = a.viewer.spawn || a.viewer.connect.is_some() || a.web.web;
     let opts = MissionOptions {
         seed: a.seed,
         noise: noise_of(&scn, a.noise),
         time_limit: a.time_limit,
-        speed: a.speed.or(if a.viewer.spawn || a.viewer.connect.is_some() {
-            Some(1.0)
-        } else {
-            None
-        }),
+        speed: a.speed.or(live_viewer.then_some(1.0)),
         cancel: Some(cancel.clone()),
         prepared: None,
     };
+    let (stream, web) = open_stream(&a)?;
+    // The web viewer reads the stream from Rerun's gRPC server, which lives as long as the
+    // stream: keep it past the mission, until Ctrl-C.
+    let keep = web.as_ref().and(stream.clone());
     let report = {
-        let stream = a.viewer.open()?;
         let mut sink = super::viewer::sink(stream);
         let report = if a.events {
             let mut printer = EventPrinter {
@@ -82,21 +90,115 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         println!("{json}");
     } else {
         print_mission(&report, opts.noise.unwrap_or(scn.sim.noise));
-        if let Some(p) = &a.viewer.save {
-            println!(
-                "recording saved to {} (open it with: rerun {})",
-                p.display(),
-                p.display()
-            );
-        }
     }
-    Ok(if super::interrupt::is_set(&cancel) {
+    let interrupted = super::interrupt::is_set(&cancel);
+    if let Some(server) = web {
+        if !interrupted {
+            eprintln!(
+                "the mission is over; still serving it at {} (Ctrl-C stops)",
+                server.url()
+            );
+            serve_on(&cancel);
+        }
+        drop(keep);
+        drop(server);
+    }
+    if let (Some(p), false) = (&a.viewer.save, a.json) {
+        println!(
+            "recording saved to {} (open it with: rerun {}, or rescue-sim view {} --web)",
+            p.display(),
+            p.display(),
+            p.display()
+        );
+    }
+    Ok(if interrupted {
         super::interrupt::exit_code()
     } else if report.success {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The web server of `run --web`, when there is one.
+#[cfg(feature = "web")]
+type LiveServer = rescue_sim::app::web::WebServer;
+/// No web server in a build without the feature (`--web` is refused before).
+#[cfg(not(feature = "web"))]
+type LiveServer = NoServer;
+
+/// Stands for the web server in a build without it.
+#[cfg(not(feature = "web"))]
+pub struct NoServer;
+
+#[cfg(not(feature = "web"))]
+impl NoServer {
+    fn url(&self) -> String {
+        String::new()
+    }
+}
+
+/// The recording stream of `run`: `--web`'s live stream (with `--save` beside it), or the
+/// sink of --spawn, --connect or --save, or none.
+fn open_stream(
+    a: &RunArgs,
+) -> anyhow::Result<(Option<rerun::RecordingStream>, Option<LiveServer>)> {
+    #[cfg(feature = "web")]
+    if a.web.web {
+        let (stream, server) = super::web::live(&a.web, &a.live, a.viewer.save.as_deref())?;
+        println!(
+            "streaming to the Rerun web viewer: open {} (the mission runs at speed {})",
+            server.url(),
+            a.speed.unwrap_or(1.0)
+        );
+        return Ok((Some(stream), Some(server)));
+    }
+    Ok((a.viewer.open()?, None))
+}
+
+/// Waits for Ctrl-C while the web server answers.
+fn serve_on(cancel: &std::sync::atomic::AtomicBool) {
+    while !super::interrupt::is_set(cancel) {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
+/// `rescue-sim view`: a recording in the native viewer, or (with --web) a recording or a
+/// study's folder in the browser.
+pub fn view(a: super::ViewArgs) -> anyhow::Result<ExitCode> {
+    a.web.check()?;
+    let show = if a.path.is_dir() {
+        super::study::check_study_folder(&a.path)?;
+        super::web::Show::Folder(a.path.clone())
+    } else {
+        rescue_sim::app::recording::check_recording(&a.path)?;
+        super::web::Show::Recording(a.path.clone())
+    };
+    if a.web.web {
+        super::web::serve(show, &a.web)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    match show {
+        super::web::Show::Folder(dir) => bail!(
+            "{}: a study folder opens in the browser: rescue-sim view {} --web",
+            dir.display(),
+            dir.display()
+        ),
+        super::web::Show::Recording(file) => {
+            if super::viewer::which("rerun").is_none() {
+                bail!("the native Rerun viewer is not on PATH (pip install rerun-sdk==0.36.3); or open it in the browser: rescue-sim view {} --web", file.display());
+            }
+            let status = std::process::Command::new("rerun")
+                .arg(&file)
+                .status()
+                .context("could not start the Rerun viewer")?;
+            Ok(if status.success() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+    }
 }
 
 /// Prints each event, then hands everything on.
@@ -570,7 +672,12 @@ fn print_plan(s: &PlanSummary) {
 }
 
 pub fn demo(a: DemoArgs) -> anyhow::Result<ExitCode> {
+    a.web.check()?;
     super::demo::paper_demo(&a.out, a.seed, a.time_limit, a.quick)?;
+    if a.web.web {
+        let rrd = a.out.join("paper.rrd");
+        super::web::serve(super::web::Show::Recording(rrd), &a.web)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 

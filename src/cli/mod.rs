@@ -10,6 +10,7 @@ mod input;
 mod interrupt;
 mod study;
 mod viewer;
+mod web;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,6 +19,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use rescue_sim::scenario::defaults::{INFLATION_MARGIN, ROBOT_RADIUS};
 
 pub use viewer::ViewerArgs;
+pub use web::{LiveArgs, WebArgs};
 
 /// Plan (grid MDPs, value iteration) and simulate (Rapier) autonomous rescue robots.
 ///
@@ -56,6 +58,9 @@ pub enum Command {
     /// Put records of shards (of `batch --records` or `sweep --shard`) together: summary,
     /// tables, plots; refuses duplicates, reports missing runs.
     Merge(study::MergeArgs),
+    /// Open a recording (.rrd) in the Rerun viewer; with --web, a recording or a study's
+    /// folder (sweep or merge --out) in the browser, served by the bundled web viewer.
+    View(ViewArgs),
     /// Generate a scenario of a family (corridor, rooms, warehouse, crowd, dead-end): a map
     /// and a scenario file to run, check or edit.
     Generate(generate::GenerateArgs),
@@ -146,7 +151,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub events: bool,
     /// Pace the mission: simulated seconds per wall-clock second, in [0.001, 1e6] (default:
-    /// as fast as it goes; 1 with --spawn or --connect, so a live viewer shows it in real time).
+    /// as fast as it goes; 1 with --spawn, --connect or --web, so a live viewer shows it in
+    /// real time).
     #[arg(long, value_name = "FACTOR")]
     pub speed: Option<f64>,
     /// Load the plans from this file (`plan --save-plans`) instead of solving them.
@@ -156,8 +162,22 @@ pub struct RunArgs {
     pub set: input::SetArgs,
     #[command(flatten)]
     pub viewer: ViewerArgs,
+    /// `--web`: streams live to the web viewer (with --save too), keeps serving after the
+    /// mission until Ctrl-C, then exits with the mission's code.
+    #[command(flatten)]
+    pub web: WebArgs,
+    #[command(flatten)]
+    pub live: LiveArgs,
     #[command(flatten)]
     pub budget: BudgetArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// A recording (.rrd), or with --web a study's folder (sweep or merge --out).
+    pub path: PathBuf,
+    #[command(flatten)]
+    pub web: WebArgs,
 }
 
 #[derive(Debug, Args)]
@@ -279,6 +299,9 @@ pub struct DemoArgs {
     /// Skip the epsilon study and model comparison (faster).
     #[arg(long)]
     pub quick: bool,
+    /// Then serve OUT/paper.rrd in the web viewer until Ctrl-C.
+    #[command(flatten)]
+    pub web: WebArgs,
 }
 
 pub(crate) fn parse_jobs(s: &str) -> Result<usize, String> {
@@ -322,6 +345,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             plans: None,
             set: input::SetArgs::default(),
             viewer: ViewerArgs::default(),
+            web: WebArgs::default(),
+            live: LiveArgs::default(),
             budget: BudgetArgs::default(),
         }),
         Some(Command::Run(a)) => commands::run(a),
@@ -340,5 +365,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Some(Command::Demo(a)) => commands::demo(a),
         Some(Command::Generate(a)) => generate::generate(a),
+        Some(Command::View(a)) => commands::view(a),
     }
 }

@@ -16,6 +16,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::Scenario;
 use rescue_sim::sim::{BatchReport, MissionReport};
+use rescue_sim::sim::{Mission, MissionOptions};
+use rescue_sim::study::page::{self, RecordingLink};
 use rescue_sim::study::records::{self, RecordWriter, RECORDS_VERSION};
 use rescue_sim::study::summary::{self, PointSummary};
 use rescue_sim::study::{
@@ -181,6 +183,8 @@ struct Outcome {
     resumed: usize,
     /// Ctrl-C cut it short.
     interrupted: bool,
+    /// The points' variants (those of the shard), for re-running a seed with a recording.
+    variants: Vec<Option<Variant>>,
 }
 
 /// Runs the shard's missions of every point that the records (with `--resume`) do not hold
@@ -215,6 +219,7 @@ fn run_study(job: &Job, cancel: &Arc<AtomicBool>) -> anyhow::Result<Outcome> {
         planned: runs.len(),
         resumed,
         interrupted: super::interrupt::is_set(cancel),
+        variants: points.variants,
     })
 }
 
@@ -556,7 +561,190 @@ pub struct SweepArgs {
     #[command(flatten)]
     pub runs: RunsArgs,
     #[command(flatten)]
+    pub recordings: RecordArgs,
+    #[command(flatten)]
     pub budget: BudgetArgs,
+}
+
+/// The recordings of failing runs on the study's page.
+#[derive(Debug, Clone, Args)]
+pub struct RecordArgs {
+    /// Re-run the first K failing or touching runs (by seed) of each point with a recording,
+    /// into OUT/recordings/p{point}-s{seed}.rrd, linked from OUT/index.html (0: none).
+    #[arg(long, value_name = "K", default_value_t = 3)]
+    pub record_failures: usize,
+    /// Keep no recording larger than this (megabytes): a larger one is deleted and the page
+    /// says so.
+    #[arg(long, value_name = "MB", default_value_t = 64, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub recording_max_mb: u64,
+}
+
+/// The first `k` failing or touching runs of each point, by point and seed.
+fn failing_runs(records: &[Record], k: usize) -> Vec<&Record> {
+    let mut bad: Vec<&Record> = records.iter().filter(|r| r.is_failure()).collect();
+    bad.sort_by_key(|r| (r.point, r.report.seed));
+    let mut out: Vec<&Record> = Vec::new();
+    for r in bad {
+        if out.iter().filter(|o| o.point == r.point).count() < k {
+            out.push(r);
+        }
+    }
+    out
+}
+
+/// Re-runs the first failing or touching runs of each point with a recording (the same
+/// scenario, plans and seed give the same run), into `dir/recordings/`.
+fn record_failures(
+    variants: &[Option<Variant>],
+    records: &[Record],
+    args: &RecordArgs,
+    dir: &Path,
+    cancel: &Arc<AtomicBool>,
+) -> anyhow::Result<Vec<RecordingLink>> {
+    let chosen = failing_runs(records, args.record_failures);
+    if chosen.is_empty() {
+        return Ok(Vec::new());
+    }
+    let rec_dir = dir.join("recordings");
+    std::fs::create_dir_all(&rec_dir)
+        .with_context(|| format!("{}: cannot create the folder", rec_dir.display()))?;
+    let cap = args.recording_max_mb * 1_000_000;
+    let mut links = Vec::new();
+    for r in chosen {
+        if super::interrupt::is_set(cancel) {
+            break;
+        }
+        let Some(v) = variants.get(r.point).and_then(Option::as_ref) else {
+            continue;
+        };
+        let seed = r.report.seed;
+        let name = page::recording_name(r.point, seed);
+        let path = rec_dir.join(&name);
+        eprintln!(
+            "recording point {} seed {seed} into {}",
+            r.point,
+            path.display()
+        );
+        let stream = rerun::RecordingStreamBuilder::new("rescue-sim")
+            .save(&path)
+            .with_context(|| format!("{}: cannot write the recording", path.display()))?;
+        let mut sink = super::viewer::sink(Some(stream));
+        let again = Mission::new(
+            &v.scn,
+            &v.plans,
+            MissionOptions {
+                seed: Some(seed),
+                prepared: Some(v.prepared.clone()),
+                cancel: Some(cancel.clone()),
+                ..Default::default()
+            },
+        )
+        .run(sink.recorder());
+        sink.close()?;
+        let mut note = page::what_happened(r);
+        if again.success != r.report.success
+            || again.robot_contacts != r.report.robot_contacts
+            || again.sim_time_s != r.report.sim_time_s
+        {
+            note.push_str(&format!(
+                " (the recorded re-run differs: success {}, {} robot contacts, {:.1} s)",
+                again.success, again.robot_contacts, again.sim_time_s
+            ));
+        }
+        let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        if size > cap {
+            std::fs::remove_file(&path).ok();
+            note.push_str(&format!(
+                "; its recording ({:.0} MB) is over --recording-max-mb {} and was not kept",
+                size as f64 / 1e6,
+                args.recording_max_mb
+            ));
+            links.push(RecordingLink {
+                point: r.point,
+                seed,
+                file: None,
+                note,
+            });
+        } else {
+            links.push(RecordingLink {
+                point: r.point,
+                seed,
+                file: Some(format!("recordings/{name}")),
+                note,
+            });
+        }
+    }
+    Ok(links)
+}
+
+/// The records files of a study's folder (`view DIR --web`): the whole study's if there is
+/// one, else its shards'.
+pub fn check_study_folder(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot read the folder", dir.display()))?;
+    let mut whole = Vec::new();
+    let mut shards = Vec::new();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let ext_ok = name.ends_with(".jsonl") || name.ends_with(".csv");
+        if !ext_ok || !e.path().is_file() {
+            continue;
+        }
+        if name == "records.jsonl" || name == "records.csv" {
+            whole.push(e.path());
+        } else if name.starts_with("records-") && name.contains("-of-") {
+            shards.push(e.path());
+        }
+    }
+    whole.sort();
+    shards.sort();
+    let files = if whole.is_empty() { shards } else { whole };
+    if files.is_empty() {
+        bail!(
+            "{}: no study here: no records file (records.jsonl or records.csv, as sweep and merge --out write)",
+            dir.display()
+        );
+    }
+    Ok(files)
+}
+
+/// The page of a study's folder that has none written (a study of an older rescue-sim): made
+/// from its records, its plots and the recordings beside it. `None` when `index.html` is there.
+pub fn page_unless_written(dir: &Path) -> anyhow::Result<Option<String>> {
+    let files = check_study_folder(dir)?;
+    if dir.join("index.html").is_file() {
+        return Ok(None);
+    }
+    let read = files
+        .iter()
+        .map(|p| records::read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let merged = summary::merge(read)?;
+    let sums = summary::summarize(&merged.meta, &merged.records);
+    let mut plots: Vec<String> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot read the folder", dir.display()))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".png"))
+        .collect();
+    plots.sort();
+    let links = merged
+        .records
+        .iter()
+        .filter_map(|r| {
+            let name = page::recording_name(r.point, r.report.seed);
+            dir.join("recordings")
+                .join(&name)
+                .is_file()
+                .then(|| RecordingLink {
+                    point: r.point,
+                    seed: r.report.seed,
+                    file: Some(format!("recordings/{name}")),
+                    note: page::what_happened(r),
+                })
+        })
+        .collect::<Vec<_>>();
+    Ok(Some(page::index_html(&merged.meta, &sums, &plots, &links)))
 }
 
 fn records_name(format: Format, shard: Shard) -> String {
@@ -568,11 +756,13 @@ fn records_name(format: Format, shard: Shard) -> String {
     }
 }
 
-/// Writes the tables and plots; prints the markdown table (or JSON).
+/// Writes the tables, the plots and the page (with `recordings`); prints the markdown table
+/// (or JSON).
 fn report(
     meta: &Meta,
     sums: &[PointSummary],
     out: Option<&Path>,
+    recordings: &[RecordingLink],
     json: bool,
 ) -> anyhow::Result<()> {
     let md = summary::markdown(meta, sums);
@@ -583,9 +773,20 @@ fn report(
         };
         write("summary.md", &md)?;
         write("summary.csv", &summary::csv_table(meta, sums))?;
+        let mut names = Vec::new();
         for p in plots::write_plots(meta, sums, dir)? {
             eprintln!("wrote {}", p.display());
+            names.extend(p.file_name().map(|n| n.to_string_lossy().into_owned()));
         }
+        write(
+            "index.html",
+            &page::index_html(meta, sums, &names, recordings),
+        )?;
+        eprintln!(
+            "wrote {} (in the browser: rescue-sim view {} --web)",
+            dir.join("index.html").display(),
+            dir.display()
+        );
     }
     if json {
         if meta.kind == "batch" && sums.len() == 1 {
@@ -635,17 +836,72 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<ExitCode> {
     let sums = summary::summarize(&out.meta, &out.records);
     if out.interrupted {
         // Tables and plots of a part of the runs would pass for the study's: print only.
-        report(&out.meta, &sums, None, a.json)?;
+        report(&out.meta, &sums, None, &[], a.json)?;
         interrupted_note(&out, Some(&records_path));
         return Ok(super::interrupt::exit_code());
     }
     if shard == Shard::ALL {
-        report(&out.meta, &sums, Some(&a.out), a.json)?;
+        let links = record_failures(&out.variants, &out.records, &a.recordings, &a.out, &cancel)?;
+        if super::interrupt::is_set(&cancel) {
+            report(&out.meta, &sums, None, &[], a.json)?;
+            eprintln!("interrupted while recording the failing runs: the records are whole, the tables and the page are not written");
+            return Ok(super::interrupt::exit_code());
+        }
+        report(&out.meta, &sums, Some(&a.out), &links, a.json)?;
     } else {
         eprintln!("shard {shard} done; put the shards together with: rescue-sim merge --out DIR RECORDS...");
-        report(&out.meta, &sums, None, a.json)?;
+        report(&out.meta, &sums, None, &[], a.json)?;
     }
     Ok(exit_code(&sums))
+}
+
+/// `merge --study`: the failing runs re-run with recordings, once the study is shown to be the
+/// one the records were run from (their fingerprints agree).
+fn merge_recordings(
+    study: &Path,
+    a: &MergeArgs,
+    merged: &summary::Merged,
+    dir: &Path,
+) -> anyhow::Result<Vec<RecordingLink>> {
+    let study = Study::load(study)?;
+    let chosen = failing_runs(&merged.records, a.recordings.record_failures);
+    let mut needed = vec![false; study.points.len()];
+    for r in &chosen {
+        if let Some(n) = needed.get_mut(r.point) {
+            *n = true;
+        }
+    }
+    let plans_file = a.plans.clone();
+    let solve = |scn: &Scenario| -> Result<Plans, StudyError> {
+        match &plans_file {
+            Some(p) => Ok(Plans::load(scn, p)?),
+            None => Ok(Plans::solve(scn)?),
+        }
+    };
+    let points = prepare_variants(
+        &study.input,
+        &study.base,
+        &study.points,
+        &needed,
+        None,
+        &solve,
+    )?;
+    let theirs = merged.meta.fingerprint.clone().unwrap_or_default();
+    let ours = fingerprint(points.fingerprint, a.plans.as_deref())?;
+    if theirs != ours || study.points.len() != merged.meta.points.len() {
+        bail!(
+            "{}: the records were not run from this study (or its map, or the plans file of --plans, changed since): fingerprint {ours} against the records' {theirs}",
+            study.path.display()
+        );
+    }
+    let cancel = super::interrupt::flag("no new recording starts");
+    record_failures(
+        &points.variants,
+        &merged.records,
+        &a.recordings,
+        dir,
+        &cancel,
+    )
 }
 
 /// The study's size on stderr.
@@ -681,6 +937,15 @@ pub struct MergeArgs {
     /// Summarise what is there even when runs are missing (they are still listed, exit 1).
     #[arg(long)]
     pub allow_missing: bool,
+    /// The study file the records were run from: with --out, the first failing runs are
+    /// re-run with recordings for the page (refused when the records are of another study).
+    #[arg(long, value_name = "FILE", requires = "out")]
+    pub study: Option<PathBuf>,
+    /// The plans file the sweep ran with (`sweep --plans`), for --study.
+    #[arg(long, value_name = "FILE", requires = "study")]
+    pub plans: Option<PathBuf>,
+    #[command(flatten)]
+    pub recordings: RecordArgs,
 }
 
 pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
@@ -713,7 +978,11 @@ pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
         eprintln!("wrote {}", p.display());
     }
     let sums = summary::summarize(&merged.meta, &merged.records);
-    report(&merged.meta, &sums, a.out.as_deref(), a.json)?;
+    let links = match (&a.study, &a.out) {
+        (Some(study), Some(dir)) => merge_recordings(study, &a, &merged, dir)?,
+        _ => Vec::new(),
+    };
+    report(&merged.meta, &sums, a.out.as_deref(), &links, a.json)?;
     Ok(if missing.is_some() {
         ExitCode::from(1)
     } else {

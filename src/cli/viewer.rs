@@ -57,15 +57,7 @@ impl ViewerArgs {
                 .with_context(|| format!("could not connect to a Rerun viewer at {url}"))?
         } else {
             let path = self.save.as_ref().expect("one sink");
-            if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-                if !parent.is_dir() {
-                    bail!(
-                        "{}: folder {} does not exist",
-                        path.display(),
-                        parent.display()
-                    );
-                }
-            }
+            check_folder(path)?;
             builder
                 .save(path)
                 .with_context(|| format!("{}: cannot write the recording", path.display()))?
@@ -74,7 +66,22 @@ impl ViewerArgs {
     }
 }
 
-fn which(cmd: &str) -> Option<PathBuf> {
+/// Refuses a recording path whose folder does not exist (before a mission is run for it).
+pub fn check_folder(path: &std::path::Path) -> anyhow::Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if !parent.is_dir() {
+            bail!(
+                "{}: folder {} does not exist",
+                path.display(),
+                parent.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The `rerun` command, if it is on PATH.
+pub fn which(cmd: &str) -> Option<PathBuf> {
     std::env::var_os("PATH").and_then(|paths| {
         std::env::split_paths(&paths)
             .map(|d| d.join(cmd))

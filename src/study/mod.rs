@@ -11,6 +11,7 @@ mod error;
 pub mod fingerprint;
 pub mod input;
 pub mod overrides;
+pub mod page;
 pub mod plots;
 pub mod records;
 pub mod resume;

@@ -147,51 +147,68 @@ fn param_cells(keys: &[String], s: &PointSummary) -> Vec<String> {
         .collect()
 }
 
+/// The columns of the summary table after the parameters (markdown and the study page).
+pub const TABLE_COLUMNS: [&str; 10] = [
+    "runs",
+    "success rate [95 % CI]",
+    "runs with a contact [95 % CI]",
+    "wall contacts",
+    "runs with a wall contact",
+    "robot contacts",
+    "deadlocks",
+    "time p50 s",
+    "time p95 s",
+    "smallest wall clearance m",
+];
+
+/// The summary table: the parameter keys, then one row of cells per point (the parameters'
+/// values, then [`TABLE_COLUMNS`]), as markdown and the study page show them.
+pub fn table(meta: &Meta, sums: &[PointSummary]) -> (Vec<String>, Vec<Vec<String>>) {
+    let keys = meta.param_keys();
+    let rows = sums
+        .iter()
+        .map(|p| {
+            let b = &p.batch;
+            let mut cells = param_cells(&keys, p);
+            cells.extend([
+                b.runs.to_string(),
+                format!(
+                    "{}/{} = {:.3} [{:.3}, {:.3}]",
+                    p.successes,
+                    b.runs,
+                    b.success_rate,
+                    p.success_rate_ci95[0],
+                    p.success_rate_ci95[1]
+                ),
+                format!(
+                    "{}/{} = {:.3} [{:.3}, {:.3}]",
+                    p.runs_with_contact,
+                    b.runs,
+                    p.contact_rate,
+                    p.contact_rate_ci95[0],
+                    p.contact_rate_ci95[1]
+                ),
+                b.wall_contacts.to_string(),
+                p.runs_with_wall_contact.to_string(),
+                b.robot_contacts.to_string(),
+                b.deadlocks.to_string(),
+                secs(b.mission_time_p50_s),
+                secs(b.mission_time_p95_s),
+                format!("{:.2}", b.min_wall_clearance_m),
+            ]);
+            cells
+        })
+        .collect();
+    (keys, rows)
+}
+
 /// The summary as a markdown table (rates with their 95 % Wilson intervals in brackets).
 pub fn markdown(meta: &Meta, sums: &[PointSummary]) -> String {
-    let keys = meta.param_keys();
+    let (keys, rows) = table(meta, sums);
     let mut head: Vec<String> = keys.iter().map(|k| format!("`{k}`")).collect();
-    head.extend(
-        [
-            "runs",
-            "success rate [95 % CI]",
-            "runs with a contact [95 % CI]",
-            "wall contacts",
-            "runs with a wall contact",
-            "robot contacts",
-            "deadlocks",
-            "time p50 s",
-            "time p95 s",
-            "smallest wall clearance m",
-        ]
-        .map(String::from),
-    );
+    head.extend(TABLE_COLUMNS.map(String::from));
     let mut s = format!("| {} |\n|{}\n", head.join(" | "), "---|".repeat(head.len()));
-    for p in sums {
-        let b = &p.batch;
-        let mut cells = param_cells(&keys, p);
-        cells.extend([
-            b.runs.to_string(),
-            format!(
-                "{}/{} = {:.3} [{:.3}, {:.3}]",
-                p.successes, b.runs, b.success_rate, p.success_rate_ci95[0], p.success_rate_ci95[1]
-            ),
-            format!(
-                "{}/{} = {:.3} [{:.3}, {:.3}]",
-                p.runs_with_contact,
-                b.runs,
-                p.contact_rate,
-                p.contact_rate_ci95[0],
-                p.contact_rate_ci95[1]
-            ),
-            b.wall_contacts.to_string(),
-            p.runs_with_wall_contact.to_string(),
-            b.robot_contacts.to_string(),
-            b.deadlocks.to_string(),
-            secs(b.mission_time_p50_s),
-            secs(b.mission_time_p95_s),
-            format!("{:.2}", b.min_wall_clearance_m),
-        ]);
+    for cells in rows {
         s.push_str(&format!("| {} |\n", cells.join(" | ")));
     }
     s

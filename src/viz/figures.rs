@@ -213,6 +213,9 @@ pub struct MapFigure {
     pub trajectories: Vec<Trajectory>,
     /// Markers, drawn on top.
     pub markers: Vec<Marker>,
+    /// Legend rows of marker kinds whose markers have no row of their own (victims, exits,
+    /// starts, ...: one row a kind, not one a marker): colour, shape, text.
+    pub legend_markers: Vec<(Rgb, MarkerShape, String)>,
     /// Width of the PNG in pixels (the height follows from the map's aspect ratio).
     pub image_width_px: u32,
 }
@@ -507,6 +510,112 @@ fn draw_marker_shape<DB: DrawingBackend>(
 }
 
 /// "Nice" tick values covering `[lo, hi]`, about `target` of them.
+/// A box in plot pixels: `[x0, y0, x1, y1]`, corners included.
+pub type PixelBox = [i32; 4];
+
+/// A label to place: its marker's pixel, the marker's half-size, the label box's size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LabelWant {
+    /// The marker's centre.
+    pub at: (i32, i32),
+    /// The marker's half-size (pixels).
+    pub extent: i32,
+    /// The label box's width and height (pixels).
+    pub size: (i32, i32),
+}
+
+/// Where a label went.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Placed {
+    /// Its box.
+    pub bx: PixelBox,
+    /// Drawn away from its marker: a leader line joins them.
+    pub leader: bool,
+}
+
+fn overlaps(a: &PixelBox, b: &PixelBox) -> bool {
+    a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+}
+
+fn overlap_area(a: &PixelBox, b: &PixelBox) -> i64 {
+    let w = (a[2].min(b[2]) - a[0].max(b[0]) + 1).max(0) as i64;
+    let h = (a[3].min(b[3]) - a[1].max(b[1]) + 1).max(0) as i64;
+    w * h
+}
+
+/// Places labels beside their markers so that no two labels overlap, in order: each takes
+/// the first free spot of the ring next to its marker (upper right first, as before, then the
+/// other seven places around it), staying off other markers where it can; when the whole
+/// ring is taken it goes to the next ring outwards, joined to its marker by a leader line.
+/// Only when every spot of every ring inside the plot is taken does a label overlap another
+/// (the least). Deterministic.
+pub fn place_labels(
+    wanted: &[LabelWant],
+    markers: &[PixelBox],
+    plot: (i32, i32),
+    gap: i32,
+) -> Vec<Placed> {
+    const RINGS: i32 = 12;
+    let mut placed: Vec<Placed> = Vec::with_capacity(wanted.len());
+    for (i, w) in wanted.iter().enumerate() {
+        let (x, y) = w.at;
+        let (bw, bh) = w.size;
+        let inside = |b: &PixelBox| b[0] >= 0 && b[1] >= 0 && b[2] < plot.0 && b[3] < plot.1;
+        let mut best: Option<(i64, Placed)> = None;
+        let mut chosen: Option<Placed> = None;
+        'rings: for ring in 0..RINGS {
+            let d = w.extent + gap + ring * (bh + gap);
+            // Upper right, lower right, upper left, lower left, above, below, right, left.
+            let spots = [
+                (x + d, y - d / 2 - bh),
+                (x + d, y + d / 2),
+                (x - d - bw, y - d / 2 - bh),
+                (x - d - bw, y + d / 2),
+                (x - bw / 2, y - d - bh),
+                (x - bw / 2, y + d),
+                (x + d, y - bh / 2),
+                (x - d - bw, y - bh / 2),
+            ];
+            let mut free_of_labels = None;
+            for (lx, ly) in spots {
+                let bx = [lx, ly, lx + bw, ly + bh];
+                if !inside(&bx) {
+                    continue;
+                }
+                let cand = Placed {
+                    bx,
+                    leader: ring > 0,
+                };
+                let hit: i64 = placed.iter().map(|p| overlap_area(&p.bx, &bx)).sum();
+                if hit == 0 {
+                    let on_marker = markers
+                        .iter()
+                        .enumerate()
+                        .any(|(k, m)| k != i && overlaps(m, &bx));
+                    if !on_marker {
+                        chosen = Some(cand);
+                        break 'rings;
+                    }
+                    free_of_labels.get_or_insert(cand);
+                } else if best.is_none_or(|(h, _)| hit < h) {
+                    best = Some((hit, cand));
+                }
+            }
+            if let Some(c) = free_of_labels {
+                chosen = Some(c);
+                break;
+            }
+        }
+        let p = chosen.or(best.map(|(_, p)| p)).unwrap_or(Placed {
+            // No spot inside the plot at all (a plot smaller than the label): as before.
+            bx: [x + w.extent + gap, y - bh, x + w.extent + gap + bw, y],
+            leader: false,
+        });
+        placed.push(p);
+    }
+    placed
+}
+
 fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, usize) {
     let span = hi - lo;
     if !(span.is_finite() && span > 0.0) {
@@ -700,6 +809,9 @@ impl MapFigure {
             if m.show_in_legend && !m.label.is_empty() {
                 items.push((LegendItem::Marker(m.color, m.shape), m.label.clone()));
             }
+        }
+        for (c, shape, text) in &self.legend_markers {
+            items.push((LegendItem::Marker(*c, *shape), text.clone()));
         }
         let legend = Legend::new(items, &sz)?;
 
@@ -972,26 +1084,39 @@ impl MapFigure {
                 label_boxes.push((m.label.clone(), p, extent));
             }
         }
-        for (label, (x, y), extent) in label_boxes {
-            let tw = text_width(&label, sz.marker)?;
+        let mut wanted = Vec::with_capacity(label_boxes.len());
+        for (label, (x, y), extent) in &label_boxes {
+            let tw = text_width(label, sz.marker)?;
             let th = (sz.marker * 1.25).round() as i32;
-            let off = extent + sz.px(5.0);
-            let mut lx = x + off;
-            if lx + tw + 6 > pw {
-                lx = x - off - tw;
-            }
-            let mut ly = y - off / 2 - th;
-            if ly < 2 {
-                ly = y + off / 2;
+            wanted.push(LabelWant {
+                at: (*x, *y),
+                extent: *extent,
+                size: (tw + 8, th + 2),
+            });
+        }
+        let markers: Vec<PixelBox> = label_boxes
+            .iter()
+            .map(|(_, (x, y), e)| [x - e, y - e, x + e, y + e])
+            .collect();
+        let placed = place_labels(&wanted, &markers, (pw, ph), sz.px(5.0));
+        for ((label, (x, y), _), p) in label_boxes.into_iter().zip(placed) {
+            let [x0, y0, x1, y1] = p.bx;
+            if p.leader {
+                let (nx, ny) = (x.clamp(x0, x1), y.clamp(y0, y1));
+                plot.draw(&PathElement::new(
+                    vec![(x, y), (nx, ny)],
+                    RGBColor(90, 90, 90).stroke_width(1),
+                ))
+                .map_err(render_err)?;
             }
             plot.draw(&Rectangle::new(
-                [(lx - 4, ly - 1), (lx + tw + 4, ly + th + 1)],
+                [(x0, y0), (x1, y1)],
                 WHITE.mix(0.82).filled(),
             ))
             .map_err(render_err)?;
             plot.draw(&Text::new(
                 label,
-                (lx, ly + th / 2),
+                (x0 + 4, (y0 + y1) / 2),
                 text_style(sz.marker, &BLACK, Pos::new(HPos::Left, VPos::Center)),
             ))
             .map_err(render_err)?;

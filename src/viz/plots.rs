@@ -58,7 +58,7 @@ pub fn goal_markers(scn: &Scenario) -> Vec<Marker> {
                 String::new()
             },
             pos: v.position,
-            color: [220, 40, 40],
+            color: VICTIM_RED,
             shape: MarkerShape::Cross,
             show_in_legend: false,
         })
@@ -70,12 +70,32 @@ pub fn goal_markers(scn: &Scenario) -> Vec<Marker> {
             format!("exit {}", e.name)
         },
         pos: e.position,
-        color: [0, 140, 60],
+        color: EXIT_GREEN,
         shape: MarkerShape::Square,
         show_in_legend: false,
     }));
     m
 }
+
+/// The neutral colour of a legend row for markers drawn in each robot's colour.
+pub const START_GREY: [u8; 3] = [130, 130, 130];
+
+/// Legend rows of [`goal_markers`]: `victim` names the crosses, then the exits' squares.
+pub fn goal_legend(scn: &Scenario, victim: &str) -> Vec<([u8; 3], MarkerShape, String)> {
+    let mut rows = Vec::new();
+    if !scn.victims.is_empty() {
+        rows.push((VICTIM_RED, MarkerShape::Cross, victim.to_string()));
+    }
+    if !scn.exits.is_empty() {
+        rows.push((EXIT_GREEN, MarkerShape::Square, "exit".to_string()));
+    }
+    rows
+}
+
+/// Victims' crosses.
+const VICTIM_RED: [u8; 3] = [220, 40, 40];
+/// Exits' squares.
+const EXIT_GREEN: [u8; 3] = [0, 140, 60];
 
 /// The star marking a plan's goal.
 fn goal_marker(plan: &GoalPlan, color: [u8; 3]) -> Marker {
@@ -99,6 +119,7 @@ fn base(scn: &Scenario, title: &str, background: Background) -> MapFigure {
         arrow_color: [255, 255, 255],
         trajectories: Vec::new(),
         markers: Vec::new(),
+        legend_markers: Vec::new(),
         image_width_px: FIGURE_WIDTH,
     }
 }
@@ -107,6 +128,14 @@ fn base(scn: &Scenario, title: &str, background: Background) -> MapFigure {
 pub fn inflated_map_figure(scn: &Scenario, title: &str) -> MapFigure {
     let mut f = base(scn, title, map_background(scn));
     f.markers = goal_markers(scn);
+    f.legend_markers = goal_legend(scn, "victim");
+    if !scn.robots.is_empty() {
+        f.legend_markers.push((
+            START_GREY,
+            MarkerShape::Circle { radius_m: 0.0 },
+            "robot at its start (its colour)".into(),
+        ));
+    }
     let labelled = scn.robots.len() <= LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {
         f.markers.push(Marker {
