@@ -206,14 +206,15 @@ fn a_recording_served_by_view_web_is_drawn_in_chromium() {
     }
 }
 
-/// A study whose first point fails (a 30 s time limit), the second succeeds.
+/// A study whose first point fails (a 100 s time limit: the mission ends at 99.99999999999561 s,
+/// which JSON does not read back exactly), the second succeeds.
 const STUDY: &str = r#"
 name = "web"
 seeds = 2
 [scenario]
 paper = true
 [grid]
-sim.time_limit = [30, 300]
+sim.time_limit = [100, 300]
 [[plot]]
 x = "sim.time_limit"
 "#;
@@ -242,6 +243,9 @@ fn a_sweeps_page_lists_its_points_plots_and_recordings_and_opens_them_in_chromiu
     assert!(html.contains("href=\"recordings/p0-s1.rrd\""), "{html}");
     assert!(html.contains("rescue-sim view DIR --web"), "{html}");
     assert!(html.contains("failed: "), "{html}");
+    // The re-run is the recorded run (a regression: a time read back from JSON was taken for
+    // a different run).
+    assert!(!html.contains("differs"), "{html}");
     assert!(
         !html.contains("http://") && !html.contains("https://"),
         "offline: {html}"

@@ -642,9 +642,13 @@ fn record_failures(
         .run(sink.recorder());
         sink.close()?;
         let mut note = page::what_happened(r);
+        // The record's time was read back from its JSON text, which serde_json (without its
+        // float_roundtrip feature) parses to within an ulp or so: compare to 1e-9.
+        let same_time = (again.sim_time_s - r.report.sim_time_s).abs()
+            <= 1e-9 * r.report.sim_time_s.abs().max(1.0);
         if again.success != r.report.success
             || again.robot_contacts != r.report.robot_contacts
-            || again.sim_time_s != r.report.sim_time_s
+            || !same_time
         {
             note.push_str(&format!(
                 " (the recorded re-run differs: success {}, {} robot contacts, {:.1} s)",
@@ -710,6 +714,7 @@ pub fn check_study_folder(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
 
 /// The page of a study's folder that has none written (a study of an older rescue-sim): made
 /// from its records, its plots and the recordings beside it. `None` when `index.html` is there.
+#[cfg(feature = "web")]
 pub fn page_unless_written(dir: &Path) -> anyhow::Result<Option<String>> {
     let files = check_study_folder(dir)?;
     if dir.join("index.html").is_file() {

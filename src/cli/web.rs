@@ -2,8 +2,8 @@
 //!
 //! Built without the `web` feature, `--web` is refused with exit 2 and the reason.
 
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
-use std::path::{Path, PathBuf};
+use std::net::{IpAddr, Ipv4Addr};
+use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
@@ -93,6 +93,8 @@ pub enum Show {
 #[cfg(feature = "web")]
 mod serve {
     use super::*;
+    use std::net::SocketAddr;
+    use std::path::Path;
     use anyhow::Context;
     use rescue_sim::app::web::{check_port, free_port, host_of, Content, WebServer};
     use std::sync::atomic::AtomicBool;
