@@ -42,8 +42,11 @@ fn serve(args: &[&str], dir: &Path) -> Served {
         .spawn()
         .expect("the binary starts");
     let out = child.stdout.take().expect("stdout");
+    let mut reader = BufReader::new(out);
     let mut line = String::new();
-    BufReader::new(out).read_line(&mut line).expect("a line");
+    reader.read_line(&mut line).expect("a line");
+    // Keep reading what it prints (a closed pipe would end it with SIGPIPE, as Unix tools end).
+    std::thread::spawn(move || std::io::copy(&mut reader, &mut std::io::sink()));
     let url = line
         .split_whitespace()
         .find(|w| w.starts_with("http://"))
@@ -320,6 +323,18 @@ fn merge_writes_the_page_and_records_failures_only_from_its_own_study() {
     assert!(p.join("m2/recordings/p0-s1.rrd").is_file());
     assert!(p.join("m2/recordings/p0-s2.rrd").is_file());
 
+    // A study folder without a page (an older rescue-sim's): `view --web` makes it from the
+    // records, the plots and the recordings there.
+    std::fs::remove_file(p.join("m2/index.html")).unwrap();
+    let s = serve(&["view", "m2", "--web", "--web-port", "0"], p);
+    let (code, _, body) = get(&s.host, "/");
+    assert_eq!(code, 200);
+    let page = text(&body);
+    assert!(page.contains("<table id=\"summary\">"), "{page}");
+    assert!(page.contains("href=\"recordings/p0-s2.rrd\""), "{page}");
+    assert!(page.contains("sim_time_limit_success.png"), "{page}");
+    drop(s);
+
     // Another study: refused, nothing recorded.
     std::fs::write(p.join("other.toml"), STUDY.replace("300", "301")).unwrap();
     let mut args = vec!["merge", "--out", "m3", "--study", "other.toml"];
@@ -402,4 +417,54 @@ fn bad_input_to_web_exits_2_naming_the_problem() {
         assert!(err.contains(&want), "{args:?}: {err:?} should say {want:?}");
     }
     drop(taken);
+}
+
+/// `run --web`: the page opens the viewer on Rerun's gRPC stream; a viewer that connects after
+/// the mission still gets all of it (the server keeps it); Ctrl-C then ends the process with
+/// the mission's exit code, and `--save` beside it wrote a whole recording.
+#[test]
+fn run_web_streams_live_keeps_serving_and_exits_with_the_missions_code() {
+    let d = common::tempdir().unwrap();
+    let p = d.path();
+    let mut s = serve(
+        &[
+            "run",
+            "--web",
+            "--web-port",
+            "0",
+            "--speed",
+            "100",
+            "--save",
+            "live.rrd",
+        ],
+        p,
+    );
+    let (code, h, _) = get(&s.host, "/");
+    assert_eq!(code, 302);
+    let to = header(&h, "location").unwrap().to_string();
+    assert!(
+        to.starts_with("/viewer/?url=rerun%2Bhttp://127.0.0.1:") && to.ends_with("/proxy"),
+        "{to}"
+    );
+    // The paper mission takes 117 s simulated, about 1.2 s at speed 100: the viewer below
+    // connects after it.
+    std::thread::sleep(Duration::from_secs(3));
+    let png = p.join("live.png");
+    let (ok, log) = screenshot("viewer", &format!("http://{}/", s.host), &png);
+    assert!(ok, "{log}");
+    assert_building_drawn(&png, &log);
+    assert_eq!(
+        s.child.try_wait().unwrap(),
+        None,
+        "still serving after the mission"
+    );
+    // SAFETY: a signal to our own child process.
+    unsafe {
+        libc::kill(s.child.id() as i32, libc::SIGINT);
+    }
+    let status = s.child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "the mission's code, not 130");
+    let rrd = p.join("live.rrd");
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 100_000);
+    rescue_sim::app::recording::check_recording(&rrd).unwrap();
 }

@@ -93,10 +93,10 @@ pub enum Show {
 #[cfg(feature = "web")]
 mod serve {
     use super::*;
-    use std::net::SocketAddr;
-    use std::path::Path;
     use anyhow::Context;
     use rescue_sim::app::web::{check_port, free_port, host_of, Content, WebServer};
+    use std::net::SocketAddr;
+    use std::path::Path;
     use std::sync::atomic::AtomicBool;
 
     /// Serves `show` until Ctrl-C.
