@@ -15,6 +15,8 @@
 //! - [`tasks`]: which robot rescues which victim, in rounds of assignment.
 //! - [`generate`]: generated floors and scenario families, automatic layouts on any map.
 //! - [`plans`]: the solved MDP of every goal, re-solved after a change, saved and loaded.
+//! - [`sensing`]: a 2D lidar on the true building, and the team's belief from its scans (a
+//!   log-odds occupancy grid, as in OctoMap).
 //! - [`scenario`]: typed, validated scenarios (TOML) with the embedded paper scenario.
 //! - [`coord`]: joint plans of the team (LaCAM) and their execution order (temporal plan graph).
 //! - [`mdp`]: the grid MDP problem, the value-iteration solver, and the policy.
@@ -47,6 +49,7 @@ pub mod map;
 pub mod mdp;
 pub mod plans;
 pub mod scenario;
+pub mod sensing;
 pub mod sim;
 pub mod study;
 pub mod tasks;

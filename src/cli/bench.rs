@@ -34,6 +34,8 @@ pub enum Suite {
     Coord,
     /// Re-solving every goal after a collapse or a clear (`Scenario::set_cells` + `Plans::resolve`).
     Replan,
+    /// The lidar's rays, the belief map's update, missions with lidars on and off.
+    Sensing,
     /// Everything.
     All,
 }
@@ -84,6 +86,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         alloc::disable();
         throughput(if a.quick { 40 } else { 400 })?;
         alloc::enable();
+    }
+    if matches!(a.suite, Suite::Sensing | Suite::All) {
+        super::bench_sensing::sensing(a.quick, den520d(&a, 16)?)?;
     }
     if matches!(a.suite, Suite::Coord | Suite::All) {
         let den = shared_maps(&a).map(|d| d.join("movingai/den520d.map"));

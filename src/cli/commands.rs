@@ -226,6 +226,9 @@ impl Recorder for EventPrinter<'_> {
     fn map_changed(&mut self, change: &rescue_sim::sim::recorder::MapChange<'_>) {
         self.inner.map_changed(change)
     }
+    fn scan(&mut self, scan: &rescue_sim::sensing::Scan) {
+        self.inner.scan(scan)
+    }
     fn finish(&mut self, r: &MissionReport) {
         self.inner.finish(r)
     }

@@ -3,6 +3,7 @@
 pub mod alloc;
 mod bench;
 mod bench_coord;
+mod bench_sensing;
 mod commands;
 mod demo;
 mod generate;

@@ -3,7 +3,7 @@
 //! The validator (`validate.rs`), the bare-map scenario of `plan --map`, the automatic layouts
 //! (`auto.rs`), the command line and the benchmarks all take their defaults from here.
 
-use super::{ModelKind, NoiseConfig, PlannerConfig, SimConfig};
+use super::{ModelKind, NoiseConfig, PlannerConfig, SensingConfig, SimConfig};
 use crate::map::OccupancyGrid;
 use crate::mdp::{ActionSet, StopRule, Sweep};
 
@@ -155,6 +155,26 @@ pub fn check_time_limit(t: Option<f64>) -> Result<(), TimeLimitError> {
     match t.and_then(time_limit_problem) {
         Some(why) => Err(TimeLimitError(why)),
         None => Ok(()),
+    }
+}
+
+/// Most beams a lidar scan may have.
+pub const MAX_BEAMS: usize = 8192;
+/// Longest lidar range, metres.
+pub const MAX_LIDAR_RANGE: f64 = 1000.0;
+
+impl Default for SensingConfig {
+    /// An indoor 2D lidar: 360 beams over 360 degrees, 10 m, 1 cm noise, 10 Hz; victims seen
+    /// within 5 m.
+    fn default() -> Self {
+        Self {
+            beams: 360,
+            fov_deg: 360.0,
+            range_m: 10.0,
+            range_sigma_m: 0.01,
+            rate_hz: 10.0,
+            victim_range_m: 5.0,
+        }
     }
 }
 

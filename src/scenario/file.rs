@@ -24,6 +24,18 @@ pub(crate) struct RawScenario {
     pub exits: Vec<RawGoal>,
     #[serde(default)]
     pub events: Vec<Spanned<RawEvent>>,
+    pub sensing: Option<Spanned<RawSensing>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawSensing {
+    pub beams: Option<i64>,
+    pub fov_deg: Option<f64>,
+    pub range_m: Option<f64>,
+    pub range_sigma_m: Option<f64>,
+    pub rate_hz: Option<f64>,
+    pub victim_range_m: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

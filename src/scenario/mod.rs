@@ -135,6 +135,25 @@ impl CoordinationMode {
     }
 }
 
+/// `[sensing]`: a 2D lidar on every robot, resolved. Its rays hit the true walls and the other
+/// robots' discs; its noise has a random stream of its own (`src/sim/sensing.rs`), so that
+/// sensing never moves a robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensingConfig {
+    /// Beams a scan, spread evenly over the field of view.
+    pub beams: usize,
+    /// Field of view, degrees, centred on the robot's heading (360: all round).
+    pub fov_deg: f64,
+    /// Largest range, metres; a beam that hits nothing within it reports it.
+    pub range_m: f64,
+    /// Standard deviation of the range noise, metres (Gaussian, added to hits).
+    pub range_sigma_m: f64,
+    /// Scans a second (at most the control rate: a scan is taken on a control tick).
+    pub rate_hz: f64,
+    /// A victim is seen within this distance, in line of sight, metres.
+    pub victim_range_m: f64,
+}
+
 /// Simulation settings, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
@@ -441,6 +460,8 @@ pub struct Scenario {
     pub tasks: TaskConfig,
     /// Changes during the mission, in time order.
     pub events: Vec<ScenarioEvent>,
+    /// The robots' lidar (`[sensing]`), when the scenario has one.
+    pub sensing: Option<SensingConfig>,
 }
 
 impl Scenario {
@@ -677,6 +698,7 @@ impl Scenario {
             exits,
             tasks: TaskConfig::default(),
             events: Vec::new(),
+            sensing: None,
         })
     }
 

@@ -6,11 +6,13 @@ use std::path::PathBuf;
 
 use super::defaults;
 use super::file::{
-    line_col, RawEvent, RawGoal, RawMap, RawPlanner, RawRobot, RawScenario, RawSim, RawTasks,
+    line_col, RawEvent, RawGoal, RawMap, RawPlanner, RawRobot, RawScenario, RawSensing, RawSim,
+    RawTasks,
 };
 use super::{
     AssignmentRule, EventSpec, GoalSpec, ModelKind, NoiseConfig, Objective, PlannerConfig,
-    RobotSpec, Scenario, ScenarioError, ScenarioEvent, SimConfig, Source, TaskConfig,
+    RobotSpec, Scenario, ScenarioError, ScenarioEvent, SensingConfig, SimConfig, Source,
+    TaskConfig,
 };
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
 use crate::mdp::{ActionSet, StopRule, Sweep};
@@ -149,6 +151,11 @@ pub(crate) fn validate(
     let sim = sim_section(&cx, &raw.sim, &robots)?;
     let events = events_section(&cx, &raw, &grid, &sim, &robots, &victims)?;
     check_reactive(&cx, &sim, &tasks, &robots, &victims, &events)?;
+    let sensing = raw
+        .sensing
+        .as_ref()
+        .map(|s| sensing_section(&cx, s, &sim))
+        .transpose()?;
 
     let name = raw.name.clone().unwrap_or_else(|| match &source {
         Source::File(p) => p
@@ -171,6 +178,89 @@ pub(crate) fn validate(
         exits,
         tasks,
         events,
+        sensing,
+    })
+}
+
+/// `[sensing]`: the lidar's numbers, each in its range.
+fn sensing_section(
+    cx: &Ctx<'_>,
+    raw: &toml::Spanned<RawSensing>,
+    sim: &SimConfig,
+) -> Result<SensingConfig, ScenarioError> {
+    let s = raw.get_ref();
+    let d = SensingConfig::default();
+    let beams = match s.beams {
+        None => d.beams,
+        Some(b) if (1..=defaults::MAX_BEAMS as i64).contains(&b) => b as usize,
+        Some(b) => {
+            return Err(cx.err(
+                Some(raw.span()),
+                "sensing.beams",
+                format!(
+                    "must be a whole number in [1, {}], got {b}",
+                    defaults::MAX_BEAMS
+                ),
+            ))
+        }
+    };
+    let fov_deg = s.fov_deg.unwrap_or(d.fov_deg);
+    if !(fov_deg.is_finite() && fov_deg > 0.0 && fov_deg <= 360.0) {
+        return Err(cx.err(
+            Some(raw.span()),
+            "sensing.fov_deg",
+            format!("must be in (0, 360] degrees, got {fov_deg}"),
+        ));
+    }
+    let range_m = s.range_m.unwrap_or(d.range_m);
+    if !(range_m.is_finite() && range_m > 0.0 && range_m <= defaults::MAX_LIDAR_RANGE) {
+        return Err(cx.err(
+            Some(raw.span()),
+            "sensing.range_m",
+            format!(
+                "must be in (0, {}] metres, got {range_m}",
+                defaults::MAX_LIDAR_RANGE
+            ),
+        ));
+    }
+    let range_sigma_m = cx.in_range(
+        "sensing.range_sigma_m",
+        s.range_sigma_m.unwrap_or(d.range_sigma_m),
+        0.0,
+        range_m,
+    )?;
+    let rate_hz = s.rate_hz.unwrap_or(d.rate_hz);
+    if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= sim.control_rate) {
+        return Err(cx.err(
+            Some(raw.span()),
+            "sensing.rate_hz",
+            format!(
+                "must be in (0, {}] (sim.control_rate: a scan is taken on a control tick), got {rate_hz}",
+                sim.control_rate
+            ),
+        ));
+    }
+    let victim_range_m = s.victim_range_m.unwrap_or(d.victim_range_m);
+    if !(victim_range_m.is_finite()
+        && victim_range_m > 0.0
+        && victim_range_m <= defaults::MAX_LIDAR_RANGE)
+    {
+        return Err(cx.err(
+            Some(raw.span()),
+            "sensing.victim_range_m",
+            format!(
+                "must be in (0, {}] metres, got {victim_range_m}",
+                defaults::MAX_LIDAR_RANGE
+            ),
+        ));
+    }
+    Ok(SensingConfig {
+        beams,
+        fov_deg,
+        range_m,
+        range_sigma_m,
+        rate_hz,
+        victim_range_m,
     })
 }
 

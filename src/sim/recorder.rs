@@ -48,6 +48,8 @@ pub trait Recorder {
     fn plan(&mut self, _coordination: &Coordination) {}
     /// The map changed (a collapse, a clear, a failed robot's rubble).
     fn map_changed(&mut self, _change: &MapChange<'_>) {}
+    /// A robot's lidar scan (`[sensing]`), after the frame of its tick.
+    fn scan(&mut self, _scan: &crate::sensing::Scan) {}
     /// The run ended.
     fn finish(&mut self, _report: &MissionReport) {}
 }

@@ -14,6 +14,7 @@
 //! | `world/policy/<goal>/value` | `GridMap` F32 with `Viridis` (hidden in the blueprint) | static |
 //! | `world/policy/<goal>/arrows` | `Arrows3D`, at most [`MAX_ARROWS`] per goal, admissible cells only (hidden in the blueprint) | static |
 //! | `world/robots/<name>` | `Points3D` (radius = robot radius, colour = state, label) | every frame; one colour/label update when it exits |
+//! | `world/robots/<name>/scan` | `Points3D`: the lidar's returns (`[sensing]`), at most [`MAX_SCAN_POINTS`] | every scan |
 //! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
 //! | `world/routes/<name>` | `LineStrips3D` of the robot's route in the joint plan (planned coordination) | at t = 0 and at every replan |
@@ -178,7 +179,12 @@ pub mod layer {
     pub const GOALS: f32 = 0.20;
     /// Robots.
     pub const ROBOTS: f32 = 0.25;
+    /// Lidar returns.
+    pub const SCANS: f32 = 0.30;
 }
+
+/// Most lidar returns a scan shows in the viewer (every k-th beam that hit something).
+pub const MAX_SCAN_POINTS: usize = 120;
 
 // ---------------------------------------------------------------------------------------------
 // Static layers.
@@ -783,6 +789,8 @@ struct RobotTrack {
     trail_color: Color,
     /// Trips whose trail was closed (the robot went back in).
     trips: u32,
+    /// A lidar scan of it was logged (`[sensing]`).
+    scanned: bool,
     /// The label of the state `label_state` (reused while the state lasts).
     label_state: &'static str,
     label: Text,
@@ -815,6 +823,7 @@ impl RobotTrack {
             trail_path: format!("world/robots/{name}/trail").into(),
             trail_color: rgba(TRAIL[k % TRAIL.len()], 220),
             trips: 0,
+            scanned: false,
             label_state: "",
             label: Text::from(name),
             times: Times::default(),
@@ -1251,6 +1260,11 @@ impl RerunRecorder {
                 .with_show_labels(false),
         )?;
         self.rec.log(sensor, &rerun::Clear::flat())?;
+        // Its lidar's last returns go with it.
+        if self.robots[k].scanned {
+            self.rec
+                .log(format!("world/robots/{name}/scan"), &rerun::Clear::flat())?;
+        }
         self.rec.log(
             format!("state/{name}/phase"),
             &StateChange::single(Phase::Exited.name()),
@@ -1497,6 +1511,34 @@ impl RerunRecorder {
     }
 }
 
+impl RerunRecorder {
+    /// A scan's returns (walls and robots, not the beams that saw nothing) as points at
+    /// `world/robots/<name>/scan`, subsampled to [`MAX_SCAN_POINTS`].
+    fn log_scan(&mut self, scan: &crate::sensing::Scan) -> Result<(), RerunError> {
+        let Some(track) = self.robots.get_mut(scan.robot) else {
+            return Ok(());
+        };
+        track.scanned = true;
+        let stride = scan.ranges.len().div_ceil(MAX_SCAN_POINTS).max(1);
+        let points: Vec<[f32; 3]> = (0..scan.ranges.len())
+            .step_by(stride)
+            .filter(|&k| scan.returns[k] != crate::sensing::Return::Nothing)
+            .map(|k| {
+                let [x, y] = scan.endpoint(k);
+                [x as f32, y as f32, layer::SCANS]
+            })
+            .collect();
+        let path = format!("{}/scan", track.path);
+        let color = track.trail_color;
+        self.stamp();
+        self.rec.log(
+            path,
+            &Points3D::new(points).with_radii([0.2]).with_colors([color]),
+        )?;
+        Ok(())
+    }
+}
+
 impl Drop for RerunRecorder {
     /// Rows still buffered (a mission that never finished) are sent.
     fn drop(&mut self) {
@@ -1522,6 +1564,11 @@ impl Recorder for RerunRecorder {
 
     fn plan(&mut self, coordination: &crate::coord::Coordination) {
         let r = self.log_routes(coordination);
+        self.keep(r);
+    }
+
+    fn scan(&mut self, scan: &crate::sensing::Scan) {
+        let r = self.log_scan(scan);
         self.keep(r);
     }
 

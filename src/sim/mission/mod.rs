@@ -8,7 +8,7 @@
 //! | 3 | intent: slips, progress, the policy's command | `intent.rs` |
 //! | 4 | coordination: who waits for whom ([`coordinator`]: `reactive.rs`, `planned.rs`) | |
 //! | 5 | actuation: noise, the collision monitor, the bodies | `actuation.rs` |
-//! | 6 | recording: the frame to the recorder | `frame.rs` |
+//! | 6 | recording: the frame to the recorder; the lidars' scans due (`[sensing]`) | `frame.rs`, `sense.rs` |
 //! | 7 | the end: outcome, time limit, watchdog | `outcome.rs` |
 //! | 8 | physics: Rapier's steps, then contacts, clearances, separations | `measure.rs` |
 //!
@@ -28,6 +28,7 @@ mod planned;
 mod prepared;
 mod reactive;
 mod robot;
+mod sense;
 mod state;
 mod tasks;
 
@@ -145,6 +146,8 @@ pub struct Mission<'a> {
     speed: Option<f64>,
     cancel: Option<Arc<AtomicBool>>,
     buf: Buffers,
+    /// The lidars, when the scenario has `[sensing]`.
+    sensing: Option<sense::Sensing>,
     wall_start: Instant,
     started: bool,
     end: Option<End>,
@@ -168,11 +171,12 @@ impl<'a> Mission<'a> {
             ),
             Start::Fails(why) => (Box::new(coordinator::NoPlan), Some(why.to_string())),
         };
+        let st_seed = opts.seed.unwrap_or(scn.sim.seed);
         let st = MissionState::new(
             scn,
             plans,
             prep,
-            opts.seed.unwrap_or(scn.sim.seed),
+            st_seed,
             opts.noise.unwrap_or(scn.sim.noise),
             opts.time_limit.unwrap_or(scn.sim.time_limit),
         );
@@ -183,10 +187,19 @@ impl<'a> Mission<'a> {
             speed: opts.speed.filter(|s| s.is_finite() && *s > 0.0),
             cancel: opts.cancel,
             buf: Buffers::default(),
+            sensing: scn
+                .sensing
+                .map(|c| sense::Sensing::new(c, scn.robots.len(), st_seed)),
             wall_start: Instant::now(),
             started: false,
             end: None,
         }
+    }
+
+    /// The last lidar scan of every robot, by robot index (`[sensing]`; empty without it, and
+    /// a robot's scan is empty until its first).
+    pub fn scans(&self) -> &[crate::sensing::Scan] {
+        self.sensing.as_ref().map_or(&[], |s| s.scans())
     }
 
     /// The wall rectangles of the world.
@@ -254,6 +267,9 @@ impl<'a> Mission<'a> {
             self.coord.steer(st, &mut self.buf.commands, rec);
             self.buf.actuation.actuate(st, &self.buf.commands, probe);
             rec.frame(frame::fill(&mut self.buf.frame, st));
+            if let Some(s) = &mut self.sensing {
+                s.sense(st, &self.buf.frame, rec);
+            }
             match self.judge() {
                 Some(end) => self.conclude(rec, end),
                 None => {

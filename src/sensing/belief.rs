@@ -1,0 +1,220 @@
+//! The team's belief about the building: a log-odds occupancy grid on the planning grid,
+//! updated from lidar scans as OctoMap does (Hornung et al., Autonomous Robots 2013):
+//!
+//! - each beam's cells from the lidar to its measured endpoint are free, its endpoint cell
+//!   occupied when the beam hit a wall; a beam that returned nothing frees its cells up to the
+//!   range and marks nothing occupied; a beam stopped by another robot frees its cells up to the
+//!   robot and marks nothing (robots are not mapped as walls);
+//! - a cell crossed by several beams of one scan is updated once, occupied winning over free
+//!   (OctoMap's `computeUpdate`: the free set minus the occupied set);
+//! - an update adds `hit` or `miss` to the cell's log-odds, clamped to `[min, max]`.
+//!
+//! A cell never updated (nor given by a prior) is unknown.
+
+use super::lidar::{cell_index, Ray, Return, Scan};
+use crate::map::{Cell, OccupancyGrid};
+
+/// Log-odds increments and clamps (OctoMap's defaults: hit 0.85 = P 0.7, miss -0.4 = P 0.4,
+/// clamped to [-2, 3.5] = P [0.12, 0.97]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogOdds {
+    /// Added at an occupied endpoint.
+    pub hit: f32,
+    /// Added to a traversed cell.
+    pub miss: f32,
+    /// Lower clamp.
+    pub min: f32,
+    /// Upper clamp.
+    pub max: f32,
+}
+
+impl Default for LogOdds {
+    fn default() -> Self {
+        Self {
+            hit: 0.85,
+            miss: -0.4,
+            min: -2.0,
+            max: 3.5,
+        }
+    }
+}
+
+/// A log-odds occupancy grid with the geometry of a map.
+#[derive(Debug, Clone)]
+pub struct BeliefMap {
+    geometry: OccupancyGrid,
+    params: LogOdds,
+    logodds: Vec<f32>,
+    known: Vec<bool>,
+    /// The last scan that put a cell in its occupied set, or in its free set.
+    occ_stamp: Vec<u32>,
+    free_stamp: Vec<u32>,
+    scans: u32,
+    /// This scan's cells (reused buffers).
+    occ: Vec<usize>,
+    free: Vec<usize>,
+}
+
+/// What one scan changed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Update {
+    /// Cells updated (each once).
+    pub cells: usize,
+    /// Of them, cells unknown before the scan.
+    pub newly_known: usize,
+}
+
+impl BeliefMap {
+    /// All unknown, on `grid`'s geometry (its cells are not read).
+    pub fn unknown(grid: &OccupancyGrid, params: LogOdds) -> Self {
+        let n = grid.len();
+        let geometry = OccupancyGrid::new(
+            grid.width(),
+            grid.height(),
+            grid.resolution(),
+            grid.origin(),
+            vec![Cell::Unknown; n],
+        )
+        .expect("the geometry of a valid grid");
+        Self {
+            geometry,
+            params,
+            logodds: vec![0.0; n],
+            known: vec![false; n],
+            occ_stamp: vec![0; n],
+            free_stamp: vec![0; n],
+            scans: 0,
+            occ: Vec::new(),
+            free: Vec::new(),
+        }
+    }
+
+    /// A belief that starts from `prior` (a floor plan of the same geometry): its free and
+    /// occupied cells are known at the clamps, its unknown cells unknown.
+    pub fn from_prior(prior: &OccupancyGrid, params: LogOdds) -> Self {
+        let mut b = Self::unknown(prior, params);
+        for (i, c) in prior.cells().iter().enumerate() {
+            match c {
+                Cell::Free => {
+                    b.logodds[i] = params.min;
+                    b.known[i] = true;
+                }
+                Cell::Occupied => {
+                    b.logodds[i] = params.max;
+                    b.known[i] = true;
+                }
+                Cell::Unknown => {}
+            }
+        }
+        b
+    }
+
+    /// The log-odds parameters.
+    pub fn params(&self) -> LogOdds {
+        self.params
+    }
+
+    /// A cell's log-odds (0 when unknown).
+    pub fn logodds(&self, i: usize) -> f32 {
+        self.logodds[i]
+    }
+
+    /// A cell as the team believes it: unknown until updated, then occupied when its log-odds
+    /// is above 0 (probability 0.5), free otherwise.
+    pub fn cell(&self, i: usize) -> Cell {
+        if !self.known[i] {
+            Cell::Unknown
+        } else if self.logodds[i] > 0.0 {
+            Cell::Occupied
+        } else {
+            Cell::Free
+        }
+    }
+
+    /// Number of known cells.
+    pub fn known_cells(&self) -> usize {
+        self.known.iter().filter(|k| **k).count()
+    }
+
+    /// The belief as an occupancy grid (for planning, figures and the viewer).
+    pub fn to_grid(&self) -> OccupancyGrid {
+        let cells = (0..self.logodds.len()).map(|i| self.cell(i)).collect();
+        OccupancyGrid::new(
+            self.geometry.width(),
+            self.geometry.height(),
+            self.geometry.resolution(),
+            self.geometry.origin(),
+            cells,
+        )
+        .expect("the geometry of a valid grid")
+    }
+
+    /// Integrates one scan (`range_m`: the lidar's range, where a beam that returned nothing
+    /// ends).
+    pub fn integrate(&mut self, scan: &Scan, range_m: f64) -> Update {
+        self.scans = self.scans.wrapping_add(1).max(1);
+        let stamp = self.scans;
+        self.occ.clear();
+        self.free.clear();
+        for k in 0..scan.ranges.len() {
+            let (s, c) = scan.angles[k].sin_cos();
+            let d = [c, s];
+            let r = match scan.returns[k] {
+                Return::Nothing => range_m,
+                _ => scan.ranges[k] as f64,
+            };
+            // A hit ends on the face of the cell it hit: a hair further along is inside that
+            // cell, not the one before it (which is where a ray going west or south would
+            // land by rounding).
+            let into = r + 1e-6 * self.geometry.resolution();
+            let end = [scan.origin[0] + into * d[0], scan.origin[1] + into * d[1]];
+            let end_cell = self
+                .geometry
+                .world_to_cell(end)
+                .ok()
+                .map(|c| self.geometry.index(c));
+            let wall = scan.returns[k] == Return::Wall;
+            for (col, row, exit) in Ray::new(&self.geometry, scan.origin, d) {
+                let Some(i) = cell_index(&self.geometry, col, row) else {
+                    break;
+                };
+                if Some(i) == end_cell {
+                    if wall && self.occ_stamp[i] != stamp {
+                        self.occ_stamp[i] = stamp;
+                        self.occ.push(i);
+                    } else if scan.returns[k] == Return::Nothing && self.free_stamp[i] != stamp {
+                        // Nothing out to the range: the last cell is seen free too.
+                        self.free_stamp[i] = stamp;
+                        self.free.push(i);
+                    }
+                    break;
+                }
+                if self.free_stamp[i] != stamp {
+                    self.free_stamp[i] = stamp;
+                    self.free.push(i);
+                }
+                if exit >= r {
+                    break;
+                }
+            }
+        }
+        let p = self.params;
+        let mut up = Update::default();
+        for &i in &self.occ {
+            up.newly_known += usize::from(!self.known[i]);
+            self.known[i] = true;
+            self.logodds[i] = (self.logodds[i] + p.hit).min(p.max);
+            up.cells += 1;
+        }
+        for &i in &self.free {
+            if self.occ_stamp[i] == stamp {
+                continue;
+            }
+            up.newly_known += usize::from(!self.known[i]);
+            self.known[i] = true;
+            self.logodds[i] = (self.logodds[i] + p.miss).max(p.min);
+            up.cells += 1;
+        }
+        up
+    }
+}

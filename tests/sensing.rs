@@ -1,0 +1,313 @@
+//! `[sensing]`: the lidar against an independent reference (parry's ray casts on the world's
+//! own wall colliders), the other robots' discs, its own random stream (adding a lidar never
+//! moves a robot), determinism, the belief map's update rule, and the schema's errors.
+
+mod common;
+
+use parry2d::math::{Pose, Vector};
+use parry2d::query::{Ray as ParryRay, RayCast};
+use parry2d::shape::Cuboid;
+use rand::SeedableRng;
+
+use common::XorShift;
+use rescue_sim::generate::floors::rooms_and_doors;
+use rescue_sim::map::{load_map, Cell, LoadOptions, OccupancyGrid};
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::{Scenario, SensingConfig};
+use rescue_sim::sensing::{cast_walls, BeliefMap, Disc, Lidar, LogOdds, Return, Scan};
+use rescue_sim::sim::world::wall_rects;
+use rescue_sim::sim::{Frame, Mission, MissionOptions};
+use rescue_sim::viz::Recorder;
+
+/// The distance to the first wall collider of the world (parry, f32) along a ray.
+fn parry_distance(walls: &[[f64; 4]], o: [f64; 2], d: [f64; 2], max: f64) -> Option<f64> {
+    let ray = ParryRay::new(
+        Vector::new(o[0] as f32, o[1] as f32),
+        Vector::new(d[0] as f32, d[1] as f32),
+    );
+    walls
+        .iter()
+        .filter_map(|w| {
+            let c = Cuboid::new(Vector::new(
+                ((w[2] - w[0]) / 2.0) as f32,
+                ((w[3] - w[1]) / 2.0) as f32,
+            ));
+            let pose = Pose::from_translation(Vector::new(
+                ((w[0] + w[2]) / 2.0) as f32,
+                ((w[1] + w[3]) / 2.0) as f32,
+            ));
+            c.cast_ray(&pose, &ray, max as f32, true)
+        })
+        .map(f64::from)
+        .reduce(f64::min)
+}
+
+fn check_against_parry(grid: &OccupancyGrid, rays: usize, seed: u64) {
+    let blocked = grid.blocked_mask(false);
+    let walls = wall_rects(grid, &blocked);
+    let free: Vec<usize> = (0..grid.len()).filter(|&i| !blocked[i]).collect();
+    let mut rng = XorShift::new(seed);
+    let res = grid.resolution();
+    let mut disagreements = 0;
+    for _ in 0..rays {
+        let c = grid.cell_center(grid.cell_of(free[rng.below(free.len())]));
+        // Anywhere in the cell, not only its centre.
+        let o = [
+            c[0] + rng.range(-0.45, 0.45) * res,
+            c[1] + rng.range(-0.45, 0.45) * res,
+        ];
+        let a = rng.range(0.0, std::f64::consts::TAU);
+        let d = [a.cos(), a.sin()];
+        let ours = cast_walls(grid, false, o, d, 10.0);
+        let theirs = parry_distance(&walls, o, d, 10.0);
+        let agree = match (ours, theirs) {
+            (Some(x), Some(y)) => (x - y).abs() < 1e-3,
+            (None, None) => true,
+            // Within f32 rounding of the range itself.
+            (Some(x), None) | (None, Some(x)) => (x - 10.0).abs() < 1e-3,
+        };
+        if !agree {
+            disagreements += 1;
+            // A ray through the exact corner of two diagonal wall cells may pass between them
+            // in one model and not the other: at most a few in many thousands.
+            assert!(
+                disagreements <= rays / 2000 + 1,
+                "ray from {o:?} at {a} rad: grid traversal {ours:?}, parry {theirs:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rays_agree_with_parry_on_the_worlds_own_wall_colliders() {
+    check_against_parry(&rooms_and_doors(64, 48, 7, 2, 1.0, 3), 4000, 1);
+    check_against_parry(&rooms_and_doors(40, 40, 5, 1, 0.25, 9), 4000, 2);
+    let den = load_map(
+        &common::maps_dir().join("movingai/den520d.map"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    check_against_parry(&den, 2000, 3);
+}
+
+fn open_grid(w: usize, h: usize) -> OccupancyGrid {
+    OccupancyGrid::new(w, h, 1.0, [0.0, 0.0], vec![Cell::Free; w * h]).unwrap()
+}
+
+#[test]
+fn a_scan_sees_the_other_robots_disc_not_its_own() {
+    let g = open_grid(40, 20);
+    let cfg = SensingConfig {
+        range_sigma_m: 0.0,
+        ..SensingConfig::default()
+    };
+    let mut lidar = Lidar::new(cfg);
+    let me = Disc {
+        robot: 0,
+        center: [10.0, 10.0],
+        radius: 0.8,
+    };
+    let other = Disc {
+        robot: 1,
+        center: [14.0, 10.0],
+        radius: 0.8,
+    };
+    let mut scan = Scan::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    lidar.scan_into(&g, false, &me, 0.0, 0.0, &[me, other], &mut rng, &mut scan);
+    assert_eq!(scan.ranges.len(), 360);
+    // Beam 180 points along the heading (east): it hits r2's disc at 4 - 0.8 m.
+    assert_eq!(scan.returns[180], Return::Robot(1));
+    assert!((scan.ranges[180] as f64 - 3.2).abs() < 1e-5);
+    // West: the map's border 10 m away is at the range's end: a wall at exactly 10 m.
+    assert!(scan.ranges[0] as f64 <= 10.0);
+    assert!(!scan.returns.contains(&Return::Robot(0)));
+}
+
+/// Lidar noise draws one number a returning beam from the scan's stream; the same stream
+/// gives the same scan, bit for bit.
+#[test]
+fn scans_are_reproducible_and_noisy_within_sigma() {
+    let g = rooms_and_doors(64, 48, 7, 2, 1.0, 3);
+    let cfg = SensingConfig::default();
+    let me = Disc {
+        robot: 0,
+        center: g.cell_center(g.cell_of(g.width() * 4 + 4)),
+        radius: 0.8,
+    };
+    let scan = |seed: u64| {
+        let mut lidar = Lidar::new(cfg);
+        let mut s = Scan::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        lidar.scan_into(&g, false, &me, 0.3, 0.0, &[me], &mut rng, &mut s);
+        s
+    };
+    let (a, b, c) = (scan(5), scan(5), scan(6));
+    assert_eq!(a, b);
+    assert_ne!(a.ranges, c.ranges);
+    let exact = {
+        let mut lidar = Lidar::new(SensingConfig {
+            range_sigma_m: 0.0,
+            ..cfg
+        });
+        let mut s = Scan::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        lidar.scan_into(&g, false, &me, 0.3, 0.0, &[me], &mut rng, &mut s);
+        s
+    };
+    for k in 0..a.ranges.len() {
+        let e = (a.ranges[k] - exact.ranges[k]).abs() as f64;
+        assert!(e < 6.0 * cfg.range_sigma_m, "beam {k}: {e}");
+    }
+}
+
+/// Frames and scans of a mission.
+#[derive(Default)]
+struct Taps {
+    frames: Vec<Frame>,
+    scans: Vec<Scan>,
+}
+impl Recorder for Taps {
+    fn frame(&mut self, f: &Frame) {
+        self.frames.push(f.clone());
+    }
+    fn scan(&mut self, s: &Scan) {
+        self.scans.push(s.clone());
+    }
+}
+
+fn tapped(scn: &Scenario, plans: &Plans, seed: u64) -> Taps {
+    let mut t = Taps::default();
+    Mission::new(
+        scn,
+        plans,
+        MissionOptions {
+            seed: Some(seed),
+            ..Default::default()
+        },
+    )
+    .run(&mut t);
+    t
+}
+
+#[test]
+fn adding_a_lidar_never_moves_a_robot_and_scans_are_deterministic() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for (scn, seed) in [
+        (Scenario::paper().unwrap(), 3),
+        (Scenario::load(&root.join("maps/rescue.toml")).unwrap(), 1),
+    ] {
+        let plans = Plans::solve(&scn).unwrap();
+        let mut with = scn.clone();
+        with.sensing = Some(SensingConfig::default());
+        let base = tapped(&scn, &plans, seed);
+        let a = tapped(&with, &plans, seed);
+        let b = tapped(&with, &plans, seed);
+        assert_eq!(
+            base.frames, a.frames,
+            "{}: the lidar moved a robot",
+            scn.name
+        );
+        assert!(base.scans.is_empty());
+        assert_eq!(a.scans, b.scans, "{}: scans differ between runs", scn.name);
+        // 10 Hz on the control rate: a scan a robot every tick at 10 Hz control.
+        let ticks = a.frames.len();
+        let first_tick_robots = a.frames[0].robots.len();
+        assert!(
+            a.scans.len() >= first_tick_robots * ticks / 2,
+            "{} scans in {ticks} ticks",
+            a.scans.len()
+        );
+        // Every scan is of the true building: no return beyond the range, no NaN.
+        for s in &a.scans {
+            assert!(s
+                .ranges
+                .iter()
+                .all(|r| r.is_finite() && *r >= 0.0 && *r <= 10.0));
+        }
+    }
+}
+
+#[test]
+fn the_belief_updates_a_cell_once_a_scan_and_never_maps_a_robot() {
+    let g = rooms_and_doors(30, 20, 9, 2, 1.0, 4);
+    let truth = g.blocked_mask(false);
+    let cfg = SensingConfig {
+        range_sigma_m: 0.0,
+        ..SensingConfig::default()
+    };
+    let mut lidar = Lidar::new(cfg);
+    let me = Disc {
+        robot: 0,
+        center: [5.5, 5.5],
+        radius: 0.8,
+    };
+    let other = Disc {
+        robot: 1,
+        center: [8.5, 5.5],
+        radius: 0.8,
+    };
+    let mut scan = Scan::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    lidar.scan_into(&g, false, &me, 0.0, 0.0, &[me, other], &mut rng, &mut scan);
+    assert!(scan.returns.contains(&Return::Robot(1)));
+    let p = LogOdds::default();
+    let mut b = BeliefMap::unknown(&g, p);
+    let up = b.integrate(&scan, cfg.range_m);
+    assert!(up.cells > 0 && up.newly_known == up.cells);
+    for i in 0..g.len() {
+        let l = b.logodds(i);
+        // Once a scan: exactly one hit or one miss, whatever the number of beams through it.
+        assert!(l == 0.0 || l == p.hit || l == p.miss, "cell {i}: {l}");
+        match b.cell(i) {
+            Cell::Occupied => assert!(truth[i], "cell {i} mapped occupied, truly free"),
+            Cell::Free => assert!(!truth[i], "cell {i} mapped free, truly a wall"),
+            Cell::Unknown => {}
+        }
+    }
+    // The other robot's cell is not a wall.
+    let rc = g.index(g.world_to_cell(other.center).unwrap());
+    assert_ne!(b.cell(rc), Cell::Occupied);
+    // Repeated scans clamp.
+    for _ in 0..20 {
+        b.integrate(&scan, cfg.range_m);
+    }
+    for i in 0..g.len() {
+        assert!(b.logodds(i) >= p.min && b.logodds(i) <= p.max);
+    }
+    // A prior floor plan starts known.
+    let prior = BeliefMap::from_prior(&g, p);
+    assert_eq!(prior.known_cells(), g.len());
+    assert_eq!(prior.to_grid().cells(), g.cells());
+}
+
+#[test]
+fn sensing_keys_are_validated_with_the_key_named() {
+    let base = "[map]\nfile = \"office.txt\"\n[[robots]]\nname = \"r1\"\nstart = [5.0, 20.0]\n[[victims]]\nname = \"v1\"\nposition = [12.0, 37.0]\n[[exits]]\nname = \"e\"\nposition = [2.0, 22.0]\n";
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for (sensing, key) in [
+        ("beams = 0", "sensing.beams"),
+        ("beams = 100000", "sensing.beams"),
+        ("fov_deg = 400", "sensing.fov_deg"),
+        ("fov_deg = nan", "sensing.fov_deg"),
+        ("range_m = -1", "sensing.range_m"),
+        ("range_sigma_m = -0.1", "sensing.range_sigma_m"),
+        ("rate_hz = 0", "sensing.rate_hz"),
+        ("rate_hz = 11", "sensing.rate_hz"),
+        ("victim_range_m = inf", "sensing.victim_range_m"),
+        ("lasers = 3", "lasers"),
+    ] {
+        let text = format!("{base}[sensing]\n{sensing}\n");
+        let err = Scenario::from_toml(&text, &root.join("maps/s.toml"))
+            .expect_err(sensing)
+            .to_string();
+        assert!(err.contains(key), "{sensing}: {err}");
+    }
+    let text = format!("{base}[sensing]\nbeams = 90\nfov_deg = 180\n");
+    let s = Scenario::from_toml(&text, &root.join("maps/s.toml")).unwrap();
+    assert_eq!(s.sensing.unwrap().beams, 90);
+    assert!(Scenario::from_toml(base, &root.join("maps/s.toml"))
+        .unwrap()
+        .sensing
+        .is_none());
+}
