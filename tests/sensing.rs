@@ -311,3 +311,52 @@ fn sensing_keys_are_validated_with_the_key_named() {
         .sensing
         .is_none());
 }
+
+/// Generated floors of every family (unseen seeds, growing teams, events where the family has
+/// them): a lidar on every robot never moves one, whatever the coordination does (rounds,
+/// replans, trapped robots); scans stay within range and are reproducible.
+#[test]
+fn on_every_family_a_lidar_changes_no_trajectory() {
+    use rescue_sim::generate::family::{generate, Family};
+    let mut ran = 0;
+    for (i, family) in Family::ALL.iter().enumerate() {
+        let teams = if *family == Family::DeadEnd {
+            vec![(2usize, 5100 + i as u64), (2, 5200 + i as u64)]
+        } else {
+            vec![(4usize, 5100 + i as u64), (12, 5200 + i as u64)]
+        };
+        for (robots, seed) in teams {
+            let g = generate(*family, seed, robots).unwrap();
+            ran += 1;
+            let scn = g.scenario().unwrap();
+            let plans = Plans::solve(&scn).unwrap();
+            let mut with = scn.clone();
+            with.sensing = Some(SensingConfig {
+                beams: 90,
+                ..SensingConfig::default()
+            });
+            let base = tapped(&scn, &plans, seed);
+            let a = tapped(&with, &plans, seed);
+            assert_eq!(
+                base.frames, a.frames,
+                "{} seed {seed}, {robots} robots: the lidar moved a robot",
+                scn.name
+            );
+            assert!(!a.scans.is_empty() || a.frames.is_empty());
+            assert!(a.scans.iter().all(|s| s.ranges.len() == 90
+                && s.ranges
+                    .iter()
+                    .all(|r| r.is_finite() && (0.0..=10.0).contains(r))));
+            // (A dead end has no joint plan: it ends at time 0, as without a lidar.)
+            if *family != Family::DeadEnd {
+                assert!(
+                    a.frames.len() > 10,
+                    "{}: {} ticks",
+                    scn.name,
+                    a.frames.len()
+                );
+            }
+        }
+    }
+    assert_eq!(ran, 10);
+}
