@@ -188,16 +188,28 @@ fn solve_row(
     Ok(sol.values)
 }
 
-/// The C OpenMP Jacobi loop of `tools/jacobi_ref.c`, compiled now with the system `cc`, on the
-/// paper model of `p`; returns its sweeps, seconds and values, or why it could not run.
-fn c_reference(p: &Problem) -> anyhow::Result<(usize, f64, Vec<f64>)> {
+/// The two C references: the plain OpenMP loop and the same loop written for speed.
+const C_REFERENCES: [(&str, &str); 2] = [
+    (
+        "C OpenMP Jacobi, plain (tools/jacobi_ref.c)",
+        include_str!("../../tools/jacobi_ref.c"),
+    ),
+    (
+        "C OpenMP Jacobi, written for speed (tools/jacobi_expert.c)",
+        include_str!("../../tools/jacobi_expert.c"),
+    ),
+];
+
+/// A C OpenMP Jacobi loop (`SOURCE`, one of [`C_REFERENCES`]), compiled now with the system
+/// `cc`, on the paper model of `p`; returns its sweeps, seconds and values, or why it could not
+/// run.
+fn c_reference(p: &Problem, source: &str) -> anyhow::Result<(usize, f64, Vec<f64>)> {
     use std::io::Write;
-    const SOURCE: &str = include_str!("../../tools/jacobi_ref.c");
     let dir = std::env::temp_dir().join(format!("rescue-sim-cref-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let src = dir.join("jacobi_ref.c");
     let exe = dir.join("jacobi_ref");
-    std::fs::write(&src, SOURCE)?;
+    std::fs::write(&src, source)?;
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let out = std::process::Command::new(&cc)
         .args(["-O3", "-march=native", "-fopenmp", "-ffp-contract=off"])
@@ -289,44 +301,66 @@ fn paper_against_c(p: &Problem) -> anyhow::Result<()> {
     );
     let t = Instant::now();
     let mut rust = f64::INFINITY;
-    // Best of 3 for both, interleaved, so that a slow moment of the machine hits both alike.
-    let mut c_best = f64::INFINITY;
+    let mut rust_one = f64::INFINITY;
+    // Best of 3 for each, interleaved, so that a slow moment of the machine hits all alike.
+    let mut c_best = [f64::INFINITY; C_REFERENCES.len()];
     let mut c_sweeps = 0;
     let mdp = p.mdp("paper")?;
+    let one_sweep = SolverOptions {
+        tile_sweeps: 1,
+        ..SolverOptions::paper()
+    };
     for _ in 0..3 {
         let s = Instant::now();
         let sol = ValueIteration::new(SolverOptions::paper()).solve(&mdp, |_, _| {})?;
         rust = rust.min(s.elapsed().as_secs_f64());
-        match c_reference(p) {
-            Ok((sweeps, secs, cv)) => {
-                anyhow::ensure!(
-                    sweeps == sol.sweeps,
-                    "C: {sweeps} sweeps, Rust {}",
-                    sol.sweeps
-                );
-                anyhow::ensure!(same_bits(&cv, &sol.values), "C values differ from Rust's");
-                c_best = c_best.min(secs);
-                c_sweeps = sweeps;
-            }
-            Err(e) => {
-                println!("\n(C reference not run: {e:#})\n");
-                return Ok(());
+        let s = Instant::now();
+        ValueIteration::new(one_sweep).solve(&mdp, |_, _| {})?;
+        rust_one = rust_one.min(s.elapsed().as_secs_f64());
+        for (k, (name, source)) in C_REFERENCES.iter().enumerate() {
+            match c_reference(p, source) {
+                Ok((sweeps, secs, cv)) => {
+                    anyhow::ensure!(
+                        sweeps == sol.sweeps,
+                        "{name}: {sweeps} sweeps, Rust {}",
+                        sol.sweeps
+                    );
+                    anyhow::ensure!(
+                        same_bits(&cv, &sol.values),
+                        "{name}: values differ from Rust's"
+                    );
+                    c_best[k] = c_best[k].min(secs);
+                    c_sweeps = sweeps;
+                }
+                Err(e) => {
+                    println!("\n(C reference not run: {e:#})\n");
+                    return Ok(());
+                }
             }
         }
     }
     let n = p.states as f64;
+    for (k, (name, _)) in C_REFERENCES.iter().enumerate() {
+        println!(
+            "| {} | {} | {} | paper | {name} | {c_sweeps} | {:.3} | {:.2} | |",
+            p.name,
+            p.states,
+            p.grid.len(),
+            c_best[k],
+            c_best[k] * 1e9 / (c_sweeps as f64 * n * 4.0)
+        );
+    }
     println!(
-        "| {} | {} | {} | paper | C OpenMP Jacobi (tools/jacobi_ref.c) | {c_sweeps} | {c_best:.3} | {:.2} | |",
+        "\nPaper model, {}: Rust {rust:.3} s (1 sweep per pass: {rust_one:.3} s), plain C {:.3} s, \
+         C written for speed {:.3} s (best of 3 each, interleaved, same values bit for bit): \
+         **{:.2}x** the fast C, {:.2}x the plain C; the same algorithm (1 sweep per pass) {:.2}x \
+         the fast C ({:.1} s of benchmark)\n",
         p.name,
-        p.states,
-        p.grid.len(),
-        c_best * 1e9 / (c_sweeps as f64 * n * 4.0)
-    );
-    println!(
-        "\nPaper model, {}: Rust {rust:.3} s, C {c_best:.3} s (best of 3 each, same values bit \
-         for bit): **{:.2}x** ({:.1} s of benchmark)\n",
-        p.name,
-        c_best / rust,
+        c_best[0],
+        c_best[1],
+        c_best[1] / rust,
+        c_best[0] / rust,
+        c_best[1] / rust_one,
         t.elapsed().as_secs_f64()
     );
     Ok(())
@@ -472,13 +506,22 @@ fn planner(a: &BenchArgs) -> anyhow::Result<()> {
         println!();
     }
     if let Some(p) = big {
-        println!(
-            "### Paper model against a C OpenMP Jacobi loop, {}\n",
-            p.name
-        );
-        println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
-        println!("|---|---|---|---|---|---|---|---|---|");
-        paper_against_c(&p)?;
+        let n = p.grid.width();
+        // A second floor of the same size with larger rooms (fewer walls, more states), so
+        // that a ratio is not one floor's.
+        let other = Problem::new(
+            &format!("rooms-and-doors {n}x{n}, 31 m rooms"),
+            rooms_and_doors(n, n, 31, 4, 1.0, 11),
+        )?;
+        for p in [p, other] {
+            println!(
+                "### Paper model against C OpenMP Jacobi loops, {}\n",
+                p.name
+            );
+            println!("| map | states | cells | model | method | sweeps | seconds | ns / state-action | peak bytes / state |");
+            println!("|---|---|---|---|---|---|---|---|---|");
+            paper_against_c(&p)?;
+        }
     }
     println!("### Many goals: `Plans::solve` of an automatic scenario (16 victims, 2 exits)\n");
     println!(
