@@ -94,3 +94,33 @@ fn ctrl_c_ends_the_run_and_finishes_the_recording() {
         "the interruption is not in the event log"
     );
 }
+
+/// With `[sensing]` the recording also carries each robot's lidar returns and the team's
+/// belief map, and stays valid.
+#[test]
+fn a_recording_with_lidars_has_scans_and_the_belief() {
+    let dir = common::tempdir().unwrap();
+    let rrd = dir.path().join("lidar.rrd");
+    let out = Command::new(env!("CARGO_BIN_EXE_rescue-sim"))
+        .args(["run", "--set", "sensing.beams=180", "--save"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let print = verify(&rrd);
+    for entity in [
+        "/world/belief",
+        "/world/robots/r1/scan",
+        "/world/robots/r2/scan",
+    ] {
+        assert!(
+            print.contains(entity),
+            "{entity} missing from the recording"
+        );
+    }
+}

@@ -360,3 +360,71 @@ fn on_every_family_a_lidar_changes_no_trajectory() {
     }
     assert_eq!(ran, 10);
 }
+
+/// The report's exploration figures: `explored` once a second from t = 0, never falling, its
+/// last value the share of the reachable free cells that the final belief knows (recounted here
+/// from scratch), `t50_s` where it first reaches 0.5; without `[sensing]` no such key.
+#[test]
+fn explored_is_sampled_each_second_and_matches_a_recount_of_the_belief() {
+    let scn = Scenario::paper().unwrap();
+    let plans = Plans::solve(&scn).unwrap();
+    let mut with = scn.clone();
+    with.sensing = Some(SensingConfig::default());
+    let mut m = Mission::new(&with, &plans, MissionOptions::default());
+    let mut rec = rescue_sim::viz::NoopRecorder;
+    m.start(&mut rec);
+    while m.tick(&mut rec).is_none() {}
+    // The reachable free cells, by a breadth-first search of our own.
+    let g = &scn.grid;
+    let mut reach = vec![false; g.len()];
+    let mut stack: Vec<usize> = scn
+        .robots
+        .iter()
+        .map(|r| g.index(g.world_to_cell(r.start).unwrap()))
+        .collect();
+    for &i in &stack {
+        reach[i] = true;
+    }
+    while let Some(i) = stack.pop() {
+        for j in g.neighbors4(i) {
+            if !reach[j] && g.cells()[j] == Cell::Free {
+                reach[j] = true;
+                stack.push(j);
+            }
+        }
+    }
+    let belief = m.belief().unwrap();
+    let known = (0..g.len())
+        .filter(|&i| reach[i] && belief.is_known(i))
+        .count();
+    let total = reach.iter().filter(|r| **r).count();
+    let r = m.finish(&mut rec);
+    let e = r.explored.as_ref().unwrap();
+    assert_eq!(
+        e.len(),
+        r.sim_time_s.floor() as usize + 1,
+        "{} s",
+        r.sim_time_s
+    );
+    assert!(e.windows(2).all(|w| w[0] <= w[1]) && e.iter().all(|x| (0.0..=1.0).contains(x)));
+    // The last sample is at the last whole second; the belief may know a little more by the end.
+    let last = known as f64 / total as f64;
+    assert!(
+        *e.last().unwrap() <= last && last - e.last().unwrap() < 0.05,
+        "{e:?} vs {last}"
+    );
+    let t50 = r.t50_s.unwrap();
+    assert!(e[t50 as usize] >= 0.5 && (t50 == 0.0 || e[t50 as usize - 1] < 0.5));
+    assert!(r
+        .robots
+        .iter()
+        .all(|x| x.idle_scans.is_some_and(|i| (0.0..=1.0).contains(&i))));
+    let plain = serde_json::to_string(&tapped_report(&scn, &plans)).unwrap();
+    for key in ["explored", "t50_s", "t90_s", "t99_s", "idle_scans"] {
+        assert!(!plain.contains(key), "{key} in a report without [sensing]");
+    }
+}
+
+fn tapped_report(scn: &Scenario, plans: &Plans) -> rescue_sim::sim::MissionReport {
+    Mission::new(scn, plans, MissionOptions::default()).run(&mut rescue_sim::viz::NoopRecorder)
+}

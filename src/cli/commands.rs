@@ -229,6 +229,9 @@ impl Recorder for EventPrinter<'_> {
     fn scan(&mut self, scan: &rescue_sim::sensing::Scan) {
         self.inner.scan(scan)
     }
+    fn belief(&mut self, belief: &rescue_sim::sensing::BeliefMap, time: f64) {
+        self.inner.belief(belief, time)
+    }
     fn finish(&mut self, r: &MissionReport) {
         self.inner.finish(r)
     }

@@ -50,9 +50,10 @@ pub struct BeliefMap {
     occ_stamp: Vec<u32>,
     free_stamp: Vec<u32>,
     scans: u32,
-    /// This scan's cells (reused buffers).
+    /// This scan's cells (reused buffers), and those of them that were unknown before it.
     occ: Vec<usize>,
     free: Vec<usize>,
+    newly: Vec<usize>,
 }
 
 /// What one scan changed.
@@ -86,6 +87,7 @@ impl BeliefMap {
             scans: 0,
             occ: Vec::new(),
             free: Vec::new(),
+            newly: Vec::new(),
         }
     }
 
@@ -200,8 +202,11 @@ impl BeliefMap {
         }
         let p = self.params;
         let mut up = Update::default();
+        self.newly.clear();
         for &i in &self.occ {
-            up.newly_known += usize::from(!self.known[i]);
+            if !self.known[i] {
+                self.newly.push(i);
+            }
             self.known[i] = true;
             self.logodds[i] = (self.logodds[i] + p.hit).min(p.max);
             up.cells += 1;
@@ -210,11 +215,24 @@ impl BeliefMap {
             if self.occ_stamp[i] == stamp {
                 continue;
             }
-            up.newly_known += usize::from(!self.known[i]);
+            if !self.known[i] {
+                self.newly.push(i);
+            }
             self.known[i] = true;
             self.logodds[i] = (self.logodds[i] + p.miss).max(p.min);
             up.cells += 1;
         }
+        up.newly_known = self.newly.len();
         up
+    }
+
+    /// The cells the last [`BeliefMap::integrate`] made known (unknown before it).
+    pub fn newly_known(&self) -> &[usize] {
+        &self.newly
+    }
+
+    /// Is the cell known (updated by a scan, or given by the prior)?
+    pub fn is_known(&self, i: usize) -> bool {
+        self.known[i]
     }
 }

@@ -50,6 +50,8 @@ pub trait Recorder {
     fn map_changed(&mut self, _change: &MapChange<'_>) {}
     /// A robot's lidar scan (`[sensing]`), after the frame of its tick.
     fn scan(&mut self, _scan: &crate::sensing::Scan) {}
+    /// The team's belief (`[sensing]`), once a simulated second, at `time`.
+    fn belief(&mut self, _belief: &crate::sensing::BeliefMap, _time: f64) {}
     /// The run ended.
     fn finish(&mut self, _report: &MissionReport) {}
 }

@@ -39,6 +39,10 @@ pub struct RobotReport {
     /// Its trips, in order: one from its start, and one each time it went back in.
     #[serde(default)]
     pub trips: Vec<TripReport>,
+    /// `[sensing]`: the share of its scans that made no cell of the team's belief known
+    /// (absent without `[sensing]`, or when it never scanned).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub idle_scans: Option<f64>,
 }
 
 /// One trip of a robot: from its start, or from going back in, to leaving through an exit.
@@ -107,6 +111,20 @@ pub struct MissionReport {
     /// The scenario's events as they happened (`[[events]]`), one line each.
     #[serde(default)]
     pub events: Vec<String>,
+    /// `[sensing]`: the share of the true free cells reachable from a start that some lidar
+    /// has seen, at t = 0, 1, 2, ... simulated seconds (absent without `[sensing]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explored: Option<Vec<f64>>,
+    /// `[sensing]`: the first whole second at which `explored` reached 0.5 (absent when it
+    /// did not, or without `[sensing]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t50_s: Option<f64>,
+    /// As `t50_s`, for 0.9.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t90_s: Option<f64>,
+    /// As `t50_s`, for 0.99.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t99_s: Option<f64>,
 }
 
 impl MissionReport {

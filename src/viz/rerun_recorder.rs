@@ -14,6 +14,7 @@
 //! | `world/policy/<goal>/value` | `GridMap` F32 with `Viridis` (hidden in the blueprint) | static |
 //! | `world/policy/<goal>/arrows` | `Arrows3D`, at most [`MAX_ARROWS`] per goal, admissible cells only (hidden in the blueprint) | static |
 //! | `world/robots/<name>` | `Points3D` (radius = robot radius, colour = state, label) | every frame; one colour/label update when it exits |
+//! | `world/belief` | `GridMap` of the team's belief (`[sensing]`; unknown grey, opacity 0.6 over the map) | every simulated second |
 //! | `world/robots/<name>/scan` | `Points3D`: the lidar's returns (`[sensing]`), at most [`MAX_SCAN_POINTS`] | every scan |
 //! | `world/robots/<name>/trail` | `LineStrips3D` of the path so far | every [`TRAIL_EVERY`]-th frame, at exit and at the end |
 //! | `world/robots/<name>/sensor` | `LineStrips3D` circle of radius `radius + yield_distance`, moved by a `Transform3D` | geometry once, transform every frame, cleared at exit |
@@ -165,6 +166,8 @@ fn p3(p: [f64; 2], z: f32) -> [f32; 3] {
 pub mod layer {
     /// The occupancy grid.
     pub const MAP: f32 = -0.15;
+    /// The team's belief (`[sensing]`), a veil over the truth where it is unknown.
+    pub const BELIEF: f32 = -0.12;
     /// The value functions.
     pub const VALUE: f32 = -0.10;
     /// The inflation.
@@ -260,6 +263,36 @@ fn log_map(rec: &RecordingStream, scn: &Scenario, floor: Floor<'_>) -> Recording
         grid_map(scn, inflated, fmt, layer::INFLATED)
             .with_colormap(rerun::components::Colormap::RvizCostmap)
             .with_opacity(0.45),
+    )
+}
+
+/// The team's belief at `world/belief`: a GridMap with the map's colours (free white,
+/// occupied black, unknown grey) at opacity 0.6 over the true map, so that the part of the
+/// building no lidar has seen shows veiled.
+fn log_belief(
+    rec: &RecordingStream,
+    belief: &crate::sensing::BeliefMap,
+) -> RecordingStreamResult<()> {
+    let g = belief.to_grid();
+    let (w, h) = (g.width(), g.height());
+    let cells = g.cells();
+    let occ = top_first(w, h, |i| match cells[i] {
+        Cell::Free => 0u8,
+        Cell::Occupied => 100,
+        Cell::Unknown => 255,
+    });
+    let fmt = rerun::components::ImageFormat::from_color_model(
+        [w as u32, h as u32],
+        ColorModel::L,
+        ChannelDatatype::U8,
+    );
+    let [ox, oy] = g.origin();
+    rec.log(
+        "world/belief",
+        &GridMap::new(occ, fmt, g.resolution() as f32)
+            .with_translation([ox as f32, oy as f32, layer::BELIEF])
+            .with_colormap(rerun::components::Colormap::RvizMap)
+            .with_opacity(0.6),
     )
 }
 
@@ -1569,6 +1602,12 @@ impl Recorder for RerunRecorder {
 
     fn scan(&mut self, scan: &crate::sensing::Scan) {
         let r = self.log_scan(scan);
+        self.keep(r);
+    }
+
+    fn belief(&mut self, belief: &crate::sensing::BeliefMap, _time: f64) {
+        self.stamp();
+        let r = log_belief(&self.rec, belief);
         self.keep(r);
     }
 

@@ -187,9 +187,7 @@ impl<'a> Mission<'a> {
             speed: opts.speed.filter(|s| s.is_finite() && *s > 0.0),
             cancel: opts.cancel,
             buf: Buffers::default(),
-            sensing: scn
-                .sensing
-                .map(|c| sense::Sensing::new(c, scn.robots.len(), st_seed)),
+            sensing: scn.sensing.map(|c| sense::Sensing::new(c, scn, st_seed)),
             wall_start: Instant::now(),
             started: false,
             end: None,
@@ -200,6 +198,11 @@ impl<'a> Mission<'a> {
     /// a robot's scan is empty until its first).
     pub fn scans(&self) -> &[crate::sensing::Scan] {
         self.sensing.as_ref().map_or(&[], |s| s.scans())
+    }
+
+    /// The team's belief map (`[sensing]`), built from every scan so far.
+    pub fn belief(&self) -> Option<&crate::sensing::BeliefMap> {
+        self.sensing.as_ref().map(|s| s.belief())
     }
 
     /// The wall rectangles of the world.
@@ -336,7 +339,16 @@ impl<'a> Mission<'a> {
             .end
             .clone()
             .unwrap_or_else(|| End::failure(format!("stopped at {:.1} s", self.st.time())));
-        let report = outcome::report(&mut self.st, &end, self.wall_start.elapsed().as_secs_f64());
+        let mut report =
+            outcome::report(&mut self.st, &end, self.wall_start.elapsed().as_secs_f64());
+        if let Some(s) = &self.sensing {
+            let x = s.report();
+            report.explored = Some(x.explored);
+            (report.t50_s, report.t90_s, report.t99_s) = (x.t50_s, x.t90_s, x.t99_s);
+            for (r, idle) in report.robots.iter_mut().zip(x.idle_scans) {
+                r.idle_scans = idle;
+            }
+        }
         rec.finish(&report);
         report
     }

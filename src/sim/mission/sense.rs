@@ -4,13 +4,19 @@
 //! The range noise comes from a ChaCha stream of its own (stream 1 of the mission's seed; the
 //! actuation noise is stream 0), so that sensing never moves a robot: a scenario with
 //! `[sensing]` drives bit for bit as without it.
+//!
+//! Every scan goes into one team belief ([`BeliefMap`], shared by all robots), and the share of
+//! the true free cells reachable from a start that some lidar has seen is sampled every
+//! simulated second (the report's `explored`, `t50_s`, `t90_s`, `t99_s`; a robot's
+//! `idle_scans` is the share of its scans that made no cell known).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::state::MissionState;
-use crate::scenario::SensingConfig;
-use crate::sensing::{Disc, Lidar, Scan};
+use crate::map::{Cell, OccupancyGrid};
+use crate::scenario::{Scenario, SensingConfig};
+use crate::sensing::{BeliefMap, Disc, Lidar, LogOdds, Scan};
 use crate::sim::recorder::Recorder;
 use crate::sim::Frame;
 
@@ -27,14 +33,72 @@ pub(super) struct Sensing {
     /// The last scan of each robot (empty until its first; kept while it is outside).
     scans: Vec<Scan>,
     discs: Vec<Disc>,
+    /// The team's belief, from every scan.
+    belief: BeliefMap,
+    /// The true free cells reachable from a start (at time 0), and how many of them are seen.
+    reachable: Vec<bool>,
+    reachable_total: usize,
+    seen: usize,
+    /// `seen / reachable_total` at t = 0, 1, 2, ... s, and the next sample's time.
+    explored: Vec<f64>,
+    next_sample: f64,
+    /// Per robot: scans, and scans that made no cell known.
+    scan_count: Vec<u32>,
+    idle: Vec<u32>,
+}
+
+/// What sensing adds to a mission's report.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct SensingReport {
+    pub explored: Vec<f64>,
+    pub t50_s: Option<f64>,
+    pub t90_s: Option<f64>,
+    pub t99_s: Option<f64>,
+    /// Per robot, `None` for a robot that never scanned.
+    pub idle_scans: Vec<Option<f64>>,
+}
+
+/// The true free cells 4-connected to a robot's start.
+fn reachable_free(scn: &Scenario) -> Vec<bool> {
+    let g: &OccupancyGrid = &scn.grid;
+    let mut seen = vec![false; g.len()];
+    let mut queue = std::collections::VecDeque::new();
+    for r in &scn.robots {
+        if let Ok(c) = g.world_to_cell(r.start) {
+            let i = g.index(c);
+            if g.cells()[i] == Cell::Free && !seen[i] {
+                seen[i] = true;
+                queue.push_back(i);
+            }
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        for j in g.neighbors4(i) {
+            if !seen[j] && g.cells()[j] == Cell::Free {
+                seen[j] = true;
+                queue.push_back(j);
+            }
+        }
+    }
+    seen
 }
 
 impl Sensing {
     /// The lidars of `cfg` for `robots` robots, seeded from the mission's `seed`.
-    pub(super) fn new(cfg: SensingConfig, robots: usize, seed: u64) -> Self {
+    pub(super) fn new(cfg: SensingConfig, scn: &Scenario, seed: u64) -> Self {
+        let robots = scn.robots.len();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
+        let reachable = reachable_free(scn);
         Self {
+            belief: BeliefMap::unknown(&scn.grid, LogOdds::default()),
+            reachable_total: reachable.iter().filter(|r| **r).count(),
+            reachable,
+            seen: 0,
+            explored: Vec::new(),
+            next_sample: 0.0,
+            scan_count: vec![0; robots],
+            idle: vec![0; robots],
             lidar: Lidar::new(cfg),
             rng,
             period: 1.0 / cfg.rate_hz,
@@ -50,6 +114,37 @@ impl Sensing {
         &self.scans
     }
 
+    /// The team's belief.
+    pub(super) fn belief(&self) -> &BeliefMap {
+        &self.belief
+    }
+
+    /// The share of the reachable free cells seen so far (1 when there are none).
+    fn explored_now(&self) -> f64 {
+        if self.reachable_total == 0 {
+            1.0
+        } else {
+            self.seen as f64 / self.reachable_total as f64
+        }
+    }
+
+    /// What sensing adds to the report.
+    pub(super) fn report(&self) -> SensingReport {
+        let first = |x: f64| self.explored.iter().position(|&e| e >= x).map(|k| k as f64);
+        SensingReport {
+            t50_s: first(0.5),
+            t90_s: first(0.9),
+            t99_s: first(0.99),
+            explored: self.explored.clone(),
+            idle_scans: self
+                .scan_count
+                .iter()
+                .zip(&self.idle)
+                .map(|(&n, &i)| (n > 0).then(|| i as f64 / n as f64))
+                .collect(),
+        }
+    }
+
     /// Scans from every robot in the building when a scan is due at the frame's time, and
     /// hands each to the recorder.
     pub(super) fn sense(&mut self, st: &MissionState, frame: &Frame, rec: &mut dyn Recorder) {
@@ -60,7 +155,11 @@ impl Sensing {
             }
         }
         // A small tolerance: the clock adds dt steps, and 10 Hz on 0.1 s ticks must not slip.
+        let sample = frame.time + 1e-9 >= self.next_sample;
         if frame.time + 1e-9 < self.next {
+            if sample {
+                self.sample(frame.time, rec);
+            }
             return;
         }
         self.next += self.period;
@@ -88,6 +187,28 @@ impl Sensing {
                 scan,
             );
             rec.scan(scan);
+            self.scan_count[d.robot] += 1;
+            let up = self.belief.integrate(scan, self.lidar.config().range_m);
+            if up.newly_known == 0 {
+                self.idle[d.robot] += 1;
+            }
+            let reachable = &self.reachable;
+            self.seen += self
+                .belief
+                .newly_known()
+                .iter()
+                .filter(|&&i| reachable[i])
+                .count();
         }
+        if sample {
+            self.sample(frame.time, rec);
+        }
+    }
+
+    /// The explored share at a whole second, and the belief to the recorder.
+    fn sample(&mut self, time: f64, rec: &mut dyn Recorder) {
+        self.explored.push(self.explored_now());
+        self.next_sample += 1.0;
+        rec.belief(&self.belief, time);
     }
 }

@@ -308,6 +308,7 @@ fn first_robot(
             victims: Vec::new(),
             failed_at_s: None,
             trips: Vec::new(),
+            idle_scans: None,
         },
     };
     robot.begin_trip();
