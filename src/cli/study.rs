@@ -229,13 +229,7 @@ fn prepare(job: &Job, runs: &[(usize, u64)]) -> Result<Points, StudyError> {
     for &(p, _) in runs {
         needed[p] = true;
     }
-    let plans_file = job.runs.plans.clone();
-    let solve = |scn: &Scenario| -> Result<Plans, StudyError> {
-        match &plans_file {
-            Some(p) => Ok(Plans::load(scn, p)?),
-            None => Ok(Plans::solve(scn)?),
-        }
-    };
+    let solve = plans_source(job.runs.plans.clone());
     prepare_variants(
         job.input,
         job.base,
@@ -244,6 +238,14 @@ fn prepare(job: &Job, runs: &[(usize, u64)]) -> Result<Points, StudyError> {
         job.max_cells,
         &solve,
     )
+}
+
+/// Where a point's plans come from: the plans file (`--plans`), else solved.
+fn plans_source(plans_file: Option<PathBuf>) -> impl Fn(&Scenario) -> Result<Plans, StudyError> {
+    move |scn| match &plans_file {
+        Some(p) => Ok(Plans::load(scn, p)?),
+        None => Ok(Plans::solve(scn)?),
+    }
 }
 
 /// The header's fingerprint: the points' scenarios and the plans file's bytes, if any.
@@ -876,13 +878,7 @@ fn merge_recordings(
             *n = true;
         }
     }
-    let plans_file = a.plans.clone();
-    let solve = |scn: &Scenario| -> Result<Plans, StudyError> {
-        match &plans_file {
-            Some(p) => Ok(Plans::load(scn, p)?),
-            None => Ok(Plans::solve(scn)?),
-        }
-    };
+    let solve = plans_source(a.plans.clone());
     let points = prepare_variants(
         &study.input,
         &study.base,

@@ -203,6 +203,24 @@ fn top_first<T: Copy>(width: usize, height: usize, cells: impl Fn(usize) -> T) -
     out
 }
 
+/// A grid as ROS occupancy values (0 free, 100 occupied, 255 unknown), top row first, and
+/// their image format.
+fn ros_occupancy(grid: &crate::map::OccupancyGrid) -> (Vec<u8>, rerun::components::ImageFormat) {
+    let (w, h) = (grid.width(), grid.height());
+    let cells = grid.cells();
+    let occ = top_first(w, h, |i| match cells[i] {
+        Cell::Free => 0u8,
+        Cell::Occupied => 100,
+        Cell::Unknown => 255,
+    });
+    let fmt = rerun::components::ImageFormat::from_color_model(
+        [w as u32, h as u32],
+        ColorModel::L,
+        ChannelDatatype::U8,
+    );
+    (occ, fmt)
+}
+
 fn grid_map(
     scn: &Scenario,
     data: Vec<u8>,
@@ -226,17 +244,7 @@ fn log_map(rec: &RecordingStream, scn: &Scenario, floor: Floor<'_>) -> Recording
         }
     };
     let (w, h) = (floor.grid.width(), floor.grid.height());
-    let cells = floor.grid.cells();
-    let occ = top_first(w, h, |i| match cells[i] {
-        Cell::Free => 0u8,
-        Cell::Occupied => 100,
-        Cell::Unknown => 255,
-    });
-    let fmt = rerun::components::ImageFormat::from_color_model(
-        [w as u32, h as u32],
-        ColorModel::L,
-        ChannelDatatype::U8,
-    );
+    let (occ, fmt) = ros_occupancy(floor.grid);
     put(
         "world/map",
         grid_map(scn, occ, fmt, layer::MAP).with_colormap(rerun::components::Colormap::RvizMap),
@@ -274,18 +282,7 @@ fn log_belief(
     belief: &crate::sensing::BeliefMap,
 ) -> RecordingStreamResult<()> {
     let g = belief.to_grid();
-    let (w, h) = (g.width(), g.height());
-    let cells = g.cells();
-    let occ = top_first(w, h, |i| match cells[i] {
-        Cell::Free => 0u8,
-        Cell::Occupied => 100,
-        Cell::Unknown => 255,
-    });
-    let fmt = rerun::components::ImageFormat::from_color_model(
-        [w as u32, h as u32],
-        ColorModel::L,
-        ChannelDatatype::U8,
-    );
+    let (occ, fmt) = ros_occupancy(&g);
     let [ox, oy] = g.origin();
     rec.log(
         "world/belief",
