@@ -12,6 +12,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+mod env;
+
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -133,7 +135,7 @@ fn toml_of(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
 pub struct PyScenario {
     input: Arc<ScenarioInput>,
     sets: Vec<Override>,
-    scn: Arc<Scenario>,
+    pub(crate) scn: Arc<Scenario>,
 }
 
 impl PyScenario {
@@ -413,7 +415,7 @@ pub struct PyPlans {
 
 impl PyPlans {
     /// The plans, refused for a scenario they were not solved for.
-    fn checked(&self, scn: &Arc<Scenario>) -> PyResult<Arc<Plans>> {
+    pub(crate) fn checked(&self, scn: &Arc<Scenario>) -> PyResult<Arc<Plans>> {
         if !Arc::ptr_eq(&self.scn, scn)
             && (self.scn.grid != scn.grid || self.scn.planner != scn.planner)
         {
@@ -548,6 +550,7 @@ impl PyPlans {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PyPlans>()?;
+    m.add_class::<env::PyMission>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

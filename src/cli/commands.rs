@@ -62,6 +62,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         speed: a.speed.or(live_viewer.then_some(1.0)),
         cancel: Some(cancel.clone()),
         prepared: None,
+        external: Vec::new(),
     };
     let (stream, web) = open_stream(&a)?;
     // The web viewer reads the stream from Rerun's gRPC server, which lives as long as the

@@ -25,7 +25,8 @@ pub use controller::{dist, dist_to_path, Navigator};
 pub use event_text::{EventText, Names};
 pub use mission::{
     plan_coordination, plan_coordination_with, plan_from, run_seeds, End, Mission, MissionOptions,
-    PlanState, Prepared, Probe, Start, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY, REPLAN_WAIT,
+    PlanState, Prepared, Probe, RobotNow, Start, CLEAR_GAP, REPLAN_AFTER, REPLAN_MEMORY,
+    REPLAN_WAIT,
 };
 pub use recorder::{MemoryRecorder, NoopRecorder, Recorder, Scene};
 pub use report::{

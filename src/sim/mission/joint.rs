@@ -19,6 +19,17 @@ pub fn plan_coordination_with(
     plans: &Plans,
     trips: &[Option<Trip>],
 ) -> Result<Coordination, CoordError> {
+    plan_coordination_without(scn, plans, trips, &[])
+}
+
+/// [`plan_coordination_with`] leaving out the robots `external` names (driven from outside:
+/// planned as if they were outside the building).
+pub fn plan_coordination_without(
+    scn: &Scenario,
+    plans: &Plans,
+    trips: &[Option<Trip>],
+    external: &[usize],
+) -> Result<Coordination, CoordError> {
     let states: Vec<PlanState> = scn
         .robots
         .iter()
@@ -26,7 +37,7 @@ pub fn plan_coordination_with(
         .map(|(k, r)| {
             let (trip, exit) = crate::tasks::first_trip(scn, plans, trips, k);
             PlanState {
-                position: Some(r.start),
+                position: (!external.contains(&k)).then_some(r.start),
                 exit,
                 trip,
             }

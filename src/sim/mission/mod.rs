@@ -62,8 +62,31 @@ pub struct MissionOptions {
     /// Set from outside (for example by Ctrl-C) to end the run early, as a failure.
     pub cancel: Option<Arc<AtomicBool>>,
     /// What depends only on the scenario and its plans, built once for many runs of it (a
-    /// batch): `None` builds it in [`Mission::new`].
+    /// batch): `None` builds it in [`Mission::new`] (and so does a mission with `external`
+    /// robots, whose joint plan leaves them out).
     pub prepared: Option<Arc<Prepared>>,
+    /// Robots (indices) driven from outside, by [`Mission::set_command`] (a learning
+    /// environment's agents): the joint plans and the rounds leave them out, the others'
+    /// collision monitor keeps off their discs, and their trips, pick-ups, exits, noise,
+    /// contacts and reports are as any robot's.
+    pub external: Vec<usize>,
+}
+
+/// A robot as a learning environment observes it ([`Mission::robot_now`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotNow {
+    /// Position, world metres.
+    pub position: [f64; 2],
+    /// Velocity, m/s.
+    pub velocity: [f64; 2],
+    /// Where it is going: its next victim, or its exit; `None` once outside, failed or trapped.
+    pub goal: Option<[f64; 2]>,
+    /// Victims it carries.
+    pub carried: usize,
+    /// In the building with its disc.
+    pub inside: bool,
+    /// Out through an exit.
+    pub exited: bool,
 }
 
 /// Runs one mission per seed in parallel (rayon), headless, all sharing `prepared`, with the
@@ -146,6 +169,9 @@ pub struct Mission<'a> {
     speed: Option<f64>,
     cancel: Option<Arc<AtomicBool>>,
     buf: Buffers,
+    /// The robots driven from outside, and their commands.
+    external: Vec<usize>,
+    external_commands: Vec<[f64; 2]>,
     /// The lidars, when the scenario has `[sensing]`.
     sensing: Option<sense::Sensing>,
     wall_start: Instant,
@@ -156,10 +182,15 @@ pub struct Mission<'a> {
 impl<'a> Mission<'a> {
     /// Builds the world: walls from the scenario's raw map, one disc per robot at its start.
     pub fn new(scn: &'a Scenario, plans: &'a Plans, opts: MissionOptions) -> Self {
-        let prep = opts
-            .prepared
-            .clone()
-            .unwrap_or_else(|| Arc::new(Prepared::new(scn, plans)));
+        let mut external = opts.external.clone();
+        external.retain(|&k| k < scn.robots.len());
+        external.sort_unstable();
+        external.dedup();
+        let prep = match (&opts.prepared, external.is_empty()) {
+            (Some(p), true) => p.clone(),
+            (_, true) => Arc::new(Prepared::new(scn, plans)),
+            (_, false) => Arc::new(Prepared::without(scn, plans, &external)),
+        };
         let (coord, unplannable): (Box<dyn Coordinator>, _) = match prep.start() {
             Start::Reactive => (Box::new(reactive::Reactive::new(scn.robots.len())), None),
             Start::Planned { coordination, .. } => (
@@ -172,7 +203,7 @@ impl<'a> Mission<'a> {
             Start::Fails(why) => (Box::new(coordinator::NoPlan), Some(why.to_string())),
         };
         let st_seed = opts.seed.unwrap_or(scn.sim.seed);
-        let st = MissionState::new(
+        let mut st = MissionState::new(
             scn,
             plans,
             prep,
@@ -180,7 +211,12 @@ impl<'a> Mission<'a> {
             opts.noise.unwrap_or(scn.sim.noise),
             opts.time_limit.unwrap_or(scn.sim.time_limit),
         );
+        for &k in &external {
+            st.robots[k].external = true;
+        }
         Self {
+            external_commands: vec![[0.0, 0.0]; scn.robots.len()],
+            external,
             st,
             coord,
             unplannable,
@@ -198,6 +234,51 @@ impl<'a> Mission<'a> {
     /// a robot's scan is empty until its first).
     pub fn scans(&self) -> &[crate::sensing::Scan] {
         self.sensing.as_ref().map_or(&[], |s| s.scans())
+    }
+
+    /// Sets the command of robot `robot`, driven from outside ([`MissionOptions::external`]):
+    /// a world-frame velocity, m/s, scaled down to `sim.max_speed` when faster (a NaN counts
+    /// as 0), used from the next tick until set again. Ignored for any other robot.
+    pub fn set_command(&mut self, robot: usize, v: [f64; 2]) {
+        if !self.external.contains(&robot) {
+            return;
+        }
+        let v = [
+            if v[0].is_finite() { v[0] } else { 0.0 },
+            if v[1].is_finite() { v[1] } else { 0.0 },
+        ];
+        let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        let max = self.st.scn.sim.max_speed;
+        self.external_commands[robot] = if speed > max {
+            [v[0] * max / speed, v[1] * max / speed]
+        } else {
+            v
+        };
+    }
+
+    /// What robot `k` is doing now, as a learning environment observes it.
+    pub fn robot_now(&self, k: usize) -> RobotNow {
+        let r = &self.st.robots[k];
+        let goal = match r.state {
+            robot::RobotState::Driving { leg, .. } => Some(match (leg, r.trip.first()) {
+                (robot::Leg::ToVictim, Some(&v)) => self.st.plans.victims[v].position,
+                _ => self.st.scn.exits[r.exit].position,
+            }),
+            _ => None,
+        };
+        RobotNow {
+            position: r.pos,
+            velocity: r.vel,
+            goal,
+            carried: r.carrying.len(),
+            inside: r.inside(),
+            exited: r.state == robot::RobotState::Exited,
+        }
+    }
+
+    /// The mission's time limit, seconds.
+    pub fn time_limit(&self) -> f64 {
+        self.st.time_limit
     }
 
     /// The team's belief map (`[sensing]`), built from every scan so far.
@@ -268,6 +349,9 @@ impl<'a> Mission<'a> {
             tasks::advance_trips(st, &mut *self.coord, rec);
             intent::intend(st, self.coord.uses_policy(), &mut self.buf.commands);
             self.coord.steer(st, &mut self.buf.commands, rec);
+            for &k in &self.external {
+                self.buf.commands[k] = self.external_commands[k];
+            }
             self.buf.actuation.actuate(st, &self.buf.commands, probe);
             rec.frame(frame::fill(&mut self.buf.frame, st));
             if let Some(s) = &mut self.sensing {

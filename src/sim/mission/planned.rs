@@ -138,15 +138,16 @@ impl<T: Targets> Coordinator for Planned<T> {
         rec: &mut dyn Recorder,
     ) {
         self.was_active.clear();
-        self.was_active.extend(st.robots.iter().map(|r| r.active()));
+        self.was_active
+            .extend(st.robots.iter().map(|r| r.coordinated()));
         for i in 0..st.robots.len() {
-            if !st.robots[i].active() {
+            if !st.robots[i].coordinated() {
                 self.ex.progress[i] = self.ex.coord.schedule.routes[i].len() as u32;
                 self.ex.going[i] = false;
             }
         }
         for i in 0..st.robots.len() {
-            if st.robots[i].active() {
+            if st.robots[i].coordinated() {
                 let waiting_for = self.advance(st, i);
                 commands[i] = self.command(st, i);
                 self.set_status(st, rec, i, waiting_for);
@@ -157,7 +158,7 @@ impl<T: Targets> Coordinator for Planned<T> {
         // drives its new route from now. (Before the redesign it drove one tick on the policy
         // command of its last tick inside, which planned coordination never meant.)
         for i in 0..st.robots.len() {
-            if st.robots[i].active() && !self.was_active[i] {
+            if st.robots[i].coordinated() && !self.was_active[i] {
                 commands[i] = self.command(st, i);
             }
         }
@@ -303,7 +304,7 @@ impl<T: Targets> Planned<T> {
                 Replan::Round => None,
             };
             let settled = (0..st.robots.len())
-                .all(|k| Some(k) == who || !self.ex.going[k] || !st.robots[k].active());
+                .all(|k| Some(k) == who || !self.ex.going[k] || !st.robots[k].coordinated());
             if settled || now - since >= REPLAN_WAIT {
                 self.replan_pending = None;
                 self.replan(st, rec, why);
@@ -317,7 +318,7 @@ impl<T: Targets> Planned<T> {
         let ex = &mut self.ex;
         let mut off = None;
         for i in 0..st.robots.len() {
-            if !st.robots[i].active() {
+            if !st.robots[i].coordinated() {
                 ex.off_route_since[i] = None;
                 continue;
             }
@@ -362,7 +363,7 @@ impl<T: Targets> Planned<T> {
             Vec::new()
         };
         let mut in_play: Vec<bool> = (0..n)
-            .map(|k| st.robots[k].active() || freeing.iter().any(|f| f.0 == k))
+            .map(|k| st.robots[k].coordinated() || freeing.iter().any(|f| f.0 == k))
             .collect();
         let mut states = self.stands(st, &freeing);
         if let Replan::OffRoute(who) = why {
@@ -443,7 +444,7 @@ impl<T: Targets> Planned<T> {
                         exit,
                     },
                     None => PlanState {
-                        position: r.active().then(|| self.stop_point(st, k)),
+                        position: r.coordinated().then(|| self.stop_point(st, k)),
                         trip: r.trip.clone(),
                         exit: r.exit,
                     },
@@ -492,7 +493,7 @@ impl<T: Targets> Planned<T> {
     fn drive_on(&self, st: &mut MissionState<'_>, rec: &mut dyn Recorder, why: Replan) {
         let mut resumed = Vec::new();
         for (k, r) in st.robots.iter_mut().enumerate() {
-            if r.active() && r.status() != YieldStatus::Driving {
+            if r.coordinated() && r.status() != YieldStatus::Driving {
                 r.set_status(YieldStatus::Driving);
                 resumed.push(k);
             }
@@ -570,7 +571,7 @@ fn blocker(st: &MissionState<'_>, ex: &Execution, i: usize, k: usize) -> Option<
             return Some(j);
         }
         let rj = &st.robots[j];
-        if !rj.active() {
+        if !rj.coordinated() {
             continue;
         }
         let pa = parry2d::math::Pose::from_translation(parry2d::math::Vector::new(

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use super::joint::plan_coordination_with;
+use super::joint::plan_coordination_without;
 use crate::coord::{CoordError, Coordination};
 use crate::plans::Plans;
 use crate::scenario::{AssignmentRule, CoordinationMode, Floor, Scenario};
@@ -50,22 +50,30 @@ impl Prepared {
     /// in, as a round whose trips admit no plan does during the mission
     /// (`docs/tasks.md`). Manual trips are the user's: their failure is reported.
     pub fn new(scn: &Scenario, plans: &Plans) -> Self {
+        Self::without(scn, plans, &[])
+    }
+
+    /// [`Prepared::new`] for a mission whose robots `external` are driven from outside: the
+    /// joint plan leaves them out.
+    pub fn without(scn: &Scenario, plans: &Plans, external: &[usize]) -> Self {
         let mut trips = crate::tasks::initial_trips(scn, plans);
         let mut everyone_out_first = false;
         let coordination = match scn.sim.coordination {
             CoordinationMode::Reactive => None,
             CoordinationMode::Planned => {
                 let manual = scn.tasks.assignment == AssignmentRule::Manual;
-                let planned = plan_coordination_with(scn, plans, &trips).or_else(|e| {
-                    if manual {
-                        return Err(e);
-                    }
-                    let out = vec![None; trips.len()];
-                    let c = plan_coordination_with(scn, plans, &out).map_err(|_| e)?;
-                    trips = out;
-                    everyone_out_first = true;
-                    Ok(c)
-                });
+                let planned =
+                    plan_coordination_without(scn, plans, &trips, external).or_else(|e| {
+                        if manual {
+                            return Err(e);
+                        }
+                        let out = vec![None; trips.len()];
+                        let c =
+                            plan_coordination_without(scn, plans, &out, external).map_err(|_| e)?;
+                        trips = out;
+                        everyone_out_first = true;
+                        Ok(c)
+                    });
                 Some(match planned {
                     Ok(c) => Ok(Arc::new(c)),
                     Err(e @ CoordError::Infeasible { .. }) => Err(e.to_string()),

@@ -74,12 +74,21 @@ pub(crate) struct Robot {
     pub best_remaining: f64,
     pub wall_clearance: f64,
     pub report: RobotReport,
+    /// Driven from outside the mission ([`crate::sim::MissionOptions::external`]): its command
+    /// comes from its caller, the joint plans and the rounds leave it out, and the others see
+    /// it only as a disc (their collision monitor keeps them off it).
+    pub external: bool,
 }
 
 impl Robot {
     /// Under control in the building.
     pub fn active(&self) -> bool {
         matches!(self.state, RobotState::Driving { .. })
+    }
+
+    /// Under the team's coordination: in the building under control, not driven from outside.
+    pub fn coordinated(&self) -> bool {
+        self.active() && !self.external
     }
 
     /// In the building with its disc: driving or trapped (a failed robot's disc is rubble).

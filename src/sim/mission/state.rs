@@ -310,6 +310,7 @@ fn first_robot(
             trips: Vec::new(),
             idle_scans: None,
         },
+        external: false,
     };
     robot.begin_trip();
     robot

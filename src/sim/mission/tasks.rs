@@ -245,7 +245,8 @@ fn free_robots(
     let ne = st.plans.exits.len();
     for k in 0..n {
         let r = &st.robots[k];
-        if r.state != RobotState::Exited {
+        // A robot driven from outside is never sent back in by a round.
+        if r.state != RobotState::Exited || r.external {
             continue;
         }
         let from = st.scn.exits[r.exit].position;
@@ -414,7 +415,7 @@ pub(crate) fn check_reachability(
             continue;
         }
         in_play[k] = false;
-        if st.robots[k].active() {
+        if st.robots[k].coordinated() {
             trap_robot(st, rec, k, states[k].position);
         } else {
             freeing.retain(|f| f.0 != k);
@@ -528,7 +529,7 @@ pub(crate) fn commit_trips(
                 },
             );
         }
-        if !st.robots[k].active() {
+        if !st.robots[k].coordinated() {
             continue;
         }
         if st.robots[k].assign(&ps.trip, ps.exit) && !ps.trip.is_empty() {
