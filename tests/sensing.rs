@@ -428,3 +428,54 @@ fn explored_is_sampled_each_second_and_matches_a_recount_of_the_belief() {
 fn tapped_report(scn: &Scenario, plans: &Plans) -> rescue_sim::sim::MissionReport {
     Mission::new(scn, plans, MissionOptions::default()).run(&mut rescue_sim::viz::NoopRecorder)
 }
+
+/// Regression (review of session 6): ranges are stored as f32, rounded down about half the
+/// time; the belief stopped one cell short of the wall and never marked it, and on fine grids
+/// marked the free cell before it. Without noise, on 0.1 m and 1 m cells and beams at every
+/// angle, every wall a beam hits is marked occupied and no free cell is.
+#[test]
+fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
+    for (res, room) in [(1.0, 7usize), (0.1, 40)] {
+        let g = rooms_and_doors(120, 90, room, 6, res, 5);
+        let truth = g.blocked_mask(false);
+        let cfg = SensingConfig {
+            range_sigma_m: 0.0,
+            beams: 720,
+            range_m: 60.0 * res,
+            ..SensingConfig::default()
+        };
+        let mut lidar = Lidar::new(cfg);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut b = BeliefMap::unknown(&g, LogOdds::default());
+        let free: Vec<usize> = (0..g.len()).filter(|&i| !truth[i]).collect();
+        for k in 0..12 {
+            let me = Disc {
+                robot: 0,
+                center: g.cell_center(g.cell_of(free[k * free.len() / 12])),
+                radius: 0.8 * res,
+            };
+            let mut scan = Scan::default();
+            lidar.scan_into(&g, false, &me, 0.37 * k as f64, 0.0, &[me], &mut rng, &mut scan);
+            b.integrate(&scan, cfg.range_m);
+            for j in 0..scan.ranges.len() {
+                if scan.returns[j] != Return::Wall {
+                    continue;
+                }
+                let p = scan.endpoint(j);
+                let a = scan.angles[j];
+                let q = [p[0] + 1e-4 * res * a.cos(), p[1] + 1e-4 * res * a.sin()];
+                // The cell just past the measured end is the wall the beam hit (or the border).
+                if let Ok(c) = g.world_to_cell(q) {
+                    let i = g.index(c);
+                    assert!(truth[i], "res {res}: beam {j} ends before a free cell");
+                    assert_eq!(b.cell(i), Cell::Occupied, "res {res}: the wall hit by beam {j} is not mapped");
+                }
+            }
+        }
+        for i in 0..g.len() {
+            if b.cell(i) == Cell::Occupied {
+                assert!(truth[i], "res {res}: free cell {i} mapped occupied");
+            }
+        }
+    }
+}

@@ -166,9 +166,10 @@ impl BeliefMap {
                 _ => scan.ranges[k] as f64,
             };
             // A hit ends on the face of the cell it hit: a hair further along is inside that
-            // cell, not the one before it (which is where a ray going west or south would
-            // land by rounding).
-            let into = r + 1e-6 * self.geometry.resolution();
+            // cell, not the one before it (where a ray going west or south would land by
+            // rounding, and where a range stored as f32, rounded down by up to 6e-8 of it,
+            // would end). The hair is far above both roundings and far below a cell.
+            let into = r + 1e-6 * (self.geometry.resolution() + r);
             let end = [scan.origin[0] + into * d[0], scan.origin[1] + into * d[1]];
             let end_cell = self
                 .geometry
@@ -195,7 +196,7 @@ impl BeliefMap {
                     self.free_stamp[i] = stamp;
                     self.free.push(i);
                 }
-                if exit >= r {
+                if exit >= into {
                     break;
                 }
             }
