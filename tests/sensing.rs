@@ -455,7 +455,16 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
                 radius: 0.8 * res,
             };
             let mut scan = Scan::default();
-            lidar.scan_into(&g, false, &me, 0.37 * k as f64, 0.0, &[me], &mut rng, &mut scan);
+            lidar.scan_into(
+                &g,
+                false,
+                &me,
+                0.37 * k as f64,
+                0.0,
+                &[me],
+                &mut rng,
+                &mut scan,
+            );
             b.integrate(&scan, cfg.range_m);
             for j in 0..scan.ranges.len() {
                 if scan.returns[j] != Return::Wall {
@@ -468,7 +477,11 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
                 if let Ok(c) = g.world_to_cell(q) {
                     let i = g.index(c);
                     assert!(truth[i], "res {res}: beam {j} ends before a free cell");
-                    assert_eq!(b.cell(i), Cell::Occupied, "res {res}: the wall hit by beam {j} is not mapped");
+                    assert_eq!(
+                        b.cell(i),
+                        Cell::Occupied,
+                        "res {res}: the wall hit by beam {j} is not mapped"
+                    );
                 }
             }
         }

@@ -32,19 +32,35 @@ impl Drop for Served {
     }
 }
 
-/// Starts `rescue-sim ARGS` in `dir` and waits for the URL it prints.
+/// Starts `rescue-sim ARGS` in `dir` and waits for the URL it prints on stdout.
 fn serve(args: &[&str], dir: &Path) -> Served {
-    let mut child = common::bin()
-        .args(args)
-        .current_dir(dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("the binary starts");
-    let out = child.stdout.take().expect("stdout");
+    serve_from(args, dir, false)
+}
+
+/// As [`serve`], the URL read from stderr (`run --web` keeps stdout for the report).
+fn serve_from(args: &[&str], dir: &Path, stderr: bool) -> Served {
+    let mut cmd = common::bin();
+    cmd.args(args).current_dir(dir);
+    if stderr {
+        cmd.stdout(Stdio::null()).stderr(Stdio::piped());
+    } else {
+        cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
+    }
+    let mut child = cmd.spawn().expect("the binary starts");
+    let out: Box<dyn Read + Send> = if stderr {
+        Box::new(child.stderr.take().expect("stderr"))
+    } else {
+        Box::new(child.stdout.take().expect("stdout"))
+    };
     let mut reader = BufReader::new(out);
     let mut line = String::new();
-    reader.read_line(&mut line).expect("a line");
+    while !line.contains("http://") {
+        line.clear();
+        assert!(
+            reader.read_line(&mut line).expect("a line") > 0,
+            "no URL printed"
+        );
+    }
     // Keep reading what it prints (a closed pipe would end it with SIGPIPE, as Unix tools end).
     std::thread::spawn(move || std::io::copy(&mut reader, &mut std::io::sink()));
     let url = line
@@ -61,9 +77,14 @@ fn serve(args: &[&str], dir: &Path) -> Served {
 
 /// An HTTP/1.0 GET: status, headers (lower-case names), body.
 fn get(host: &str, path: &str) -> (u16, Vec<(String, String)>, Vec<u8>) {
+    get_as(host, host, path)
+}
+
+/// [`get`] with the Host header `as_host`.
+fn get_as(host: &str, as_host: &str, path: &str) -> (u16, Vec<(String, String)>, Vec<u8>) {
     let mut s = TcpStream::connect(host).expect("connect");
     s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    write!(s, "GET {path} HTTP/1.0\r\nHost: {host}\r\n\r\n").unwrap();
+    write!(s, "GET {path} HTTP/1.0\r\nHost: {as_host}\r\n\r\n").unwrap();
     let mut raw = Vec::new();
     s.read_to_end(&mut raw).expect("read");
     let split = raw
@@ -184,6 +205,26 @@ fn view_web_serves_the_viewer_the_recording_and_nothing_else() {
     assert_eq!(header(&h, "access-control-allow-origin"), Some("*"));
     assert_eq!(body, std::fs::read(d.path().join("paper.rrd")).unwrap());
 
+    // Bound to the loopback, a page of another name (DNS rebinding) is refused.
+    let port = s.host.rsplit(':').next().unwrap();
+    assert_eq!(
+        get_as(
+            &s.host,
+            &format!("evil.example:{port}"),
+            "/recordings/paper.rrd"
+        )
+        .0,
+        403
+    );
+    assert_eq!(
+        get_as(
+            &s.host,
+            &format!("localhost:{port}"),
+            "/recordings/paper.rrd"
+        )
+        .0,
+        200
+    );
     for bad in [
         "/recordings/../paper.rrd",
         "/recordings/%2e%2e/paper.rrd",
@@ -259,7 +300,13 @@ fn a_sweeps_page_lists_its_points_plots_and_recordings_and_opens_them_in_chromiu
     assert_eq!(code, 200);
     assert!(header(&h, "content-type").unwrap().starts_with("text/html"));
     assert_eq!(get(&s.host, "/recordings/p0-s1.rrd").0, 200);
-    assert_eq!(get(&s.host, "/records.jsonl").0, 200);
+    let (code, h, _) = get(&s.host, "/records.jsonl");
+    assert_eq!(code, 200);
+    assert_eq!(
+        header(&h, "access-control-allow-origin"),
+        None,
+        "only recordings are shared"
+    );
     assert_eq!(get(&s.host, "/../study.toml").0, 404);
 
     let png = p.join("page.png");
@@ -393,6 +440,17 @@ fn bad_input_to_web_exits_2_naming_the_problem() {
             "give --web or one of --spawn".into(),
         ),
         (
+            vec![
+                "run",
+                "--web",
+                "--web-port",
+                "47011",
+                "--grpc-port",
+                "47011",
+            ],
+            "must differ".into(),
+        ),
+        (
             vec!["run", "--web", "--server-memory-limit", "lots"],
             "--server-memory-limit".into(),
         ),
@@ -426,7 +484,7 @@ fn bad_input_to_web_exits_2_naming_the_problem() {
 fn run_web_streams_live_keeps_serving_and_exits_with_the_missions_code() {
     let d = common::tempdir().unwrap();
     let p = d.path();
-    let mut s = serve(
+    let mut s = serve_from(
         &[
             "run",
             "--web",
@@ -438,6 +496,7 @@ fn run_web_streams_live_keeps_serving_and_exits_with_the_missions_code() {
             "live.rrd",
         ],
         p,
+        true,
     );
     let (code, h, _) = get(&s.host, "/");
     assert_eq!(code, 302);

@@ -10,9 +10,10 @@
 //! - `/`: the viewer opened on the recording (`/viewer/?url=...`), the folder's page, or the
 //!   viewer opened on the live stream.
 //!
-//! Files are read from disk per request, with `Access-Control-Allow-Origin: *` so that a
-//! viewer served elsewhere can open them too. Nothing is downloaded at run time. There is no
-//! authentication: the server binds 127.0.0.1 unless told otherwise.
+//! Files are read from disk per request; recordings carry `Access-Control-Allow-Origin: *` so
+//! that a viewer served elsewhere can open them too. Nothing is downloaded at run time. There
+//! is no authentication: the server binds 127.0.0.1 unless told otherwise, and bound there it
+//! answers only requests that name it by a loopback name (no DNS rebinding).
 
 use std::fs::File;
 use std::io::Cursor;
@@ -47,8 +48,9 @@ pub enum Content {
         /// The page at `/` when the folder has no `index.html` of its own.
         page: Option<String>,
     },
-    /// A live stream (`rerun+http://HOST:PORT/proxy`); `/` opens the viewer on it.
-    Live(String),
+    /// A live stream from Rerun's gRPC server on this port of the same host; `/` opens the
+    /// viewer on `rerun+http://HOST:PORT/proxy`, HOST as the browser named this server.
+    Live(u16),
 }
 
 /// What can go wrong when starting the server.
@@ -115,6 +117,8 @@ pub struct WebServer {
 
 struct Inner {
     server: tiny_http::Server,
+    /// The address listened on.
+    addr: SocketAddr,
     viewer: WebViewerData,
     content: Content,
     /// The folder's canonical path (Content::Folder), to keep requests inside it.
@@ -148,6 +152,7 @@ impl WebServer {
             })?;
         let inner = Arc::new(Inner {
             server,
+            addr,
             viewer,
             content,
             root,
@@ -189,9 +194,9 @@ impl WebServer {
     fn shutdown(&mut self) {
         self.inner.stop.store(true, Ordering::Release);
         self.inner.server.unblock();
-        for w in self.workers.drain(..) {
-            w.join().ok();
-        }
+        // The workers end at their next poll; one stuck writing to a client that stopped
+        // reading (tiny_http sets no write timeout) must not hold up the exit: none is joined.
+        self.workers.clear();
     }
 }
 
@@ -267,6 +272,11 @@ impl Inner {
     }
 
     fn answer(&self, req: Request) -> std::io::Result<()> {
+        // Bound to the loopback, only a page of this machine's own names may talk to it: a
+        // page of another site whose name was rebound to 127.0.0.1 sends its own Host.
+        if self.addr.ip().is_loopback() && !loopback_host(&req) {
+            return req.respond(Response::empty(403));
+        }
         if *req.method() == Method::Options {
             return req.respond(cors(Response::empty(204)));
         }
@@ -279,7 +289,10 @@ impl Inner {
             return self.viewer_asset(req, asset);
         }
         match path {
-            "/viewer" => redirect(req, &format!("/viewer/?{query}")),
+            "/viewer" if query.bytes().all(|b| b.is_ascii_graphic()) => {
+                redirect(req, &format!("/viewer/?{query}"))
+            }
+            "/viewer" => req.respond(Response::empty(400)),
             "/signed-in" => bytes(req, "text/html", self.viewer.signed_in_html()),
             "/signed-out" => bytes(req, "text/html", self.viewer.signed_out_html()),
             "/favicon.ico" => bytes(req, "image/x-icon", self.viewer.favicon()),
@@ -308,7 +321,7 @@ impl Inner {
                 if path == "/" {
                     let data = format!(
                         "http://{}/recordings/{}",
-                        request_host(&req),
+                        request_host(&req, self.addr),
                         encode_segment(&name)
                     );
                     redirect(req, &format!("/viewer/?url={}", encode(&data)))
@@ -318,9 +331,12 @@ impl Inner {
                     req.respond(Response::empty(404))
                 }
             }
-            Content::Live(stream) => {
+            Content::Live(grpc_port) => {
                 if path == "/" {
-                    redirect(req, &format!("/viewer/?url={}", encode(stream)))
+                    let host = request_host(&req, self.addr);
+                    let name = host_name(&host);
+                    let stream = format!("rerun+http://{name}:{grpc_port}/proxy");
+                    redirect(req, &format!("/viewer/?url={}", encode(&stream)))
                 } else {
                     req.respond(Response::empty(404))
                 }
@@ -373,14 +389,36 @@ fn inside(root: &Path, path: &str) -> Option<PathBuf> {
     (real.starts_with(root) && real.is_file()).then_some(real)
 }
 
-/// The Host header the browser sent (so that a redirect works from another machine too).
-fn request_host(req: &Request) -> String {
+/// The Host header the browser sent (so that a redirect works from another machine too), or
+/// the address listened on.
+fn request_host(req: &Request, addr: SocketAddr) -> String {
+    host_header(req).unwrap_or_else(|| host_of(addr))
+}
+
+fn host_header(req: &Request) -> Option<String> {
     req.headers()
         .iter()
         .find(|h| h.field.equiv("Host"))
         .map(|h| h.value.as_str().to_string())
         .filter(|h| !h.is_empty() && h.bytes().all(|b| b.is_ascii_graphic()))
-        .unwrap_or_else(|| "127.0.0.1".into())
+}
+
+/// The name part of `host[:port]` (`[::1]` kept in its brackets).
+fn host_name(host: &str) -> &str {
+    if host.starts_with('[') {
+        host.find(']').map_or(host, |e| &host[..=e])
+    } else {
+        host.split(':').next().unwrap_or(host)
+    }
+}
+
+/// Is the request's Host one of this machine's loopback names (or absent, as from a plain
+/// HTTP/1.0 tool)?
+fn loopback_host(req: &Request) -> bool {
+    match host_header(req) {
+        None => true,
+        Some(h) => matches!(host_name(&h), "127.0.0.1" | "localhost" | "[::1]"),
+    }
 }
 
 fn cors<R: std::io::Read>(r: Response<R>) -> Response<R> {
@@ -424,7 +462,12 @@ fn send_file(req: Request, path: &Path) -> std::io::Result<()> {
                 len,
                 None,
             );
-            req.respond(cors(r))
+            // Recordings may be opened by a viewer served elsewhere; nothing else is shared.
+            if name.ends_with(".rrd") {
+                req.respond(cors(r))
+            } else {
+                req.respond(r)
+            }
         }
         Err(_) => req.respond(Response::empty(404)),
     }

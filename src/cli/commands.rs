@@ -147,7 +147,7 @@ fn open_stream(
     #[cfg(feature = "web")]
     if a.web.web {
         let (stream, server) = super::web::live(&a.web, &a.live, a.viewer.save.as_deref())?;
-        println!(
+        eprintln!(
             "streaming to the Rerun web viewer: open {} (the mission runs at speed {})",
             server.url(),
             a.speed.unwrap_or(1.0)

@@ -151,13 +151,28 @@ mod serve {
             Some(p) => p,
             None => free_port(ip)?,
         };
+        if web_port == grpc_port {
+            anyhow::bail!("--web-port and --grpc-port must differ (both {grpc_port})");
+        }
         let page = SocketAddr::new(ip, web_port);
+        // The page's own origin, besides localhost which Rerun's server allows already; on an
+        // address for other machines, the page by whatever name they reach it.
+        let origin = if ip.is_loopback() {
+            format!("http://{}", host_of(page))
+        } else {
+            format!("http://*:{web_port}")
+        };
         let options = rerun::ServerOptions {
             memory_limit: limit,
-            cors_allowed_origins: vec![format!("http://{}", host_of(page))],
+            cors_allowed_origins: vec![origin],
             ..Default::default()
         };
-        let sink = rerun::grpc_server::GrpcServerSink::new(&ip.to_string(), grpc_port, options)
+        // Rerun parses "{ip}:{port}": an IPv6 address needs its brackets.
+        let bind = match ip {
+            IpAddr::V6(v6) => format!("[{v6}]"),
+            IpAddr::V4(v4) => v4.to_string(),
+        };
+        let sink = rerun::grpc_server::GrpcServerSink::new(&bind, grpc_port, options)
             .context("starting Rerun's gRPC server")?;
         let builder = rerun::RecordingStreamBuilder::new("rescue-sim");
         let stream = match save {
@@ -169,10 +184,7 @@ mod serve {
             }
             None => builder.set_sinks((sink,))?,
         };
-        let server = WebServer::start(
-            Content::Live(format!("rerun+http://{}/proxy", host_of(grpc))),
-            page,
-        )?;
+        let server = WebServer::start(Content::Live(grpc.port()), page)?;
         Ok((stream, server))
     }
 }
