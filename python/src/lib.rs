@@ -84,10 +84,26 @@ fn interruptible<T: Send>(
     })
 }
 
-/// A Python value as a TOML value (bools before ints: Python's bool is an int).
+/// Deepest nesting of lists and dicts a scenario value may have (a list that holds itself
+/// would otherwise recurse until the stack overflows).
+const MAX_DEPTH: usize = 16;
+
+/// A Python value as a TOML value (bools before ints: Python's bool is an int; numpy's
+/// `bool_` is a bool too).
 fn toml_of(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
-    if v.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(v.extract()?));
+    toml_at(v, key, 0)
+}
+
+fn toml_at(v: &Bound<'_, PyAny>, key: &str, depth: usize) -> PyResult<toml::Value> {
+    if depth > MAX_DEPTH {
+        return Err(PyValueError::new_err(format!(
+            "{key}: nested deeper than {MAX_DEPTH} lists or dicts"
+        )));
+    }
+    if v.is_instance_of::<PyBool>()
+        || matches!(v.get_type().name()?.to_string().as_str(), "bool" | "bool_")
+    {
+        return Ok(toml::Value::Boolean(v.is_truthy()?));
     }
     if v.is_instance_of::<PyInt>() {
         let i: i64 = v.extract().map_err(|_| {
@@ -104,7 +120,7 @@ fn toml_of(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let items = v
             .try_iter()?
-            .map(|x| toml_of(&x?, key))
+            .map(|x| toml_at(&x?, key, depth + 1))
             .collect::<PyResult<Vec<_>>>()?;
         return Ok(toml::Value::Array(items));
     }
@@ -112,7 +128,7 @@ fn toml_of(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
         let mut t = toml::map::Map::new();
         for (k, x) in d.iter() {
             let k: String = k.extract()?;
-            let inner = toml_of(&x, &format!("{key}.{k}"))?;
+            let inner = toml_at(&x, &format!("{key}.{k}"), depth + 1)?;
             t.insert(k, inner);
         }
         return Ok(toml::Value::Table(t));
@@ -416,11 +432,25 @@ pub struct PyPlans {
 impl PyPlans {
     /// The plans, refused for a scenario they were not solved for.
     pub(crate) fn checked(&self, scn: &Arc<Scenario>) -> PyResult<Arc<Plans>> {
-        if !Arc::ptr_eq(&self.scn, scn)
-            && (self.scn.grid != scn.grid || self.scn.planner != scn.planner)
+        use rescue_sim::scenario::GoalSpec;
+        let same_goals = |a: &[GoalSpec], b: &[GoalSpec]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| x.name == y.name && x.position == y.position)
+        };
+        let mine = &self.scn;
+        if !Arc::ptr_eq(mine, scn)
+            && (mine.grid != scn.grid
+                || mine.planner != scn.planner
+                || mine.unknown_is_free != scn.unknown_is_free
+                || mine.inflated.radius != scn.inflated.radius
+                || mine.inflated.margin != scn.inflated.margin
+                || !same_goals(&mine.victims, &scn.victims)
+                || !same_goals(&mine.exits, &scn.exits))
         {
             return Err(PyValueError::new_err(
-                "these plans were solved for another map or planner settings",
+                "these plans were solved for another map, planner settings or goals",
             ));
         }
         Ok(self.plans.clone())

@@ -215,3 +215,22 @@ def test_ctrl_c_raises_keyboard_interrupt_and_stops_the_batch():
     timer.join()
     # The library installed no handler: Python's own is still there.
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_review_regressions_raise_instead_of_crashing():
+    s = rs.Scenario.paper()
+    # A list that holds itself: a ValueError, not a stack overflow.
+    loop = []
+    loop.append(loop)
+    with pytest.raises(ValueError, match="nested"):
+        s.with_set({"sim.priority": loop})
+    # numpy's bool is a bool.
+    assert "safety = false" in s.with_set({"sim.safety": np.bool_(False)}).toml
+    # Plans of the same map for other goals are refused (they would index the wrong victims).
+    plans = s.solve()
+    moved = rs.Scenario.from_toml(
+        s.toml.replace("position = [60.0, 18.0]", "position = [61.0, 18.0]"), base_dir=ROOT / "maps"
+    )
+    assert moved.victims == s.victims
+    with pytest.raises(ValueError, match="goals"):
+        moved.run(plans=plans)

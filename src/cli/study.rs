@@ -869,6 +869,7 @@ fn merge_recordings(
     a: &MergeArgs,
     merged: &summary::Merged,
     dir: &Path,
+    cancel: &Arc<AtomicBool>,
 ) -> anyhow::Result<Vec<RecordingLink>> {
     let study = Study::load(study)?;
     let chosen = failing_runs(&merged.records, a.recordings.record_failures);
@@ -895,13 +896,12 @@ fn merge_recordings(
             study.path.display()
         );
     }
-    let cancel = super::interrupt::flag("no new recording starts");
     record_failures(
         &points.variants,
         &merged.records,
         &a.recordings,
         dir,
-        &cancel,
+        cancel,
     )
 }
 
@@ -980,7 +980,15 @@ pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     }
     let sums = summary::summarize(&merged.meta, &merged.records);
     let links = match (&a.study, &a.out) {
-        (Some(study), Some(dir)) => merge_recordings(study, &a, &merged, dir)?,
+        (Some(study), Some(dir)) => {
+            let cancel = super::interrupt::flag("no new recording starts");
+            let links = merge_recordings(study, &a, &merged, dir, &cancel)?;
+            if super::interrupt::is_set(&cancel) {
+                eprintln!("interrupted while recording the failing runs: the merged records are written, the tables and the page are not");
+                return Ok(super::interrupt::exit_code());
+            }
+            links
+        }
         _ => Vec::new(),
     };
     report(&merged.meta, &sums, a.out.as_deref(), &links, a.json)?;
