@@ -90,6 +90,25 @@ fn rays_agree_with_parry_on_the_worlds_own_wall_colliders() {
     check_against_parry(&den, 2000, 3);
 }
 
+/// A noise-free default scan (heading east) by robot 0 at `me` with robot 1's disc at `other`
+/// (both of radius 0.8 m).
+fn exact_scan(g: &OccupancyGrid, me: [f64; 2], other: [f64; 2]) -> Scan {
+    let mut lidar = Lidar::new(SensingConfig {
+        range_sigma_m: 0.0,
+        ..SensingConfig::default()
+    });
+    let disc = |robot, center| Disc {
+        robot,
+        center,
+        radius: 0.8,
+    };
+    let (a, b) = (disc(0, me), disc(1, other));
+    let mut scan = Scan::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    lidar.scan_into(g, false, &a, 0.0, 0.0, &[a, b], &mut rng, &mut scan);
+    scan
+}
+
 fn open_grid(w: usize, h: usize) -> OccupancyGrid {
     OccupancyGrid::new(w, h, 1.0, [0.0, 0.0], vec![Cell::Free; w * h]).unwrap()
 }
@@ -97,24 +116,7 @@ fn open_grid(w: usize, h: usize) -> OccupancyGrid {
 #[test]
 fn a_scan_sees_the_other_robots_disc_not_its_own() {
     let g = open_grid(40, 20);
-    let cfg = SensingConfig {
-        range_sigma_m: 0.0,
-        ..SensingConfig::default()
-    };
-    let mut lidar = Lidar::new(cfg);
-    let me = Disc {
-        robot: 0,
-        center: [10.0, 10.0],
-        radius: 0.8,
-    };
-    let other = Disc {
-        robot: 1,
-        center: [14.0, 10.0],
-        radius: 0.8,
-    };
-    let mut scan = Scan::default();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    lidar.scan_into(&g, false, &me, 0.0, 0.0, &[me, other], &mut rng, &mut scan);
+    let scan = exact_scan(&g, [10.0, 10.0], [14.0, 10.0]);
     assert_eq!(scan.ranges.len(), 360);
     // Beam 180 points along the heading (east): it hits r2's disc at 4 - 0.8 m.
     assert_eq!(scan.returns[180], Return::Robot(1));
@@ -232,24 +234,9 @@ fn adding_a_lidar_never_moves_a_robot_and_scans_are_deterministic() {
 fn the_belief_updates_a_cell_once_a_scan_and_never_maps_a_robot() {
     let g = rooms_and_doors(30, 20, 9, 2, 1.0, 4);
     let truth = g.blocked_mask(false);
-    let cfg = SensingConfig {
-        range_sigma_m: 0.0,
-        ..SensingConfig::default()
-    };
-    let mut lidar = Lidar::new(cfg);
-    let me = Disc {
-        robot: 0,
-        center: [5.5, 5.5],
-        radius: 0.8,
-    };
-    let other = Disc {
-        robot: 1,
-        center: [8.5, 5.5],
-        radius: 0.8,
-    };
-    let mut scan = Scan::default();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    lidar.scan_into(&g, false, &me, 0.0, 0.0, &[me, other], &mut rng, &mut scan);
+    let cfg = SensingConfig::default();
+    let other_center = [8.5, 5.5];
+    let scan = exact_scan(&g, [5.5, 5.5], other_center);
     assert!(scan.returns.contains(&Return::Robot(1)));
     let p = LogOdds::default();
     let mut b = BeliefMap::unknown(&g, p);
@@ -266,7 +253,7 @@ fn the_belief_updates_a_cell_once_a_scan_and_never_maps_a_robot() {
         }
     }
     // The other robot's cell is not a wall.
-    let rc = g.index(g.world_to_cell(other.center).unwrap());
+    let rc = g.index(g.world_to_cell(other_center).unwrap());
     assert_ne!(b.cell(rc), Cell::Occupied);
     // Repeated scans clamp.
     for _ in 0..20 {

@@ -21,10 +21,10 @@ use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyT
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{Scenario, ScenarioError};
 use rescue_sim::sim::{Mission, MissionOptions};
-use rescue_sim::study::records::{RecordWriter, RECORDS_VERSION};
+use rescue_sim::study::records::RecordWriter;
 use rescue_sim::study::{
-    prepare_variants, run_missions, shard_runs, spec, Format, Meta, Override, Record,
-    ScenarioInput, Shard, StudyError,
+    prepare_variants, run_missions, shard_runs, Format, Meta, Override, Record, ScenarioInput,
+    Shard, StudyError,
 };
 use rescue_sim::viz::rerun_recorder::RerunRecorder;
 use rescue_sim::viz::{NoopRecorder, Recorder};
@@ -329,17 +329,7 @@ impl PyScenario {
         if jobs.is_some_and(|j| !(1..=1024).contains(&j)) {
             return Err(PyValueError::new_err("jobs must be in 1..=1024"));
         }
-        let meta = Meta {
-            rescue_sim_records: RECORDS_VERSION,
-            kind: "batch".into(),
-            study: self.scn.name.clone(),
-            points: vec![spec::params(&self.sets)],
-            seeds,
-            first_seed,
-            shard: Shard::ALL,
-            plots: Vec::new(),
-            fingerprint: None,
-        };
+        let meta = Meta::batch(&self.scn.name, &self.sets, seeds, first_seed, Shard::ALL);
         meta.check_counts().map_err(PyValueError::new_err)?;
         let cancel = Arc::new(AtomicBool::new(false));
         let (input, sets) = (self.input.clone(), self.sets.clone());

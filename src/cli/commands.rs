@@ -99,7 +99,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 "the mission is over; still serving it at {} (Ctrl-C stops)",
                 server.url()
             );
-            serve_on(&cancel);
+            super::interrupt::wait(&cancel);
         }
         drop(keep);
         drop(server);
@@ -155,13 +155,6 @@ fn open_stream(
         return Ok((Some(stream), Some(server)));
     }
     Ok((a.viewer.open()?, None))
-}
-
-/// Waits for Ctrl-C while the web server answers.
-fn serve_on(cancel: &std::sync::atomic::AtomicBool) {
-    while !super::interrupt::is_set(cancel) {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
 }
 
 /// `rescue-sim view`: a recording in the native viewer, or (with --web) a recording or a

@@ -33,3 +33,10 @@ pub fn flag(what: &'static str) -> Arc<AtomicBool> {
 pub fn is_set(flag: &AtomicBool) -> bool {
     flag.load(Ordering::SeqCst)
 }
+
+/// Blocks until the flag is set (a server that runs until Ctrl-C).
+pub fn wait(flag: &AtomicBool) {
+    while !is_set(flag) {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}

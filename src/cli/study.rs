@@ -492,17 +492,13 @@ pub fn batch(a: BatchArgs) -> anyhow::Result<ExitCode> {
     let sets = batch_sets(&a)?;
     let input = ScenarioInput::load(a.scenario.as_deref())?;
     let scn = input.scenario(&sets, a.budget.max_cells)?;
-    let meta = Meta {
-        rescue_sim_records: RECORDS_VERSION,
-        kind: "batch".into(),
-        study: scn.name.clone(),
-        points: vec![spec::params(&sets)],
-        seeds: a.seeds,
-        first_seed: a.first_seed,
-        shard: a.runs.shard.unwrap_or(Shard::ALL),
-        plots: Vec::new(),
-        fingerprint: None,
-    };
+    let meta = Meta::batch(
+        &scn.name,
+        &sets,
+        a.seeds,
+        a.first_seed,
+        a.runs.shard.unwrap_or(Shard::ALL),
+    );
     meta.check_counts()
         .map_err(|m| anyhow::anyhow!("--seeds {}: {m}", a.seeds))?;
     let cancel = super::interrupt::flag("no new run starts, the runs under way stop");

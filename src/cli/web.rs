@@ -97,7 +97,6 @@ mod serve {
     use rescue_sim::app::web::{check_port, free_port, host_of, Content, WebServer};
     use std::net::SocketAddr;
     use std::path::Path;
-    use std::sync::atomic::AtomicBool;
 
     /// Serves `show` until Ctrl-C.
     pub fn serve(show: Show, args: &WebArgs) -> anyhow::Result<()> {
@@ -112,7 +111,7 @@ mod serve {
         let server = start(content, args)?;
         println!("serving the Rerun web viewer: open {}", server.url());
         println!("(Ctrl-C stops)");
-        wait(&cancel);
+        crate::cli::interrupt::wait(&cancel);
         server.stop();
         Ok(())
     }
@@ -121,13 +120,6 @@ mod serve {
     pub fn start(content: Content, args: &WebArgs) -> anyhow::Result<WebServer> {
         let addr = SocketAddr::new(args.ip(), args.web_port.unwrap_or(0));
         Ok(WebServer::start(content, addr)?)
-    }
-
-    /// Blocks until Ctrl-C.
-    pub fn wait(cancel: &AtomicBool) {
-        while !crate::cli::interrupt::is_set(cancel) {
-            std::thread::sleep(std::time::Duration::from_millis(100));
-        }
     }
 
     /// A live stream for `run --web`: the recording stream (Rerun's gRPC server, and the file

@@ -139,6 +139,28 @@ pub struct Meta {
 }
 
 impl Meta {
+    /// The header of a batch (`batch --records`, and Python's `Scenario.batch`): one point,
+    /// the overrides `sets` its parameters, `seeds` from `first_seed`.
+    pub fn batch(
+        name: &str,
+        sets: &[super::Override],
+        seeds: u64,
+        first_seed: u64,
+        shard: Shard,
+    ) -> Self {
+        Self {
+            rescue_sim_records: RECORDS_VERSION,
+            kind: "batch".into(),
+            study: name.to_string(),
+            points: vec![super::spec::params(sets)],
+            seeds,
+            first_seed,
+            shard,
+            plots: Vec::new(),
+            fingerprint: None,
+        }
+    }
+
     /// Runs of the whole study.
     pub fn total(&self) -> u64 {
         self.points.len() as u64 * self.seeds

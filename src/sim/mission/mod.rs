@@ -259,13 +259,7 @@ impl<'a> Mission<'a> {
     /// What robot `k` is doing now, as a learning environment observes it.
     pub fn robot_now(&self, k: usize) -> RobotNow {
         let r = &self.st.robots[k];
-        let goal = match r.state {
-            robot::RobotState::Driving { leg, .. } => Some(match (leg, r.trip.first()) {
-                (robot::Leg::ToVictim, Some(&v)) => self.st.plans.victims[v].position,
-                _ => self.st.scn.exits[r.exit].position,
-            }),
-            _ => None,
-        };
+        let goal = r.active().then(|| self.st.plan_of(k).position);
         RobotNow {
             position: r.pos,
             velocity: r.vel,
