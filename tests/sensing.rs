@@ -14,7 +14,9 @@ use rescue_sim::generate::floors::rooms_and_doors;
 use rescue_sim::map::{load_map, Cell, LoadOptions, OccupancyGrid};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{Scenario, SensingConfig};
-use rescue_sim::sensing::{cast_walls, BeliefMap, Disc, Lidar, LogOdds, Return, Scan};
+use rescue_sim::sensing::{
+    cast_disc, cast_walls, BeliefMap, Disc, Lidar, LogOdds, Ray, Return, Scan,
+};
 use rescue_sim::sim::world::wall_rects;
 use rescue_sim::sim::{Frame, Mission, MissionOptions};
 use rescue_sim::viz::Recorder;
@@ -163,6 +165,166 @@ fn scans_are_reproducible_and_noisy_within_sigma() {
     }
 }
 
+/// The cells a scan lists for mapping, against an independent re-traversal: each beam walked
+/// again with `Ray` (floats, not the lidar's fixed point) from the origin along its angle to its
+/// measured end plus the hair; the cells it leaves before the end are free, the cell of the end
+/// is hit (a wall) or free (nothing out to the range) or unmarked (a robot). With noise up to
+/// half a cell (a measured end before the wall's face, or through the wall and beyond) and other
+/// robots' discs in view.
+#[test]
+fn a_scans_cell_lists_equal_a_re_traversal_of_each_beam() {
+    use std::collections::BTreeSet;
+    let mut rng = XorShift::new(11);
+    let mut checked = 0;
+    for (g, seed) in [
+        (rooms_and_doors(64, 48, 7, 2, 1.0, 3), 1u64),
+        (rooms_and_doors(40, 40, 5, 1, 0.25, 9), 2),
+    ] {
+        let res = g.resolution();
+        let blocked = g.blocked_mask(false);
+        let free: Vec<usize> = (0..g.len()).filter(|&i| !blocked[i]).collect();
+        for (sigma, range) in [(0.0, 10.0), (0.01, 10.0), (0.5 * res, 8.0)] {
+            let cfg = SensingConfig {
+                range_sigma_m: sigma,
+                range_m: range,
+                ..SensingConfig::default()
+            };
+            let mut lidar = Lidar::new(cfg);
+            let mut noise = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            for _ in 0..40 {
+                let at = |rng: &mut XorShift| {
+                    let c = g.cell_center(g.cell_of(free[rng.below(free.len())]));
+                    [
+                        c[0] + rng.range(-0.4, 0.4) * res,
+                        c[1] + rng.range(-0.4, 0.4) * res,
+                    ]
+                };
+                let discs: Vec<Disc> = (0..4)
+                    .map(|robot| Disc {
+                        robot,
+                        center: at(&mut rng),
+                        radius: 0.8 * res,
+                    })
+                    .collect();
+                let heading = rng.range(-3.0, 3.0);
+                let mut scan = Scan::default();
+                lidar.scan_into(
+                    &g, false, &discs[0], heading, 0.0, &discs, &mut noise, &mut scan,
+                );
+                let (mut free_ref, mut hits_ref) = (BTreeSet::new(), BTreeSet::new());
+                for k in 0..scan.ranges.len() {
+                    let r = match scan.returns[k] {
+                        Return::Nothing => range,
+                        _ => scan.ranges[k] as f64,
+                    };
+                    let into = r + 1e-6 * (res + r);
+                    let d = [scan.angles[k].cos(), scan.angles[k].sin()];
+                    for (col, row, exit) in Ray::new(&g, scan.origin, d) {
+                        let (w, h) = (g.width() as i64, g.height() as i64);
+                        if col < 0 || row < 0 || col >= w || row >= h {
+                            break;
+                        }
+                        let i = (row * w + col) as u32;
+                        if exit < into {
+                            free_ref.insert(i);
+                            continue;
+                        }
+                        match scan.returns[k] {
+                            Return::Wall => hits_ref.insert(i),
+                            Return::Nothing => free_ref.insert(i),
+                            Return::Robot(_) => false,
+                        };
+                        break;
+                    }
+                }
+                let free_set: BTreeSet<u32> = scan.free.iter().copied().collect();
+                let hit_set: BTreeSet<u32> = scan.hits.iter().copied().collect();
+                assert_eq!(free_set.len(), scan.free.len(), "a cell listed free twice");
+                assert_eq!(hit_set.len(), scan.hits.len(), "a cell listed hit twice");
+                assert_eq!(free_set, free_ref, "free cells, sigma {sigma}, res {res}");
+                assert_eq!(hit_set, hits_ref, "hit cells, sigma {sigma}, res {res}");
+                checked += scan.free.len();
+            }
+        }
+    }
+    assert!(checked > 10_000, "{checked}");
+}
+
+/// Every beam's return against brute force: the nearest of the walls (`cast_walls`) and every
+/// other disc (`cast_disc` on all of them), noise off, for fields of view all round and partial
+/// (359 degrees meets a disc behind on both ends), few beams and many, and discs near, far,
+/// touching and holding the lidar. The lidar tests a disc only on the beams its angular span
+/// can reach; this is the check that the pruning loses none.
+#[test]
+fn beams_meet_the_nearest_disc_as_brute_force_does() {
+    let g = open_grid(60, 60);
+    let mut rng = XorShift::new(5);
+    for (beams, fov) in [
+        (360, 360.0),
+        (7, 360.0),
+        (3, 360.0),
+        (2, 360.0),
+        (1, 360.0),
+        (359, 359.0),
+        (100, 270.0),
+        (33, 90.0),
+        (1, 90.0),
+    ] {
+        let cfg = SensingConfig {
+            beams,
+            fov_deg: fov,
+            range_sigma_m: 0.0,
+            ..SensingConfig::default()
+        };
+        let mut lidar = Lidar::new(cfg);
+        for _ in 0..30 {
+            let me = Disc {
+                robot: 0,
+                center: [30.0 + rng.range(-1.0, 1.0), 30.0 + rng.range(-1.0, 1.0)],
+                radius: 0.8,
+            };
+            let mut discs = vec![me];
+            for robot in 1..8 {
+                let (a, r) = (rng.range(-3.2, 3.2), rng.range(0.5, 12.0));
+                discs.push(Disc {
+                    robot,
+                    center: [me.center[0] + r * a.cos(), me.center[1] + r * a.sin()],
+                    radius: rng.range(0.2, 1.5),
+                });
+            }
+            let heading = rng.range(-3.2, 3.2);
+            let mut scan = Scan::default();
+            let mut noise = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+            lidar.scan_into(&g, false, &me, heading, 0.0, &discs, &mut noise, &mut scan);
+            for k in 0..scan.ranges.len() {
+                let a = scan.angles[k];
+                let d = [a.cos(), a.sin()];
+                let mut best = match cast_walls(&g, false, me.center, d, cfg.range_m) {
+                    Some(t) => (t, Return::Wall),
+                    None => (cfg.range_m, Return::Nothing),
+                };
+                for o in &discs[1..] {
+                    if let Some(t) = cast_disc(me.center, d, o.center, o.radius) {
+                        if t < best.0 {
+                            best = (t, Return::Robot(o.robot));
+                        }
+                    }
+                }
+                assert_eq!(
+                    scan.returns[k], best.1,
+                    "{beams} beams over {fov} deg, beam {k}"
+                );
+                assert!(
+                    (scan.ranges[k] as f64 - best.0).abs() < 1e-5,
+                    "{beams} beams, beam {k}: {} vs {}",
+                    scan.ranges[k],
+                    best.0
+                );
+            }
+        }
+    }
+}
+
 /// Frames and scans of a mission.
 #[derive(Default)]
 struct Taps {
@@ -234,13 +396,12 @@ fn adding_a_lidar_never_moves_a_robot_and_scans_are_deterministic() {
 fn the_belief_updates_a_cell_once_a_scan_and_never_maps_a_robot() {
     let g = rooms_and_doors(30, 20, 9, 2, 1.0, 4);
     let truth = g.blocked_mask(false);
-    let cfg = SensingConfig::default();
     let other_center = [8.5, 5.5];
     let scan = exact_scan(&g, [5.5, 5.5], other_center);
     assert!(scan.returns.contains(&Return::Robot(1)));
     let p = LogOdds::default();
     let mut b = BeliefMap::unknown(&g, p);
-    let up = b.integrate(&scan, cfg.range_m);
+    let up = b.integrate(&scan);
     assert!(up.cells > 0 && up.newly_known == up.cells);
     for i in 0..g.len() {
         let l = b.logodds(i);
@@ -257,7 +418,7 @@ fn the_belief_updates_a_cell_once_a_scan_and_never_maps_a_robot() {
     assert_ne!(b.cell(rc), Cell::Occupied);
     // Repeated scans clamp.
     for _ in 0..20 {
-        b.integrate(&scan, cfg.range_m);
+        b.integrate(&scan);
     }
     for i in 0..g.len() {
         assert!(b.logodds(i) >= p.min && b.logodds(i) <= p.max);
@@ -452,7 +613,7 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
                 &mut rng,
                 &mut scan,
             );
-            b.integrate(&scan, cfg.range_m);
+            b.integrate(&scan);
             for j in 0..scan.ranges.len() {
                 if scan.returns[j] != Return::Wall {
                     continue;

@@ -153,11 +153,12 @@ impl PyMission {
                 self.external.len()
             )));
         }
+        let n = self.scn.robots.len();
+        // Nothing happens in a step after the end: no reward counted twice.
+        self.tap.clear(n);
         if let Some(e) = self.ended {
             return Ok(Some(e));
         }
-        let n = self.scn.robots.len();
-        self.tap.clear(n);
         let m = self.mission.as_mut().expect("built");
         for (&k, &(vx, vy)) in self.external.iter().zip(&commands) {
             m.set_command(k, [vx, vy]);
@@ -225,6 +226,63 @@ impl PyMission {
             }
         }
         Ok(PyBytes::new(py, &b))
+    }
+
+    /// Robot `k`'s observation in one call (the environments' hot path): `(floats, carried,
+    /// exited, picked_up, rescued, contacts)`, `floats` the float32 bytes of position (2),
+    /// velocity clamped to +-`vclip` (2), next stop minus position (2, zero without one) and,
+    /// with a lidar, its last ranges (the range before the first scan); the last three count
+    /// what happened to it in the last step.
+    fn observe<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        vclip: f64,
+    ) -> PyResult<(Bound<'py, PyBytes>, usize, bool, u32, u32, u32)> {
+        if k >= self.scn.robots.len() {
+            return Err(PyValueError::new_err(format!("no robot {k}")));
+        }
+        let m = self.mission();
+        let r = m.robot_now(k);
+        let goal = r
+            .goal
+            .map_or([0.0, 0.0], |g| [g[0] - r.position[0], g[1] - r.position[1]]);
+        let head = [
+            r.position[0],
+            r.position[1],
+            r.velocity[0].clamp(-vclip, vclip),
+            r.velocity[1].clamp(-vclip, vclip),
+            goal[0],
+            goal[1],
+        ];
+        let beams = self.scn.sensing.map_or(0, |c| c.beams);
+        let bytes = PyBytes::new_with(py, 4 * (head.len() + beams), |b| {
+            let (h, rest) = b.split_at_mut(4 * head.len());
+            for (c, v) in h.chunks_exact_mut(4).zip(head) {
+                c.copy_from_slice(&(v as f32).to_le_bytes());
+            }
+            if let Some(cfg) = self.scn.sensing {
+                let scan = &m.scans()[k];
+                let fallback = cfg.range_m as f32;
+                for (j, c) in rest.chunks_exact_mut(4).enumerate() {
+                    let v = if scan.ranges.len() == beams {
+                        scan.ranges[j]
+                    } else {
+                        fallback
+                    };
+                    c.copy_from_slice(&v.to_le_bytes());
+                }
+            }
+            Ok(())
+        })?;
+        Ok((
+            bytes,
+            r.carried,
+            r.exited,
+            self.tap.picked[k],
+            self.tap.rescued[k],
+            self.tap.contacts[k],
+        ))
     }
 
     /// What happened to each robot in the last step: lists of pick-ups, victims brought out

@@ -50,10 +50,12 @@ fn ns_per_ray(grid: &OccupancyGrid, range: f64) -> (f64, f64) {
     (best, mean_len)
 }
 
-/// Microseconds a scan's belief update (360 beams), median over the origins.
-fn us_per_update(grid: &OccupancyGrid, cfg: SensingConfig) -> f64 {
+/// Microseconds a scan (360 beams: the walls, the noise, the cells each beam crossed) and its
+/// belief update, medians over 200 origins.
+fn us_per_scan_and_update(grid: &OccupancyGrid, cfg: SensingConfig) -> (f64, f64) {
     let mut lidar = Lidar::new(cfg);
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+    let mut scan_times = Vec::new();
     let scans: Vec<Scan> = origins(grid, 200)
         .into_iter()
         .map(|o| {
@@ -63,7 +65,11 @@ fn us_per_update(grid: &OccupancyGrid, cfg: SensingConfig) -> f64 {
                 center: o,
                 radius: 0.8,
             };
+            // Once to warm the buffers, then timed.
             lidar.scan_into(grid, false, &disc, 0.0, 0.0, &[], &mut rng, &mut s);
+            let t = Instant::now();
+            lidar.scan_into(grid, false, &disc, 0.0, 0.0, &[], &mut rng, &mut s);
+            scan_times.push(t.elapsed().as_secs_f64() * 1e6);
             s
         })
         .collect();
@@ -72,12 +78,15 @@ fn us_per_update(grid: &OccupancyGrid, cfg: SensingConfig) -> f64 {
         .iter()
         .map(|s| {
             let t = Instant::now();
-            std::hint::black_box(belief.integrate(s, cfg.range_m));
+            std::hint::black_box(belief.integrate(s));
             t.elapsed().as_secs_f64() * 1e6
         })
         .collect();
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut scan_times), median(&mut times))
 }
 
 /// Median real-time factor of `seeds` missions of `scn`, and the successes.
@@ -106,12 +115,14 @@ pub fn sensing(quick: bool, den: Option<Scenario>) -> anyhow::Result<()> {
     let cfg = SensingConfig::default();
     println!("## Sensing: the lidar and the belief map\n");
     println!(
-        "Rays: 360 from each of 300 free cells, {} m range, best of 3 passes. Belief: one \
-         scan of {} beams integrated (OctoMap's rule), median over 200 scans.\n",
+        "Rays: 360 from each of 300 free cells, {} m range, best of 3 passes (`cast_walls`, \
+         the walls only). A scan: {} beams from one of 200 free cells, walls, noise and the \
+         cells each beam crossed (one traversal a beam), then its belief update (OctoMap's \
+         rule, each cell once a scan); medians over the 200.\n",
         cfg.range_m, cfg.beams
     );
-    println!("| floor | cells | ns a ray | mean range m | us a scan update |");
-    println!("|---|---|---|---|---|");
+    println!("| floor | cells | ns a ray | mean range m | us a scan | us its update | us both |");
+    println!("|---|---|---|---|---|---|---|");
     let rooms = rooms_and_doors(256, 256, 9, 2, 1.0, 1);
     let mut floors = vec![("rooms and doors 256 x 256, 1 m cells".to_string(), rooms)];
     if let Some(d) = &den {
@@ -119,8 +130,12 @@ pub fn sensing(quick: bool, den: Option<Scenario>) -> anyhow::Result<()> {
     }
     for (name, g) in &floors {
         let (ns, len) = ns_per_ray(g, cfg.range_m);
-        let us = us_per_update(g, cfg);
-        println!("| {name} | {} | {ns:.1} | {len:.2} | {us:.1} |", g.len());
+        let (scan, update) = us_per_scan_and_update(g, cfg);
+        println!(
+            "| {name} | {} | {ns:.1} | {len:.2} | {scan:.1} | {update:.1} | {:.1} |",
+            g.len(),
+            scan + update
+        );
     }
     println!();
     println!("Missions with every robot's default lidar ({} beams, {} Hz) against the same missions without (median real-time factor, headless; the runs are the same bit for bit: sensing has its own random stream).\n", cfg.beams, cfg.rate_hz);

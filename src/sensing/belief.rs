@@ -9,9 +9,11 @@
 //!   (OctoMap's `computeUpdate`: the free set minus the occupied set);
 //! - an update adds `hit` or `miss` to the cell's log-odds, clamped to `[min, max]`.
 //!
-//! A cell never updated (nor given by a prior) is unknown.
+//! A cell never updated (nor given by a prior) is unknown. The cells of each beam come with the
+//! scan ([`Scan::free`], [`Scan::hits`]): the lidar lists them in the traversal that found its
+//! ranges, so mapping costs a look-up a cell, not a second traversal.
 
-use super::lidar::{cell_index, Ray, Return, Scan};
+use super::lidar::Scan;
 use crate::map::{Cell, OccupancyGrid};
 
 /// Log-odds increments and clamps (OctoMap's defaults: hit 0.85 = P 0.7, miss -0.4 = P 0.4,
@@ -46,13 +48,10 @@ pub struct BeliefMap {
     params: LogOdds,
     logodds: Vec<f32>,
     known: Vec<bool>,
-    /// The last scan that put a cell in its occupied set, or in its free set.
+    /// The last scan whose hits held a cell.
     occ_stamp: Vec<u32>,
-    free_stamp: Vec<u32>,
     scans: u32,
-    /// This scan's cells (reused buffers), and those of them that were unknown before it.
-    occ: Vec<usize>,
-    free: Vec<usize>,
+    /// The cells the last scan made known (a reused buffer).
     newly: Vec<usize>,
 }
 
@@ -83,10 +82,7 @@ impl BeliefMap {
             logodds: vec![0.0; n],
             known: vec![false; n],
             occ_stamp: vec![0; n],
-            free_stamp: vec![0; n],
             scans: 0,
-            occ: Vec::new(),
-            free: Vec::new(),
             newly: Vec::new(),
         }
     }
@@ -151,78 +147,42 @@ impl BeliefMap {
         .expect("the geometry of a valid grid")
     }
 
-    /// Integrates one scan (`range_m`: the lidar's range, where a beam that returned nothing
-    /// ends).
-    pub fn integrate(&mut self, scan: &Scan, range_m: f64) -> Update {
-        self.scans = self.scans.wrapping_add(1).max(1);
-        let stamp = self.scans;
-        self.occ.clear();
-        self.free.clear();
-        for k in 0..scan.ranges.len() {
-            let (s, c) = scan.angles[k].sin_cos();
-            let d = [c, s];
-            let r = match scan.returns[k] {
-                Return::Nothing => range_m,
-                _ => scan.ranges[k] as f64,
-            };
-            // A hit ends on the face of the cell it hit: a hair further along is inside that
-            // cell, not the one before it (where a ray going west or south would land by
-            // rounding, and where a range stored as f32, rounded down by up to 6e-8 of it,
-            // would end). The hair is far above both roundings and far below a cell.
-            let into = r + 1e-6 * (self.geometry.resolution() + r);
-            let end = [scan.origin[0] + into * d[0], scan.origin[1] + into * d[1]];
-            let end_cell = self
-                .geometry
-                .world_to_cell(end)
-                .ok()
-                .map(|c| self.geometry.index(c));
-            let wall = scan.returns[k] == Return::Wall;
-            for (col, row, exit) in Ray::new(&self.geometry, scan.origin, d) {
-                let Some(i) = cell_index(&self.geometry, col, row) else {
-                    break;
-                };
-                if Some(i) == end_cell {
-                    if wall && self.occ_stamp[i] != stamp {
-                        self.occ_stamp[i] = stamp;
-                        self.occ.push(i);
-                    } else if scan.returns[k] == Return::Nothing && self.free_stamp[i] != stamp {
-                        // Nothing out to the range: the last cell is seen free too.
-                        self.free_stamp[i] = stamp;
-                        self.free.push(i);
-                    }
-                    break;
-                }
-                if self.free_stamp[i] != stamp {
-                    self.free_stamp[i] = stamp;
-                    self.free.push(i);
-                }
-                if exit >= into {
-                    break;
-                }
-            }
+    /// Integrates one scan: its `hits` get `hit`, its `free` cells that are not hits `miss`
+    /// (the lidar lists each cell once a scan, from the traversal that found its ranges:
+    /// [`crate::sensing::Lidar::scan_into`]). The scan must come from a grid of this map's
+    /// geometry.
+    pub fn integrate(&mut self, scan: &Scan) -> Update {
+        if self.scans == u32::MAX {
+            self.occ_stamp.fill(0);
+            self.scans = 0;
         }
+        self.scans += 1;
+        let stamp = self.scans;
         let p = self.params;
         let mut up = Update::default();
         self.newly.clear();
-        for &i in &self.occ {
+        for &i in &scan.hits {
+            let i = i as usize;
+            self.occ_stamp[i] = stamp;
             if !self.known[i] {
                 self.newly.push(i);
+                self.known[i] = true;
             }
-            self.known[i] = true;
             self.logodds[i] = (self.logodds[i] + p.hit).min(p.max);
-            up.cells += 1;
         }
-        for &i in &self.free {
+        for &i in &scan.free {
+            let i = i as usize;
             if self.occ_stamp[i] == stamp {
                 continue;
             }
             if !self.known[i] {
                 self.newly.push(i);
+                self.known[i] = true;
             }
-            self.known[i] = true;
             self.logodds[i] = (self.logodds[i] + p.miss).max(p.min);
             up.cells += 1;
         }
+        up.cells += scan.hits.len();
         up.newly_known = self.newly.len();
         up
     }

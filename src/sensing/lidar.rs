@@ -1,10 +1,16 @@
 //! A 2D lidar on the true building: rays traversed cell by cell through the occupancy grid
 //! (Amanatides & Woo, 1987), the other robots' discs tested exactly.
 //!
-//! The grid traversal visits each cell a ray crosses once, so a ray costs a few nanoseconds a
-//! cell (`rescue-sim bench sensing`); a parry ray cast against Rapier's merged wall rectangles
-//! would find the same walls through a broad phase, at several times the cost a ray. Outside the
-//! grid is wall, as the simulated world closes the map with four walls.
+//! The grid traversal visits each cell a ray crosses once, in fixed-point integers (about 1.7 ns
+//! a cell here, `rescue-sim bench sensing`); a parry ray cast against Rapier's merged wall
+//! rectangles would find the same walls through a broad phase, at several times the cost a ray.
+//! Outside the grid is wall, as the simulated world closes the map with four walls.
+//!
+//! A scan does each beam's traversal once for two uses: the range, and the cells a mapper marks
+//! (`Scan::free`, `Scan::hits`, each cell once a scan, tested against a re-traversal of every
+//! beam), so that the team's belief costs a look-up a cell rather than a second traversal.
+//! Other robots' discs are tested only on the beams their angular span can reach (tested
+//! against brute force).
 
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
@@ -106,6 +112,152 @@ fn blocks(c: Cell, unknown_is_free: bool) -> bool {
     }
 }
 
+/// A ray's origin on a grid's lattice, computed once for all the beams of a scan.
+#[derive(Debug, Clone, Copy)]
+struct Origin {
+    /// The origin in cells (fractional), and the cell it is in.
+    fx: f64,
+    fy: f64,
+    col: i64,
+    row: i64,
+    width: i64,
+    height: i64,
+    res: f64,
+}
+
+impl Origin {
+    fn new(grid: &OccupancyGrid, o: [f64; 2]) -> Self {
+        let res = grid.resolution();
+        let [x0, y0] = grid.origin();
+        let fx = (o[0] - x0) / res;
+        let fy = (o[1] - y0) / res;
+        Self {
+            fx,
+            fy,
+            col: fx.floor() as i64,
+            row: fy.floor() as i64,
+            width: grid.width() as i64,
+            height: grid.height() as i64,
+            res,
+        }
+    }
+}
+
+/// Fixed-point fraction bits of [`Trace`]'s distances (in cells): 2^-24 of a cell, far below a
+/// sensor's noise and the hair of [`Lidar::scan_into`]'s ends (at least 1e-6 of a cell), with
+/// room for 2^39 cells in an `i64`.
+const FRAC: f64 = (1u64 << 24) as f64;
+/// Distances at or beyond this (cells, fixed point) are never reached: an axis the ray runs
+/// parallel to.
+const NEVER: i64 = 1 << 62;
+
+/// The grid traversal of one ray, the hot loop of the lidar: the steps of [`Ray`] on a flat
+/// cell index, in fixed-point integers. A float traversal is bound by the latency of its
+/// compare-select-add chain (about 20 cycles a cell measured here); integers cut the chain to a
+/// few cycles. The origin's cell and floor are computed once a scan ([`Origin`]).
+#[derive(Debug, Clone, Copy)]
+struct Trace {
+    col: i64,
+    row: i64,
+    sx: i64,
+    sy: i64,
+    /// Distance (cells, fixed point) to the next vertical and horizontal grid line, and
+    /// between lines.
+    tx: i64,
+    ty: i64,
+    dx: i64,
+    dy: i64,
+    width: i64,
+    height: i64,
+    /// Metres a fixed-point unit, and units a metre.
+    unit: f64,
+    per_metre: f64,
+}
+
+impl Trace {
+    #[inline]
+    fn new(o: &Origin, d: [f64; 2]) -> Self {
+        #[inline]
+        fn fixed(t: f64) -> i64 {
+            if t * FRAC < NEVER as f64 {
+                (t * FRAC) as i64
+            } else {
+                NEVER
+            }
+        }
+        #[inline]
+        fn axis(f: f64, c: i64, d: f64) -> (i64, i64, i64) {
+            // One division an axis: the distance between grid lines, then to the first.
+            if d > 0.0 {
+                let inv = 1.0 / d;
+                (1, fixed(((c + 1) as f64 - f) * inv), fixed(inv))
+            } else if d < 0.0 {
+                let inv = -1.0 / d;
+                (-1, fixed((f - c as f64) * inv), fixed(inv))
+            } else {
+                (0, NEVER, NEVER)
+            }
+        }
+        let (sx, tx, dx) = axis(o.fx, o.col, d[0]);
+        let (sy, ty, dy) = axis(o.fy, o.row, d[1]);
+        Self {
+            col: o.col,
+            row: o.row,
+            sx,
+            sy,
+            tx,
+            ty,
+            dx,
+            dy,
+            width: o.width,
+            height: o.height,
+            unit: o.res / FRAC,
+            per_metre: FRAC / o.res,
+        }
+    }
+
+    /// The current cell's flat index, or `None` off the grid.
+    #[inline]
+    fn index(&self) -> Option<usize> {
+        ((self.col as u64) < self.width as u64 && (self.row as u64) < self.height as u64)
+            .then(|| (self.row * self.width + self.col) as usize)
+    }
+
+    /// Where the ray leaves the current cell (fixed point; [`Trace::metres`] converts).
+    #[inline]
+    fn exit(&self) -> i64 {
+        self.tx.min(self.ty)
+    }
+
+    /// A fixed-point distance in metres.
+    #[inline]
+    fn metres(&self, t: i64) -> f64 {
+        t as f64 * self.unit
+    }
+
+    /// Metres as a fixed-point distance (saturating: a distance past every reachable one).
+    #[inline]
+    fn fixed(&self, m: f64) -> i64 {
+        let t = m * self.per_metre;
+        if t < NEVER as f64 {
+            t as i64
+        } else {
+            NEVER
+        }
+    }
+
+    /// On to the next cell (x first at an exact corner, as [`Ray`]). Written without a branch:
+    /// which axis a ray steps along is a coin toss to the branch predictor.
+    #[inline]
+    fn advance(&mut self) {
+        let x = self.tx <= self.ty;
+        self.col += if x { self.sx } else { 0 };
+        self.row += if x { 0 } else { self.sy };
+        self.tx += if x { self.dx } else { 0 };
+        self.ty += if x { 0 } else { self.dy };
+    }
+}
+
 /// Distance from `o` along the unit vector `d` to the first wall (a blocked cell or the map's
 /// border) if it is within `max` metres. A ray that starts in a wall hits it at 0.
 pub fn cast_walls(
@@ -116,19 +268,23 @@ pub fn cast_walls(
     max: f64,
 ) -> Option<f64> {
     let cells = grid.cells();
-    let mut entry = 0.0;
-    for (col, row, exit) in Ray::new(grid, o, d) {
-        if entry > max {
+    let mut tr = Trace::new(&Origin::new(grid, o), d);
+    let max_t = tr.fixed(max);
+    let mut entry = 0;
+    loop {
+        let Some(i) = tr.index() else {
+            return Some(tr.metres(entry));
+        };
+        if blocks(cells[i], unknown_is_free) {
+            return Some(tr.metres(entry));
+        }
+        let exit = tr.exit();
+        if exit > max_t {
             return None;
         }
-        match cell_index(grid, col, row) {
-            None => return Some(entry),
-            Some(i) if blocks(cells[i], unknown_is_free) => return Some(entry),
-            Some(_) => {}
-        }
         entry = exit;
+        tr.advance();
     }
-    None
 }
 
 /// Distance from `o` along the unit vector `d` to the disc of centre `c` and radius `r`, if the
@@ -145,6 +301,61 @@ pub fn cast_disc(o: [f64; 2], d: [f64; 2], c: [f64; 2], r: f64) -> Option<f64> {
     }
     let disc = b * b - cc;
     (disc >= 0.0).then(|| -b - disc.sqrt())
+}
+
+/// The beams (indices into `offsets`, the beams' angles from the heading, rising) that can
+/// meet disc `o` seen from `from`: those within its angular half-width of its direction, with a
+/// beam and a half to spare (the exact test is [`cast_disc`]'s). Every beam when the disc holds
+/// the origin, or when the beams are too few to have a spacing.
+fn beams_towards(
+    offsets: &[f64],
+    fov_deg: f64,
+    heading: f64,
+    from: [f64; 2],
+    o: &Disc,
+) -> impl Iterator<Item = usize> {
+    use std::f64::consts::{PI, TAU};
+    let n = offsets.len();
+    let (dx, dy) = (o.center[0] - from[0], o.center[1] - from[1]);
+    let dist = (dx * dx + dy * dy).sqrt();
+    let all = n < 3 || dist <= o.radius;
+    let step = if n >= 2 { offsets[1] - offsets[0] } else { 0.0 };
+    let (mut spans, mut count) = ([(0i64, -1i64); 3], 0);
+    if all {
+        spans[0] = (0, n as i64 - 1);
+        count = 1;
+    } else {
+        let half = (o.radius / dist).asin();
+        let rel = (dy.atan2(dx) - heading + PI).rem_euclid(TAU) - PI;
+        let reach = half / step + 1.5;
+        let whole = fov_deg >= 360.0;
+        // All round, an index wraps; over a partial field of view the disc's direction is
+        // also tried a turn either way (a field of 359 degrees meets a disc at its back on
+        // both ends).
+        let turns: &[f64] = if whole { &[0.0] } else { &[0.0, TAU, -TAU] };
+        for &turn in turns {
+            let kc = (rel + turn - offsets[0]) / step;
+            let (lo, hi) = ((kc - reach).floor() as i64, (kc + reach).ceil() as i64);
+            if whole {
+                if hi - lo + 1 >= n as i64 {
+                    spans[count] = (0, n as i64 - 1);
+                } else {
+                    spans[count] = (lo, hi);
+                }
+                count += 1;
+            } else {
+                let (lo, hi) = (lo.max(0), hi.min(n as i64 - 1));
+                if lo <= hi {
+                    spans[count] = (lo, hi);
+                    count += 1;
+                }
+            }
+        }
+    }
+    spans
+        .into_iter()
+        .take(count)
+        .flat_map(move |(lo, hi)| (lo..=hi).map(move |k| k.rem_euclid(n as i64) as usize))
 }
 
 /// One scan of one robot's lidar.
@@ -164,6 +375,13 @@ pub struct Scan {
     pub ranges: Vec<f32>,
     /// What each beam hit (the truth, not measured: for mapping and for tests).
     pub returns: Vec<Return>,
+    /// The cells (flat indices of the traced grid) the beams crossed on their way to their
+    /// measured ends, each once a scan: what a mapper marks free. A beam that returned
+    /// nothing crossed its cells out to the range, its last one included.
+    pub free: Vec<u32>,
+    /// The cells in which a beam's measured end lies when it hit a wall, each once: what a
+    /// mapper marks occupied (a cell may be in both lists: occupied wins, as in OctoMap).
+    pub hits: Vec<u32>,
 }
 
 impl Scan {
@@ -194,8 +412,17 @@ pub struct Lidar {
     offsets: Vec<f64>,
     rot: Vec<(f64, f64)>,
     noise: Option<Normal<f64>>,
-    /// The discs within range of this scan (a reused buffer: a scan allocates nothing).
+    /// The discs within range of this scan, and the nearest disc each beam meets (reused
+    /// buffers: a scan allocates nothing).
     near: Vec<Disc>,
+    disc_hit: Vec<(f64, usize)>,
+    /// Where the beam being traced leaves each cell it listed new (fixed point, [`Trace`]), in
+    /// the order of `Scan::free`'s tail; reused.
+    fresh_exits: Vec<i64>,
+    /// The last scan that listed a cell free, or hit; the scan counter.
+    free_stamp: Vec<u32>,
+    hit_stamp: Vec<u32>,
+    stamp: u32,
 }
 
 impl Lidar {
@@ -224,6 +451,11 @@ impl Lidar {
             rot,
             noise,
             near: Vec::new(),
+            disc_hit: Vec::new(),
+            fresh_exits: Vec::new(),
+            free_stamp: Vec::new(),
+            hit_stamp: Vec::new(),
+            stamp: 0,
         }
     }
 
@@ -232,9 +464,31 @@ impl Lidar {
         &self.cfg
     }
 
+    /// A new stamp for a scan on a grid of `n` cells.
+    fn next_stamp(&mut self, n: usize) -> u32 {
+        if self.free_stamp.len() != n {
+            self.free_stamp = vec![0; n];
+            self.hit_stamp = vec![0; n];
+            self.stamp = 0;
+        }
+        if self.stamp == u32::MAX {
+            self.free_stamp.fill(0);
+            self.hit_stamp.fill(0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        self.stamp
+    }
+
     /// Scans from `disc` (whose own disc it does not see) on the true `grid` among `others`,
     /// into `out` (its buffers reused); the range noise is drawn from `rng`, one draw per beam
     /// that returned, so that the draws of a scan depend on nothing but what it saw.
+    ///
+    /// The walls are found by one traversal a beam, and the same traversal lists the cells the
+    /// beam crossed up to its measured end (`out.free`, `out.hits`), so that a mapper needs no
+    /// traversal of its own: the beam's cells whose exit lies before the measured end
+    /// (plus a hair, see below) are free; the cell the end lies in is hit for a wall, free for
+    /// nothing out to the range, unmarked for a robot (robots are not walls).
     #[allow(clippy::too_many_arguments)]
     pub fn scan_into<R: Rng>(
         &mut self,
@@ -248,6 +502,7 @@ impl Lidar {
         out: &mut Scan,
     ) {
         let max = self.cfg.range_m;
+        let stamp = self.next_stamp(grid.len());
         out.robot = disc.robot;
         out.time = time;
         out.origin = disc.center;
@@ -255,6 +510,8 @@ impl Lidar {
         out.angles.clear();
         out.ranges.clear();
         out.returns.clear();
+        out.free.clear();
+        out.hits.clear();
         // Only discs that can be within range of the origin can be hit.
         self.near.clear();
         self.near
@@ -262,21 +519,52 @@ impl Lidar {
                 let (dx, dy) = (o.center[0] - disc.center[0], o.center[1] - disc.center[1]);
                 (dx * dx + dy * dy).sqrt() <= max + o.radius
             }));
+        let origin = Origin::new(grid, disc.center);
+        let cells = grid.cells();
         let (hs, hc) = heading.sin_cos();
-        for (off, &(oc, os)) in self.offsets.iter().zip(&self.rot) {
-            let a = heading + off;
+        // Taken for the scan (the tracing below borrows the lidar mutably), put back after.
+        let rot = std::mem::take(&mut self.rot);
+        let dir = |k: usize| {
+            let (oc, os) = rot[k];
             // The beam's direction: the offset's rotated by the heading (one sin_cos a scan).
-            let d = [hc * oc - hs * os, hs * oc + hc * os];
-            let mut best = (max, Return::Nothing);
-            if let Some(t) = cast_walls(grid, unknown_is_free, disc.center, d, max) {
-                best = (t, Return::Wall);
-            }
-            for o in &self.near {
-                if let Some(t) = cast_disc(disc.center, d, o.center, o.radius) {
-                    if t < best.0 {
-                        best = (t, Return::Robot(o.robot));
+            [hc * oc - hs * os, hs * oc + hc * os]
+        };
+        // The other discs first, each tested only on the beams its angular span can reach
+        // (a disc 5 m away spans some 20 of 360 beams): the nearest disc a beam meets, the
+        // first listed among equals.
+        self.disc_hit.clear();
+        self.disc_hit.resize(self.offsets.len(), (f64::INFINITY, 0));
+        for o in &self.near {
+            for k in beams_towards(&self.offsets, self.cfg.fov_deg, heading, disc.center, o) {
+                if let Some(t) = cast_disc(disc.center, dir(k), o.center, o.radius) {
+                    if t < self.disc_hit[k].0 {
+                        self.disc_hit[k] = (t, o.robot);
                     }
                 }
+            }
+        }
+        for k in 0..self.offsets.len() {
+            let a = heading + self.offsets[k];
+            let d = dir(k);
+            let mut tr = Trace::new(&origin, d);
+            let restart = tr;
+            let mut ring = Ring::default();
+            let wall = self.trace_walls(
+                cells,
+                unknown_is_free,
+                &mut tr,
+                &mut ring,
+                max,
+                stamp,
+                &mut out.free,
+            );
+            let mut best = match wall {
+                Some(t) => (t, Return::Wall),
+                None => (max, Return::Nothing),
+            };
+            let (t, robot) = self.disc_hit[k];
+            if t < best.0 {
+                best = (t, Return::Robot(robot));
             }
             let range = match (best.1, &self.noise) {
                 (Return::Nothing, _) | (_, None) => best.0,
@@ -285,6 +573,177 @@ impl Lidar {
             out.angles.push(a);
             out.ranges.push(range as f32);
             out.returns.push(best.1);
+            self.mark(
+                &mut tr,
+                &mut ring,
+                restart,
+                range as f32 as f64,
+                best.1,
+                stamp,
+                out,
+            );
+        }
+        self.rot = rot;
+    }
+
+    /// Walks `tr` to the first wall within `max` (its distance) or past the range (`None`),
+    /// remembering the last cells it entered in `ring` (the wall's cell included) and listing
+    /// each new cell of the scan (by `stamp`), tentatively, in `free` with its exit in
+    /// `self.fresh_exits`: [`Lidar::mark`] takes back those the measured beam did not cross.
+    /// Listing as it goes spares a second pass over the beam.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn trace_walls(
+        &mut self,
+        cells: &[Cell],
+        unknown_is_free: bool,
+        tr: &mut Trace,
+        ring: &mut Ring,
+        max: f64,
+        stamp: u32,
+        free: &mut Vec<u32>,
+    ) -> Option<f64> {
+        self.fresh_exits.clear();
+        let max_t = tr.fixed(max);
+        let mut entry = 0;
+        loop {
+            let Some(i) = tr.index() else {
+                return Some(tr.metres(entry));
+            };
+            let exit = tr.exit();
+            let s = &mut self.free_stamp[i];
+            // Mostly false (the cells near the lidar are crossed by many beams): predictable.
+            if *s != stamp {
+                *s = stamp;
+                free.push(i as u32);
+                self.fresh_exits.push(exit);
+            }
+            ring.enter(i as u32, exit);
+            if blocks(cells[i], unknown_is_free) {
+                return Some(tr.metres(entry));
+            }
+            if exit > max_t {
+                return None;
+            }
+            entry = exit;
+            tr.advance();
+        }
+    }
+
+    /// Settles the beam's cells once its measured end `r` (the stored f32 range, read back)
+    /// is known: the cells it crossed stay in `out.free`, the others are taken back, and the
+    /// cell the end lies in is hit for a wall, free for nothing out to the range, unmarked for
+    /// a robot. The end is taken a hair further along: a hit ends on the face of the cell it
+    /// hit, and a hair further is inside that cell, not the one before it (where a ray going
+    /// west or south would land by rounding, and where a range stored as f32, rounded down by
+    /// up to 6e-8 of it, would end); the hair is far above both roundings and far below a
+    /// cell. A noisy range past the wall's face goes on through the cells beyond it, as the
+    /// measured beam would.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn mark(
+        &mut self,
+        tr: &mut Trace,
+        ring: &mut Ring,
+        restart: Trace,
+        r: f64,
+        what: Return,
+        stamp: u32,
+        out: &mut Scan,
+    ) {
+        let into = tr.fixed(r + 1e-6 * (tr.unit * FRAC + r));
+        while ring.last_exit().is_some_and(|e| e < into) {
+            tr.advance();
+            let Some(i) = tr.index() else { break };
+            let exit = tr.exit();
+            let s = &mut self.free_stamp[i];
+            if *s != stamp {
+                *s = stamp;
+                out.free.push(i as u32);
+                self.fresh_exits.push(exit);
+            }
+            ring.enter(i as u32, exit);
+        }
+        // The new cells past the end go back, newest first (this beam listed them last).
+        while self.fresh_exits.last().is_some_and(|&e| e >= into) {
+            self.fresh_exits.pop();
+            let i = out.free.pop().expect("listed by this beam");
+            self.free_stamp[i as usize] = 0;
+        }
+        let end = match ring.first_at_or_past(into) {
+            Some(Some(end)) => end,
+            // The beam ended in none of its cells (off the grid).
+            Some(None) => return,
+            // Further back than the ring holds (an end short of a robot's disc, or a noisy
+            // range many cells short): walk the beam again to it.
+            None => {
+                let mut again = restart;
+                loop {
+                    let Some(i) = again.index() else { return };
+                    if again.exit() >= into {
+                        break i as u32;
+                    }
+                    again.advance();
+                }
+            }
+        };
+        let (list, stamps) = match what {
+            Return::Wall => (&mut out.hits, &mut self.hit_stamp),
+            Return::Nothing => (&mut out.free, &mut self.free_stamp),
+            Return::Robot(_) => return,
+        };
+        let s = &mut stamps[end as usize];
+        if *s != stamp {
+            *s = stamp;
+            list.push(end);
+        }
+    }
+}
+
+/// The last cells a beam entered (index and exit, fixed point), on the stack: where a beam's
+/// measured end lies is nearly always among its last two cells.
+#[derive(Debug, Clone, Copy, Default)]
+struct Ring {
+    cells: [u32; RING],
+    exits: [i64; RING],
+    /// Cells entered so far.
+    n: usize,
+}
+
+/// Cells [`Ring`] keeps (a power of two).
+const RING: usize = 4;
+
+impl Ring {
+    #[inline]
+    fn enter(&mut self, i: u32, exit: i64) {
+        self.cells[self.n % RING] = i;
+        self.exits[self.n % RING] = exit;
+        self.n += 1;
+    }
+
+    #[inline]
+    fn last_exit(&self) -> Option<i64> {
+        (self.n > 0).then(|| self.exits[(self.n - 1) % RING])
+    }
+
+    /// The first cell whose exit is at or past `into` (exits rise along a beam): `Some(None)`
+    /// when no cell is, `None` when it lies before the cells the ring still holds.
+    #[inline]
+    fn first_at_or_past(&self, into: i64) -> Option<Option<u32>> {
+        let held = self.n.min(RING);
+        let mut found = None;
+        for back in 0..held {
+            let k = (self.n - 1 - back) % RING;
+            if self.exits[k] >= into {
+                found = Some(self.cells[k]);
+            } else {
+                return Some(found);
+            }
+        }
+        if self.n > RING && found.is_some() {
+            None
+        } else {
+            Some(found)
         }
     }
 }

@@ -92,39 +92,27 @@ class _Team:
         else:
             self.act_space = spaces.Discrete(4)
         self.vmax = vmax
+        self.tick_cost = TIME_COST * self.mission.dt
 
     def command(self, a) -> tuple[float, float]:
         if self.action == "grid":
             v = _GRID_MOVES[int(a)] * self.vmax
+        elif isinstance(a, np.ndarray) and a.shape == (2,):
+            v = a  # the common case, without a conversion
         else:
             v = np.asarray(a, dtype=np.float64).reshape(2)
         return (float(v[0]), float(v[1]))
 
-    def observe(self, name) -> dict[str, Any]:
+    def observe(self, name) -> tuple[dict[str, Any], float, bool]:
+        """The robot's observation, its reward for the last step and whether it is out."""
         k = self.index[name]
-        pos, vel, goal, carried, _inside, _exited = self.mission.robot(k)
-        p = np.array(pos, np.float32)
-        o = {
-            "position": p,
-            "velocity": np.clip(np.array(vel, np.float32), -2 * self.vmax, 2 * self.vmax),
-            "goal": np.zeros(2, np.float32) if goal is None else np.array(goal, np.float32) - p,
-            "carried": int(min(carried, self.caps[k])),
-        }
+        floats, carried, exited, picked, rescued, contacts = self.mission.observe(k, 2 * self.vmax)
+        a = np.frombuffer(floats, dtype=np.float32).copy()
+        o = {"position": a[0:2], "velocity": a[2:4], "goal": a[4:6], "carried": min(carried, self.caps[k])}
         if self.lidar:
-            o["lidar"] = np.frombuffer(self.mission.lidar(k), dtype=np.float32).copy()
-        return o
-
-    def reward(self, name, happened) -> float:
-        k = self.index[name]
-        return (
-            TIME_COST * self.mission.dt
-            + PICKUP_REWARD * happened["picked_up"][k]
-            + RESCUE_REWARD * happened["rescued"][k]
-            + CONTACT_PENALTY * happened["contacts"][k]
-        )
-
-    def exited(self, name) -> bool:
-        return self.mission.robot(self.index[name])[5]
+            o["lidar"] = a[6:]
+        reward = self.tick_cost + PICKUP_REWARD * picked + RESCUE_REWARD * rescued + CONTACT_PENALTY * contacts
+        return o, float(reward), exited
 
 
 class RescueEnv(gymnasium.Env):
@@ -144,18 +132,16 @@ class RescueEnv(gymnasium.Env):
         mission_seed = int(self.np_random.integers(0, 2**63 - 1)) if seed is None else int(seed)
         self._team.mission.reset(mission_seed)
         self._done = False
-        return self._team.observe(self.robot), {"time_s": 0.0, "seed": mission_seed}
+        return self._team.observe(self.robot)[0], {"time_s": 0.0, "seed": mission_seed}
 
     def step(self, action):
         if self._done:
             raise RuntimeError("the episode is over: call reset()")
         t = self._team
         end = t.mission.step([t.command(action)])
-        happened = t.mission.happened()
-        obs = t.observe(self.robot)
-        reward = t.reward(self.robot, happened)
+        obs, reward, exited = t.observe(self.robot)
         truncated = bool(end is not None and end[1])
-        terminated = bool(not truncated and (end is not None or t.exited(self.robot)))
+        terminated = bool(not truncated and (end is not None or exited))
         self._done = terminated or truncated
         info = {"time_s": t.mission.time}
         if end is not None:
@@ -195,7 +181,7 @@ class RescueParallelEnv(ParallelEnv):
             mission_seed = int(self._seed_rng.integers(0, 2**63 - 1))
         self._team.mission.reset(mission_seed)
         self.agents = list(self.possible_agents)
-        obs = {a: self._team.observe(a) for a in self.agents}
+        obs = {a: self._team.observe(a)[0] for a in self.agents}
         return obs, {a: {"time_s": 0.0} for a in self.agents}
 
     def step(self, actions):
@@ -203,15 +189,13 @@ class RescueParallelEnv(ParallelEnv):
         # Robots no longer agents (out, or the episode over) hold still.
         cmds = [t.command(actions[a]) if a in actions and a in self.agents else (0.0, 0.0) for a in t.names]
         end = t.mission.step(cmds)
-        happened = t.mission.happened()
         truncated = bool(end is not None and end[1])
         over = end is not None
         obs, rew, term, trunc, info = {}, {}, {}, {}, {}
         for a in self.agents:
-            obs[a] = t.observe(a)
-            rew[a] = float(t.reward(a, happened))
+            obs[a], rew[a], exited = t.observe(a)
             trunc[a] = truncated
-            term[a] = bool(not truncated and (over or t.exited(a)))
+            term[a] = bool(not truncated and (over or exited))
             info[a] = {"time_s": t.mission.time}
         self.agents = [a for a in self.agents if not (term[a] or trunc[a])]
         return obs, rew, term, trunc, info

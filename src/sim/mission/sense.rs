@@ -188,7 +188,7 @@ impl Sensing {
             );
             rec.scan(scan);
             self.scan_count[d.robot] += 1;
-            let up = self.belief.integrate(scan, self.lidar.config().range_m);
+            let up = self.belief.integrate(scan);
             if up.newly_known == 0 {
                 self.idle[d.robot] += 1;
             }
