@@ -35,7 +35,54 @@ fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
         "{}: two conflicting visits are not ordered by the schedule",
         scn.name
     );
-    run_seeds(scn, &plans, &prepared, seeds, None)
+    // The plan's critical path (a depth-first longest path over the temporal plan graph)
+    // against stepping the schedule in time, and between the single-robot bound and the
+    // plan's own makespan.
+    let ends: Vec<usize> = coord
+        .schedule
+        .routes
+        .iter()
+        .map(|r| r.len().saturating_sub(1))
+        .collect();
+    let critical = coord.schedule.critical_steps(&ends).expect("no cycle");
+    assert_eq!(
+        Some(critical),
+        coord.schedule.asap_steps(&ends),
+        "{}",
+        scn.name
+    );
+    assert!(
+        coord.bound_steps <= critical && critical <= coord.plan.makespan,
+        "{}: bound {} critical {critical} makespan {}",
+        scn.name,
+        coord.bound_steps,
+        coord.plan.makespan
+    );
+    let reports = run_seeds(scn, &plans, &prepared, seeds, None);
+    for r in &reports {
+        let (b, c, m) = (
+            r.bound_s.unwrap(),
+            r.plan_critical_s.unwrap(),
+            r.plan_makespan_s.unwrap(),
+        );
+        // Robots leave within the exit radius of the exit vertex: a step before it at most.
+        let step = coord.graph.cell / scn.sim.max_speed;
+        assert!(
+            b <= c + step + 1e-9 && c <= m + 1e-9,
+            "{}: {b} {c} {m}",
+            scn.name
+        );
+        for x in &r.robots {
+            let w = x.wait_s.unwrap();
+            assert!(
+                (0.0..=r.sim_time_s + 1e-9).contains(&w),
+                "{}: wait {w}",
+                scn.name
+            );
+        }
+        assert!(r.replans.is_some() && r.rounds.is_some() && r.replan_time_s.is_some());
+    }
+    reports
 }
 
 fn assert_clean(r: &MissionReport) {

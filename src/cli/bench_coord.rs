@@ -56,6 +56,16 @@ struct Row {
     bounds: Vec<f64>,
     plan_ms: Vec<f64>,
     rtf: Vec<f64>,
+    /// The report's factors (successful missions): the joint plan's makespan and critical
+    /// path over its single-robot bound, executed over planned and over the critical path,
+    /// replans and rounds, the median robot's wait.
+    plan_over_bound: Vec<f64>,
+    critical_over_bound: Vec<f64>,
+    executed_over_planned: Vec<f64>,
+    executed_over_critical: Vec<f64>,
+    replans: Vec<f64>,
+    rounds: Vec<f64>,
+    wait_s: Vec<f64>,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -78,6 +88,13 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
         bounds: Vec::new(),
         plan_ms: Vec::new(),
         rtf: Vec::new(),
+        plan_over_bound: Vec::new(),
+        critical_over_bound: Vec::new(),
+        executed_over_planned: Vec::new(),
+        executed_over_critical: Vec::new(),
+        replans: Vec::new(),
+        rounds: Vec::new(),
+        wait_s: Vec::new(),
     };
     for scn in scenarios {
         let plans = Plans::solve(scn)?;
@@ -95,11 +112,35 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
             if r.success {
                 row.makespans.push(r.sim_time_s);
                 row.bounds.push(bound);
+                factors(&mut row, r);
             }
             row.rtf.push(r.sim_time_s / r.wall_time_s.max(1e-9));
         }
     }
     Ok(row)
+}
+
+/// A successful mission's factors into `row`.
+fn factors(row: &mut Row, r: &MissionReport) {
+    let (Some(b), Some(p), Some(c)) = (r.bound_s, r.plan_makespan_s, r.plan_critical_s) else {
+        return;
+    };
+    row.plan_over_bound.push(p / b);
+    row.critical_over_bound.push(c / b);
+    if let Some(x) = r.executed_over_planned {
+        row.executed_over_planned.push(x);
+    }
+    if let Some(m) = r.makespan_s {
+        row.executed_over_critical.push(m / c);
+    }
+    row.replans.push(r.replans.unwrap_or(0) as f64);
+    row.rounds.push(r.rounds.unwrap_or(0) as f64);
+    let mut waits: Vec<f64> = r.robots.iter().filter_map(|x| x.wait_s).collect();
+    row.wait_s.push(median(&mut waits));
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
 fn print_row(label: &str, n: usize, mut r: Row) {
@@ -111,7 +152,7 @@ fn print_row(label: &str, n: usize, mut r: Row) {
         .collect();
     let mut ratio = ratio;
     println!(
-        "| {label} | {n} | {} | {}/{} | {} | {} | {} | {:.0} | {:.0} | {:.2} | {:.1} | {:.0} |",
+        "| {label} | {n} | {} | {}/{} | {} | {} | {} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} / {:.1} | {:.0} | {:.1} | {:.0} |",
         r.missions,
         r.ok,
         r.missions,
@@ -121,14 +162,21 @@ fn print_row(label: &str, n: usize, mut r: Row) {
         median(&mut r.makespans),
         median(&mut r.bounds),
         median(&mut ratio),
+        median(&mut r.plan_over_bound),
+        median(&mut r.critical_over_bound),
+        median(&mut r.executed_over_planned),
+        median(&mut r.executed_over_critical),
+        mean(&r.replans),
+        mean(&r.rounds),
+        median(&mut r.wait_s),
         median(&mut r.plan_ms),
         median(&mut r.rtf)
     );
 }
 
 fn header() {
-    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | joint planning ms | real-time factor |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | plan / plan bound | critical / plan bound | executed / planned | executed / critical | replans / rounds (mean) | robot wait s (median) | joint planning ms | real-time factor |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
 /// The coordination benchmark: each family at growing robot counts (several floors, several
@@ -153,7 +201,7 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
                 .collect::<Result<_, _>>()?;
             if scenarios.is_empty() {
                 println!(
-                    "| {} | {n} | - | (no floor of this family fits {n} robots) | | | | | | | | |",
+                    "| {} | {n} | - | (no floor of this family fits {n} robots) | | | | | | | | | | | | | | |",
                     family.name()
                 );
                 continue;

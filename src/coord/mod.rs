@@ -199,6 +199,9 @@ pub struct Coordination {
     pub radii: Vec<f64>,
     /// Per robot, the vertices of the victims it picks up, in order (empty when it left).
     pub victim_vertices: Vec<Vec<u32>>,
+    /// The joint plan's lower bound, in plan steps: the longest of the robots' trips alone
+    /// (shortest routes on the graph through its victims to its exit, no other robot).
+    pub bound_steps: u32,
 }
 
 impl Coordination {
@@ -244,6 +247,7 @@ impl Coordination {
             });
         }
         let mut starts = Vec::with_capacity(robots.len());
+        let mut bound_steps = 0u32;
         for r in robots {
             let Some(position) = r.position else {
                 starts.push(graph::NONE);
@@ -265,12 +269,16 @@ impl Coordination {
                 });
             }
             let mut from = v;
+            let mut alone = 0u32;
             for &goal in r.victims.iter().chain(std::iter::once(&r.exit)) {
-                if fields[goal].hops[from as usize] == graph::NONE {
+                let hops = fields[goal].hops[from as usize];
+                if hops == graph::NONE {
                     return Err(unreachable(goal));
                 }
+                alone += hops;
                 from = fields[goal].vertex;
             }
+            bound_steps = bound_steps.max(alone);
             starts.push(v);
         }
         for a in 0..robots.len() {
@@ -354,6 +362,7 @@ impl Coordination {
             .collect();
         Ok(Self {
             victim_vertices,
+            bound_steps,
             graph,
             plan,
             schedule,

@@ -90,6 +90,109 @@ impl Schedule {
         }
     }
 
+    /// The shortest execution the schedule's order allows, in plan steps: every robot drives
+    /// at full speed (an edge a step, none for a stop at the vertex it stands on) and waits only
+    /// for its dependencies; the longest path of the temporal plan graph. Robot `i` leaves at
+    /// its stop `ends[i]` (where the execution sees it out, at or before its last stop): a
+    /// dependency on a later progress is met there. `None` if the dependencies held a cycle
+    /// (they never do: see the module's documentation).
+    pub fn critical_steps(&self, ends: &[usize]) -> Option<u32> {
+        const UNSET: u32 = u32::MAX;
+        const VISITING: u32 = u32::MAX - 1;
+        let mut arrive: Vec<Vec<u32>> = self.routes.iter().map(|r| vec![UNSET; r.len()]).collect();
+        // Where progress `p` of robot `j` is reached: its stop `p`, or where it leaves.
+        let at = |j: usize, p: u32| (p as usize).min(ends[j]);
+        let mut stack: Vec<(usize, usize)> = Vec::new();
+        let mut longest = 0;
+        for i in 0..self.routes.len() {
+            if self.routes[i].is_empty() {
+                continue;
+            }
+            stack.push((i, ends[i]));
+            while let Some(&(a, b)) = stack.last() {
+                if arrive[a][b] < VISITING {
+                    stack.pop();
+                    continue;
+                }
+                let mut prerequisites = Vec::new();
+                if b > 0 {
+                    prerequisites.push((a, b - 1));
+                }
+                prerequisites.extend(
+                    self.deps[a][b]
+                        .iter()
+                        .map(|&(j, p)| (j as usize, at(j as usize, p))),
+                );
+                let missing: Vec<(usize, usize)> = prerequisites
+                    .iter()
+                    .copied()
+                    .filter(|&(j, m)| arrive[j][m] >= VISITING)
+                    .collect();
+                if missing.iter().any(|&(j, m)| arrive[j][m] == VISITING) {
+                    return None;
+                }
+                if !missing.is_empty() {
+                    arrive[a][b] = VISITING;
+                    stack.extend(missing);
+                    continue;
+                }
+                stack.pop();
+                let depart = prerequisites
+                    .iter()
+                    .map(|&(j, m)| arrive[j][m])
+                    .max()
+                    .unwrap_or(0);
+                let moves = b > 0 && self.routes[a][b].v != self.routes[a][b - 1].v;
+                arrive[a][b] = depart + moves as u32;
+            }
+            longest = longest.max(arrive[i][ends[i]]);
+        }
+        Some(longest)
+    }
+
+    /// As [`Schedule::critical_steps`], by stepping time: each step every robot moves on to
+    /// its next stop when its dependencies allow (a check of the other, for tests).
+    pub fn asap_steps(&self, ends: &[usize]) -> Option<u32> {
+        let n = self.routes.len();
+        let mut progress = vec![0usize; n];
+        let mut arrive = vec![0u32; n];
+        let mut t = 0;
+        loop {
+            if (0..n).all(|i| self.routes[i].is_empty() || progress[i] >= ends[i]) {
+                return Some(arrive.into_iter().max().unwrap_or(0));
+            }
+            let before = progress.clone();
+            let mut moved = false;
+            for i in 0..n {
+                if self.routes[i].is_empty() {
+                    continue;
+                }
+                let ok = |p: usize| {
+                    self.deps[i][p + 1].iter().all(|&(j, need)| {
+                        before[j as usize] >= (need as usize).min(ends[j as usize])
+                    })
+                };
+                // Stops at the vertex it stands on take no time; then one edge a step.
+                while progress[i] < ends[i]
+                    && self.routes[i][progress[i] + 1].v == self.routes[i][progress[i]].v
+                    && ok(progress[i])
+                {
+                    progress[i] += 1;
+                    moved = true;
+                }
+                if progress[i] < ends[i] && ok(progress[i]) {
+                    progress[i] += 1;
+                    moved = true;
+                    arrive[i] = t + 1;
+                }
+            }
+            if !moved {
+                return None;
+            }
+            t += 1;
+        }
+    }
+
     /// Checks that executing in any order the schedule allows never puts two robots on stops
     /// too close together: an exhaustive check, for tests, of the invariant the execution
     /// relies on. Returns the first violating pair `(i, k, j, m)`.

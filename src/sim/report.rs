@@ -43,6 +43,11 @@ pub struct RobotReport {
     /// (absent without `[sensing]`, or when it never scanned).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub idle_scans: Option<f64>,
+    /// Planned coordination: simulated seconds it held at a stop with its route not done and
+    /// no victim to pick up there (a dependency on another robot not met, the clearance test,
+    /// a replan pending). Absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wait_s: Option<f64>,
 }
 
 /// One trip of a robot: from its start, or from going back in, to leaving through an exit.
@@ -77,7 +82,7 @@ pub struct VictimReport {
 }
 
 /// Results of one mission.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MissionReport {
     /// Scenario name.
     pub scenario: String,
@@ -125,6 +130,39 @@ pub struct MissionReport {
     /// As `t50_s`, for 0.99.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t99_s: Option<f64>,
+    /// Planned coordination (absent otherwise): the first joint plan's lower bound, seconds:
+    /// the longest of the robots' first trips alone (shortest routes on the coordination
+    /// graph through its victims to its exit, with no other robot), at `sim.max_speed` a
+    /// graph edge. It counts neither the other robots, nor acceleration, corners or noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound_s: Option<f64>,
+    /// Planned coordination: the first joint plan's makespan, seconds (its steps until the
+    /// last robot has left, at `sim.max_speed` a graph edge). Over `bound_s`: what planning
+    /// the robots together costs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_makespan_s: Option<f64>,
+    /// Planned coordination: the shortest execution the first plan's passing order allows,
+    /// seconds: the longest path of its temporal plan graph, every robot at `sim.max_speed` an
+    /// edge and waiting only for its dependencies (at most `plan_makespan_s`, whose steps also
+    /// count the waits the search put in that the order does not need).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_critical_s: Option<f64>,
+    /// Planned coordination, every victim out: `makespan_s / plan_makespan_s`, what executing
+    /// costs over the plan (waiting for dependencies, the clearance test, the collision
+    /// monitor, driving a disc, noise, and the replans and later rounds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executed_over_planned: Option<f64>,
+    /// Planned coordination: joint plans made again because a robot left its route.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replans: Option<u32>,
+    /// Planned coordination: task rounds after the first that came to a joint plan (a drop, a
+    /// victim found, a failure, a map change).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<u32>,
+    /// Planned coordination: simulated seconds the team spent with a replan or a round
+    /// pending (no robot sets off for a new stop until every robot stands at one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replan_time_s: Option<f64>,
 }
 
 impl MissionReport {

@@ -638,10 +638,7 @@ fn csv_record(param_cols: &[String], f: &[String], n: usize) -> Result<Record, S
         deadlock: num("deadlock", c(9))?,
         failure: (!c(10).is_empty()).then(|| c(10).to_string()),
         robots,
-        explored: None,
-        t50_s: None,
-        t90_s: None,
-        t99_s: None,
+        ..Default::default()
     };
     Ok(Record {
         point: num("point", &f[0])?,

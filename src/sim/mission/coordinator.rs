@@ -5,6 +5,7 @@
 use super::state::MissionState;
 use crate::coord::Coordination;
 use crate::sim::recorder::Recorder;
+use crate::sim::MissionReport;
 
 /// How the team moves: one implementation per rule of `sim.coordination`.
 pub(crate) trait Coordinator {
@@ -30,6 +31,10 @@ pub(crate) trait Coordinator {
     fn joint_plan(&self) -> Option<&Coordination> {
         None
     }
+
+    /// What the rule measured of itself, into the mission's report (planned coordination:
+    /// the makespan's factors, replans, rounds, waits).
+    fn fill_report(&self, _st: &MissionState<'_>, _report: &mut MissionReport) {}
 }
 
 /// Planned coordination that found no joint plan: the mission ends before its first tick

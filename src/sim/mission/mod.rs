@@ -419,6 +419,7 @@ impl<'a> Mission<'a> {
             .unwrap_or_else(|| End::failure(format!("stopped at {:.1} s", self.st.time())));
         let mut report =
             outcome::report(&mut self.st, &end, self.wall_start.elapsed().as_secs_f64());
+        self.coord.fill_report(&self.st, &mut report);
         if let Some(s) = &self.sensing {
             let x = s.report();
             report.explored = Some(x.explored);

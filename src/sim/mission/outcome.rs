@@ -168,10 +168,7 @@ pub(crate) fn report(st: &mut MissionState<'_>, end: &End, wall_time_s: f64) -> 
         deadlock,
         failure,
         robots,
-        explored: None,
-        t50_s: None,
-        t90_s: None,
-        t99_s: None,
+        ..Default::default()
     }
 }
 

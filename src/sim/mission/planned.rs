@@ -18,7 +18,7 @@ use crate::coord::Coordination;
 use crate::sim::controller::{dist, dist_to_path};
 use crate::sim::geom_unit as unit;
 use crate::sim::recorder::Recorder;
-use crate::sim::{EventKind, YieldStatus};
+use crate::sim::{EventKind, MissionReport, YieldStatus};
 
 /// Surface gap (metres) that parry must measure between a robot's disc at its next stop and the
 /// disc of every robot scheduled there before it, on top of the schedule's order.
@@ -114,12 +114,39 @@ pub(crate) struct Planned<T: Targets> {
     next_replan_at: f64,
     /// Scratch: which robots were under control when the tick's coordination began.
     was_active: Vec<bool>,
+    /// What the report says of the coordination.
+    stats: Stats,
+}
+
+/// The makespan's factors as the execution goes (the report's `bound_s`, `plan_makespan_s`,
+/// `replans`, `rounds`, `replan_time_s`, and each robot's `wait_s`).
+#[derive(Debug, Clone, Default)]
+struct Stats {
+    /// The first joint plan's bound and makespan, in plan steps, and the graph's edge, metres.
+    bound_steps: u32,
+    makespan_steps: u32,
+    critical_steps: Option<u32>,
+    edge_m: f64,
+    /// Whether the first plan's steps were measured (at the first tick: where each robot
+    /// leaves needs the exits).
+    measured: bool,
+    replans: u32,
+    rounds: u32,
+    pending_s: f64,
+    wait_s: Vec<f64>,
 }
 
 impl<T: Targets> Planned<T> {
     /// Execution of the joint plan `coord`, with the rounds of `targets`.
     pub fn new(coord: Arc<Coordination>, targets: T) -> Self {
+        let stats = Stats {
+            bound_steps: coord.bound_steps,
+            edge_m: coord.graph.cell,
+            wait_s: vec![0.0; coord.schedule.routes.len()],
+            ..Stats::default()
+        };
         Self {
+            stats,
             ex: Execution::new(coord),
             targets,
             replan_pending: None,
@@ -146,11 +173,21 @@ impl<T: Targets> Coordinator for Planned<T> {
                 self.ex.going[i] = false;
             }
         }
+        if !self.stats.measured {
+            self.measure_first_plan(st);
+        }
+        let tick = st.tick_seconds();
+        if self.replan_pending.is_some() {
+            self.stats.pending_s += tick;
+        }
         for i in 0..st.robots.len() {
             if st.robots[i].coordinated() {
                 let waiting_for = self.advance(st, i);
                 commands[i] = self.command(st, i);
                 self.set_status(st, rec, i, waiting_for);
+                if self.held(st, i) {
+                    self.stats.wait_s[i] += tick;
+                }
             }
         }
         self.watch_routes(st, rec);
@@ -171,9 +208,67 @@ impl<T: Targets> Coordinator for Planned<T> {
     fn joint_plan(&self) -> Option<&Coordination> {
         Some(&self.ex.coord)
     }
+
+    fn fill_report(&self, st: &MissionState<'_>, report: &mut MissionReport) {
+        let s = &self.stats;
+        let step_s = s.edge_m / st.scn.sim.max_speed;
+        let planned = s.makespan_steps as f64 * step_s;
+        report.bound_s = Some(s.bound_steps as f64 * step_s);
+        report.plan_makespan_s = Some(planned);
+        report.plan_critical_s = s.critical_steps.map(|c| c as f64 * step_s);
+        report.executed_over_planned = report
+            .makespan_s
+            .filter(|_| planned > 0.0)
+            .map(|m| m / planned);
+        report.replans = Some(s.replans);
+        report.rounds = Some(s.rounds);
+        report.replan_time_s = Some(s.pending_s);
+        for (r, &w) in report.robots.iter_mut().zip(&s.wait_s) {
+            r.wait_s = Some(w);
+        }
+    }
 }
 
 impl<T: Targets> Planned<T> {
+    /// The first joint plan's makespan and critical path, in plan steps, each robot's route
+    /// taken to the stop where the execution sees it out: the first, after its last victim,
+    /// within `sim.exit_radius` of its exit (a search's plan may go on around the exit vertex
+    /// after that, which no robot drives).
+    fn measure_first_plan(&mut self, st: &MissionState<'_>) {
+        let ex = &self.ex;
+        let ends: Vec<usize> = (0..ex.coord.schedule.routes.len())
+            .map(|i| {
+                let route = &ex.coord.schedule.routes[i];
+                let Some(last) = route.len().checked_sub(1) else {
+                    return 0;
+                };
+                let exit = st.scn.exits[st.robots[i].exit].position;
+                let from = ex.pickup_stops[i].back().copied().unwrap_or(0);
+                (from..route.len())
+                    .find(|&k| dist(ex.stop(i, k), exit) <= st.scn.sim.exit_radius)
+                    .unwrap_or(last)
+            })
+            .collect();
+        let routes = &ex.coord.schedule.routes;
+        self.stats.makespan_steps = (0..routes.len())
+            .filter(|&i| !routes[i].is_empty())
+            .map(|i| routes[i][ends[i]].t)
+            .max()
+            .unwrap_or(0);
+        self.stats.critical_steps = ex.coord.schedule.critical_steps(&ends);
+        self.stats.measured = true;
+    }
+
+    /// Whether robot `i` holds at a stop with its route not done and no victim to pick up
+    /// there (what its `wait_s` counts).
+    fn held(&self, st: &MissionState<'_>, i: usize) -> bool {
+        let ex = &self.ex;
+        let p = ex.progress[i] as usize;
+        !ex.going[i]
+            && p + 1 < ex.coord.schedule.routes[i].len()
+            && !(ex.picking_up(i, p) && st.robots[i].to_victim())
+    }
+
     /// Robot `i` arrives at stops and sets off for the next ones (at most two stops a tick:
     /// arrive at one, set off for the next); returns the robot it waits for, if any.
     fn advance(&mut self, st: &mut MissionState<'_>, i: usize) -> Option<usize> {
@@ -413,6 +508,10 @@ impl<T: Targets> Planned<T> {
         });
         match planned {
             Ok(c) => {
+                match why {
+                    Replan::OffRoute(_) => self.stats.replans += 1,
+                    Replan::Round => self.stats.rounds += 1,
+                }
                 self.commit(st, rec, &states, &reenter, &freeing);
                 self.ex = Execution::new(Arc::new(c));
                 self.drive_on(st, rec, why);

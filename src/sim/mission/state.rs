@@ -309,6 +309,7 @@ fn first_robot(
             failed_at_s: None,
             trips: Vec::new(),
             idle_scans: None,
+            wait_s: None,
         },
         external: false,
     };
