@@ -201,6 +201,39 @@ fn generated_scenarios_are_the_same_for_the_same_seed_and_differ_across_seeds() 
     assert!(a.map_text != c.map_text || a.toml != c.toml);
 }
 
+/// FNV-1a of `generate warehouse --seed 1000 --robots 128`'s map and scenario before the family
+/// went past 128 robots.
+const MAP_128: u64 = 0xb149_94d3_6fd6_3af7;
+const TOML_128: u64 = 0xa292_d05f_cc80_ea48;
+
+/// The warehouse family lays out up to 256 robots (issue 21: it stopped at 128), each robot and
+/// victim on an admissible cell of a floor that validates, and at 128 robots and fewer the
+/// same floors as before the limit moved (the FNV-1a of seed 1000's map and scenario at 128
+/// robots, recorded before the change).
+#[test]
+fn the_warehouse_family_lays_out_256_robots_and_keeps_its_smaller_floors() {
+    for (n, seed) in [(129, 1000u64), (200, 1001), (256, 1000), (256, 1002)] {
+        let g = generate(Family::Warehouse, seed, n).unwrap_or_else(|e| panic!("{e}"));
+        let scn = g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name));
+        assert_eq!(scn.robots.len(), n);
+        assert_eq!(scn.victims.len(), n);
+        let (w, h) = (scn.grid.width() as f64, scn.grid.height() as f64);
+        assert!(w < 320.0 && h < 80.0, "{}: {w} x {h} m", g.name);
+    }
+    let fnv = |s: &str| {
+        s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        })
+    };
+    let g = generate(Family::Warehouse, 1000, 128).unwrap();
+    assert_eq!(
+        (fnv(&g.map_text), fnv(&g.toml)),
+        (MAP_128, TOML_128),
+        "the 128-robot warehouse of seed 1000 changed"
+    );
+    assert!(generate(Family::Warehouse, 1, 257).is_err());
+}
+
 #[test]
 fn starts_closer_than_the_coordination_distance_are_an_error_naming_both_robots() {
     // The dead-end family is a straight one-lane corridor along y = 2.5 (r1 at x = 6.5): moving

@@ -66,6 +66,8 @@ struct Row {
     replans: Vec<f64>,
     rounds: Vec<f64>,
     wait_s: Vec<f64>,
+    /// Why missions failed: each reason once, with its count.
+    failures: Vec<(String, usize)>,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -95,6 +97,7 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
         replans: Vec::new(),
         rounds: Vec::new(),
         wait_s: Vec::new(),
+        failures: Vec::new(),
     };
     for scn in scenarios {
         let plans = Plans::solve(scn)?;
@@ -113,6 +116,12 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
                 row.makespans.push(r.sim_time_s);
                 row.bounds.push(bound);
                 factors(&mut row, r);
+            } else {
+                let why = r.failure.clone().unwrap_or_default();
+                match row.failures.iter_mut().find(|f| f.0 == why) {
+                    Some(f) => f.1 += 1,
+                    None => row.failures.push((why, 1)),
+                }
             }
             row.rtf.push(r.sim_time_s / r.wall_time_s.max(1e-9));
         }
@@ -140,7 +149,28 @@ fn factors(row: &mut Row, r: &MissionReport) {
 }
 
 fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Prints `rows` as a table, then why any of their missions failed.
+fn print_table(rows: Vec<(String, usize, Row)>) {
+    header();
+    let mut notes = Vec::new();
+    for (label, n, mut r) in rows {
+        for (why, k) in std::mem::take(&mut r.failures) {
+            notes.push(format!("- {label}, {n} robots: {k} x {why}"));
+        }
+        print_row(&label, n, r);
+    }
+    if !notes.is_empty() {
+        println!("\nFailures:\n");
+        for n in notes {
+            println!("{n}");
+        }
+    }
 }
 
 fn print_row(label: &str, n: usize, mut r: Row) {
@@ -183,37 +213,56 @@ fn header() {
 /// seeds each), then den520d with the showcase's auto layout (if `den520d` is given).
 pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<()> {
     let (floors, seeds) = if quick { (2u64, 2u64) } else { (5, 4) };
-    println!("## Coordination: planned, generated families ({floors} floors x {seeds} seeds per row, gaussian noise)\n");
-    header();
+    println!("## Coordination: planned, generated families ({floors} floors x {seeds} seeds per row, 2 x 1 at 128 and 256 robots, gaussian noise)\n");
+    let mut rows = Vec::new();
+    let mut unfit = Vec::new();
     for family in [
         Family::Corridor,
         Family::Rooms,
         Family::Warehouse,
         Family::Crowd,
     ] {
-        for n in [2usize, 4, 8, 16, 32] {
+        // The warehouse family also at 128 and 256 robots (2 floors, 1 seed each: a mission of
+        // 256 robots is minutes of work).
+        let big: &[usize] = if family == Family::Warehouse && !quick {
+            &[128, 256]
+        } else {
+            &[]
+        };
+        for n in [2usize, 4, 8, 16, 32]
+            .into_iter()
+            .chain(big.iter().copied())
+        {
             if quick && n > 8 {
                 continue;
             }
+            let (floors, seeds) = if n > 64 { (2, 1) } else { (floors, seeds) };
             let scenarios: Vec<Scenario> = (0..floors)
                 .filter_map(|f| generate(family, 1000 + f, n).ok())
                 .map(|g| g.scenario())
                 .collect::<Result<_, _>>()?;
             if scenarios.is_empty() {
-                println!(
-                    "| {} | {n} | - | (no floor of this family fits {n} robots) | | | | | | | | | | | | | | |",
-                    family.name()
-                );
+                unfit.push(format!("- no {} floor fits {n} robots", family.name()));
                 continue;
             }
-            print_row(family.name(), n, measure(&scenarios, seeds)?);
+            rows.push((family.name().to_string(), n, measure(&scenarios, seeds)?));
         }
+    }
+    print_table(rows);
+    for u in unfit {
+        println!("{u}");
     }
     if let Some(map) = den520d {
         println!();
-        println!("## Coordination: den520d, the showcase's auto layout with 2 exits ({seeds} seeds per row)\n");
-        header();
-        for n in [16usize, 32, 64] {
+        println!("## Coordination: den520d, the showcase's auto layout with 2 exits ({seeds} seeds per row, 1 at 128 and 256 robots)\n");
+        let counts: &[usize] = if quick {
+            &[16, 32, 64]
+        } else {
+            &[16, 32, 64, 128, 256]
+        };
+        let mut rows = Vec::new();
+        for &n in counts {
+            let seeds = if n > 64 { 1 } else { seeds };
             let toml = rescue_sim::generate::auto::auto_scenario_toml(
                 map,
                 &std::fs::canonicalize(map)?.display().to_string(),
@@ -230,8 +279,9 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
             std::fs::write(&tmp, toml)?;
             let scn = Scenario::load(&tmp);
             let _ = std::fs::remove_file(&tmp);
-            print_row("den520d", n, measure(&[scn?], seeds)?);
+            rows.push(("den520d".to_string(), n, measure(&[scn?], seeds)?));
         }
+        print_table(rows);
     }
     println!();
     Ok(())

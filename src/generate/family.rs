@@ -114,7 +114,7 @@ pub struct FamilyError {
 }
 
 /// Most robots a family lays out.
-pub const MAX_ROBOTS: usize = 128;
+pub const MAX_ROBOTS: usize = 256;
 
 struct Canvas {
     w: usize,
@@ -560,8 +560,17 @@ fn warehouse(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let aisle = if rng.random_bool(0.5) { 4 } else { 5 };
     let shelf = 2;
     let aisles = rng.random_range(4..=8usize).max(n.div_ceil(3));
-    let depth = rng.random_range(18..=30usize);
-    let front = room_side(n).clamp(8, 12);
+    let mut depth = rng.random_range(18..=30usize);
+    // Above 128 robots (where the family once stopped) a floor as long as three robots an
+    // aisle would make it is some 600 m across: the aisles go deeper instead, two robots an
+    // aisle, and the loading area is deeper (128 robots and fewer lay out as before, seed for
+    // seed).
+    let (aisles, front) = if n > 128 {
+        depth = depth * 3 / 2;
+        (n.div_ceil(6), 16)
+    } else {
+        (aisles, room_side(n).clamp(8, 12))
+    };
     let w = aisles * (aisle + shelf) + shelf + 2;
     let h = front + depth + 6;
     let mut c = Canvas::new(w, h);
