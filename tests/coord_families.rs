@@ -201,6 +201,96 @@ fn generated_scenarios_are_the_same_for_the_same_seed_and_differ_across_seeds() 
     assert!(a.map_text != c.map_text || a.toml != c.toml);
 }
 
+/// Every step of a joint plan keeps the transition rule, checked here from the plan's routes and
+/// exit steps alone (independently of the search's own check): each robot stays or moves to a
+/// neighbour, never comes back in, and for every two robots in the building the places after
+/// the step, and each one's place before against the other's after, are `r_i + r_j + margin`
+/// apart. Returns the plan's immediate reversals (a robot at `u`, `v`, `u` on three stops).
+fn check_rule(c: &rescue_sim::coord::Coordination, name: &str) -> usize {
+    let plan = &c.plan;
+    let n = plan.routes.len();
+    let at = |i: usize, t: u32| -> Option<u32> {
+        if plan.exits[i].is_none_or(|e| t >= e) {
+            return None;
+        }
+        plan.routes[i]
+            .iter()
+            .take_while(|s| s.t <= t)
+            .last()
+            .map(|s| s.v)
+    };
+    for t in 0..plan.makespan {
+        let before: Vec<Option<u32>> = (0..n).map(|i| at(i, t)).collect();
+        let after: Vec<Option<u32>> = (0..n).map(|i| at(i, t + 1)).collect();
+        for i in 0..n {
+            if let (Some(a), Some(b)) = (before[i], after[i]) {
+                assert!(
+                    a == b || c.graph.adjacent(a, b),
+                    "{name}: robot {i} jumps at step {t}"
+                );
+            }
+            assert!(
+                !(before[i].is_none() && after[i].is_some()),
+                "{name}: robot {i} comes back in at step {t}"
+            );
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = c.radii[i] + c.radii[j] + c.margin;
+                let far = |u: Option<u32>, v: Option<u32>| match (u, v) {
+                    (Some(u), Some(v)) => {
+                        let (p, q) = (c.graph.point(u), c.graph.point(v));
+                        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() >= d
+                    }
+                    _ => true,
+                };
+                assert!(
+                    far(after[i], after[j]) && far(before[i], after[j]) && far(after[i], before[j]),
+                    "{name}: robots {i} and {j} too close across step {t}"
+                );
+            }
+        }
+    }
+    plan.routes
+        .iter()
+        .map(|r| r.windows(3).filter(|w| w[0].v == w[2].v).count())
+        .sum()
+}
+
+/// Joint plans keep the transition rule after their needless loops are taken out
+/// (`lacam::remove_loops`), on every family at growing robot counts, and the loops are gone:
+/// the 16-robot rooms floor of seed 1000 had 738 immediate reversals before, 53 after (two robots
+/// stepping between two vertices 240 times each while they waited).
+#[test]
+fn plans_keep_the_transition_rule_with_their_loops_taken_out() {
+    let mut cases = Vec::new();
+    for kind in [
+        Family::Corridor,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+    ] {
+        for n in [4, 8, 16, 24] {
+            cases.push((kind, 1000 + n as u64, n));
+        }
+    }
+    cases.push((Family::Rooms, 1000, 16));
+    let reversals: Vec<usize> = cases
+        .par_iter()
+        .map(|&(kind, seed, n)| {
+            let scn = scenario(kind, seed, n);
+            let plans = Plans::solve(&scn).expect("plans");
+            let c = plan_coordination(&scn, &plans).unwrap_or_else(|e| panic!("{}: {e}", scn.name));
+            check_rule(&c, &scn.name)
+        })
+        .collect();
+    let rooms16 = *reversals.last().unwrap();
+    assert!(
+        rooms16 < 200,
+        "rooms-s1000-n16: {rooms16} immediate reversals"
+    );
+}
+
 /// FNV-1a of `generate warehouse --seed 1000 --robots 128`'s map and scenario before the family
 /// went past 128 robots.
 const MAP_128: u64 = 0xb149_94d3_6fd6_3af7;

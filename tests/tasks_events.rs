@@ -621,11 +621,29 @@ fn a_round_with_no_joint_plan_sends_everyone_out() {
 
 /// A robot cut off from every exit holds still with its victims and drives on once a `clear`
 /// opens a way again (tests/data/regressions/corridor-607-events.toml). Before, it stopped for
-/// good and its victims were reported unreachable.
+/// good and its victims were reported unreachable. (Since the joint plans lost their needless
+/// loops, issue 21, the team's trips differ: v10 falls to r4, which fails beside it at 61 s and
+/// buries it, so the mission no longer succeeds; r5 is still trapped with its load at 88.4 s and
+/// freed at 157.7 s, which is what this test is about.)
 #[test]
 fn a_trapped_robot_drives_on_once_a_clear_frees_it() {
     let (r, rec) = regression("corridor-607-events.toml");
-    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+    // Nothing r5 carried is lost: the only victims not out are ones it never picked up.
+    let r5_load: Vec<String> = r.robots[4]
+        .trips
+        .iter()
+        .flat_map(|t| t.victims.clone())
+        .collect();
+    assert!(!r5_load.is_empty());
+    for v in &r.victims {
+        assert!(
+            v.rescued || !r5_load.contains(&v.name),
+            "{} ({}) {:?}",
+            v.name,
+            v.status,
+            r.failure
+        );
+    }
     assert_eq!((r.robot_contacts, r.wall_contacts()), (0, 0));
     let r5 = 4;
     let trapped = rec.events.iter().position(|e| {
@@ -656,7 +674,10 @@ fn a_trapped_robot_drives_on_once_a_clear_frees_it() {
         "it moved while trapped"
     );
     assert_eq!(r.robots[r5].failed_at_s, None);
-    assert_eq!(r.robots[r5].victims, ["v14", "v10", "v1"]);
+    // It drove out with them after the clear.
+    assert_eq!(r.robots[r5].victims, r5_load);
+    let out = r.robots[r5].trips.last().and_then(|t| t.exit_time_s);
+    assert!(out.is_some_and(|t| t > t1), "{out:?}");
 }
 
 /// A victim found in rubble that is never cleared stays unreachable, whatever other changes

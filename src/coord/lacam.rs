@@ -112,6 +112,9 @@ pub struct JointPlan {
     pub nodes: usize,
     /// How it was found: `"lacam"` or `"sequential"` (see [`sequential`]).
     pub method: &'static str,
+    /// Per robot, the plan step at which it is out of the building (`None` when it started
+    /// out): until then it stands at its last stop reached.
+    pub exits: Vec<Option<u32>>,
 }
 
 /// Why no joint plan came out.
@@ -186,7 +189,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
         }
         let ni = top as usize;
         if nodes[ni].config.iter().all(|&s| s == EXITED) {
-            return Ok(backtrack(&nodes, ni, nodes.len()));
+            return Ok(backtrack(p, &nodes, ni, nodes.len()));
         }
         let Some(c) = nodes[ni].tree.pop_front() else {
             open.pop();
@@ -275,14 +278,15 @@ fn next_priorities(p: &Problem<'_>, from: &[u32], to: &[u32], prio: &[f64]) -> V
         .collect()
 }
 
-fn backtrack(nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
+fn backtrack(p: &Problem<'_>, nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
     let mut seq = Vec::new();
     let mut x = goal as u32;
     while x != NONE {
-        seq.push(&nodes[x as usize].config);
+        seq.push(nodes[x as usize].config.clone());
         x = nodes[x as usize].parent;
     }
     seq.reverse();
+    remove_loops(p, &mut seq);
     let n = seq[0].len();
     let mut routes: Vec<Vec<Step>> = vec![Vec::new(); n];
     for (t, cfg) in seq.iter().enumerate() {
@@ -296,13 +300,95 @@ fn backtrack(nodes: &[HNode], goal: usize, count: usize) -> JointPlan {
             }
         }
     }
+    let exits = (0..n)
+        .map(|i| {
+            if seq[0][i] == EXITED {
+                None
+            } else {
+                seq.iter().position(|c| c[i] == EXITED).map(|t| t as u32)
+            }
+        })
+        .collect();
     JointPlan {
         routes,
         makespan: (seq.len() - 1) as u32,
         nodes: count,
         method: "lacam",
+        exits,
     }
 }
+
+/// Loops a robot's route makes without need, taken out of a found plan: where robot `i` is in
+/// the same state (vertex and leg) at steps `a < b` and moved in between, it may instead stand
+/// at that vertex from `a` to `b`, if every step in between keeps the transition rule with
+/// standing there (against every other robot's place before and after each step, as the plan
+/// now has them). The plan stays a sequence of valid steps between the same configurations at
+/// its ends, so everything `docs/coordination.md` argues of a plan holds of the result; it
+/// only has fewer visits, hence fewer dependencies for the execution to wait on. The search's
+/// configuration generator makes such loops where robots push each other back and forth (a
+/// robot 240 times between two vertices in a 16-robot plan). Robots in order (twice), for each step it
+/// leaves a vertex the longest loop back to it that keeps the rule (up to [`MAX_LOOP`] steps).
+fn remove_loops(p: &Problem<'_>, seq: &mut [Vec<u32>]) {
+    let t_len = seq.len();
+    let n = p.agents.len();
+    let g = p.graph;
+    let at = |s: u32| (s != EXITED).then(|| g.point(vert(s)));
+    // Two passes: a robot standing still may leave room for a loop of one before it.
+    for i in (0..n).chain(0..n) {
+        let mut a = 0;
+        while a + 2 < t_len {
+            let s = seq[a][i];
+            if s == EXITED {
+                break;
+            }
+            // A loop starts where the robot leaves `s` (standing still before that is no loop).
+            if seq[a + 1][i] == s {
+                a += 1;
+                continue;
+            }
+            let here = g.point(vert(s));
+            let mut removed = false;
+            let last = (a + MAX_LOOP).min(t_len - 1);
+            let mut tries = 0;
+            for b in (a + 2..=last).rev() {
+                if seq[b][i] != s {
+                    continue;
+                }
+                if tries == MAX_TRIES {
+                    break;
+                }
+                tries += 1;
+                // Standing at `here` through the steps a..b: against every other robot's place
+                // at each configuration a..=b (next against next, and across each step).
+                let clear = (a..=b).all(|t| {
+                    (0..n).all(|j| {
+                        j == i
+                            || at(seq[t][j]).is_none_or(|q| {
+                                dist(q, here) >= p.agents[i].radius + p.agents[j].radius + p.margin
+                            })
+                    })
+                });
+                if clear {
+                    for row in seq.iter_mut().take(b).skip(a + 1) {
+                        row[i] = s;
+                    }
+                    removed = true;
+                    a = b;
+                    break;
+                }
+            }
+            if !removed {
+                a += 1;
+            }
+        }
+    }
+}
+
+/// The longest loop [`remove_loops`] tries, in plan steps, and how many loops it checks from
+/// one start (longest first), which bound its work to about `n * steps * MAX_TRIES * MAX_LOOP`
+/// distance tests, each ending at the first conflict.
+const MAX_LOOP: usize = 256;
+const MAX_TRIES: usize = 8;
 
 /// The plan that serves the robots one after another: in priority order, the first robot whose
 /// whole route (to each victim of its trip, then to its exit) exists on the graph without coming closer than
@@ -334,6 +420,7 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
         })
         .collect();
     let mut t = 0u32;
+    let mut exits = vec![None; n];
     while !left.is_empty() {
         let pick = left.iter().enumerate().find_map(|(slot, &i)| {
             let free = |u: u32| {
@@ -361,6 +448,7 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
         }
         pos[i] = *path.last().expect("a path has a vertex");
         t += 1; // the step it leaves the building
+        exits[i] = Some(t);
         left.remove(slot);
     }
     Some(JointPlan {
@@ -368,6 +456,7 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
         makespan: t,
         nodes: 0,
         method: "sequential",
+        exits,
     })
 }
 
