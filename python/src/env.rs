@@ -242,6 +242,11 @@ impl PyMission {
         if k >= self.scn.robots.len() {
             return Err(PyValueError::new_err(format!("no robot {k}")));
         }
+        if vclip.is_nan() || vclip < 0.0 {
+            return Err(PyValueError::new_err(format!(
+                "vclip must be a number >= 0, got {vclip}"
+            )));
+        }
         let m = self.mission();
         let r = m.robot_now(k);
         let goal = r

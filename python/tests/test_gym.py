@@ -105,3 +105,16 @@ def test_registered_ids_and_options():
     env.reset(seed=1)
     o, *_ = env.step(np.array([100.0, 0.0], np.float32))  # scaled down to the top speed
     assert env.observation_space.contains(o)
+
+
+def test_a_bad_velocity_clip_raises_instead_of_panicking():
+    # Regression (review of session 7): a negative or NaN clip reached f64::clamp, which panics.
+    from rescue_sim._core import Mission
+
+    scn = rs.Scenario.paper()
+    m = Mission(scn, scn.solve(), [], 1, False)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(ValueError, match="vclip"):
+            m.observe(0, bad)
+    floats, carried, exited, *_ = m.observe(0, 2.0)
+    assert len(floats) == 6 * 4 and carried == 0 and not exited

@@ -562,9 +562,9 @@ fn warehouse(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let aisles = rng.random_range(4..=8usize).max(n.div_ceil(3));
     let mut depth = rng.random_range(18..=30usize);
     // Above 128 robots (where the family once stopped) a floor as long as three robots an
-    // aisle would make it is some 600 m across: the aisles go deeper instead, two robots an
-    // aisle, and the loading area is deeper (128 robots and fewer lay out as before, seed for
-    // seed).
+    // aisle would make it is some 600 m across: the aisles go half as many and half as deep
+    // again, six robots an aisle, and the loading area is deeper (128 robots and fewer lay out
+    // as before, seed for seed).
     let (aisles, front) = if n > 128 {
         depth = depth * 3 / 2;
         (n.div_ceil(6), 16)

@@ -133,7 +133,10 @@ pub struct MissionReport {
     /// Planned coordination (absent otherwise): the first joint plan's lower bound, seconds:
     /// the longest of the robots' first trips alone (shortest routes on the coordination
     /// graph through its victims to its exit, with no other robot), at `sim.max_speed` a
-    /// graph edge. It counts neither the other robots, nor acceleration, corners or noise.
+    /// graph edge. It counts neither the other robots, nor acceleration, corners or noise. It
+    /// runs to the exit's vertex, where the plan figures below stop at the first stop within
+    /// `sim.exit_radius` of it: on a coordination graph of edges shorter than that radius (maps
+    /// finer than 1 m) it can exceed them by up to `exit_radius / edge` steps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bound_s: Option<f64>,
     /// Planned coordination: the first joint plan's makespan, seconds (its steps until the
