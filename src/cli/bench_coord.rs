@@ -46,6 +46,7 @@ fn lower_bound(scn: &Scenario, plans: &Plans) -> f64 {
         .reduce(|| 0.0, f64::max)
 }
 
+#[derive(Default)]
 struct Row {
     missions: usize,
     ok: usize,
@@ -80,25 +81,7 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Runs `seeds` missions on each scenario; planning (MDPs and the joint plan) once per scenario.
 fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
-    let mut row = Row {
-        missions: 0,
-        ok: 0,
-        deadlocks: 0,
-        robot_contacts: 0,
-        wall_contacts: 0,
-        makespans: Vec::new(),
-        bounds: Vec::new(),
-        plan_ms: Vec::new(),
-        rtf: Vec::new(),
-        plan_over_bound: Vec::new(),
-        critical_over_bound: Vec::new(),
-        executed_over_planned: Vec::new(),
-        executed_over_critical: Vec::new(),
-        replans: Vec::new(),
-        rounds: Vec::new(),
-        wait_s: Vec::new(),
-        failures: Vec::new(),
-    };
+    let mut row = Row::default();
     for scn in scenarios {
         let plans = Plans::solve(scn)?;
         let t = Instant::now();

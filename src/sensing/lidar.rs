@@ -30,7 +30,9 @@ pub enum Return {
 }
 
 /// The cells a ray crosses, in order, each with the distance (metres) at which the ray leaves
-/// it: a grid traversal that never skips a cell (at an exact corner it steps in x first).
+/// it: a grid traversal that never skips a cell (at an exact corner it steps in x first). In
+/// floats, one cell at a time: the plain reference the lidar's own fixed-point traversal is
+/// tested against (`tests/sensing.rs`), and a traversal for callers outside the hot loop.
 #[derive(Debug, Clone)]
 pub struct Ray {
     col: i64,
@@ -94,13 +96,6 @@ impl Iterator for Ray {
     }
 }
 
-/// The flat index of (col, row), or `None` off the grid.
-#[inline]
-pub fn cell_index(grid: &OccupancyGrid, col: i64, row: i64) -> Option<usize> {
-    let (w, h) = (grid.width() as i64, grid.height() as i64);
-    (col >= 0 && row >= 0 && col < w && row < h).then(|| (row * w + col) as usize)
-}
-
 /// Is the cell a wall to a ray (the colliders' rule: occupied, and unknown unless
 /// `unknown_is_free`)?
 #[inline]
@@ -151,6 +146,16 @@ const FRAC: f64 = (1u64 << 24) as f64;
 /// parallel to.
 const NEVER: i64 = 1 << 62;
 
+/// A distance in fixed-point units as an integer, saturating at [`NEVER`].
+#[inline]
+fn saturate(units: f64) -> i64 {
+    if units < NEVER as f64 {
+        units as i64
+    } else {
+        NEVER
+    }
+}
+
 /// The grid traversal of one ray, the hot loop of the lidar: the steps of [`Ray`] on a flat
 /// cell index, in fixed-point integers. A float traversal is bound by the latency of its
 /// compare-select-add chain (about 20 cycles a cell measured here); integers cut the chain to a
@@ -178,12 +183,8 @@ impl Trace {
     #[inline]
     fn new(o: &Origin, d: [f64; 2]) -> Self {
         #[inline]
-        fn fixed(t: f64) -> i64 {
-            if t * FRAC < NEVER as f64 {
-                (t * FRAC) as i64
-            } else {
-                NEVER
-            }
+        fn fixed(cells: f64) -> i64 {
+            saturate(cells * FRAC)
         }
         #[inline]
         fn axis(f: f64, c: i64, d: f64) -> (i64, i64, i64) {
@@ -238,12 +239,7 @@ impl Trace {
     /// Metres as a fixed-point distance (saturating: a distance past every reachable one).
     #[inline]
     fn fixed(&self, m: f64) -> i64 {
-        let t = m * self.per_metre;
-        if t < NEVER as f64 {
-            t as i64
-        } else {
-            NEVER
-        }
+        saturate(m * self.per_metre)
     }
 
     /// On to the next cell (x first at an exact corner, as [`Ray`]). Written without a branch:
@@ -412,8 +408,9 @@ pub struct Lidar {
     offsets: Vec<f64>,
     rot: Vec<(f64, f64)>,
     noise: Option<Normal<f64>>,
-    /// The discs within range of this scan, and the nearest disc each beam meets (reused
-    /// buffers: a scan allocates nothing).
+    /// The beams' world-frame directions, the discs within range of this scan, and the nearest
+    /// disc each beam meets (reused buffers: a scan allocates nothing).
+    dirs: Vec<[f64; 2]>,
     near: Vec<Disc>,
     disc_hit: Vec<(f64, usize)>,
     /// Where the beam being traced leaves each cell it listed new (fixed point, [`Trace`]), in
@@ -450,6 +447,7 @@ impl Lidar {
             offsets,
             rot,
             noise,
+            dirs: Vec::new(),
             near: Vec::new(),
             disc_hit: Vec::new(),
             fresh_exits: Vec::new(),
@@ -522,13 +520,13 @@ impl Lidar {
         let origin = Origin::new(grid, disc.center);
         let cells = grid.cells();
         let (hs, hc) = heading.sin_cos();
-        // Taken for the scan (the tracing below borrows the lidar mutably), put back after.
-        let rot = std::mem::take(&mut self.rot);
-        let dir = |k: usize| {
-            let (oc, os) = rot[k];
-            // The beam's direction: the offset's rotated by the heading (one sin_cos a scan).
-            [hc * oc - hs * os, hs * oc + hc * os]
-        };
+        // Each beam's direction: its offset's rotated by the heading (one sin_cos a scan).
+        self.dirs.clear();
+        self.dirs.extend(
+            self.rot
+                .iter()
+                .map(|&(oc, os)| [hc * oc - hs * os, hs * oc + hc * os]),
+        );
         // The other discs first, each tested only on the beams its angular span can reach
         // (a disc 5 m away spans some 20 of 360 beams): the nearest disc a beam meets, the
         // first listed among equals.
@@ -536,7 +534,7 @@ impl Lidar {
         self.disc_hit.resize(self.offsets.len(), (f64::INFINITY, 0));
         for o in &self.near {
             for k in beams_towards(&self.offsets, self.cfg.fov_deg, heading, disc.center, o) {
-                if let Some(t) = cast_disc(disc.center, dir(k), o.center, o.radius) {
+                if let Some(t) = cast_disc(disc.center, self.dirs[k], o.center, o.radius) {
                     if t < self.disc_hit[k].0 {
                         self.disc_hit[k] = (t, o.robot);
                     }
@@ -545,7 +543,7 @@ impl Lidar {
         }
         for k in 0..self.offsets.len() {
             let a = heading + self.offsets[k];
-            let d = dir(k);
+            let d = self.dirs[k];
             let mut tr = Trace::new(&origin, d);
             let restart = tr;
             let mut ring = Ring::default();
@@ -583,7 +581,6 @@ impl Lidar {
                 out,
             );
         }
-        self.rot = rot;
     }
 
     /// Walks `tr` to the first wall within `max` (its distance) or past the range (`None`),
@@ -611,14 +608,7 @@ impl Lidar {
                 return Some(tr.metres(entry));
             };
             let exit = tr.exit();
-            let s = &mut self.free_stamp[i];
-            // Mostly false (the cells near the lidar are crossed by many beams): predictable.
-            if *s != stamp {
-                *s = stamp;
-                free.push(i as u32);
-                self.fresh_exits.push(exit);
-            }
-            ring.enter(i as u32, exit);
+            self.enter(i, exit, ring, stamp, free);
             if blocks(cells[i], unknown_is_free) {
                 return Some(tr.metres(entry));
             }
@@ -628,6 +618,20 @@ impl Lidar {
             entry = exit;
             tr.advance();
         }
+    }
+
+    /// The beam enters cell `i` and leaves it at `exit`: into `ring`, and into `free` (with its
+    /// exit in `self.fresh_exits`) when no beam of this scan listed it yet. Mostly it was (the
+    /// cells near the lidar are crossed by many beams): a predictable branch.
+    #[inline]
+    fn enter(&mut self, i: usize, exit: i64, ring: &mut Ring, stamp: u32, free: &mut Vec<u32>) {
+        let s = &mut self.free_stamp[i];
+        if *s != stamp {
+            *s = stamp;
+            free.push(i as u32);
+            self.fresh_exits.push(exit);
+        }
+        ring.enter(i as u32, exit);
     }
 
     /// Settles the beam's cells once its measured end `r` (the stored f32 range, read back)
@@ -655,14 +659,7 @@ impl Lidar {
         while ring.last_exit().is_some_and(|e| e < into) {
             tr.advance();
             let Some(i) = tr.index() else { break };
-            let exit = tr.exit();
-            let s = &mut self.free_stamp[i];
-            if *s != stamp {
-                *s = stamp;
-                out.free.push(i as u32);
-                self.fresh_exits.push(exit);
-            }
-            ring.enter(i as u32, exit);
+            self.enter(i, tr.exit(), ring, stamp, &mut out.free);
         }
         // The new cells past the end go back, newest first (this beam listed them last).
         while self.fresh_exits.last().is_some_and(|&e| e >= into) {

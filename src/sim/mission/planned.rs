@@ -80,6 +80,11 @@ impl Execution {
         self.pickup_stops[i].front() == Some(&p)
     }
 
+    /// Whether robot `i`, standing at stop `p`, stays for its victim there.
+    fn stays_for_victim(&self, st: &MissionState<'_>, i: usize, p: usize) -> bool {
+        self.picking_up(i, p) && st.robots[i].to_victim()
+    }
+
     /// Position of stop `p` of robot `i`.
     fn stop(&self, i: usize, p: usize) -> [f64; 2] {
         self.coord.graph.point(self.coord.schedule.routes[i][p].v)
@@ -264,9 +269,7 @@ impl<T: Targets> Planned<T> {
     fn held(&self, st: &MissionState<'_>, i: usize) -> bool {
         let ex = &self.ex;
         let p = ex.progress[i] as usize;
-        !ex.going[i]
-            && p + 1 < ex.coord.schedule.routes[i].len()
-            && !(ex.picking_up(i, p) && st.robots[i].to_victim())
+        !ex.going[i] && p + 1 < ex.coord.schedule.routes[i].len() && !ex.stays_for_victim(st, i, p)
     }
 
     /// Robot `i` arrives at stops and sets off for the next ones (at most two stops a tick:
@@ -283,8 +286,7 @@ impl<T: Targets> Planned<T> {
             }
             if !ex.going[i] {
                 // Not on before the victim is picked up, nor while a replan waits.
-                let picking_up = ex.picking_up(i, p) && st.robots[i].to_victim();
-                if picking_up || self.replan_pending.is_some() {
+                if ex.stays_for_victim(st, i, p) || self.replan_pending.is_some() {
                     break;
                 }
                 match blocker(st, ex, i, p + 1) {
