@@ -12,6 +12,7 @@
 //! - [`sim`]: the mission: a Rapier world of disc robots, its tick of phases (building
 //!   events, trips, intent, coordination, actuation with noise and the collision monitor,
 //!   physics and measurement), planned coordination by default or the paper's reactive rule.
+//! - [`explore`]: frontiers of the searched part of a building, and which robot looks where.
 //! - [`tasks`]: which robot rescues which victim, in rounds of assignment.
 //! - [`generate`]: generated floors and scenario families, automatic layouts on any map.
 //! - [`plans`]: the solved MDP of every goal, re-solved after a change, saved and loaded.
@@ -43,6 +44,7 @@
 
 pub mod app;
 pub mod coord;
+pub mod explore;
 pub mod generate;
 pub mod geom;
 pub mod map;

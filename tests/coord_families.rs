@@ -438,6 +438,7 @@ fn the_strict_heuristic_alone_keeps_the_transition_rule() {
                     victims: t.victims.clone(),
                     exit: scn.victims.len() + t.exit,
                     priority: (n - k) as f64 / (n + 1) as f64,
+                    parks: false,
                 }
             })
             .collect();

@@ -213,12 +213,43 @@ fn a_scans_cell_lists_equal_a_re_traversal_of_each_beam() {
                 );
                 let (mut free_ref, mut hits_ref) = (BTreeSet::new(), BTreeSet::new());
                 for k in 0..scan.ranges.len() {
+                    // A wall's end is looked up five sigma past the range, at most a quarter cell.
+                    let slack = (5.0 * sigma).min(0.25 * res);
                     let r = match scan.returns[k] {
                         Return::Nothing => range,
-                        _ => scan.ranges[k] as f64,
+                        Return::Wall => scan.ranges[k] as f64 + slack,
+                        Return::Robot(_) => scan.ranges[k] as f64,
                     };
                     let into = r + 1e-6 * (res + r);
                     let d = [scan.angles[k].cos(), scan.angles[k].sin()];
+                    // A wall's return whose end (with its slack) reaches the wall's cell: the
+                    // hit is that cell, every cell before it free.
+                    let mut entry = 0.0;
+                    let mut wall = None;
+                    let (w, h) = (g.width() as i64, g.height() as i64);
+                    for (col, row, exit) in Ray::new(&g, scan.origin, d) {
+                        if col < 0 || row < 0 || col >= w || row >= h {
+                            break;
+                        }
+                        if g.cells()[(row * w + col) as usize] != Cell::Free {
+                            wall = Some(((row * w + col) as u32, entry));
+                            break;
+                        }
+                        entry = exit;
+                    }
+                    if let (Return::Wall, Some((cell, at))) = (scan.returns[k], wall) {
+                        if into >= at - 1e-9 {
+                            for (col, row, _) in Ray::new(&g, scan.origin, d) {
+                                let i = (row * w + col) as u32;
+                                if i == cell {
+                                    break;
+                                }
+                                free_ref.insert(i);
+                            }
+                            hits_ref.insert(cell);
+                            continue;
+                        }
+                    }
                     for (col, row, exit) in Ray::new(&g, scan.origin, d) {
                         let (w, h) = (g.width() as i64, g.height() as i64);
                         if col < 0 || row < 0 || col >= w || row >= h {
@@ -620,14 +651,21 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
                 }
                 let p = scan.endpoint(j);
                 let a = scan.angles[j];
-                let q = [p[0] + 1e-4 * res * a.cos(), p[1] + 1e-4 * res * a.sin()];
-                // The cell just past the measured end is the wall the beam hit (or the border).
-                if let Ok(c) = g.world_to_cell(q) {
-                    let i = g.index(c);
-                    assert!(truth[i], "res {res}: beam {j} ends before a free cell");
-                    assert_eq!(
-                        b.cell(i),
-                        Cell::Occupied,
+                // A wall cell at the measured end (the one just past it along the beam, or at
+                // an exact corner the one beside it the traversal stepped into) is mapped.
+                let near: Vec<usize> = [
+                    [1e-4 * a.cos(), 1e-4 * a.sin()],
+                    [1e-4 * a.cos().signum(), 0.0],
+                    [0.0, 1e-4 * a.sin().signum()],
+                ]
+                .iter()
+                .filter_map(|o| g.world_to_cell([p[0] + o[0] * res, p[1] + o[1] * res]).ok())
+                .map(|c| g.index(c))
+                .collect();
+                if !near.is_empty() {
+                    assert!(near.iter().any(|&i| truth[i]), "res {res}: beam {j} ends before a free cell");
+                    assert!(
+                        near.iter().any(|&i| truth[i] && b.cell(i) == Cell::Occupied),
                         "res {res}: the wall hit by beam {j} is not mapped"
                     );
                 }
@@ -639,4 +677,68 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
             }
         }
     }
+}
+
+/// Regression: a noisy return from a wall on a cell boundary fell short of it half the time and
+/// marked the free cell in front of the wall occupied, so the belief grew every wall by a cell
+/// (an exit beside the map's edge became unusable once the team planned on its belief). After
+/// many noisy scans the cells in front of a wall are believed free and the wall occupied.
+#[test]
+fn noisy_returns_do_not_thicken_walls_in_the_belief() {
+    let (w, h) = (30, 21);
+    let cells: Vec<Cell> = (0..w * h)
+        .map(|i| if i % w == 20 { Cell::Occupied } else { Cell::Free })
+        .collect();
+    let g = OccupancyGrid::new(w, h, 1.0, [0.0, 0.0], cells).unwrap();
+    let cfg = SensingConfig {
+        range_sigma_m: 0.01,
+        range_m: 15.0,
+        ..SensingConfig::default()
+    };
+    let mut lidar = Lidar::new(cfg);
+    let mut belief = BeliefMap::unknown(&g, LogOdds::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let disc = Disc {
+        robot: 0,
+        center: [10.3, 10.6],
+        radius: 0.8,
+    };
+    let mut scan = Scan::default();
+    for t in 0..50 {
+        lidar.scan_into(&g, false, &disc, 0.0, t as f64, &[], &mut rng, &mut scan);
+        belief.integrate(&scan);
+    }
+    for row in 4..17 {
+        assert_eq!(belief.cell(row * w + 19), Cell::Free, "row {row}, in front of the wall");
+        assert_eq!(belief.cell(row * w + 20), Cell::Occupied, "row {row}, the wall");
+    }
+}
+
+/// Regression: a beam that only clipped a wall's corner (a chord shorter than the range noise,
+/// or none at an exact corner) had its end looked up along the beam, in the free cell behind
+/// the corner, which the belief then took for a wall: on a generated rooms floor explored by
+/// one robot, the 3 m doors closed at their edges and the robot was cut off from every exit.
+/// With noise, from many places on a rooms-and-doors floor, no free cell is believed occupied.
+#[test]
+fn beams_clipping_corners_do_not_close_doors() {
+    let g = rooms_and_doors(80, 50, 7, 3, 1.0, 9);
+    let truth = g.blocked_mask(false);
+    let mut lidar = Lidar::new(SensingConfig::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let mut b = BeliefMap::unknown(&g, LogOdds::default());
+    let free: Vec<usize> = (0..g.len()).filter(|&i| !truth[i]).collect();
+    let mut scan = Scan::default();
+    for k in 0..400 {
+        let me = Disc {
+            robot: 0,
+            center: g.cell_center(g.cell_of(free[(k * 7919) % free.len()])),
+            radius: 0.8,
+        };
+        lidar.scan_into(&g, false, &me, 0.1 * k as f64, k as f64, &[], &mut rng, &mut scan);
+        b.integrate(&scan);
+    }
+    let wrong: Vec<usize> = (0..g.len())
+        .filter(|&i| !truth[i] && b.cell(i) == Cell::Occupied)
+        .collect();
+    assert!(wrong.is_empty(), "free cells believed occupied: {wrong:?}");
 }

@@ -229,7 +229,7 @@ fn a_victim_found_late_is_rescued_after_its_report_delay() {
     assert!(r.success, "{:?}", r.failure);
     let v9 = r.victims.iter().find(|v| v.name == "v9").unwrap();
     assert!(v9.rescued);
-    assert!((v9.found_at_s - 25.0).abs() < 0.2, "{v9:?}");
+    assert!((v9.found_at_s.unwrap() - 25.0).abs() < 0.2, "{v9:?}");
     assert!(v9.rescue_time_s.unwrap() > 25.0);
     let found = rec
         .events

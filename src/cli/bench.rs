@@ -36,6 +36,9 @@ pub enum Suite {
     Replan,
     /// The lidar's rays, the belief map's update, missions with lidars on and off.
     Sensing,
+    /// Rescue in an unknown building: the known-map oracle, nearest and coordinated frontier
+    /// exploration side by side on generated families and real maps.
+    Explore,
     /// Everything.
     All,
 }
@@ -89,6 +92,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if matches!(a.suite, Suite::Sensing | Suite::All) {
         super::bench_sensing::sensing(a.quick, den520d(&a, 16)?)?;
+    }
+    if matches!(a.suite, Suite::Explore | Suite::All) {
+        super::bench_explore::explore(a.quick, shared_maps(&a).as_deref())?;
     }
     if matches!(a.suite, Suite::Coord | Suite::All) {
         let den = shared_maps(&a).map(|d| d.join("movingai/den520d.map"));

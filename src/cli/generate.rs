@@ -22,10 +22,27 @@ pub struct GenerateArgs {
     /// Folder to write `<name>.txt` and `<name>.toml` into (created if missing).
     #[arg(short = 'o', long = "out", default_value = ".")]
     pub out: PathBuf,
+    /// A team that does not know the building (`[knowledge] prior = "none"`): it explores and
+    /// finds the victims by sensing (docs/exploration.md).
+    #[arg(long, conflicts_with = "damage")]
+    pub explore: bool,
+    /// A damaged building explored from its floor plan: the map gets rubble and fallen walls,
+    /// and `<name>.prior.txt`, the floor as it was, is the team's prior (`[knowledge]`).
+    #[arg(long)]
+    pub damage: bool,
 }
 
 pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
-    let g = match family::generate(a.kind, a.seed, a.robots) {
+    let explore = match (a.explore, a.damage) {
+        (_, true) => Some(family::Explore::Damaged),
+        (true, false) => Some(family::Explore::Unknown),
+        (false, false) => None,
+    };
+    let made = match explore {
+        None => family::generate(a.kind, a.seed, a.robots),
+        Some(x) => family::generate_exploring(a.kind, a.seed, a.robots, x),
+    };
+    let g = match made {
         Ok(g) => g,
         Err(e) => {
             eprintln!("error: {e}");
@@ -42,6 +59,10 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(&map, &g.map_text)
         .with_context(|| format!("{}: cannot write", map.display()))?;
     std::fs::write(&toml, &g.toml).with_context(|| format!("{}: cannot write", toml.display()))?;
+    if let Some((file, text)) = &g.prior {
+        let prior = a.out.join(file);
+        std::fs::write(&prior, text).with_context(|| format!("{}: cannot write", prior.display()))?;
+    }
     println!("{}", toml.display());
     Ok(ExitCode::SUCCESS)
 }

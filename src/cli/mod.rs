@@ -3,6 +3,7 @@
 pub mod alloc;
 mod bench;
 mod bench_coord;
+mod bench_explore;
 mod bench_sensing;
 mod commands;
 mod demo;

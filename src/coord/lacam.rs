@@ -61,6 +61,9 @@ pub struct AgentSpec {
     pub exit: usize,
     /// Initial priority, larger first (distinct across robots).
     pub priority: f64,
+    /// It stays at its last goal (an exploring robot's frontier target) instead of leaving
+    /// there: the plan is done when it stands there with its trip done (`docs/exploration.md`).
+    pub parks: bool,
 }
 
 /// How a robot asked to make room chooses its place (the configuration generator's heuristic;
@@ -188,7 +191,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
             break;
         }
         let ni = top as usize;
-        if nodes[ni].config.iter().all(|&s| s == EXITED) {
+        if nodes[ni].config.iter().enumerate().all(|(i, &s)| gen.done(i, s)) {
             return Ok(backtrack(p, &nodes, ni, nodes.len()));
         }
         let Some(c) = nodes[ni].tree.pop_front() else {
@@ -229,7 +232,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
         open.push(id);
     }
     let cfg = &nodes[best.1 as usize].config;
-    let stuck: Vec<usize> = (0..n).filter(|&i| cfg[i] != EXITED).collect();
+    let stuck: Vec<usize> = (0..n).filter(|&i| !gen.done(i, cfg[i])).collect();
     Err(SearchFailure {
         exhausted,
         nodes: nodes.len(),
@@ -267,8 +270,16 @@ fn new_node(
 fn next_priorities(p: &Problem<'_>, from: &[u32], to: &[u32], prio: &[f64]) -> Vec<f64> {
     (0..from.len())
         .map(|i| {
+            let a = &p.agents[i];
+            let parked = a.parks
+                && to[i] != EXITED
+                && leg(to[i]) == a.victims.len()
+                && vert(to[i]) == p.goals[a.exit].vertex;
             if to[i] == EXITED {
                 prio[i]
+            } else if parked {
+                // On its target it gives way as PIBT's robots at their goals do.
+                a.priority
             } else if from[i] != EXITED && leg(to[i]) > leg(from[i]) {
                 p.agents[i].priority
             } else {
@@ -403,12 +414,16 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
     let n = p.agents.len();
     let mut pos: Vec<u32> = p.agents.iter().map(|a| a.start).collect();
     let mut left: Vec<usize> = (0..n).filter(|&i| pos[i] != NONE).collect();
+    // Robots that leave first (each only frees space), then those that park (each takes its
+    // place for good), each group in priority order.
     left.sort_by(|&a, &b| {
-        p.agents[b]
-            .priority
-            .total_cmp(&p.agents[a].priority)
+        p.agents[a]
+            .parks
+            .cmp(&p.agents[b].parks)
+            .then(p.agents[b].priority.total_cmp(&p.agents[a].priority))
             .then(a.cmp(&b))
     });
+    let mut parked: Vec<usize> = Vec::new();
     let mut routes: Vec<Vec<Step>> = pos
         .iter()
         .map(|&v| {
@@ -425,7 +440,7 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
         let pick = left.iter().enumerate().find_map(|(slot, &i)| {
             let free = |u: u32| {
                 let pu = g.point(u);
-                left.iter().all(|&j| {
+                left.iter().chain(&parked).all(|&j| {
                     j == i || {
                         let q = g.point(pos[j]);
                         let d = dist(pu, q);
@@ -447,8 +462,12 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
             routes[i].push(Step { v, t });
         }
         pos[i] = *path.last().expect("a path has a vertex");
-        t += 1; // the step it leaves the building
-        exits[i] = Some(t);
+        if p.agents[i].parks {
+            parked.push(i);
+        } else {
+            t += 1; // the step it leaves the building
+            exits[i] = Some(t);
+        }
         left.remove(slot);
     }
     Some(JointPlan {
@@ -537,9 +556,19 @@ impl<'p, 'a> Generator<'p, 'a> {
 
     /// Whether robot `i` in state `s` must leave now (it stands on its exit, its trip done).
     fn must_exit(&self, i: usize, s: u32) -> bool {
+        !self.p.agents[i].parks && self.at_last_goal(i, s)
+    }
+
+    /// Whether robot `i` in state `s` stands on its last goal with its trip done.
+    fn at_last_goal(&self, i: usize, s: u32) -> bool {
         s != EXITED
             && leg(s) == self.p.agents[i].victims.len()
             && vert(s) == self.goal_of(i, s).vertex
+    }
+
+    /// Whether robot `i` in state `s` is done: out, or parked on its last goal.
+    fn done(&self, i: usize, s: u32) -> bool {
+        s == EXITED || (self.p.agents[i].parks && self.at_last_goal(i, s))
     }
 
     /// Sum over robots of the hops left (a leg counts the way on through the rest of the trip
@@ -559,7 +588,7 @@ impl<'p, 'a> Generator<'p, 'a> {
                     hops += g.hops[at as usize] as u64;
                     at = g.vertex;
                 }
-                hops + 1
+                hops + u64::from(!a.parks)
             })
             .sum()
     }

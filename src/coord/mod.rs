@@ -53,6 +53,8 @@ pub struct RobotInput {
     pub exit: usize,
     /// Rank in the scenario's priority list (`usize::MAX`: none given).
     pub rank: usize,
+    /// It stays at its exit goal instead of leaving there (an exploring robot's target).
+    pub parks: bool,
 }
 
 /// Coordination settings.
@@ -436,6 +438,7 @@ fn initial_priorities(
             victims: r.victims.clone(),
             exit: r.exit,
             priority: prio[i],
+            parks: r.parks,
         })
         .collect()
 }

@@ -85,17 +85,41 @@ pub struct Generated {
     pub map_text: String,
     /// The scenario TOML.
     pub toml: String,
+    /// A floor plan from before the damage (`knowledge.prior`): its file name and ASCII map
+    /// (only under [`Explore::Damaged`]).
+    pub prior: Option<(String, String)>,
+}
+
+/// What the team knows of a generated floor ([`generate_exploring`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Explore {
+    /// Nothing: `[knowledge] prior = "none"`.
+    Unknown,
+    /// The building, not the victims: `prior = "map"`.
+    Map,
+    /// A floor plan from before the damage: the map gets rubble the plan misses and loses wall
+    /// pieces the plan still shows (`generate KIND --damage`).
+    Damaged,
 }
 
 impl Generated {
     /// The scenario, validated as if its files were written to the current folder.
     pub fn scenario(&self) -> Result<crate::scenario::Scenario, crate::scenario::ScenarioError> {
-        crate::scenario::Scenario::from_texts(
-            &self.name,
-            &self.toml,
-            &self.map_file,
-            &self.map_text,
-        )
+        match &self.prior {
+            None => crate::scenario::Scenario::from_texts(
+                &self.name,
+                &self.toml,
+                &self.map_file,
+                &self.map_text,
+            ),
+            Some((_, prior)) => crate::scenario::Scenario::from_texts_with_prior(
+                &self.name,
+                &self.toml,
+                &self.map_file,
+                &self.map_text,
+                prior,
+            ),
+        }
     }
 }
 
@@ -178,6 +202,28 @@ struct Layout {
 
 /// Generates a scenario of `family` with `robots` robots from `seed`.
 pub fn generate(family: Family, seed: u64, robots: usize) -> Result<Generated, FamilyError> {
+    generate_as(family, seed, robots, None)
+}
+
+/// The scenario of [`generate`] for a team that does not know the building (`[knowledge]`,
+/// `docs/exploration.md`): the same floor and layout, no victim assigned by hand, and what the
+/// team knows by `explore`. Under [`Explore::Damaged`] the map is the floor with rubble and
+/// fallen walls ([`damage`], from a stream of its own), the prior the floor as generated.
+pub fn generate_exploring(
+    family: Family,
+    seed: u64,
+    robots: usize,
+    explore: Explore,
+) -> Result<Generated, FamilyError> {
+    generate_as(family, seed, robots, Some(explore))
+}
+
+fn generate_as(
+    family: Family,
+    seed: u64,
+    robots: usize,
+    explore: Option<Explore>,
+) -> Result<Generated, FamilyError> {
     let err = |why: String| FamilyError {
         family: family.name(),
         robots,
@@ -199,19 +245,168 @@ pub fn generate(family: Family, seed: u64, robots: usize) -> Result<Generated, F
     let grid = canvas.grid();
     let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
     let layout = plan(&grid, &inflated.admissible, &mut rng).map_err(err)?;
-    let name = format!("{}-s{seed}-n{robots}", family.name());
+    let suffix = match explore {
+        None => "",
+        Some(Explore::Unknown) => "-unknown",
+        Some(Explore::Map) => "-map",
+        Some(Explore::Damaged) => "-damaged",
+    };
+    let name = format!("{}-s{seed}-n{robots}{suffix}", family.name());
     let map_file = format!("{name}.txt");
+    let (map_text, prior, knowledge) = match explore {
+        None => (canvas.text(), None, None),
+        Some(Explore::Unknown) => (canvas.text(), None, Some("\"none\"".to_string())),
+        Some(Explore::Map) => (canvas.text(), None, Some("\"map\"".to_string())),
+        Some(Explore::Damaged) => {
+            let prior_file = format!("{name}.prior.txt");
+            let truth = damage(&canvas, &layout, seed);
+            let k = format!("{prior_file:?}");
+            (truth.text(), Some((prior_file, canvas.text())), Some(k))
+        }
+    };
     Ok(Generated {
-        toml: scenario_toml(&name, &map_file, family, seed, &layout),
+        toml: scenario_toml(&name, &map_file, family, seed, &layout, knowledge.as_deref()),
         name,
         map_file,
-        map_text: canvas.text(),
+        map_text,
+        prior,
     })
+}
+
+/// The floor after the damage, from a stream of its own (so the floor and layout stay those of
+/// the seed): 2x2 rubble blocks on free cells at least 3.5 m from every start, victim and exit,
+/// each kept only when every victim and exit can still be reached from a start over the
+/// admissible cells; and pieces of inner walls (one cell thick, free on both sides) fallen.
+/// About one block per 150 free cells and one fallen piece per 60 wall cells.
+fn damage(canvas: &Canvas, l: &Layout, seed: u64) -> Canvas {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xDA4A_6E5E_ED00_0001);
+    let mut c = Canvas {
+        w: canvas.w,
+        h: canvas.h,
+        free: canvas.free.clone(),
+    };
+    let (w, h) = (c.w, c.h);
+    let points: Vec<[f64; 2]> = l
+        .starts
+        .iter()
+        .chain(&l.victims)
+        .chain(l.exits.iter().map(|e| &e.1))
+        .copied()
+        .collect();
+    let free_cells = c.free.iter().filter(|f| **f).count();
+    let blocks = (free_cells / 150).max(1);
+    let mut placed = 0;
+    for _ in 0..blocks * 20 {
+        if placed == blocks {
+            break;
+        }
+        let (x, y) = (rng.random_range(1..w - 2), rng.random_range(1..h - 2));
+        let cells = [y * w + x, y * w + x + 1, (y + 1) * w + x, (y + 1) * w + x + 1];
+        if !cells.iter().all(|&i| c.free[i]) {
+            continue;
+        }
+        let near = cells.iter().any(|&i| {
+            let p = centre(i % w, i / w);
+            points.iter().any(|&q| dist(p, q) < 3.5)
+        });
+        if near {
+            continue;
+        }
+        for &i in &cells {
+            c.free[i] = false;
+        }
+        if connected(&c, l) {
+            placed += 1;
+        } else {
+            for &i in &cells {
+                c.free[i] = true;
+            }
+        }
+    }
+    // Inner wall cells free on both sides (west and east, or south and north).
+    let thin: Vec<usize> = (0..w * h)
+        .filter(|&i| {
+            let (x, y) = (i % w, i / w);
+            !c.free[i]
+                && x > 0
+                && y > 0
+                && x + 1 < w
+                && y + 1 < h
+                && ((c.free[i - 1] && c.free[i + 1]) || (c.free[i - w] && c.free[i + w]))
+        })
+        .collect();
+    let walls = c.free.iter().filter(|f| !**f).count();
+    let pieces = (walls / 60).max(1).min(thin.len());
+    for _ in 0..pieces {
+        let Some(&i) = thin.get(rng.random_range(0..thin.len().max(1))) else {
+            break;
+        };
+        // Up to four cells of the wall fall, along it.
+        let step = if c.free[i - 1] && c.free[i + 1] { w } else { 1 };
+        for k in 0..4 {
+            let j = i + k * step;
+            let (x, y) = (j % w, j / w);
+            let inner = x > 0 && y > 0 && x + 1 < w && y + 1 < h;
+            let thin_here = inner
+                && !c.free[j]
+                && if step == w {
+                    c.free[j - 1] && c.free[j + 1]
+                } else {
+                    c.free[j - w] && c.free[j + w]
+                };
+            if !thin_here {
+                break;
+            }
+            c.free[j] = true;
+        }
+    }
+    c
+}
+
+/// Whether every start, victim and exit of `l` can be reached from the first start over the
+/// admissible cells of `c` (the damage parts no robot from any place it may need).
+fn connected(c: &Canvas, l: &Layout) -> bool {
+    let grid = c.grid();
+    let inflated = InflatedMap::new(&grid, 0.8, 0.2, false);
+    let adm = &inflated.admissible;
+    let w = c.w;
+    let cell = |p: [f64; 2]| (p[1] as usize) * w + p[0] as usize;
+    let mut seen = vec![false; adm.len()];
+    let mut queue: std::collections::VecDeque<usize> = l
+        .starts
+        .iter()
+        .take(1)
+        .map(|&p| cell(p))
+        .filter(|&i| adm[i])
+        .collect();
+    for &i in &queue {
+        seen[i] = true;
+    }
+    while let Some(i) = queue.pop_front() {
+        for j in grid.neighbors4(i) {
+            if adm[j] && !seen[j] {
+                seen[j] = true;
+                queue.push_back(j);
+            }
+        }
+    }
+    l.starts
+        .iter()
+        .chain(&l.victims)
+        .chain(l.exits.iter().map(|e| &e.1))
+        .all(|&p| seen[cell(p)])
 }
 
 type Planner = Box<dyn Fn(&OccupancyGrid, &[bool], &mut ChaCha8Rng) -> Result<Layout, String>>;
 
-fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layout) -> String {
+fn scenario_toml(
+    name: &str,
+    map_file: &str,
+    family: Family,
+    seed: u64,
+    l: &Layout,
+    knowledge: Option<&str>,
+) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
@@ -224,23 +419,28 @@ fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layo
         "name = {name:?}\n\n[map]\nfile = {map_file:?}\nresolution = 1.0\n"
     );
     let _ = writeln!(t, "[planner]\nmodel = \"shortest\"\n");
-    let _ = writeln!(t, "[tasks]\nassignment = \"manual\"\n");
+    // A team that does not know the building is not told which victim is whose.
+    if knowledge.is_none() {
+        let _ = writeln!(t, "[tasks]\nassignment = \"manual\"\n");
+    }
     let _ = writeln!(
         t,
         "[sim]\nseed = {seed}\ntime_limit = {:.0}\n",
-        1200.0 + 60.0 * l.starts.len() as f64
+        (1200.0 + 60.0 * l.starts.len() as f64) * if knowledge.is_some() { 2.0 } else { 1.0 }
     );
     for (k, p) in l.starts.iter().enumerate() {
         let _ = writeln!(
             t,
-            "[[robots]]\nname = \"r{}\"\nstart = [{:.1}, {:.1}]\nvictim = \"v{}\"",
+            "[[robots]]\nname = \"r{}\"\nstart = [{:.1}, {:.1}]",
             k + 1,
             p[0],
             p[1],
-            k + 1
         );
-        if let Some(e) = l.robot_exit[k] {
-            let _ = writeln!(t, "exit = {:?}", l.exits[e].0);
+        if knowledge.is_none() {
+            let _ = writeln!(t, "victim = \"v{}\"", k + 1);
+            if let Some(e) = l.robot_exit[k] {
+                let _ = writeln!(t, "exit = {:?}", l.exits[e].0);
+            }
         }
         t.push('\n');
     }
@@ -259,6 +459,9 @@ fn scenario_toml(name: &str, map_file: &str, family: Family, seed: u64, l: &Layo
             "[[exits]]\nname = {n:?}\nposition = [{:.1}, {:.1}]\n",
             p[0], p[1]
         );
+    }
+    if let Some(prior) = knowledge {
+        let _ = writeln!(t, "[knowledge]\nprior = {prior}");
     }
     t
 }

@@ -9,6 +9,8 @@ use crate::mdp::{ActionSet, StopRule, Sweep};
 
 /// Robot disc radius, metres (the paper's robots).
 pub const ROBOT_RADIUS: f64 = 0.8;
+/// `knowledge.min_frontier_m`: frontier clusters shorter than this are no target, metres.
+pub const MIN_FRONTIER_M: f64 = 1.0;
 /// Safety margin added to the largest robot radius when inflating the map, metres.
 pub const INFLATION_MARGIN: f64 = 0.2;
 

@@ -25,6 +25,18 @@ pub(crate) struct RawScenario {
     #[serde(default)]
     pub events: Vec<Spanned<RawEvent>>,
     pub sensing: Option<Spanned<RawSensing>>,
+    pub knowledge: Option<Spanned<RawKnowledge>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawKnowledge {
+    pub prior: Option<Spanned<String>>,
+    pub expected_victims: Option<Spanned<i64>>,
+    pub strategy: Option<Spanned<String>>,
+    pub min_frontier_m: Option<Spanned<f64>>,
+    pub comm: Option<Spanned<String>>,
+    pub comm_range_m: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -51,6 +63,9 @@ pub(crate) struct RawVictim {
     pub name: String,
     pub position: Spanned<[f64; 2]>,
     pub priority: Option<i64>,
+    /// Reported (its position given); under `[knowledge]` the default is false: found by
+    /// sensing.
+    pub known: Option<Spanned<bool>>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -154,6 +154,71 @@ pub struct SensingConfig {
     pub victim_range_m: f64,
 }
 
+/// `[knowledge]`: the team does not know the building as it is, and finds its victims by
+/// sensing (`docs/exploration.md`). The scenario's `grid` is then what the team knows at the
+/// start (the prior and what a look around from each start and exit sees), with unknown cells
+/// blocked for planning; `truth` is the building itself (Rapier's walls, the lidar's rays).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Knowledge {
+    /// What the team knew before it came in.
+    pub prior: Prior,
+    /// How many victims the team is told to look for.
+    pub expected_victims: Option<usize>,
+    /// How free robots choose where to look.
+    pub strategy: ExploreStrategy,
+    /// Frontier clusters smaller than this (metres of frontier) are no target.
+    pub min_frontier_m: f64,
+    /// The true building: the map file's grid.
+    pub truth: OccupancyGrid,
+    /// The map's `unknown_is_free`, for the true building (the team's own unknown is blocked).
+    pub truth_unknown_is_free: bool,
+    /// Every victim, in scenario order, with whether it was reported (`known = true`: the
+    /// robots are told of it at time 0); the others are found when a robot sees one.
+    pub victims: Vec<(GoalSpec, bool)>,
+}
+
+/// What the team knew of the building before it came in (`knowledge.prior`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Prior {
+    /// Nothing: all unknown but what a look around from each start and exit sees.
+    None,
+    /// The building as it is (the victims are not known).
+    Map,
+    /// A floor plan of the same grid, from this file (before the damage).
+    File(PathBuf),
+}
+
+impl Prior {
+    /// The TOML value.
+    pub fn name(&self) -> String {
+        match self {
+            Prior::None => "none".into(),
+            Prior::Map => "map".into(),
+            Prior::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+/// How free robots choose frontiers (`knowledge.strategy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExploreStrategy {
+    /// Utility minus cost, the utility of targets near one taken lowered for the others
+    /// (Burgard et al., T-RO 2005).
+    Coordinated,
+    /// Each robot its nearest frontier, uncoordinated (Yamauchi 1997).
+    Nearest,
+}
+
+impl ExploreStrategy {
+    /// The TOML value.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExploreStrategy::Coordinated => "coordinated",
+            ExploreStrategy::Nearest => "nearest",
+        }
+    }
+}
+
 /// Simulation settings, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
@@ -460,8 +525,10 @@ pub struct Scenario {
     pub tasks: TaskConfig,
     /// Changes during the mission, in time order.
     pub events: Vec<ScenarioEvent>,
-    /// The robots' lidar (`[sensing]`), when the scenario has one.
+    /// The robots' lidar (`[sensing]`), when the scenario has one (always under `[knowledge]`).
     pub sensing: Option<SensingConfig>,
+    /// The building as the team does not know it (`[knowledge]`), when the scenario says so.
+    pub knowledge: Option<Knowledge>,
 }
 
 impl Scenario {
@@ -518,6 +585,28 @@ impl Scenario {
             },
         )?;
         validate::validate(raw, source, PathBuf::from(map_file), grid, toml)
+    }
+
+    /// [`Scenario::from_texts`] whose `knowledge.prior` floor plan is the ASCII map
+    /// `prior_text` (a generated scenario with a damaged prior, [`crate::generate::family`]).
+    pub fn from_texts_with_prior(
+        name: &str,
+        toml: &str,
+        map_file: &str,
+        map_text: &str,
+        prior_text: &str,
+    ) -> Result<Self, ScenarioError> {
+        let path = PathBuf::from(format!("{name}.toml"));
+        let source = Source::File(path.clone());
+        let raw = file::parse(toml, &source)?;
+        let opts = crate::map::LoadOptions {
+            resolution: raw.map.resolution.unwrap_or(1.0),
+            origin: raw.map.origin.unwrap_or([0.0, 0.0]),
+            ..Default::default()
+        };
+        let grid = crate::map::formats::parse_ascii(map_text, Path::new(map_file), &opts)?;
+        let prior = crate::map::formats::parse_ascii(prior_text, Path::new("prior"), &opts)?;
+        validate::validate_with_prior(raw, source, PathBuf::from(map_file), grid, toml, Some(prior))
     }
 
     /// Parses scenario text against the schema only (unknown keys, wrong types), without
@@ -699,6 +788,7 @@ impl Scenario {
             tasks: TaskConfig::default(),
             events: Vec::new(),
             sensing: None,
+            knowledge: None,
         })
     }
 

@@ -19,6 +19,8 @@ use crate::mdp::{ActionSet, StopRule, Sweep};
 
 pub use super::defaults::crash_cost as default_crash_cost;
 
+mod knowledge;
+
 struct Ctx<'a> {
     source: &'a Source,
     text: &'a str,
@@ -100,12 +102,55 @@ pub(crate) fn validate(
     grid: OccupancyGrid,
     text: &str,
 ) -> Result<Scenario, ScenarioError> {
+    validate_with_prior(raw, source, map_file, grid, text, None)
+}
+
+/// [`validate`] with the floor plan of `knowledge.prior` given as a grid (a generated
+/// scenario's, not read from a file).
+pub(crate) fn validate_with_prior(
+    raw: RawScenario,
+    source: Source,
+    map_file: PathBuf,
+    grid: OccupancyGrid,
+    text: &str,
+    prior: Option<OccupancyGrid>,
+) -> Result<Scenario, ScenarioError> {
     check_map_numbers(&raw, &source)?;
     let cx = Ctx {
         source: &source,
         text,
     };
-    let map = map_section(&cx, &raw.map)?;
+    let mut map = map_section(&cx, &raw.map)?;
+    // Under [knowledge] the scenario's grid is what the team knows at the start (unknown cells
+    // blocked for planning), the map file's grid the true building.
+    let (grid, know) = match &raw.knowledge {
+        None => (grid, None),
+        Some(k) => {
+            let ks = knowledge::start(&cx, &raw, k, &grid, map.unknown_is_free, prior.as_ref())?;
+            let victims = knowledge::victims(&cx, &raw, &grid, map.unknown_is_free)?;
+            let truth_unknown_is_free = map.unknown_is_free;
+            map.unknown_is_free = false;
+            let known = ks.known.clone();
+            (known, Some((ks, grid, truth_unknown_is_free, victims, k.span())))
+        }
+    };
+    if let Some((.., span)) = &know {
+        // Checked before the robots: their victim keys name victims the team does not know.
+        let named = raw.robots.iter().enumerate().find_map(|(i, r)| r.victim.as_ref().map(|v| (i, v)));
+        let manual = raw.tasks.assignment.as_ref().filter(|a| a.get_ref() == "manual");
+        if named.is_some() || manual.is_some() {
+            let (at, key) = match (named, manual) {
+                (Some((i, v)), _) => (v.span(), format!("robots[{i}].victim")),
+                (None, Some(a)) => (a.span(), "tasks.assignment".to_string()),
+                (None, None) => (span.clone(), "knowledge".to_string()),
+            };
+            return Err(cx.err(
+                Some(at),
+                key,
+                "under [knowledge] the victims are found during the mission, so they cannot be assigned by hand: remove the robots' victim keys and tasks.assignment = \"manual\"",
+            ));
+        }
+    }
     let planner = planner_section(&cx, &raw.planner, &grid)?;
     check_names(&cx, &raw)?;
     let inflated = InflatedMap::new(
@@ -132,11 +177,27 @@ pub(crate) fn validate(
         unknown_is_free: map.unknown_is_free,
         manual_inferred: raw.tasks.assignment.is_none() && names_victim,
     };
+    // Under [knowledge] the victims are the mission's to find (or to be told of at time 0).
     let victim_goals: Vec<(&str, &toml::Spanned<[f64; 2]>)> = raw
         .victims
         .iter()
+        .filter(|_| know.is_none())
         .map(|v| (v.name.as_str(), &v.position))
         .collect();
+    if know.is_none() {
+        if let Some((i, k)) = raw
+            .victims
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| v.known.as_ref().filter(|k| !*k.get_ref()).map(|k| (i, k)))
+        {
+            return Err(cx.err(
+                Some(k.span()),
+                format!("victims[{i}].known"),
+                "false (a victim to be found by sensing) needs a [knowledge] section",
+            ));
+        }
+    }
     let exit_goals: Vec<(&str, &toml::Spanned<[f64; 2]>)> = raw
         .exits
         .iter()
@@ -151,11 +212,40 @@ pub(crate) fn validate(
     let sim = sim_section(&cx, &raw.sim, &robots)?;
     let events = events_section(&cx, &raw, &grid, &sim, &robots, &victims)?;
     check_reactive(&cx, &sim, &tasks, &robots, &victims, &events)?;
-    let sensing = raw
+    let mut sensing = raw
         .sensing
         .as_ref()
         .map(|s| sensing_section(&cx, s, &sim))
         .transpose()?;
+    let knowledge = match know {
+        None => None,
+        Some((ks, truth, truth_unknown_is_free, victims, span)) => {
+            if sim.coordination != super::CoordinationMode::Planned {
+                return Err(cx.err(
+                    Some(span),
+                    "knowledge",
+                    "needs sim.coordination = \"planned\" (exploring robots move through the joint plans)",
+                ));
+            }
+            if tasks.assignment == AssignmentRule::Manual {
+                return Err(cx.err(
+                    Some(span),
+                    "knowledge",
+                    "the victims are found during the mission, so they cannot be assigned by hand: remove the robots' victim keys and tasks.assignment = \"manual\"",
+                ));
+            }
+            sensing.get_or_insert_with(SensingConfig::default);
+            Some(super::Knowledge {
+                prior: ks.prior,
+                expected_victims: ks.expected_victims,
+                strategy: ks.strategy,
+                min_frontier_m: ks.min_frontier_m,
+                truth,
+                truth_unknown_is_free,
+                victims,
+            })
+        }
+    };
 
     let name = raw.name.clone().unwrap_or_else(|| match &source {
         Source::File(p) => p
@@ -179,6 +269,7 @@ pub(crate) fn validate(
         tasks,
         events,
         sensing,
+        knowledge,
     })
 }
 

@@ -15,6 +15,8 @@
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::map::ray::blocks;
+pub use crate::map::Ray;
 use crate::map::{Cell, OccupancyGrid};
 use crate::scenario::SensingConfig;
 
@@ -27,84 +29,6 @@ pub enum Return {
     Wall,
     /// Another robot's disc (its index).
     Robot(usize),
-}
-
-/// The cells a ray crosses, in order, each with the distance (metres) at which the ray leaves
-/// it: a grid traversal that never skips a cell (at an exact corner it steps in x first). In
-/// floats, one cell at a time: the plain reference the lidar's own fixed-point traversal is
-/// tested against (`tests/sensing.rs`), and a traversal for callers outside the hot loop.
-#[derive(Debug, Clone)]
-pub struct Ray {
-    col: i64,
-    row: i64,
-    step: (i64, i64),
-    /// Distance (in cells) to the next vertical and horizontal grid line.
-    t_max: (f64, f64),
-    t_delta: (f64, f64),
-    res: f64,
-    started: bool,
-}
-
-impl Ray {
-    /// A ray from world point `o` along the unit vector `d` on `grid`'s lattice.
-    pub fn new(grid: &OccupancyGrid, o: [f64; 2], d: [f64; 2]) -> Self {
-        let res = grid.resolution();
-        let [x0, y0] = grid.origin();
-        let fx = (o[0] - x0) / res;
-        let fy = (o[1] - y0) / res;
-        let (col, row) = (fx.floor() as i64, fy.floor() as i64);
-        let axis = |f: f64, c: i64, d: f64| -> (i64, f64, f64) {
-            if d > 0.0 {
-                (1, ((c + 1) as f64 - f) / d, 1.0 / d)
-            } else if d < 0.0 {
-                (-1, (f - c as f64) / -d, -1.0 / d)
-            } else {
-                (0, f64::INFINITY, f64::INFINITY)
-            }
-        };
-        let (sx, tx, dx) = axis(fx, col, d[0]);
-        let (sy, ty, dy) = axis(fy, row, d[1]);
-        Self {
-            col,
-            row,
-            step: (sx, sy),
-            t_max: (tx, ty),
-            t_delta: (dx, dy),
-            res,
-            started: false,
-        }
-    }
-}
-
-impl Iterator for Ray {
-    /// (column, row, distance in metres where the ray leaves the cell). Cells off the grid are
-    /// yielded too (their column or row is negative or past the edge): the caller stops there.
-    type Item = (i64, i64, f64);
-
-    fn next(&mut self) -> Option<Self::Item> {
-        if !self.started {
-            self.started = true;
-        } else if self.t_max.0 <= self.t_max.1 {
-            self.col += self.step.0;
-            self.t_max.0 += self.t_delta.0;
-        } else {
-            self.row += self.step.1;
-            self.t_max.1 += self.t_delta.1;
-        }
-        let exit = self.t_max.0.min(self.t_max.1) * self.res;
-        Some((self.col, self.row, exit))
-    }
-}
-
-/// Is the cell a wall to a ray (the colliders' rule: occupied, and unknown unless
-/// `unknown_is_free`)?
-#[inline]
-fn blocks(c: Cell, unknown_is_free: bool) -> bool {
-    match c {
-        Cell::Free => false,
-        Cell::Occupied => true,
-        Cell::Unknown => !unknown_is_free,
-    }
 }
 
 /// A ray's origin on a grid's lattice, computed once for all the beams of a scan.
@@ -416,6 +340,9 @@ pub struct Lidar {
     /// Where the beam being traced leaves each cell it listed new (fixed point, [`Trace`]), in
     /// the order of `Scan::free`'s tail; reused.
     fresh_exits: Vec<i64>,
+    /// The blocked cell that stopped the beam being traced, and where the beam entered it
+    /// (fixed point); `None` when it left the grid or the range first.
+    wall_at: Option<(u32, i64)>,
     /// The last scan that listed a cell free, or hit; the scan counter.
     free_stamp: Vec<u32>,
     hit_stamp: Vec<u32>,
@@ -451,6 +378,7 @@ impl Lidar {
             near: Vec::new(),
             disc_hit: Vec::new(),
             fresh_exits: Vec::new(),
+            wall_at: None,
             free_stamp: Vec::new(),
             hit_stamp: Vec::new(),
             stamp: 0,
@@ -519,6 +447,11 @@ impl Lidar {
             }));
         let origin = Origin::new(grid, disc.center);
         let cells = grid.cells();
+        // A wall's return marks the wall's cell when the measured range reaches it within five
+        // sigma (at most a quarter cell): walls lie on cell boundaries, and without the slack
+        // every return short by noise marked the free cell in front of the wall occupied,
+        // which thickened every wall of the belief by a cell (found when planning on it).
+        let slack = (5.0 * self.cfg.range_sigma_m).min(0.25 * grid.resolution());
         let (hs, hc) = heading.sin_cos();
         // Each beam's direction: its offset's rotated by the heading (one sin_cos a scan).
         self.dirs.clear();
@@ -571,15 +504,11 @@ impl Lidar {
             out.angles.push(a);
             out.ranges.push(range as f32);
             out.returns.push(best.1);
-            self.mark(
-                &mut tr,
-                &mut ring,
-                restart,
-                range as f32 as f64,
-                best.1,
-                stamp,
-                out,
-            );
+            let end = match best.1 {
+                Return::Wall => range as f32 as f64 + slack,
+                _ => range as f32 as f64,
+            };
+            self.mark(&mut tr, &mut ring, restart, end, best.1, stamp, out);
         }
     }
 
@@ -601,6 +530,7 @@ impl Lidar {
         free: &mut Vec<u32>,
     ) -> Option<f64> {
         self.fresh_exits.clear();
+        self.wall_at = None;
         let max_t = tr.fixed(max);
         let mut entry = 0;
         loop {
@@ -610,6 +540,7 @@ impl Lidar {
             let exit = tr.exit();
             self.enter(i, exit, ring, stamp, free);
             if blocks(cells[i], unknown_is_free) {
+                self.wall_at = Some((i as u32, entry));
                 return Some(tr.metres(entry));
             }
             if exit > max_t {
@@ -656,6 +587,26 @@ impl Lidar {
         out: &mut Scan,
     ) {
         let into = tr.fixed(r + 1e-6 * (tr.unit * FRAC + r));
+        if let (Return::Wall, Some((wall, entry))) = (what, self.wall_at) {
+            if into >= entry {
+                // The measured end (with its slack) reaches the wall's cell: the hit is that
+                // cell, and every cell before it is free. Looked up along the beam instead, a
+                // beam that only clips a wall's corner (a chord shorter than the slack, or none
+                // at an exact corner) had its end in a free cell behind the corner, and a noisy
+                // range long by more than the chord too; those free cells became walls of the
+                // belief, at doors' edges mostly (found when planning on the belief).
+                if out.free.last() == Some(&wall) && self.fresh_exits.pop().is_some() {
+                    out.free.pop();
+                    self.free_stamp[wall as usize] = 0;
+                }
+                let s = &mut self.hit_stamp[wall as usize];
+                if *s != stamp {
+                    *s = stamp;
+                    out.hits.push(wall);
+                }
+                return;
+            }
+        }
         while ring.last_exit().is_some_and(|e| e < into) {
             tr.advance();
             let Some(i) = tr.index() else { break };

@@ -77,8 +77,12 @@ pub struct VictimReport {
     /// "rescued", "unreachable" (no working robot could reach it, or no exit from it) or
     /// "not_rescued" (the mission ended otherwise first).
     pub status: String,
-    /// When the robots were told of it (0 for the scenario's victims).
-    pub found_at_s: f64,
+    /// When the robots were told of it (0 for the scenario's victims; under `[knowledge]`,
+    /// when a robot saw it, 0 for a reported one, null for one never found).
+    pub found_at_s: Option<f64>,
+    /// `[knowledge]`: the robot that saw it (absent otherwise, and for a reported victim).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub found_by: Option<String>,
 }
 
 /// Results of one mission.
@@ -130,6 +134,10 @@ pub struct MissionReport {
     /// As `t50_s`, for 0.99.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t99_s: Option<f64>,
+    /// `[knowledge]`: when the last victim was found (absent while some victim is not, and
+    /// without `[knowledge]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub all_found_s: Option<f64>,
     /// Planned coordination (absent otherwise): the first joint plan's lower bound, seconds:
     /// the longest of the robots' first trips alone (shortest routes on the coordination
     /// graph through its victims to its exit, with no other robot), at `sim.max_speed` a

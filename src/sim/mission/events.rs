@@ -92,7 +92,7 @@ impl MissionState<'_> {
                     batch.retain(|c| !cells.contains(c));
                 }
                 self.agenda.deferred.retain(|b| !b.is_empty());
-                changed.extend(self.building.set_cells(&cells, false));
+                changed.extend(self.change_cells(&cells, false));
                 self.emit(rec, EventKind::Clear { cells: cells.len() });
                 format!("clear of {} cells", cells.len())
             }
@@ -113,6 +113,30 @@ impl MissionState<'_> {
                 format!("robot {name} failed")
             }
         }
+    }
+
+    /// Blocks (or frees) cells of the building. Under `[knowledge]` the true building changes
+    /// (Rapier's walls at once; the team learns of it only by sensing) and no planning cell
+    /// does; else the building the team plans on, returning the cells whose mask changed.
+    fn change_cells(&mut self, cells: &[usize], blocked: bool) -> Vec<usize> {
+        let Some(truth) = &mut self.truth else {
+            return self.building.set_cells(cells, blocked);
+        };
+        let g = truth.to_mut();
+        let value = if blocked {
+            crate::map::Cell::Occupied
+        } else {
+            crate::map::Cell::Free
+        };
+        for &i in cells {
+            let c = g.cell_of(i);
+            g.set(c, value);
+        }
+        let unknown_is_free = self.true_unknown_is_free();
+        let g = self.true_grid();
+        let walls = crate::sim::world::wall_rects(g, &g.blocked_mask(unknown_is_free));
+        self.world.set_walls(walls);
+        Vec::new()
     }
 
     /// The robots are told of the victims whose report delay is over (this runs every tick:
@@ -152,7 +176,7 @@ impl MissionState<'_> {
         let (later, now): (Vec<usize>, Vec<usize>) =
             cells.iter().copied().partition(|&c| self.near_robot(c));
         if !now.is_empty() {
-            changed.extend(self.building.set_cells(&now, true));
+            changed.extend(self.change_cells(&now, true));
         }
         let counts = (now.len(), later.len());
         if !later.is_empty() {
@@ -170,7 +194,7 @@ impl MissionState<'_> {
                 continue;
             }
             let batch = self.agenda.deferred.remove(k);
-            changed.extend(self.building.set_cells(&batch, true));
+            changed.extend(self.change_cells(&batch, true));
             self.emit(rec, EventKind::CellsClosed { cells: batch.len() });
             self.event_log.push(format!(
                 "{:.2} s: {} collapse cells closed after the robots left them",
@@ -182,7 +206,7 @@ impl MissionState<'_> {
 
     /// After the planning mask changed at `changed`: the plans solved again, the Rapier walls
     /// and the navigator rebuilt, the recorder shown the new map, a round called.
-    fn after_map_change(&mut self, rec: &mut dyn Recorder, changed: &[usize]) {
+    pub(crate) fn after_map_change(&mut self, rec: &mut dyn Recorder, changed: &[usize]) {
         match self
             .plans
             .resolve_on(&self.building.floor(), &self.scn.planner, changed)
@@ -199,8 +223,13 @@ impl MissionState<'_> {
             }
             Err(e) => self.abort = Some(format!("the plans could not be solved again: {e}")),
         }
-        let prep = super::prepared::Prepared::map_only(&self.building.floor());
-        self.world.set_walls(prep.walls.clone());
+        let mut prep = super::prepared::Prepared::map_only(&self.building.floor());
+        if self.truth.is_some() {
+            // The team's belief changed; the true walls stay as they are.
+            prep.true_walls = self.prep.true_walls.clone();
+        } else {
+            self.world.set_walls(prep.walls.clone());
+        }
         self.prep = std::sync::Arc::new(prep);
         self.plan_victims_found_in_rubble();
         rec.map_changed(&crate::sim::recorder::MapChange {
@@ -333,7 +362,7 @@ impl MissionState<'_> {
 
     /// The robots are told of victim `g`: its plan is solved (at its position, or the nearest
     /// admissible cell centre within the pick-up radius), and a round follows.
-    fn add_victim(&mut self, rec: &mut dyn Recorder, g: GoalSpec) {
+    pub(crate) fn add_victim(&mut self, rec: &mut dyn Recorder, g: GoalSpec) {
         let plan = self.plan_found_victim(&g);
         let planned = plan.is_some();
         let status = if plan.is_some() {
@@ -357,6 +386,7 @@ impl MissionState<'_> {
             pos: g.position,
             status,
             found_at: self.clock.time,
+            found_by: None,
             planned,
         });
         self.emit(

@@ -40,6 +40,7 @@ pub fn plan_coordination_without(
                 position: (!external.contains(&k)).then_some(r.start),
                 exit,
                 trip,
+                target: None,
             }
         })
         .collect();
@@ -56,6 +57,9 @@ pub struct PlanState {
     pub trip: Vec<usize>,
     /// Exit index.
     pub exit: usize,
+    /// Where it goes and stays instead of leaving by its exit (an exploring robot's frontier
+    /// target, after its trip: `docs/exploration.md`).
+    pub target: Option<[f64; 2]>,
 }
 
 /// Plans the scenario's robots together from `states` (one per robot, in scenario order).
@@ -87,7 +91,10 @@ pub fn plan_from_on(
     let mut used: Vec<usize> = states
         .iter()
         .filter(|st| st.position.is_some())
-        .flat_map(|st| st.trip.iter().copied().chain(std::iter::once(nv + st.exit)))
+        .flat_map(|st| {
+            let exit = st.target.is_none().then_some(nv + st.exit);
+            st.trip.iter().copied().chain(exit)
+        })
         .collect();
     used.sort_unstable();
     used.dedup();
@@ -105,6 +112,27 @@ pub fn plan_from_on(
         .iter()
         .map(|&g| all[g].solution.values.iter().map(|v| sign * v).collect())
         .collect();
+    // Each exploring robot's target is a goal of its own, its tie-break cost the straight-line
+    // distance to it (no MDP: a frontier target needs only the graph's hop field).
+    let grid = floor.grid;
+    let targets: Vec<(usize, [f64; 2])> = states
+        .iter()
+        .enumerate()
+        .filter(|(_, st)| st.position.is_some())
+        .filter_map(|(k, st)| st.target.map(|t| (k, t)))
+        .collect();
+    let target_costs: Vec<Vec<f64>> = targets
+        .iter()
+        .map(|&(_, t)| {
+            (0..grid.len())
+                .map(|i| crate::geom::dist(grid.cell_center(grid.cell_of(i)), t))
+                .collect()
+        })
+        .collect();
+    let target_names: Vec<String> = targets
+        .iter()
+        .map(|&(k, t)| format!("{}'s frontier target [{:.1}, {:.1}]", scn.robots[k].name, t[0], t[1]))
+        .collect();
     let goals: Vec<GoalInput<'_>> = used
         .iter()
         .zip(&costs)
@@ -113,12 +141,26 @@ pub fn plan_from_on(
             position: all[g].position,
             cost: c,
         })
+        .chain(targets.iter().zip(&target_costs).zip(&target_names).map(
+            |((&(_, t), c), name)| GoalInput {
+                name,
+                position: t,
+                cost: c,
+            },
+        ))
         .collect();
+    let target_slot = |k: usize| {
+        targets
+            .iter()
+            .position(|&(j, _)| j == k)
+            .map(|i| used.len() + i)
+    };
     let robots: Vec<RobotInput> = scn
         .robots
         .iter()
         .zip(states)
-        .map(|(r, st)| RobotInput {
+        .enumerate()
+        .map(|(k, (r, st))| RobotInput {
             name: r.name.clone(),
             position: st.position,
             radius: r.radius,
@@ -127,11 +169,12 @@ pub fn plan_from_on(
             } else {
                 Vec::new()
             },
-            exit: if st.position.is_some() {
-                slot(nv + st.exit)
-            } else {
-                0
+            exit: match (st.position, target_slot(k)) {
+                (Some(_), Some(t)) => t,
+                (Some(_), None) => slot(nv + st.exit),
+                (None, _) => 0,
             },
+            parks: st.position.is_some() && st.target.is_some(),
             rank: scn
                 .sim
                 .priority

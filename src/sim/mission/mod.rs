@@ -19,6 +19,7 @@ mod actuation;
 mod building;
 mod coordinator;
 mod events;
+mod explore;
 mod frame;
 mod intent;
 mod joint;
@@ -193,6 +194,13 @@ impl<'a> Mission<'a> {
         };
         let (coord, unplannable): (Box<dyn Coordinator>, _) = match prep.start() {
             Start::Reactive => (Box::new(reactive::Reactive::new(scn.robots.len())), None),
+            Start::Planned { coordination, .. } if scn.knowledge.is_some() => (
+                Box::new(planned::Planned::new(
+                    coordination.clone(),
+                    explore::ExploreRounds::default(),
+                )),
+                None,
+            ),
             Start::Planned { coordination, .. } => (
                 Box::new(planned::Planned::new(
                     coordination.clone(),
@@ -349,7 +357,8 @@ impl<'a> Mission<'a> {
             self.buf.actuation.actuate(st, &self.buf.commands, probe);
             rec.frame(frame::fill(&mut self.buf.frame, st));
             if let Some(s) = &mut self.sensing {
-                s.sense(st, &self.buf.frame, rec);
+                let scanned = s.sense(st, &self.buf.frame, rec);
+                explore::after_scans(st, s, scanned, rec);
             }
             match self.judge() {
                 Some(end) => self.conclude(rec, end),

@@ -35,6 +35,20 @@ impl End {
 /// that no robot can reach (and no `clear` event is still to come), or no working robot is
 /// left, or the plans could not be solved again.
 pub(crate) fn outcome(st: &MissionState<'_>) -> Option<End> {
+    let end = known_map_outcome(st)?;
+    // Under [knowledge] the victims never found fail the mission too.
+    Some(match (end, not_found(st)) {
+        (end, None) => end,
+        (End::Success, Some(why)) => End::failure(why),
+        (End::Failure { reason, deadlock }, Some(why)) => End::Failure {
+            reason: format!("{reason}; {why}"),
+            deadlock,
+        },
+    })
+}
+
+/// [`outcome`] over the victims the robots know of.
+fn known_map_outcome(st: &MissionState<'_>) -> Option<End> {
     if let Some(why) = &st.abort {
         return Some(End::failure(why.clone()));
     }
@@ -102,7 +116,8 @@ pub(crate) fn time_limit(st: &MissionState<'_>) -> Option<End> {
         .iter()
         .filter(|v| !matches!(v.status, VictimStatus::Rescued(..)))
         .count()
-        + st.agenda.unreported.len();
+        + st.agenda.unreported.len()
+        + st.explore.as_ref().map_or(0, |x| x.unfound().len());
     Some(End::failure(format!(
         "time limit of {:.0} s reached with {not_out} victim(s) not out",
         st.time_limit
@@ -149,7 +164,13 @@ pub(crate) fn report(st: &mut MissionState<'_>, end: &End, wall_time_s: f64) -> 
         End::Success => (None, false),
         End::Failure { reason, deadlock } => (Some(reason.clone()), *deadlock),
     };
+    let all_found_s = st.explore.as_ref().and_then(|x| {
+        x.unfound()
+            .is_empty()
+            .then(|| victims.iter().filter_map(|v| v.found_at_s).fold(0.0, f64::max))
+    });
     MissionReport {
+        all_found_s,
         makespan_s: if all_out {
             rescued.iter().copied().reduce(f64::max)
         } else {
@@ -191,8 +212,80 @@ fn victim_reports(st: &MissionState<'_>) -> Vec<VictimReport> {
                 rescued_by: by,
                 rescue_time_s: at,
                 status: status.to_string(),
-                found_at_s: x.found_at,
+                found_at_s: Some(x.found_at),
+                found_by: x.found_by.map(|k| st.robots[k].name.clone()),
             }
         })
+        .chain(st.explore.iter().flat_map(|x| {
+            x.unfound().into_iter().map(|name| VictimReport {
+                name,
+                rescued: false,
+                rescued_by: None,
+                rescue_time_s: None,
+                status: "not_found".to_string(),
+                found_at_s: None,
+                found_by: None,
+            })
+        }))
         .collect()
+}
+
+/// Under `[knowledge]`, once the robots are out: the victims never found, and why the search
+/// ended without them (a frontier the robots could not stand at, or none left with space
+/// unknown). `None` when every victim was found.
+fn not_found(st: &MissionState<'_>) -> Option<String> {
+    let x = st.explore.as_ref()?;
+    let names = x.unfound();
+    if names.is_empty() {
+        return None;
+    }
+    let mut why = format!("victims not found: {}", names.join(", "));
+    let found = x.victims.len() - names.len();
+    let expected = st.scn.knowledge.as_ref().and_then(|k| k.expected_victims);
+    if let Some(e) = expected.filter(|&e| found >= e) {
+        why.push_str(&format!("; the search stopped at the {e} victim(s) expected"));
+    } else if let Some(p) = x.unreachable.first() {
+        let more = x.unreachable.len() - 1;
+        why.push_str(&format!("; frontier unreachable at [{:.1}, {:.1}]", p[0], p[1]));
+        if more > 0 {
+            why.push_str(&format!(" (and {more} more)"));
+        }
+    } else if unknown_space_left(st) {
+        why.push_str("; no frontier left with unknown space remaining");
+    }
+    Some(why)
+}
+
+/// Whether a true free cell reachable from a start is still unknown to the team.
+fn unknown_space_left(st: &MissionState<'_>) -> bool {
+    let truth = st.true_grid();
+    let free = |i: usize| match truth.cells()[i] {
+        crate::map::Cell::Free => true,
+        crate::map::Cell::Unknown => st.true_unknown_is_free(),
+        crate::map::Cell::Occupied => false,
+    };
+    let mut seen = vec![false; truth.len()];
+    let mut queue = std::collections::VecDeque::new();
+    for r in &st.scn.robots {
+        if let Ok(c) = truth.world_to_cell(r.start) {
+            let i = truth.index(c);
+            if free(i) && !seen[i] {
+                seen[i] = true;
+                queue.push_back(i);
+            }
+        }
+    }
+    let known = st.building.grid().cells();
+    while let Some(i) = queue.pop_front() {
+        if known[i] == crate::map::Cell::Unknown {
+            return true;
+        }
+        for j in truth.neighbors4(i) {
+            if !seen[j] && free(j) {
+                seen[j] = true;
+                queue.push_back(j);
+            }
+        }
+    }
+    false
 }

@@ -35,6 +35,11 @@ pub const REPLAN_WAIT: f64 = 10.0;
 /// control tick).
 pub const REPLAN_MEMORY: usize = 32 << 20;
 
+/// Memory bound of each search of a round that sends robots to frontier targets, bytes: such
+/// rounds come every few seconds and are halved when they fail (`docs/exploration.md`), so a
+/// search that would need more is cut short and fewer robots move instead.
+pub const EXPLORE_MEMORY: usize = 8 << 20;
+
 /// The state of a plan's execution.
 struct Execution {
     coord: Arc<Coordination>,
@@ -463,6 +468,9 @@ impl<T: Targets> Planned<T> {
             .map(|k| st.robots[k].coordinated() || freeing.iter().any(|f| f.0 == k))
             .collect();
         let mut states = self.stands(st, &freeing);
+        if st.explore.is_some() {
+            super::explore::snap_stands(st, &mut states, margin);
+        }
         if let Replan::OffRoute(who) = why {
             self.plan_where_it_is(st, &mut states, who, margin);
         }
@@ -481,14 +489,50 @@ impl<T: Targets> Planned<T> {
             self.commit(st, rec, &states, &reenter, &freeing);
             return;
         }
-        let planned = plan_from_on(
+        let exploring = states.iter().any(|s| s.target.is_some());
+        let budget = if exploring { EXPLORE_MEMORY } else { REPLAN_MEMORY };
+        let mut planned = plan_from_on(
             &st.building.floor(),
             st.scn,
             &st.plans,
             &states,
-            REPLAN_MEMORY,
-        )
-        .or_else(|e| {
+            budget,
+        );
+        let movers: Vec<usize> = (0..n)
+            .filter(|&k| states[k].target.is_some() && states[k].target != states[k].position)
+            .collect();
+        if planned.is_err() && why == Replan::Round && !movers.is_empty() {
+            // The exploring robots' targets admit no joint plan (a search over budget in a
+            // crowd, mostly). Fewer of them move: the first half keep their targets and the
+            // others wait where they stand, halving until a plan comes out or every explorer
+            // waits (where it stands is always a place of its in a valid plan's end).
+            let full = states.clone();
+            let mut keep = movers.len() / 2;
+            loop {
+                let mut trial = full.clone();
+                for &k in &movers[keep..] {
+                    trial[k].target = trial[k].position;
+                }
+                planned = plan_from_on(
+                    &st.building.floor(),
+                    st.scn,
+                    &st.plans,
+                    &trial,
+                    budget,
+                );
+                if planned.is_ok() || keep == 0 {
+                    states = trial;
+                    break;
+                }
+                keep /= 2;
+            }
+            if keep == 0 {
+                self.targets.failed(st, &full);
+            } else {
+                self.targets.deferred(st);
+            }
+        }
+        let planned = planned.or_else(|e| {
             if why != Replan::Round {
                 return Err(e);
             }
@@ -543,11 +587,13 @@ impl<T: Targets> Planned<T> {
                         position: r.trapped_at().or(Some(r.pos)),
                         trip: r.trip.clone(),
                         exit,
+                        target: None,
                     },
                     None => PlanState {
                         position: r.coordinated().then(|| self.stop_point(st, k)),
                         trip: r.trip.clone(),
                         exit: r.exit,
+                        target: r.explore_target,
                     },
                 }
             })
@@ -638,6 +684,7 @@ impl<T: Targets> Planned<T> {
                     position,
                     trip: Vec::new(),
                     exit,
+                    target: None,
                 }
             })
             .collect()
@@ -654,7 +701,7 @@ fn holding_point(st: &MissionState<'_>, ex: &Execution, i: usize) -> [f64; 2] {
         // The goal of its plan: the victim itself, or the admissible point within the pick-up
         // radius that stands for a victim found beside a wall.
         st.plans.victims[r.trip[0]].position
-    } else if p + 1 >= route.len() && !r.to_victim() {
+    } else if p + 1 >= route.len() && !r.to_victim() && r.explore_target.is_none() {
         st.scn.exits[r.exit].position
     } else {
         ex.stop(i, p)

@@ -17,6 +17,9 @@ use crate::tasks::Trip;
 /// coordination, the joint plan or why there is none. Build it once per batch.
 pub struct Prepared {
     pub(crate) walls: Vec<Rect>,
+    /// Under `[knowledge]`: the true building's walls (Rapier's colliders), where `walls` are
+    /// those the team believes in.
+    pub(crate) true_walls: Option<Vec<Rect>>,
     pub(crate) nav: Navigator,
     coordination: Option<Result<Arc<Coordination>, String>>,
     /// Each robot's first trip ([`crate::tasks::initial_trips`]).
@@ -82,6 +85,10 @@ impl Prepared {
             }
         };
         let mut prep = Self::map_only(&scn.floor());
+        prep.true_walls = scn
+            .knowledge
+            .as_ref()
+            .map(|k| wall_rects(&k.truth, &k.truth.blocked_mask(k.truth_unknown_is_free)));
         prep.coordination = coordination;
         prep.trips = trips;
         prep.everyone_out_first = everyone_out_first;
@@ -94,11 +101,17 @@ impl Prepared {
         let blocked = floor.grid.blocked_mask(floor.unknown_is_free);
         Self {
             walls: wall_rects(floor.grid, &blocked),
+            true_walls: None,
             nav: Navigator::new(floor.grid, floor.admissible_mask()),
             coordination: None,
             trips: Vec::new(),
             everyone_out_first: false,
         }
+    }
+
+    /// The walls of Rapier's world: the true building's.
+    pub(crate) fn world_walls(&self) -> &[Rect] {
+        self.true_walls.as_deref().unwrap_or(&self.walls)
     }
 
     /// Each robot's first trip.

@@ -78,6 +78,9 @@ pub(crate) struct Robot {
     /// comes from its caller, the joint plans and the rounds leave it out, and the others see
     /// it only as a disc (their collision monitor keeps them off it).
     pub external: bool,
+    /// Under `[knowledge]`: the frontier target it drives to and stays at, instead of leaving
+    /// by its exit (`None`: it is on a trip, or heads out).
+    pub explore_target: Option<[f64; 2]>,
 }
 
 impl Robot {

@@ -8,7 +8,7 @@
 //! Every scan goes into one team belief ([`BeliefMap`], shared by all robots), and the share of
 //! the true free cells reachable from a start that some lidar has seen is sampled every
 //! simulated second (the report's `explored`, `t50_s`, `t90_s`, `t99_s`; a robot's
-//! `idle_scans` is the share of its scans that made no cell known).
+//! `idle_scans` is the share of its scans that saw no cell for the first time).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -37,12 +37,15 @@ pub(super) struct Sensing {
     belief: BeliefMap,
     /// The true free cells reachable from a start (at time 0), and how many of them are seen.
     reachable: Vec<bool>,
+    /// Cells some scan has seen (crossed or hit). Under `[knowledge]` the belief knows the
+    /// prior's cells from the start; what the lidars saw is counted here.
+    seen_mask: Vec<bool>,
     reachable_total: usize,
     seen: usize,
     /// `seen / reachable_total` at t = 0, 1, 2, ... s, and the next sample's time.
     explored: Vec<f64>,
     next_sample: f64,
-    /// Per robot: scans, and scans that made no cell known.
+    /// Per robot: scans, and scans that saw no cell for the first time.
     scan_count: Vec<u32>,
     idle: Vec<u32>,
 }
@@ -60,7 +63,7 @@ pub(super) struct SensingReport {
 
 /// The true free cells 4-connected to a robot's start.
 fn reachable_free(scn: &Scenario) -> Vec<bool> {
-    let g: &OccupancyGrid = &scn.grid;
+    let g: &OccupancyGrid = scn.knowledge.as_ref().map_or(&scn.grid, |k| &k.truth);
     let mut seen = vec![false; g.len()];
     let mut queue = std::collections::VecDeque::new();
     for r in &scn.robots {
@@ -91,8 +94,14 @@ impl Sensing {
         rng.set_stream(1);
         let reachable = reachable_free(scn);
         Self {
-            belief: BeliefMap::unknown(&scn.grid, LogOdds::default()),
+            // Under [knowledge] the belief starts from what the team knows at the start.
+            belief: if scn.knowledge.is_some() {
+                BeliefMap::from_prior(&scn.grid, LogOdds::default())
+            } else {
+                BeliefMap::unknown(&scn.grid, LogOdds::default())
+            },
             reachable_total: reachable.iter().filter(|r| **r).count(),
+            seen_mask: vec![false; reachable.len()],
             reachable,
             seen: 0,
             explored: Vec::new(),
@@ -147,7 +156,8 @@ impl Sensing {
 
     /// Scans from every robot in the building when a scan is due at the frame's time, and
     /// hands each to the recorder.
-    pub(super) fn sense(&mut self, st: &MissionState, frame: &Frame, rec: &mut dyn Recorder) {
+    /// Returns whether scans were taken.
+    pub(super) fn sense(&mut self, st: &MissionState, frame: &Frame, rec: &mut dyn Recorder) -> bool {
         for r in &frame.robots {
             let [vx, vy] = r.velocity;
             if (vx * vx + vy * vy).sqrt() > HEADING_SPEED {
@@ -160,7 +170,7 @@ impl Sensing {
             if sample {
                 self.sample(frame.time, rec);
             }
-            return;
+            return false;
         }
         self.next += self.period;
         self.discs.clear();
@@ -169,7 +179,7 @@ impl Sensing {
             center: r.position,
             radius: st.scn.robots[r.index].radius,
         }));
-        let grid = st.building.grid();
+        let grid = st.true_grid();
         for (d, r) in self.discs.iter().zip(&frame.robots) {
             // A broken-down robot's lidar is off; its disc is still seen.
             if r.phase == crate::sim::Phase::Failed {
@@ -178,7 +188,7 @@ impl Sensing {
             let scan = &mut self.scans[d.robot];
             self.lidar.scan_into(
                 grid,
-                st.scn.unknown_is_free,
+                st.true_unknown_is_free(),
                 d,
                 self.headings[d.robot],
                 frame.time,
@@ -188,21 +198,24 @@ impl Sensing {
             );
             rec.scan(scan);
             self.scan_count[d.robot] += 1;
-            let up = self.belief.integrate(scan);
-            if up.newly_known == 0 {
+            self.belief.integrate(scan);
+            let mut newly = 0;
+            for &i in scan.free.iter().chain(&scan.hits) {
+                let i = i as usize;
+                if !self.seen_mask[i] {
+                    self.seen_mask[i] = true;
+                    newly += 1;
+                    self.seen += usize::from(self.reachable[i]);
+                }
+            }
+            if newly == 0 {
                 self.idle[d.robot] += 1;
             }
-            let reachable = &self.reachable;
-            self.seen += self
-                .belief
-                .newly_known()
-                .iter()
-                .filter(|&&i| reachable[i])
-                .count();
         }
         if sample {
             self.sample(frame.time, rec);
         }
+        true
     }
 
     /// The explored share at a whole second, and the belief to the recorder.

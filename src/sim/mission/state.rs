@@ -39,6 +39,8 @@ pub(crate) struct Victim {
     pub status: VictimStatus,
     /// When the robots were told of it.
     pub found_at: f64,
+    /// The robot that saw it (`[knowledge]`), if one did.
+    pub found_by: Option<usize>,
     /// Whether its plan is its own: false for a victim found where no admissible cell is within
     /// the pick-up radius (inside rubble), which keeps a placeholder until a change of map lets
     /// it be planned.
@@ -105,6 +107,11 @@ pub(crate) struct MissionState<'a> {
     pub event_log: Vec<String>,
     /// Why the mission cannot go on (the plans could not be solved again after a change).
     pub abort: Option<String>,
+    /// Under `[knowledge]`: the true building as it is now (the scenario's `knowledge.truth`
+    /// until an event changes it; `building` is then what the team believes), and the
+    /// exploration's state.
+    pub truth: Option<std::borrow::Cow<'a, crate::map::OccupancyGrid>>,
+    pub explore: Option<super::explore::Exploration>,
 }
 
 impl<'a> MissionState<'a> {
@@ -117,7 +124,7 @@ impl<'a> MissionState<'a> {
         noise: NoiseConfig,
         time_limit: f64,
     ) -> Self {
-        let mut world = World::with_walls(prep.walls.clone(), scn.sim.dt);
+        let mut world = World::with_walls(prep.world_walls().to_vec(), scn.sim.dt);
         let robots = (0..scn.robots.len())
             .map(|k| first_robot(scn, plans, &prep, &mut world, k))
             .collect();
@@ -136,6 +143,7 @@ impl<'a> MissionState<'a> {
                     pos: v.position,
                     status: VictimStatus::Waiting,
                     found_at: 0.0,
+                    found_by: None,
                     planned: true,
                 })
                 .collect(),
@@ -153,9 +161,16 @@ impl<'a> MissionState<'a> {
             last_progress: 0.0,
             agenda: Agenda {
                 pending: scn.events.iter().cloned().collect(),
+                // Under [knowledge] the reported victims are told at time 0, as found ones.
+                unreported: scn
+                    .knowledge
+                    .iter()
+                    .flat_map(|k| k.victims.iter().filter(|v| v.1).map(|v| (0.0, v.0.clone())))
+                    .collect(),
                 ..Default::default()
             },
-            round_due: false,
+            // Under [knowledge] the first round sends the robots exploring.
+            round_due: scn.knowledge.is_some(),
             event_log: if prep.everyone_out_first {
                 vec![
                     "0.00 s: the first trips admit no joint plan: every robot goes out first"
@@ -165,10 +180,35 @@ impl<'a> MissionState<'a> {
                 Vec::new()
             },
             abort: None,
+            truth: scn
+                .knowledge
+                .as_ref()
+                .map(|k| std::borrow::Cow::Borrowed(&k.truth)),
+            explore: scn
+                .knowledge
+                .as_ref()
+                .map(|k| super::explore::Exploration::new(scn, k)),
             scn,
             building: Building::new(scn),
             plans: plans.clone(),
             prep,
+        }
+    }
+
+    /// The true building as it is now: the map (with the events so far); under `[knowledge]`
+    /// not what the team plans on.
+    pub fn true_grid(&self) -> &crate::map::OccupancyGrid {
+        match &self.truth {
+            Some(t) => t,
+            None => self.building.grid(),
+        }
+    }
+
+    /// Whether the true building's unknown cells are free.
+    pub fn true_unknown_is_free(&self) -> bool {
+        match &self.scn.knowledge {
+            Some(k) => k.truth_unknown_is_free,
+            None => self.scn.unknown_is_free,
         }
     }
 
@@ -312,6 +352,7 @@ fn first_robot(
             wait_s: None,
         },
         external: false,
+        explore_target: None,
     };
     robot.begin_trip();
     robot

@@ -85,7 +85,10 @@ fn pick_up(
 /// carries: they are out. A round of assignment follows while victims wait.
 fn drop_off(st: &mut MissionState<'_>, rec: &mut dyn Recorder, k: usize) {
     let e = st.robots[k].exit;
-    if dist(st.robots[k].pos, st.scn.exits[e].position) > st.scn.sim.exit_radius {
+    // An exploring robot passing its exit stays in.
+    if st.robots[k].explore_target.is_some()
+        || dist(st.robots[k].pos, st.scn.exits[e].position) > st.scn.sim.exit_radius
+    {
         return;
     }
     let time = st.time();
@@ -115,7 +118,8 @@ fn drop_off(st: &mut MissionState<'_>, rec: &mut dyn Recorder, k: usize) {
         st.victims[v].status == VictimStatus::Waiting
             && !st.robots.iter().any(|r| r.trip.contains(&v))
     });
-    if waiting_alone {
+    // Under [knowledge], while the search goes on, a round sends it back in to explore.
+    if waiting_alone || st.explore.as_ref().is_some_and(|x| !x.over) {
         st.round_due = true;
     }
 }
@@ -129,11 +133,19 @@ pub(crate) trait Targets {
     /// with the exit each goes in by.
     fn round(
         &mut self,
-        st: &MissionState<'_>,
+        st: &mut MissionState<'_>,
         states: &mut [PlanState],
         in_play: &[bool],
         margin: f64,
     ) -> Vec<(usize, usize)>;
+
+    /// The round's targets in `states` admitted no joint plan (a hook for targets that can be
+    /// given up: exploration blacklists them).
+    fn failed(&mut self, _st: &mut MissionState<'_>, _states: &[PlanState]) {}
+
+    /// Some of the round's targets in `states` were held back so that a joint plan came out:
+    /// the round is to be tried again soon.
+    fn deferred(&mut self, _st: &mut MissionState<'_>) {}
 }
 
 /// Rounds of assignment over the victims waiting ([`crate::tasks::plan_round`], the rule of
@@ -148,11 +160,12 @@ impl Targets for TaskRounds {
     /// of the others going in (the way between exits outside costs its straight-line length).
     fn round(
         &mut self,
-        st: &MissionState<'_>,
+        st: &mut MissionState<'_>,
         states: &mut [PlanState],
         in_play: &[bool],
         margin: f64,
     ) -> Vec<(usize, usize)> {
+        let st = &*st;
         let free = free_robots(st, states, in_play, margin);
         let pool: Vec<usize> = (0..st.victims.len())
             .filter(|&v| st.victims[v].status == VictimStatus::Waiting)
@@ -210,7 +223,7 @@ impl Targets for TaskRounds {
 
 /// Whether a disc of robot `k` at `p` is clear of every robot's stop in `stops` and of the
 /// robots `others` going in.
-fn clear_at(
+pub(crate) fn clear_at(
     st: &MissionState<'_>,
     stops: &[PlanState],
     margin: f64,
@@ -532,6 +545,7 @@ pub(crate) fn commit_trips(
         if !st.robots[k].coordinated() {
             continue;
         }
+        st.robots[k].explore_target = ps.target;
         if st.robots[k].assign(&ps.trip, ps.exit) && !ps.trip.is_empty() {
             st.emit(
                 rec,

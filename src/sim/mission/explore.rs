@@ -1,0 +1,650 @@
+//! Phase 6c under `[knowledge]`: what the scans taught the team (the searched cells, victims
+//! seen, the belief taken into the planning building at most once a second), and the rounds
+//! that send free robots to frontiers ([`ExploreRounds`], a [`Targets`]). The rules are in
+//! `docs/exploration.md`; the frontier and its assignment in [`crate::explore`].
+
+use super::joint::PlanState;
+use super::sense::Sensing;
+use super::state::MissionState;
+use super::tasks::{TaskRounds, Targets};
+use crate::explore::{self, Candidate, Frontier, View};
+use crate::map::Cell;
+use crate::scenario::{ExploreStrategy, GoalSpec, Knowledge, Scenario};
+use crate::sim::controller::dist;
+use crate::sim::recorder::Recorder;
+
+/// Seconds between two updates of the planning building from the belief.
+pub const SYNC_PERIOD: f64 = 1.0;
+
+/// How far (metres, over believed-free cells) a frontier group's standing point may be from it.
+pub const STAND_REACH: f64 = 4.0;
+
+/// Distance (metres) within which a standing point counts as one blacklisted.
+pub const BLACKLIST_RADIUS: f64 = 1.0;
+
+/// Rounds whose targets admitted no joint plan before a target is given up.
+pub const MAX_PLAN_FAILURES: u32 = 3;
+
+/// Seconds after such a round before the next is asked for.
+pub const RETRY_AFTER: f64 = 2.0;
+
+/// A robot within this distance (metres) of its target has reached it.
+const ARRIVED: f64 = 0.5;
+
+/// A victim of the scenario under `[knowledge]`.
+#[derive(Debug, Clone)]
+pub(crate) struct Hidden {
+    pub spec: GoalSpec,
+    /// Seen (or reported).
+    pub found: bool,
+}
+
+/// What the team has searched and where exploration stands.
+#[derive(Debug, Clone)]
+pub(crate) struct Exploration {
+    /// Per cell: a beam crossed it within the victim range.
+    pub searched: Vec<bool>,
+    /// Per robot: cells it was first to search since its last target was given.
+    pub searched_by: Vec<usize>,
+    /// The victim range, metres.
+    pub see: f64,
+    pub victims: Vec<Hidden>,
+    /// Standing points given up (reached without gain, or admitting no joint plan).
+    pub blacklist: Vec<[f64; 2]>,
+    /// Frontier groups without a standing point, and blacklisted targets, at the last round.
+    pub unreachable: Vec<[f64; 2]>,
+    /// No target is left (or every expected victim is found): free robots head out.
+    pub over: bool,
+    /// Targets whose round admitted no joint plan, with how many times; one is given up at
+    /// [`MAX_PLAN_FAILURES`].
+    failures: Vec<([f64; 2], u32)>,
+    /// A round is asked for again at this time (after a round whose targets admitted no plan).
+    retry_at: Option<f64>,
+    next_sync: f64,
+    strategy: ExploreStrategy,
+    min_cells: usize,
+    expected: Option<usize>,
+}
+
+impl Exploration {
+    pub fn new(scn: &Scenario, k: &Knowledge) -> Self {
+        let see = scn.sensing.map_or(5.0, |s| s.victim_range_m);
+        Self {
+            searched: vec![false; scn.grid.len()],
+            searched_by: vec![0; scn.robots.len()],
+            see,
+            victims: k
+                .victims
+                .iter()
+                .map(|(spec, known)| Hidden {
+                    spec: spec.clone(),
+                    found: *known,
+                })
+                .collect(),
+            blacklist: Vec::new(),
+            unreachable: Vec::new(),
+            over: false,
+            failures: Vec::new(),
+            retry_at: None,
+            next_sync: 0.0,
+            strategy: k.strategy,
+            min_cells: (k.min_frontier_m / scn.grid.resolution()).ceil().max(1.0) as usize,
+            expected: k.expected_victims,
+        }
+    }
+
+    /// Names of the victims no robot has seen.
+    pub fn unfound(&self) -> Vec<String> {
+        self.victims
+            .iter()
+            .filter(|v| !v.found)
+            .map(|v| v.spec.name.clone())
+            .collect()
+    }
+
+    /// Whether the team has found the victims it was told to expect.
+    fn expected_found(&self, found_now: usize) -> bool {
+        self.expected.is_some_and(|e| found_now >= e)
+    }
+
+    fn blacklisted(&self, p: [f64; 2]) -> bool {
+        self.blacklist.iter().any(|&b| dist(b, p) < BLACKLIST_RADIUS)
+    }
+}
+
+/// Phase 6c: the scans of this tick (`scanned`) searched cells and may have seen victims; the
+/// belief goes into the planning building once a [`SYNC_PERIOD`].
+pub(crate) fn after_scans(
+    st: &mut MissionState<'_>,
+    sensing: &Sensing,
+    scanned: bool,
+    rec: &mut dyn Recorder,
+) {
+    if st.explore.is_none() {
+        return;
+    }
+    if scanned {
+        mark_searched(st, sensing);
+        see_victims(st, rec);
+    }
+    let due = st
+        .explore
+        .as_ref()
+        .is_some_and(|x| st.time() + 1e-9 >= x.next_sync);
+    if due {
+        if let Some(x) = &mut st.explore {
+            x.next_sync += SYNC_PERIOD;
+        }
+        sync_belief(st, sensing, rec);
+    }
+}
+
+/// The cells this tick's scans crossed within the victim range become searched.
+fn mark_searched(st: &mut MissionState<'_>, sensing: &Sensing) {
+    let time = st.time();
+    let grid = st.building.grid();
+    let Some(x) = &mut st.explore else { return };
+    let mut progress = false;
+    for scan in sensing.scans() {
+        if (scan.time - time).abs() > 1e-6 {
+            continue;
+        }
+        for &i in &scan.free {
+            let i = i as usize;
+            if x.searched[i] {
+                continue;
+            }
+            let c = grid.cell_center(grid.cell_of(i));
+            if dist(c, scan.origin) <= x.see {
+                x.searched[i] = true;
+                x.searched_by[scan.robot] += 1;
+                progress = true;
+            }
+        }
+    }
+    if progress {
+        st.last_progress = time;
+    }
+}
+
+/// A victim is found when a working robot in the building is within the victim range of it
+/// with a line of sight through the true building.
+fn see_victims(st: &mut MissionState<'_>, rec: &mut dyn Recorder) {
+    let Some(x) = &st.explore else { return };
+    let see = x.see;
+    let mut seen: Vec<(usize, usize)> = Vec::new();
+    for (v, h) in x.victims.iter().enumerate() {
+        if h.found {
+            continue;
+        }
+        let by = (0..st.robots.len()).find(|&k| {
+            let r = &st.robots[k];
+            r.active()
+                && dist(r.pos, h.spec.position) <= see
+                && crate::map::ray::line_of_sight(
+                    st.true_grid(),
+                    st.true_unknown_is_free(),
+                    r.pos,
+                    h.spec.position,
+                )
+        });
+        if let Some(k) = by {
+            seen.push((v, k));
+        }
+    }
+    for (v, k) in seen {
+        let spec = match &mut st.explore {
+            Some(x) => {
+                x.victims[v].found = true;
+                x.victims[v].spec.clone()
+            }
+            None => return,
+        };
+        st.add_victim(rec, spec);
+        if let Some(last) = st.victims.last_mut() {
+            last.found_by = Some(k);
+        }
+        let (name, robot) = (st.victims[st.victims.len() - 1].spec.name.clone(), st.robots[k].name.clone());
+        st.log(format_args!("victim {name} seen by {robot}"));
+    }
+}
+
+/// The planning building takes the belief's cells that changed class (free or occupied;
+/// unknown cells stay blocked), the plans are solved again on it, and a round is called when
+/// the change blocked a cell a robot could stand on (a route may cross it) or a robot's target
+/// has nothing left to see.
+fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recorder) {
+    let belief = sensing.belief();
+    let grid = st.building.grid();
+    let mut to_block = Vec::new();
+    let mut to_free = Vec::new();
+    for (i, &c) in grid.cells().iter().enumerate() {
+        match (belief.cell(i), c) {
+            (Cell::Occupied, Cell::Occupied) | (Cell::Free, Cell::Free) | (Cell::Unknown, _) => {}
+            (Cell::Occupied, _) => to_block.push(i),
+            (Cell::Free, _) => to_free.push(i),
+        }
+    }
+    let mut changed = st.building.set_cells(&to_block, true);
+    changed.extend(st.building.set_cells(&to_free, false));
+    if !changed.is_empty() {
+        changed.sort_unstable();
+        changed.dedup();
+        let round = st.round_due;
+        st.after_map_change(rec, &changed);
+        // A map change calls a round only when it may cut a route: a cell where a robot could
+        // stand cannot now (its mask changed, and it is not admissible: a wall seen on it or
+        // within the inflation distance of it). Cells becoming free widen the frontier, which
+        // arrivals act on. (Checking only the cells seen blocked missed the stops the new
+        // wall's inflation took: a robot drove on for a stop too near a wall, the collision
+        // monitor held it there, and the watchdog called a deadlock.)
+        let cut = changed.iter().any(|&c| !st.nav().admissible(c));
+        st.round_due = round || cut;
+    }
+    let stale = {
+        let Some(x) = &st.explore else { return };
+        let view_cells = ViewCells::of(st);
+        let view = view_cells.view(st);
+        st.robots.iter().any(|r| {
+            r.active()
+                && r.explore_target
+                    .is_some_and(|t| explore::gain_at(&view, t, x.see) == 0 && dist(r.pos, t) > ARRIVED)
+        })
+    };
+    if stale {
+        st.round_due = true;
+    }
+    let retry = st
+        .explore
+        .as_ref()
+        .and_then(|x| x.retry_at)
+        .is_some_and(|t| st.time() + 1e-9 >= t);
+    if retry {
+        st.round_due = true;
+        if let Some(x) = &mut st.explore {
+            x.retry_at = None;
+        }
+    }
+    let arrived = st.robots.iter().any(|r| {
+        r.active() && r.explore_target.is_some_and(|t| dist(r.pos, t) <= ARRIVED)
+    });
+    if arrived {
+        st.round_due = true;
+    }
+}
+
+/// The cell classes a [`View`] borrows.
+struct ViewCells {
+    occupied: Vec<bool>,
+    free: Vec<bool>,
+    admissible: Vec<bool>,
+}
+
+impl ViewCells {
+    fn of(st: &MissionState<'_>) -> Self {
+        let g = st.building.grid();
+        Self {
+            occupied: g.cells().iter().map(|&c| c == Cell::Occupied).collect(),
+            free: g.cells().iter().map(|&c| c == Cell::Free).collect(),
+            admissible: st.building.floor().admissible_mask(),
+        }
+    }
+
+    fn view<'v>(&'v self, st: &'v MissionState<'_>) -> View<'v> {
+        let g = st.building.grid();
+        View {
+            width: g.width(),
+            height: g.height(),
+            resolution: g.resolution(),
+            origin: g.origin(),
+            searched: &st.explore.as_ref().expect("under [knowledge]").searched,
+            occupied: &self.occupied,
+            free: &self.free,
+            admissible: &self.admissible,
+        }
+    }
+}
+
+/// The rounds under `[knowledge]`: found victims first ([`TaskRounds`]), then every free robot
+/// in the building without a trip gets a frontier target by the scenario's strategy, or waits
+/// where it stands when there are more such robots than targets; once no target is left (or
+/// every expected victim is found) they head out.
+#[derive(Debug, Default)]
+pub(crate) struct ExploreRounds {
+    /// Per robot, the target it was given last.
+    given: Vec<Option<[f64; 2]>>,
+}
+
+impl Targets for ExploreRounds {
+    fn round(
+        &mut self,
+        st: &mut MissionState<'_>,
+        states: &mut [PlanState],
+        in_play: &[bool],
+        margin: f64,
+    ) -> Vec<(usize, usize)> {
+        let mut reenter = TaskRounds.round(st, states, in_play, margin);
+        self.given.resize(st.robots.len(), None);
+        self.blacklist_fruitless(st);
+        let searching = st.explore.as_ref().is_some_and(|x| !x.over);
+        let going_in: Vec<usize> = if searching {
+            send_back_in(st, states, margin, &mut reenter)
+        } else {
+            Vec::new()
+        };
+        let explorers: Vec<usize> = (0..st.robots.len())
+            .filter(|&k| {
+                (in_play[k] || going_in.contains(&k))
+                    && states[k].position.is_some()
+                    && states[k].trip.is_empty()
+                    && st.robots[k].carrying.is_empty()
+                    && !st.robots[k].external
+            })
+            .collect();
+        for s in states.iter_mut() {
+            s.target = None;
+        }
+        let found = st.explore.as_ref().map_or(0, |x| x.victims.iter().filter(|v| v.found).count());
+        if st.explore.as_ref().is_none_or(|x| x.over || x.expected_found(found)) {
+            self.finish(st);
+            return reenter;
+        }
+        let cells = ViewCells::of(st);
+        let (frontier, mut unreachable, see, strategy) = {
+            let x = st.explore.as_ref().expect("under [knowledge]");
+            let view = cells.view(st);
+            let mut f = explore::frontier_targets(&view, x.min_cells, STAND_REACH, x.see);
+            let (kept, dropped): (Vec<_>, Vec<_>) =
+                f.targets.into_iter().partition(|t| !x.blacklisted(t.point));
+            f.targets = kept;
+            let mut u: Vec<[f64; 2]> = f.unreachable.iter().map(|u| u.at).collect();
+            u.extend(dropped.iter().map(|t| t.point));
+            (f, u, x.see, x.strategy)
+        };
+        let view = cells.view(st);
+        let candidates: Vec<Candidate> = explorers
+            .iter()
+            .map(|&k| {
+                let p = states[k].position.expect("explorers stand in the building");
+                let d = explore::distances_from(&view, st.nav().cell_at(p));
+                Candidate {
+                    robot: k,
+                    cost: frontier.targets.iter().map(|t| d[t.stand]).collect(),
+                }
+            })
+            .collect();
+        // Targets that no robot of the team can reach, from where any stands or from any exit,
+        // count as unreachable frontier; those only the explorers of this round cannot reach
+        // wait for a robot that can (it is on a trip now).
+        let sources: Vec<usize> = states
+            .iter()
+            .filter_map(|s| s.position)
+            .chain(st.scn.exits.iter().map(|e| e.position))
+            .map(|p| st.nav().cell_at(p))
+            .collect();
+        let team = explore::reachable_from(&view, &sources);
+        let reachable: Vec<bool> = frontier.targets.iter().map(|t| team[t.stand]).collect();
+        unreachable.extend(
+            frontier
+                .targets
+                .iter()
+                .zip(&reachable)
+                .filter(|(_, r)| !**r)
+                .map(|(t, _)| t.point),
+        );
+        if !reachable.iter().any(|&r| r) {
+            if let Some(x) = &mut st.explore {
+                x.unreachable = unreachable;
+            }
+            // Robots with trips keep them; the explorers head out.
+            if !explorers.is_empty() {
+                self.finish(st);
+            }
+            return reenter;
+        }
+        let assignments = explore::assign(strategy, &frontier.targets, &candidates, see);
+        let parks = park(st, states, &explorers, &assignments, &frontier, margin, &view);
+        if let Some(x) = &mut st.explore {
+            x.unreachable = unreachable;
+        }
+        for (k, p, frontier_target) in parks {
+            states[k].target = Some(p);
+            // A robot told to wait where it stands was given no target: nothing to give up.
+            self.given[k] = frontier_target.then_some(p);
+            if let Some(x) = &mut st.explore {
+                x.searched_by[k] = 0;
+            }
+        }
+        reenter
+    }
+
+    /// The round's frontier targets admitted no joint plan (the explorers wait where they
+    /// stand meanwhile): each counts a failure, is given up at [`MAX_PLAN_FAILURES`], and a
+    /// round is asked for again after [`RETRY_AFTER`] (a crowd that jams one round often
+    /// clears by the next, as robots on trips move on).
+    fn failed(&mut self, st: &mut MissionState<'_>, states: &[PlanState]) {
+        let now = st.time();
+        let Some(x) = &mut st.explore else { return };
+        for (s, given) in states.iter().zip(&self.given) {
+            let (Some(t), Some(g)) = (s.target, given) else { continue };
+            if dist(t, *g) > 1e-9 || s.position.is_some_and(|p| dist(p, t) <= ARRIVED) {
+                continue;
+            }
+            match x.failures.iter_mut().find(|f| dist(f.0, t) < BLACKLIST_RADIUS) {
+                Some(f) => {
+                    f.1 += 1;
+                    if f.1 >= MAX_PLAN_FAILURES {
+                        x.blacklist.push(t);
+                    }
+                }
+                None => x.failures.push((t, 1)),
+            }
+        }
+        self.given.iter_mut().for_each(|g| *g = None);
+        x.retry_at = Some(now + RETRY_AFTER);
+    }
+
+    fn deferred(&mut self, st: &mut MissionState<'_>) {
+        let now = st.time();
+        if let Some(x) = &mut st.explore {
+            x.retry_at = Some(now + RETRY_AFTER);
+        }
+    }
+}
+
+impl ExploreRounds {
+    /// A robot that reached the target it was given and searched nothing new on the way
+    /// blacklists it (a frontier it cannot see past).
+    fn blacklist_fruitless(&mut self, st: &mut MissionState<'_>) {
+        let Some(x) = &mut st.explore else { return };
+        for (k, g) in self.given.iter_mut().enumerate() {
+            let Some(t) = *g else { continue };
+            if dist(st.robots[k].pos, t) <= ARRIVED {
+                if x.searched_by[k] == 0 {
+                    x.blacklist.push(t);
+                }
+                *g = None;
+            }
+        }
+    }
+
+    /// Exploration is over: no robot explores from now on.
+    fn finish(&mut self, st: &mut MissionState<'_>) {
+        if let Some(x) = &mut st.explore {
+            if !x.over {
+                x.over = true;
+                st.log(format_args!("exploration over"));
+            }
+        }
+        self.given.iter_mut().for_each(|g| *g = None);
+    }
+}
+
+/// Distance (metres) within which a robot standing where the belief no longer admits it is
+/// planned from the nearest admissible cell instead ([`snap_stands`]).
+pub const SNAP_REACH: f64 = 2.0;
+
+/// Where the team's building changed around a robot (a wall it just saw lies within the
+/// inflation distance of its stop), the stop is no longer admissible and no joint plan could
+/// start there: each such robot is planned from the nearest admissible cell centre within
+/// [`SNAP_REACH`] that is clear of the other robots' stops, and drives there first. A robot
+/// with none keeps its stop (the plan fails, and the round is tried again later).
+pub(crate) fn snap_stands(st: &MissionState<'_>, states: &mut [PlanState], margin: f64) {
+    let g = st.building.grid();
+    let res = g.resolution();
+    let span = (SNAP_REACH / res).ceil() as i64;
+    for k in 0..states.len() {
+        let Some(p) = states[k].position else { continue };
+        let here = st.nav().cell_at(p);
+        if st.nav().admissible(here) {
+            continue;
+        }
+        let (c0, r0) = ((here % g.width()) as i64, (here / g.width()) as i64);
+        let mut best: Option<([f64; 2], f64)> = None;
+        for r in (r0 - span).max(0)..=(r0 + span).min(g.height() as i64 - 1) {
+            for c in (c0 - span).max(0)..=(c0 + span).min(g.width() as i64 - 1) {
+                let i = r as usize * g.width() + c as usize;
+                if !st.nav().admissible(i) {
+                    continue;
+                }
+                let q = g.cell_center(g.cell_of(i));
+                let d = dist(p, q);
+                let clear = (0..states.len()).all(|j| {
+                    j == k
+                        || states[j].position.is_none_or(|o| {
+                            dist(o, q) >= st.robots[k].radius + st.robots[j].radius + margin
+                        })
+                });
+                if d <= SNAP_REACH && clear && best.is_none_or(|(_, b)| d < b) {
+                    best = Some((q, d));
+                }
+            }
+        }
+        if let Some((q, _)) = best {
+            states[k].position = Some(q);
+        }
+    }
+}
+
+/// Robots outside (out with their victims, say) go back in to explore while the search goes
+/// on: each by the first usable exit clear of every robot's stop and of the others going in.
+/// Returns them; `reenter` gets each with its exit.
+fn send_back_in(
+    st: &MissionState<'_>,
+    states: &mut [PlanState],
+    margin: f64,
+    reenter: &mut Vec<(usize, usize)>,
+) -> Vec<usize> {
+    let mut going: Vec<(usize, [f64; 2])> = reenter
+        .iter()
+        .filter_map(|&(k, _)| states[k].position.map(|p| (k, p)))
+        .collect();
+    let mut out = Vec::new();
+    for k in 0..st.robots.len() {
+        let r = &st.robots[k];
+        if r.state != super::robot::RobotState::Exited || r.external || states[k].position.is_some()
+        {
+            continue;
+        }
+        let entry = (0..st.scn.exits.len()).find(|&e| {
+            st.exit_usable(e)
+                && super::tasks::clear_at(st, states, margin, k, st.scn.exits[e].position, &going)
+        });
+        if let Some(e) = entry {
+            let p = st.scn.exits[e].position;
+            states[k].position = Some(p);
+            states[k].trip.clear();
+            states[k].exit = e;
+            going.push((k, p));
+            reenter.push((k, e));
+            out.push(k);
+        }
+    }
+    out
+}
+
+/// The standing point of each assigned explorer (its target's, or the nearest admissible cell
+/// to it clear of the points taken before and of every goal of the robots on trips), and for
+/// the explorers without a target their own stop when it is clear; an explorer with neither
+/// heads out. Points are at least the coordination distance apart, so the joint plan's end
+/// configuration is valid.
+fn park(
+    st: &MissionState<'_>,
+    states: &[PlanState],
+    explorers: &[usize],
+    assignments: &[explore::Assignment],
+    frontier: &Frontier,
+    margin: f64,
+    view: &View<'_>,
+) -> Vec<(usize, [f64; 2], bool)> {
+    let mut taken: Vec<(usize, [f64; 2])> = Vec::new();
+    let mut targeted: Vec<usize> = Vec::new();
+    // The goals of robots on trips, and every exit: no explorer parks on them.
+    let mut fixed: Vec<[f64; 2]> = st.scn.exits.iter().map(|e| e.position).collect();
+    for (k, s) in states.iter().enumerate() {
+        if s.position.is_some() && !explorers.contains(&k) {
+            fixed.extend(s.trip.iter().map(|&v| st.plans.victims[v].position));
+            if let Some(p) = s.position {
+                if s.trip.is_empty() && st.robots[k].carrying.is_empty() {
+                    fixed.push(p);
+                }
+            }
+        }
+    }
+    let rmax = st.robots.iter().map(|r| r.radius).fold(0.0, f64::max);
+    let need = 2.0 * rmax + margin + 0.05;
+    let clear = |p: [f64; 2], taken: &[(usize, [f64; 2])]| {
+        fixed.iter().all(|&q| dist(p, q) >= need) && taken.iter().all(|&(_, q)| dist(p, q) >= need)
+    };
+    let nearest_clear = |from: usize, taken: &[(usize, [f64; 2])]| -> Option<[f64; 2]> {
+        let mut seen = vec![false; view.width * view.height];
+        let mut q = std::collections::VecDeque::from([(from, 0u32)]);
+        seen[from] = true;
+        let max_hops = (6.0 / view.resolution).ceil() as u32;
+        while let Some((i, h)) = q.pop_front() {
+            let p = view.center(i);
+            if view.admissible[i] && clear(p, taken) {
+                return Some(p);
+            }
+            if h >= max_hops {
+                continue;
+            }
+            let (w, c, r) = (view.width, i % view.width, i / view.width);
+            let n = [
+                (c > 0).then(|| i - 1),
+                (c + 1 < w).then(|| i + 1),
+                (r > 0).then(|| i - w),
+                (r + 1 < view.height).then(|| i + w),
+            ];
+            for j in n.into_iter().flatten() {
+                if !seen[j] && view.admissible[j] {
+                    seen[j] = true;
+                    q.push_back((j, h + 1));
+                }
+            }
+        }
+        None
+    };
+    for a in assignments {
+        let t = &frontier.targets[a.target];
+        if let Some(p) = nearest_clear(t.stand, &taken) {
+            taken.push((a.robot, p));
+            targeted.push(a.robot);
+        }
+    }
+    for &k in explorers {
+        if taken.iter().any(|&(j, _)| j == k) {
+            continue;
+        }
+        let Some(here) = states[k].position else { continue };
+        if clear(here, &taken) {
+            taken.push((k, here));
+        } else if let Some(p) = nearest_clear(st.nav().cell_at(here), &taken) {
+            taken.push((k, p));
+        }
+    }
+    taken
+        .into_iter()
+        .map(|(k, p)| (k, p, targeted.contains(&k)))
+        .collect()
+}
