@@ -34,7 +34,10 @@ fn floor(name: &str, rows: &[&str], body: &str) -> Scenario {
 fn assert_clean(r: &MissionReport, what: &str) {
     assert_eq!(r.robot_contacts, 0, "{what}: {r:?}");
     assert!(!r.deadlock, "{what}: {:?}", r.failure);
-    assert!(r.robots.iter().all(|x| x.wall_contacts == 0), "{what}: wall contacts");
+    assert!(
+        r.robots.iter().all(|x| x.wall_contacts == 0),
+        "{what}: wall contacts"
+    );
 }
 
 /// Families explored from nothing: every victim found and out, no contact, and the search
@@ -52,7 +55,13 @@ fn families_explored_from_nothing_rescue_every_victim_without_contact() {
         (Family::Crowd, 3, 4),
     ] {
         for strategy in ["coordinated", "nearest"] {
-            let scn = family(kind, seed, n, Explore::Unknown, &format!("strategy = \"{strategy}\""));
+            let scn = family(
+                kind,
+                seed,
+                n,
+                Explore::Unknown,
+                &format!("strategy = \"{strategy}\""),
+            );
             let what = format!("{} {strategy}", scn.name);
             let r = run(&scn);
             assert_clean(&r, &what);
@@ -67,7 +76,10 @@ fn families_explored_from_nothing_rescue_every_victim_without_contact() {
             let all = r.all_found_s.expect("all found");
             assert!(r.makespan_s.unwrap() > all);
             let explored = r.explored.as_ref().expect("explored");
-            assert!(explored.windows(2).all(|w| w[1] >= w[0]), "{what}: explored never drops");
+            assert!(
+                explored.windows(2).all(|w| w[1] >= w[0]),
+                "{what}: explored never drops"
+            );
         }
     }
     assert_eq!(ok, 14);
@@ -202,7 +214,11 @@ prior = "none"
     assert!(!r.success);
     let why = r.failure.clone().unwrap();
     assert!(why.starts_with("victims not found: hidden"), "{why}");
-    let v: Vec<_> = r.victims.iter().map(|v| (v.name.as_str(), v.status.as_str())).collect();
+    let v: Vec<_> = r
+        .victims
+        .iter()
+        .map(|v| (v.name.as_str(), v.status.as_str()))
+        .collect();
     assert!(v.contains(&("hidden", "not_found")), "{v:?}");
     assert!(v.contains(&("open", "rescued")), "{v:?}");
     let hidden = r.victims.iter().find(|v| v.name == "hidden").unwrap();
@@ -295,12 +311,21 @@ min_frontier_m = 30.0
 /// `expected_victims`: the search stops once that many are found, and the rest are reported.
 #[test]
 fn the_search_stops_at_the_expected_victims() {
-    let scn = family(Family::Rooms, 4, 2, Explore::Unknown, "expected_victims = 1");
+    let scn = family(
+        Family::Rooms,
+        4,
+        2,
+        Explore::Unknown,
+        "expected_victims = 1",
+    );
     let r = run(&scn);
     assert_clean(&r, "expected");
     if !r.success {
         let why = r.failure.unwrap();
-        assert!(why.contains("the search stopped at the 1 victim(s) expected"), "{why}");
+        assert!(
+            why.contains("the search stopped at the 1 victim(s) expected"),
+            "{why}"
+        );
     }
 }
 
@@ -311,7 +336,9 @@ fn knowledge_errors_name_their_key() {
     let load = |toml: &str| Scenario::from_texts(&g.name, toml, &g.map_file, &g.map_text);
     // Keys appended to the generated [knowledge] section.
     let bad = |extra: &str, key: &str| {
-        let e = load(&format!("{}{extra}\n", g.toml)).expect_err(extra).to_string();
+        let e = load(&format!("{}{extra}\n", g.toml))
+            .expect_err(extra)
+            .to_string();
         assert!(e.contains(key), "{extra}: {e}");
     };
     bad("strategy = \"random\"", "knowledge.strategy");
@@ -321,13 +348,22 @@ fn knowledge_errors_name_their_key() {
     bad("min_frontier_m = nan", "knowledge.min_frontier_m");
     bad("expected_victims = -2", "knowledge.expected_victims");
     bad("flavour = 1", "flavour");
-    let e = load(&g.toml.replace("prior = \"none\"", "prior = \"missing.txt\""))
-        .expect_err("a missing prior")
-        .to_string();
-    assert!(e.contains("knowledge.prior") && e.contains("missing.txt"), "{e}");
-    let e = load(&g.toml.replace("[sim]", "[sim]\ncoordination = \"reactive\""))
-        .expect_err("reactive")
-        .to_string();
+    let e = load(
+        &g.toml
+            .replace("prior = \"none\"", "prior = \"missing.txt\""),
+    )
+    .expect_err("a missing prior")
+    .to_string();
+    assert!(
+        e.contains("knowledge.prior") && e.contains("missing.txt"),
+        "{e}"
+    );
+    let e = load(
+        &g.toml
+            .replace("[sim]", "[sim]\ncoordination = \"reactive\""),
+    )
+    .expect_err("reactive")
+    .to_string();
     assert!(e.contains("planned"), "{e}");
     // Victims assigned by hand, which the team cannot do.
     let manual = generate(Family::Rooms, 4, 2).unwrap();
@@ -339,9 +375,14 @@ fn knowledge_errors_name_their_key() {
     )
     .expect_err("manual")
     .to_string();
-    assert!(e.contains("robots[0].victim") && e.contains("by hand"), "{e}");
+    assert!(
+        e.contains("robots[0].victim") && e.contains("by hand"),
+        "{e}"
+    );
     // `known = false` asks for a search, which needs [knowledge].
-    let toml = manual.toml.replacen("[[victims]]\n", "[[victims]]\nknown = false\n", 1);
+    let toml = manual
+        .toml
+        .replacen("[[victims]]\n", "[[victims]]\nknown = false\n", 1);
     let e = Scenario::from_texts(&manual.name, &toml, &manual.map_file, &manual.map_text)
         .expect_err("known = false without [knowledge]")
         .to_string();
@@ -351,16 +392,25 @@ fn knowledge_errors_name_their_key() {
     std::fs::write(dir.path().join(&g.map_file), &g.map_text).unwrap();
     std::fs::write(dir.path().join("small.txt"), "....\n....").unwrap();
     let path = dir.path().join("s.toml");
-    std::fs::write(&path, g.toml.replace("prior = \"none\"", "prior = \"small.txt\"")).unwrap();
+    std::fs::write(
+        &path,
+        g.toml.replace("prior = \"none\"", "prior = \"small.txt\""),
+    )
+    .unwrap();
     let e = Scenario::load(&path).expect_err("another grid").to_string();
-    assert!(e.contains("knowledge.prior") && e.contains("4x2 cells"), "{e}");
+    assert!(
+        e.contains("knowledge.prior") && e.contains("4x2 cells"),
+        "{e}"
+    );
 }
 
 /// Without `[knowledge]` nothing changes: `known = true` is the old meaning, accepted.
 #[test]
 fn known_victims_without_knowledge_read_as_before() {
     let g = generate(Family::Rooms, 4, 2).unwrap();
-    let toml = g.toml.replacen("[[victims]]\n", "[[victims]]\nknown = true\n", 1);
+    let toml = g
+        .toml
+        .replacen("[[victims]]\n", "[[victims]]\nknown = true\n", 1);
     let a = Scenario::from_texts(&g.name, &toml, &g.map_file, &g.map_text).unwrap();
     let b = g.scenario().unwrap();
     assert_eq!(a.victims, b.victims);
@@ -435,7 +485,10 @@ fn a_parking_robot_ends_on_its_target_and_stays() {
     for t in 0..out {
         let (a, b) = (at(0, t), at(1, t));
         let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-        assert!(d >= 1.6 + CoordConfig::default().margin - 1e-9, "t {t}: {d}");
+        assert!(
+            d >= 1.6 + CoordConfig::default().margin - 1e-9,
+            "t {t}: {d}"
+        );
     }
 }
 
@@ -472,14 +525,31 @@ fn stress_floors_that_once_failed_now_succeed() {
 /// still reachable on the damaged floor (the scenario validates).
 #[test]
 fn a_damaged_floor_differs_from_its_prior_both_ways() {
-    for kind in [Family::Rooms, Family::Corridor, Family::Warehouse, Family::Crowd] {
+    for kind in [
+        Family::Rooms,
+        Family::Corridor,
+        Family::Warehouse,
+        Family::Crowd,
+    ] {
         let plain = generate(kind, 5, 4).unwrap();
         let g = generate_exploring(kind, 5, 4, Explore::Damaged).unwrap();
         let (_, prior) = g.prior.as_ref().expect("a prior");
-        assert_eq!(prior, &plain.map_text, "the prior is the floor as generated");
-        let (a, b): (Vec<char>, Vec<char>) = (prior.chars().collect(), g.map_text.chars().collect());
-        let rubble = a.iter().zip(&b).filter(|(p, t)| **p == '.' && **t == '#').count();
-        let fallen = a.iter().zip(&b).filter(|(p, t)| **p == '#' && **t == '.').count();
+        assert_eq!(
+            prior, &plain.map_text,
+            "the prior is the floor as generated"
+        );
+        let (a, b): (Vec<char>, Vec<char>) =
+            (prior.chars().collect(), g.map_text.chars().collect());
+        let rubble = a
+            .iter()
+            .zip(&b)
+            .filter(|(p, t)| **p == '.' && **t == '#')
+            .count();
+        let fallen = a
+            .iter()
+            .zip(&b)
+            .filter(|(p, t)| **p == '#' && **t == '.')
+            .count();
         // Only walls one cell thick fall: the rooms' (the corridor's walls, the warehouse's
         // shelves and the crowd hall's pillars are thicker).
         let walls_fall = kind == Family::Rooms;

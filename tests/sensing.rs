@@ -663,9 +663,13 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
                 .map(|c| g.index(c))
                 .collect();
                 if !near.is_empty() {
-                    assert!(near.iter().any(|&i| truth[i]), "res {res}: beam {j} ends before a free cell");
                     assert!(
-                        near.iter().any(|&i| truth[i] && b.cell(i) == Cell::Occupied),
+                        near.iter().any(|&i| truth[i]),
+                        "res {res}: beam {j} ends before a free cell"
+                    );
+                    assert!(
+                        near.iter()
+                            .any(|&i| truth[i] && b.cell(i) == Cell::Occupied),
                         "res {res}: the wall hit by beam {j} is not mapped"
                     );
                 }
@@ -687,7 +691,13 @@ fn without_noise_every_wall_hit_is_mapped_exactly_on_fine_grids() {
 fn noisy_returns_do_not_thicken_walls_in_the_belief() {
     let (w, h) = (30, 21);
     let cells: Vec<Cell> = (0..w * h)
-        .map(|i| if i % w == 20 { Cell::Occupied } else { Cell::Free })
+        .map(|i| {
+            if i % w == 20 {
+                Cell::Occupied
+            } else {
+                Cell::Free
+            }
+        })
         .collect();
     let g = OccupancyGrid::new(w, h, 1.0, [0.0, 0.0], cells).unwrap();
     let cfg = SensingConfig {
@@ -709,8 +719,16 @@ fn noisy_returns_do_not_thicken_walls_in_the_belief() {
         belief.integrate(&scan);
     }
     for row in 4..17 {
-        assert_eq!(belief.cell(row * w + 19), Cell::Free, "row {row}, in front of the wall");
-        assert_eq!(belief.cell(row * w + 20), Cell::Occupied, "row {row}, the wall");
+        assert_eq!(
+            belief.cell(row * w + 19),
+            Cell::Free,
+            "row {row}, in front of the wall"
+        );
+        assert_eq!(
+            belief.cell(row * w + 20),
+            Cell::Occupied,
+            "row {row}, the wall"
+        );
     }
 }
 
@@ -734,7 +752,16 @@ fn beams_clipping_corners_do_not_close_doors() {
             center: g.cell_center(g.cell_of(free[(k * 7919) % free.len()])),
             radius: 0.8,
         };
-        lidar.scan_into(&g, false, &me, 0.1 * k as f64, k as f64, &[], &mut rng, &mut scan);
+        lidar.scan_into(
+            &g,
+            false,
+            &me,
+            0.1 * k as f64,
+            k as f64,
+            &[],
+            &mut rng,
+            &mut scan,
+        );
         b.integrate(&scan);
     }
     let wrong: Vec<usize> = (0..g.len())

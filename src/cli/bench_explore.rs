@@ -39,7 +39,11 @@ struct Outcome {
 
 /// The three arms of a floor: its exploring TOML (which ends with the `[knowledge]` section)
 /// with each strategy, and without `[knowledge]` for the oracle (on the true map).
-fn arms(row: &str, toml: &str, load: &dyn Fn(&str) -> anyhow::Result<Scenario>) -> anyhow::Result<Vec<Case>> {
+fn arms(
+    row: &str,
+    toml: &str,
+    load: &dyn Fn(&str) -> anyhow::Result<Scenario>,
+) -> anyhow::Result<Vec<Case>> {
     let known = match toml.find("\n[knowledge]") {
         Some(at) => &toml[..at],
         None => anyhow::bail!("{row}: no [knowledge] section"),
@@ -64,10 +68,16 @@ fn family_cases(quick: bool) -> anyhow::Result<Vec<Case>> {
     let counts: &[usize] = if quick { &[2, 4] } else { &[1, 2, 4, 8, 16] };
     let seeds: &[u64] = if quick { &[31] } else { &[31, 32] };
     let mut cases = Vec::new();
-    for kind in [Family::Rooms, Family::Corridor, Family::Warehouse, Family::Crowd] {
+    for kind in [
+        Family::Rooms,
+        Family::Corridor,
+        Family::Warehouse,
+        Family::Crowd,
+    ] {
         for &n in counts {
             for &seed in seeds {
-                for (explore, prior) in [(Explore::Unknown, "none"), (Explore::Damaged, "damaged")] {
+                for (explore, prior) in [(Explore::Unknown, "none"), (Explore::Damaged, "damaged")]
+                {
                     let g = generate_exploring(kind, seed, n, explore)?;
                     let row = format!("{} n={n} {prior}", kind.name());
                     let load = |toml: &str| -> anyhow::Result<Scenario> {
@@ -105,14 +115,22 @@ fn map_cases(label: &str, map: &std::path::Path, n: usize) -> anyhow::Result<Vec
         Some(at) => {
             let end = at + toml[at..].find('\n').unwrap_or(toml.len() - at);
             let limit: f64 = toml[at + 13..end].trim().parse()?;
-            format!("{}time_limit = {:.0}{}", &toml[..at], 4.0 * limit, &toml[end..])
+            format!(
+                "{}time_limit = {:.0}{}",
+                &toml[..at],
+                4.0 * limit,
+                &toml[end..]
+            )
         }
         None => toml,
     };
     let toml = format!("{toml}\n[knowledge]\nprior = \"none\"\n");
     let dir = std::env::temp_dir();
     let load = |text: &str| -> anyhow::Result<Scenario> {
-        let tmp = dir.join(format!("rescue-sim-bench-explore-{}-{label}-{n}.toml", std::process::id()));
+        let tmp = dir.join(format!(
+            "rescue-sim-bench-explore-{}-{label}-{n}.toml",
+            std::process::id()
+        ));
         std::fs::write(&tmp, text)?;
         let scn = Scenario::load(&tmp);
         let _ = std::fs::remove_file(&tmp);
@@ -167,9 +185,10 @@ pub fn explore(quick: bool, maps: Option<&std::path::Path>) -> anyhow::Result<()
             if den.is_file() {
                 cases.extend(map_cases("den520d", &den, n)?);
             }
-            if willow.is_file() && !quick {
-                cases.extend(map_cases("willow_full", &willow, n)?);
-            }
+        }
+        // Willow's open area near its most open spot holds four robots 3 m apart.
+        if willow.is_file() && !quick {
+            cases.extend(map_cases("willow_full", &willow, 4)?);
         }
     }
     let office = std::path::Path::new("maps/office.txt");
@@ -195,7 +214,10 @@ pub fn explore(quick: bool, maps: Option<&std::path::Path>) -> anyhow::Result<()
     let mut ratios: Vec<(String, Option<f64>, Option<f64>)> = Vec::new();
     for row in &rows {
         let of = |arm: Arm| -> Vec<&Outcome> {
-            outcomes.iter().filter(|o| &o.row == row && o.arm == arm).collect()
+            outcomes
+                .iter()
+                .filter(|o| &o.row == row && o.arm == arm)
+                .collect()
         };
         let (o, n, c) = (of(Arm::Oracle), of(Arm::Nearest), of(Arm::Coordinated));
         let ok = |v: &[&Outcome]| v.iter().filter(|x| x.report.success).count();
@@ -203,7 +225,10 @@ pub fn explore(quick: bool, maps: Option<&std::path::Path>) -> anyhow::Result<()
             .iter()
             .chain(&n)
             .chain(&c)
-            .map(|x| x.report.robot_contacts + x.report.robots.iter().map(|r| r.wall_contacts).sum::<u32>())
+            .map(|x| {
+                x.report.robot_contacts
+                    + x.report.robots.iter().map(|r| r.wall_contacts).sum::<u32>()
+            })
             .sum();
         let mk = |v: &[&Outcome]| median(v.iter().filter_map(|x| x.report.makespan_s).collect());
         let t90 = |v: &[&Outcome]| median(v.iter().filter_map(|x| x.report.t90_s).collect());

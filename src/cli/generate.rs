@@ -61,7 +61,8 @@ pub fn generate(a: GenerateArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(&toml, &g.toml).with_context(|| format!("{}: cannot write", toml.display()))?;
     if let Some((file, text)) = &g.prior {
         let prior = a.out.join(file);
-        std::fs::write(&prior, text).with_context(|| format!("{}: cannot write", prior.display()))?;
+        std::fs::write(&prior, text)
+            .with_context(|| format!("{}: cannot write", prior.display()))?;
     }
     println!("{}", toml.display());
     Ok(ExitCode::SUCCESS)

@@ -191,7 +191,12 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
             break;
         }
         let ni = top as usize;
-        if nodes[ni].config.iter().enumerate().all(|(i, &s)| gen.done(i, s)) {
+        if nodes[ni]
+            .config
+            .iter()
+            .enumerate()
+            .all(|(i, &s)| gen.done(i, s))
+        {
             return Ok(backtrack(p, &nodes, ni, nodes.len()));
         }
         let Some(c) = nodes[ni].tree.pop_front() else {

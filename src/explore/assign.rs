@@ -145,7 +145,13 @@ mod tests {
         let mut got: Vec<usize> = c.iter().map(|a| a.target).collect();
         got.sort();
         assert_eq!(got, vec![0, 1]);
-        assert_eq!(c[0], Assignment { robot: 0, target: 0 });
+        assert_eq!(
+            c[0],
+            Assignment {
+                robot: 0,
+                target: 0
+            }
+        );
     }
 
     #[test]

@@ -265,7 +265,14 @@ fn generate_as(
         }
     };
     Ok(Generated {
-        toml: scenario_toml(&name, &map_file, family, seed, &layout, knowledge.as_deref()),
+        toml: scenario_toml(
+            &name,
+            &map_file,
+            family,
+            seed,
+            &layout,
+            knowledge.as_deref(),
+        ),
         name,
         map_file,
         map_text,
@@ -301,7 +308,12 @@ fn damage(canvas: &Canvas, l: &Layout, seed: u64) -> Canvas {
             break;
         }
         let (x, y) = (rng.random_range(1..w - 2), rng.random_range(1..h - 2));
-        let cells = [y * w + x, y * w + x + 1, (y + 1) * w + x, (y + 1) * w + x + 1];
+        let cells = [
+            y * w + x,
+            y * w + x + 1,
+            (y + 1) * w + x,
+            (y + 1) * w + x + 1,
+        ];
         if !cells.iter().all(|&i| c.free[i]) {
             continue;
         }

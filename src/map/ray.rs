@@ -83,7 +83,6 @@ pub fn blocks(c: Cell, unknown_is_free: bool) -> bool {
     }
 }
 
-
 /// What a look around from `o` sees, noise-free: `beams` rays spread evenly over the full circle,
 /// each up to `range` metres or its first blocked cell. Every cell a ray crosses before it is
 /// set free in `known`, the blocked cell it stops at occupied (other entries are left as they
@@ -117,17 +116,29 @@ pub fn look_around(
 
 /// Whether the segment from `a` to `b` crosses no blocked cell (the cells of both ends
 /// included; off the grid is blocked).
-pub fn line_of_sight(grid: &OccupancyGrid, unknown_is_free: bool, a: [f64; 2], b: [f64; 2]) -> bool {
+pub fn line_of_sight(
+    grid: &OccupancyGrid,
+    unknown_is_free: bool,
+    a: [f64; 2],
+    b: [f64; 2],
+) -> bool {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len = (dx * dx + dy * dy).sqrt();
-    let d = if len > 0.0 { [dx / len, dy / len] } else { [1.0, 0.0] };
+    let d = if len > 0.0 {
+        [dx / len, dy / len]
+    } else {
+        [1.0, 0.0]
+    };
     let (w, h) = (grid.width() as i64, grid.height() as i64);
     let mut entry = 0.0;
     for (col, row, exit) in Ray::new(grid, a, d) {
         if col < 0 || row < 0 || col >= w || row >= h {
             return false;
         }
-        if blocks(grid.cells()[row as usize * grid.width() + col as usize], unknown_is_free) {
+        if blocks(
+            grid.cells()[row as usize * grid.width() + col as usize],
+            unknown_is_free,
+        ) {
             return false;
         }
         if entry >= len || exit >= len {
@@ -169,6 +180,10 @@ mod tests {
         let at = |c: usize, r: usize| known[r * 5 + c];
         assert_eq!(at(1, 1), Cell::Free);
         assert_eq!(at(2, 1), Cell::Occupied);
-        assert_eq!(at(3, 1), Cell::Unknown, "behind the wall on the row of the eye");
+        assert_eq!(
+            at(3, 1),
+            Cell::Unknown,
+            "behind the wall on the row of the eye"
+        );
     }
 }

@@ -606,7 +606,14 @@ impl Scenario {
         };
         let grid = crate::map::formats::parse_ascii(map_text, Path::new(map_file), &opts)?;
         let prior = crate::map::formats::parse_ascii(prior_text, Path::new("prior"), &opts)?;
-        validate::validate_with_prior(raw, source, PathBuf::from(map_file), grid, toml, Some(prior))
+        validate::validate_with_prior(
+            raw,
+            source,
+            PathBuf::from(map_file),
+            grid,
+            toml,
+            Some(prior),
+        )
     }
 
     /// Parses scenario text against the schema only (unknown keys, wrong types), without

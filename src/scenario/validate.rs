@@ -131,13 +131,24 @@ pub(crate) fn validate_with_prior(
             let truth_unknown_is_free = map.unknown_is_free;
             map.unknown_is_free = false;
             let known = ks.known.clone();
-            (known, Some((ks, grid, truth_unknown_is_free, victims, k.span())))
+            (
+                known,
+                Some((ks, grid, truth_unknown_is_free, victims, k.span())),
+            )
         }
     };
     if let Some((.., span)) = &know {
         // Checked before the robots: their victim keys name victims the team does not know.
-        let named = raw.robots.iter().enumerate().find_map(|(i, r)| r.victim.as_ref().map(|v| (i, v)));
-        let manual = raw.tasks.assignment.as_ref().filter(|a| a.get_ref() == "manual");
+        let named = raw
+            .robots
+            .iter()
+            .enumerate()
+            .find_map(|(i, r)| r.victim.as_ref().map(|v| (i, v)));
+        let manual = raw
+            .tasks
+            .assignment
+            .as_ref()
+            .filter(|a| a.get_ref() == "manual");
         if named.is_some() || manual.is_some() {
             let (at, key) = match (named, manual) {
                 (Some((i, v)), _) => (v.span(), format!("robots[{i}].victim")),

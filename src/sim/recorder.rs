@@ -52,6 +52,9 @@ pub trait Recorder {
     fn scan(&mut self, _scan: &crate::sensing::Scan) {}
     /// The team's belief (`[sensing]`), once a simulated second, at `time`.
     fn belief(&mut self, _belief: &crate::sensing::BeliefMap, _time: f64) {}
+    /// `[knowledge]`: the frontier (its cells' centres) and where each exploring robot goes
+    /// (robot, standing point), after a round that sent robots exploring.
+    fn frontier(&mut self, _cells: &[[f64; 2]], _targets: &[(usize, [f64; 2])]) {}
     /// The run ended.
     fn finish(&mut self, _report: &MissionReport) {}
 }

@@ -184,6 +184,8 @@ pub mod layer {
     pub const ROBOTS: f32 = 0.25;
     /// Lidar returns.
     pub const SCANS: f32 = 0.30;
+    /// Frontier cells and exploration targets (`[knowledge]`).
+    pub const FRONTIER: f32 = 0.32;
 }
 
 /// Most lidar returns a scan shows in the viewer (every k-th beam that hit something).
@@ -1605,6 +1607,49 @@ impl Recorder for RerunRecorder {
     fn belief(&mut self, belief: &crate::sensing::BeliefMap, _time: f64) {
         self.stamp();
         let r = log_belief(&self.rec, belief);
+        self.keep(r);
+    }
+
+    fn frontier(&mut self, cells: &[[f64; 2]], targets: &[(usize, [f64; 2])]) {
+        self.stamp();
+        let pts: Vec<[f32; 3]> = cells
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, layer::FRONTIER])
+            .collect();
+        let r = self.rec.log(
+            "world/explore/frontier",
+            &Points3D::new(pts)
+                .with_radii([0.25])
+                .with_colors([rerun::Color::from_rgb(255, 140, 0)]),
+        );
+        self.keep(r);
+        let colors: Vec<rerun::Color> = targets
+            .iter()
+            .map(|&(k, _)| {
+                self.robots
+                    .get(k)
+                    .map_or(rerun::Color::from_rgb(255, 255, 255), |t| t.trail_color)
+            })
+            .collect();
+        let labels: Vec<String> = targets
+            .iter()
+            .map(|&(k, _)| {
+                self.robots
+                    .get(k)
+                    .map_or(format!("r{k}"), |t| format!("{} target", t.name))
+            })
+            .collect();
+        let pts: Vec<[f32; 3]> = targets
+            .iter()
+            .map(|(_, p)| [p[0] as f32, p[1] as f32, layer::FRONTIER])
+            .collect();
+        let r = self.rec.log(
+            "world/explore/targets",
+            &Points3D::new(pts)
+                .with_radii([0.6])
+                .with_colors(colors)
+                .with_labels(labels),
+        );
         self.keep(r);
     }
 

@@ -65,11 +65,18 @@ pub(crate) fn start(
             return Err(cx.err(
                 Some(e.span()),
                 "knowledge.expected_victims",
-                format!("must be a number of victims from 0 to 1000000, got {}", e.get_ref()),
+                format!(
+                    "must be a number of victims from 0 to 1000000, got {}",
+                    e.get_ref()
+                ),
             ))
         }
     };
-    let strategy = match kr.strategy.as_ref().map(|s| (s.get_ref().as_str(), s.span())) {
+    let strategy = match kr
+        .strategy
+        .as_ref()
+        .map(|s| (s.get_ref().as_str(), s.span()))
+    {
         None | Some(("coordinated", _)) => ExploreStrategy::Coordinated,
         Some(("nearest", _)) => ExploreStrategy::Nearest,
         Some((other, span)) => {
@@ -84,7 +91,7 @@ pub(crate) fn start(
         None => defaults::MIN_FRONTIER_M,
         Some(m) => {
             let v = *m.get_ref();
-            if !(v.is_finite() && v >= 0.0 && v <= 1000.0) {
+            if !(0.0..=1000.0).contains(&v) {
                 return Err(cx.err(
                     Some(m.span()),
                     "knowledge.min_frontier_m",

@@ -6,7 +6,7 @@
 use super::joint::PlanState;
 use super::sense::Sensing;
 use super::state::MissionState;
-use super::tasks::{TaskRounds, Targets};
+use super::tasks::{Targets, TaskRounds};
 use crate::explore::{self, Candidate, Frontier, View};
 use crate::map::Cell;
 use crate::scenario::{ExploreStrategy, GoalSpec, Knowledge, Scenario};
@@ -39,6 +39,9 @@ pub(crate) struct Hidden {
     pub found: bool,
 }
 
+/// A round's frontier cells and each explorer's standing point (robot, point), for the viewer.
+type Shown = (Vec<[f64; 2]>, Vec<(usize, [f64; 2])>);
+
 /// What the team has searched and where exploration stands.
 #[derive(Debug, Clone)]
 pub(crate) struct Exploration {
@@ -60,6 +63,8 @@ pub(crate) struct Exploration {
     failures: Vec<([f64; 2], u32)>,
     /// A round is asked for again at this time (after a round whose targets admitted no plan).
     retry_at: Option<f64>,
+    /// The last round's frontier cells and targets, for the recorder (sent once, then `None`).
+    shown: Option<Shown>,
     next_sync: f64,
     strategy: ExploreStrategy,
     min_cells: usize,
@@ -86,6 +91,7 @@ impl Exploration {
             over: false,
             failures: Vec::new(),
             retry_at: None,
+            shown: None,
             next_sync: 0.0,
             strategy: k.strategy,
             min_cells: (k.min_frontier_m / scn.grid.resolution()).ceil().max(1.0) as usize,
@@ -108,7 +114,9 @@ impl Exploration {
     }
 
     fn blacklisted(&self, p: [f64; 2]) -> bool {
-        self.blacklist.iter().any(|&b| dist(b, p) < BLACKLIST_RADIUS)
+        self.blacklist
+            .iter()
+            .any(|&b| dist(b, p) < BLACKLIST_RADIUS)
     }
 }
 
@@ -122,6 +130,9 @@ pub(crate) fn after_scans(
 ) {
     if st.explore.is_none() {
         return;
+    }
+    if let Some((cells, targets)) = st.explore.as_mut().and_then(|x| x.shown.take()) {
+        rec.frontier(&cells, &targets);
     }
     if scanned {
         mark_searched(st, sensing);
@@ -204,7 +215,10 @@ fn see_victims(st: &mut MissionState<'_>, rec: &mut dyn Recorder) {
         if let Some(last) = st.victims.last_mut() {
             last.found_by = Some(k);
         }
-        let (name, robot) = (st.victims[st.victims.len() - 1].spec.name.clone(), st.robots[k].name.clone());
+        let (name, robot) = (
+            st.victims[st.victims.len() - 1].spec.name.clone(),
+            st.robots[k].name.clone(),
+        );
         st.log(format_args!("victim {name} seen by {robot}"));
     }
 }
@@ -247,8 +261,9 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
         let view = view_cells.view(st);
         st.robots.iter().any(|r| {
             r.active()
-                && r.explore_target
-                    .is_some_and(|t| explore::gain_at(&view, t, x.see) == 0 && dist(r.pos, t) > ARRIVED)
+                && r.explore_target.is_some_and(|t| {
+                    explore::gain_at(&view, t, x.see) == 0 && dist(r.pos, t) > ARRIVED
+                })
         })
     };
     if stale {
@@ -265,9 +280,10 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
             x.retry_at = None;
         }
     }
-    let arrived = st.robots.iter().any(|r| {
-        r.active() && r.explore_target.is_some_and(|t| dist(r.pos, t) <= ARRIVED)
-    });
+    let arrived = st
+        .robots
+        .iter()
+        .any(|r| r.active() && r.explore_target.is_some_and(|t| dist(r.pos, t) <= ARRIVED));
     if arrived {
         st.round_due = true;
     }
@@ -344,8 +360,15 @@ impl Targets for ExploreRounds {
         for s in states.iter_mut() {
             s.target = None;
         }
-        let found = st.explore.as_ref().map_or(0, |x| x.victims.iter().filter(|v| v.found).count());
-        if st.explore.as_ref().is_none_or(|x| x.over || x.expected_found(found)) {
+        let found = st
+            .explore
+            .as_ref()
+            .map_or(0, |x| x.victims.iter().filter(|v| v.found).count());
+        if st
+            .explore
+            .as_ref()
+            .is_none_or(|x| x.over || x.expected_found(found))
+        {
             self.finish(st);
             return reenter;
         }
@@ -403,9 +426,23 @@ impl Targets for ExploreRounds {
             return reenter;
         }
         let assignments = explore::assign(strategy, &frontier.targets, &candidates, see);
-        let parks = park(st, states, &explorers, &assignments, &frontier, margin, &view);
+        let parks = park(
+            st,
+            states,
+            &explorers,
+            &assignments,
+            &frontier,
+            margin,
+            &view,
+        );
+        let cells: Vec<[f64; 2]> = frontier
+            .targets
+            .iter()
+            .flat_map(|t| t.cells.iter().map(|&i| view.center(i)))
+            .collect();
         if let Some(x) = &mut st.explore {
             x.unreachable = unreachable;
+            x.shown = Some((cells, parks.iter().map(|&(k, p, _)| (k, p)).collect()));
         }
         for (k, p, frontier_target) in parks {
             states[k].target = Some(p);
@@ -426,11 +463,17 @@ impl Targets for ExploreRounds {
         let now = st.time();
         let Some(x) = &mut st.explore else { return };
         for (s, given) in states.iter().zip(&self.given) {
-            let (Some(t), Some(g)) = (s.target, given) else { continue };
+            let (Some(t), Some(g)) = (s.target, given) else {
+                continue;
+            };
             if dist(t, *g) > 1e-9 || s.position.is_some_and(|p| dist(p, t) <= ARRIVED) {
                 continue;
             }
-            match x.failures.iter_mut().find(|f| dist(f.0, t) < BLACKLIST_RADIUS) {
+            match x
+                .failures
+                .iter_mut()
+                .find(|f| dist(f.0, t) < BLACKLIST_RADIUS)
+            {
                 Some(f) => {
                     f.1 += 1;
                     if f.1 >= MAX_PLAN_FAILURES {
@@ -494,7 +537,9 @@ pub(crate) fn snap_stands(st: &MissionState<'_>, states: &mut [PlanState], margi
     let res = g.resolution();
     let span = (SNAP_REACH / res).ceil() as i64;
     for k in 0..states.len() {
-        let Some(p) = states[k].position else { continue };
+        let Some(p) = states[k].position else {
+            continue;
+        };
         let here = st.nav().cell_at(p);
         if st.nav().admissible(here) {
             continue;
@@ -636,7 +681,9 @@ fn park(
         if taken.iter().any(|&(j, _)| j == k) {
             continue;
         }
-        let Some(here) = states[k].position else { continue };
+        let Some(here) = states[k].position else {
+            continue;
+        };
         if clear(here, &taken) {
             taken.push((k, here));
         } else if let Some(p) = nearest_clear(st.nav().cell_at(here), &taken) {

@@ -131,24 +131,29 @@ pub fn plan_from_on(
         .collect();
     let target_names: Vec<String> = targets
         .iter()
-        .map(|&(k, t)| format!("{}'s frontier target [{:.1}, {:.1}]", scn.robots[k].name, t[0], t[1]))
-        .collect();
-    let goals: Vec<GoalInput<'_>> = used
-        .iter()
-        .zip(&costs)
-        .map(|(&g, c)| GoalInput {
-            name: &all[g].name,
-            position: all[g].position,
-            cost: c,
+        .map(|&(k, t)| {
+            format!(
+                "{}'s frontier target [{:.1}, {:.1}]",
+                scn.robots[k].name, t[0], t[1]
+            )
         })
-        .chain(targets.iter().zip(&target_costs).zip(&target_names).map(
-            |((&(_, t), c), name)| GoalInput {
-                name,
-                position: t,
-                cost: c,
-            },
-        ))
         .collect();
+    let goals: Vec<GoalInput<'_>> =
+        used.iter()
+            .zip(&costs)
+            .map(|(&g, c)| GoalInput {
+                name: &all[g].name,
+                position: all[g].position,
+                cost: c,
+            })
+            .chain(targets.iter().zip(&target_costs).zip(&target_names).map(
+                |((&(_, t), c), name)| GoalInput {
+                    name,
+                    position: t,
+                    cost: c,
+                },
+            ))
+            .collect();
     let target_slot = |k: usize| {
         targets
             .iter()

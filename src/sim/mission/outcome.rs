@@ -165,9 +165,12 @@ pub(crate) fn report(st: &mut MissionState<'_>, end: &End, wall_time_s: f64) -> 
         End::Failure { reason, deadlock } => (Some(reason.clone()), *deadlock),
     };
     let all_found_s = st.explore.as_ref().and_then(|x| {
-        x.unfound()
-            .is_empty()
-            .then(|| victims.iter().filter_map(|v| v.found_at_s).fold(0.0, f64::max))
+        x.unfound().is_empty().then(|| {
+            victims
+                .iter()
+                .filter_map(|v| v.found_at_s)
+                .fold(0.0, f64::max)
+        })
     });
     MissionReport {
         all_found_s,
@@ -243,10 +246,15 @@ fn not_found(st: &MissionState<'_>) -> Option<String> {
     let found = x.victims.len() - names.len();
     let expected = st.scn.knowledge.as_ref().and_then(|k| k.expected_victims);
     if let Some(e) = expected.filter(|&e| found >= e) {
-        why.push_str(&format!("; the search stopped at the {e} victim(s) expected"));
+        why.push_str(&format!(
+            "; the search stopped at the {e} victim(s) expected"
+        ));
     } else if let Some(p) = x.unreachable.first() {
         let more = x.unreachable.len() - 1;
-        why.push_str(&format!("; frontier unreachable at [{:.1}, {:.1}]", p[0], p[1]));
+        why.push_str(&format!(
+            "; frontier unreachable at [{:.1}, {:.1}]",
+            p[0], p[1]
+        ));
         if more > 0 {
             why.push_str(&format!(" (and {more} more)"));
         }

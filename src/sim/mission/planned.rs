@@ -490,14 +490,12 @@ impl<T: Targets> Planned<T> {
             return;
         }
         let exploring = states.iter().any(|s| s.target.is_some());
-        let budget = if exploring { EXPLORE_MEMORY } else { REPLAN_MEMORY };
-        let mut planned = plan_from_on(
-            &st.building.floor(),
-            st.scn,
-            &st.plans,
-            &states,
-            budget,
-        );
+        let budget = if exploring {
+            EXPLORE_MEMORY
+        } else {
+            REPLAN_MEMORY
+        };
+        let mut planned = plan_from_on(&st.building.floor(), st.scn, &st.plans, &states, budget);
         let movers: Vec<usize> = (0..n)
             .filter(|&k| states[k].target.is_some() && states[k].target != states[k].position)
             .collect();
@@ -513,13 +511,7 @@ impl<T: Targets> Planned<T> {
                 for &k in &movers[keep..] {
                     trial[k].target = trial[k].position;
                 }
-                planned = plan_from_on(
-                    &st.building.floor(),
-                    st.scn,
-                    &st.plans,
-                    &trial,
-                    budget,
-                );
+                planned = plan_from_on(&st.building.floor(), st.scn, &st.plans, &trial, budget);
                 if planned.is_ok() || keep == 0 {
                     states = trial;
                     break;

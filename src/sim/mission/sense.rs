@@ -157,7 +157,12 @@ impl Sensing {
     /// Scans from every robot in the building when a scan is due at the frame's time, and
     /// hands each to the recorder.
     /// Returns whether scans were taken.
-    pub(super) fn sense(&mut self, st: &MissionState, frame: &Frame, rec: &mut dyn Recorder) -> bool {
+    pub(super) fn sense(
+        &mut self,
+        st: &MissionState,
+        frame: &Frame,
+        rec: &mut dyn Recorder,
+    ) -> bool {
         for r in &frame.robots {
             let [vx, vy] = r.velocity;
             if (vx * vx + vy * vy).sqrt() > HEADING_SPEED {
