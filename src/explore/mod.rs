@@ -54,7 +54,8 @@ impl View<'_> {
         ]
     }
 
-    fn neighbors4(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+    /// The 4-neighbours of flat cell `i` on the grid.
+    pub fn neighbors4(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
         let (w, h) = (self.width, self.height);
         let (c, r) = (i % w, i / w);
         [

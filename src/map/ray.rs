@@ -150,10 +150,11 @@ pub fn line_of_sight(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn grid(rows: &[&str]) -> OccupancyGrid {
+    /// A grid of ASCII rows, top row first (`#` occupied, anything else free), 1 m cells.
+    pub(crate) fn grid(rows: &[&str]) -> OccupancyGrid {
         let top: Vec<Cell> = rows
             .iter()
             .flat_map(|r| {

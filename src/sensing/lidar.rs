@@ -700,16 +700,7 @@ impl Ring {
 mod tests {
     use super::*;
 
-    fn grid(rows: &[&str]) -> OccupancyGrid {
-        let top: Vec<Cell> = rows
-            .iter()
-            .flat_map(|r| {
-                r.chars()
-                    .map(|c| if c == '#' { Cell::Occupied } else { Cell::Free })
-            })
-            .collect();
-        OccupancyGrid::from_top_rows(rows[0].len(), rows.len(), 1.0, [0.0, 0.0], top).unwrap()
-    }
+    use crate::map::ray::tests::grid;
 
     #[test]
     fn a_ray_visits_every_cell_it_crosses_once() {

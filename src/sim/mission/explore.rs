@@ -73,7 +73,8 @@ pub(crate) struct Exploration {
 
 impl Exploration {
     pub fn new(scn: &Scenario, k: &Knowledge) -> Self {
-        let see = scn.sensing.map_or(5.0, |s| s.victim_range_m);
+        // `[knowledge]` turns `[sensing]` on (validation), with its defaults when absent.
+        let see = scn.sensing.unwrap_or_default().victim_range_m;
         Self {
             searched: vec![false; scn.grid.len()],
             searched_by: vec![0; scn.robots.len()],
@@ -654,14 +655,7 @@ fn park(
             if h >= max_hops {
                 continue;
             }
-            let (w, c, r) = (view.width, i % view.width, i / view.width);
-            let n = [
-                (c > 0).then(|| i - 1),
-                (c + 1 < w).then(|| i + 1),
-                (r > 0).then(|| i - w),
-                (r + 1 < view.height).then(|| i + w),
-            ];
-            for j in n.into_iter().flatten() {
+            for j in view.neighbors4(i) {
                 if !seen[j] && view.admissible[j] {
                     seen[j] = true;
                     q.push_back((j, h + 1));

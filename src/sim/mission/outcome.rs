@@ -266,34 +266,12 @@ fn not_found(st: &MissionState<'_>) -> Option<String> {
 
 /// Whether a true free cell reachable from a start is still unknown to the team.
 fn unknown_space_left(st: &MissionState<'_>) -> bool {
-    let truth = st.true_grid();
-    let free = |i: usize| match truth.cells()[i] {
+    let unknown_is_free = st.true_unknown_is_free();
+    let reachable = super::sense::reachable_from_starts(st.true_grid(), st.scn, |c| match c {
         crate::map::Cell::Free => true,
-        crate::map::Cell::Unknown => st.true_unknown_is_free(),
+        crate::map::Cell::Unknown => unknown_is_free,
         crate::map::Cell::Occupied => false,
-    };
-    let mut seen = vec![false; truth.len()];
-    let mut queue = std::collections::VecDeque::new();
-    for r in &st.scn.robots {
-        if let Ok(c) = truth.world_to_cell(r.start) {
-            let i = truth.index(c);
-            if free(i) && !seen[i] {
-                seen[i] = true;
-                queue.push_back(i);
-            }
-        }
-    }
+    });
     let known = st.building.grid().cells();
-    while let Some(i) = queue.pop_front() {
-        if known[i] == crate::map::Cell::Unknown {
-            return true;
-        }
-        for j in truth.neighbors4(i) {
-            if !seen[j] && free(j) {
-                seen[j] = true;
-                queue.push_back(j);
-            }
-        }
-    }
-    false
+    (0..known.len()).any(|i| reachable[i] && known[i] == crate::map::Cell::Unknown)
 }

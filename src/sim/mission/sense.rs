@@ -64,12 +64,21 @@ pub(super) struct SensingReport {
 /// The true free cells 4-connected to a robot's start.
 fn reachable_free(scn: &Scenario) -> Vec<bool> {
     let g: &OccupancyGrid = scn.knowledge.as_ref().map_or(&scn.grid, |k| &k.truth);
+    reachable_from_starts(g, scn, |c| c == Cell::Free)
+}
+
+/// The cells of `g` 4-connected to a robot's start over cells that `free` admits.
+pub(super) fn reachable_from_starts(
+    g: &OccupancyGrid,
+    scn: &Scenario,
+    free: impl Fn(Cell) -> bool,
+) -> Vec<bool> {
     let mut seen = vec![false; g.len()];
     let mut queue = std::collections::VecDeque::new();
     for r in &scn.robots {
         if let Ok(c) = g.world_to_cell(r.start) {
             let i = g.index(c);
-            if g.cells()[i] == Cell::Free && !seen[i] {
+            if free(g.cells()[i]) && !seen[i] {
                 seen[i] = true;
                 queue.push_back(i);
             }
@@ -77,7 +86,7 @@ fn reachable_free(scn: &Scenario) -> Vec<bool> {
     }
     while let Some(i) = queue.pop_front() {
         for j in g.neighbors4(i) {
-            if !seen[j] && g.cells()[j] == Cell::Free {
+            if !seen[j] && free(g.cells()[j]) {
                 seen[j] = true;
                 queue.push_back(j);
             }
