@@ -474,6 +474,11 @@ fn sensing_keys_are_validated_with_the_key_named() {
         ("rate_hz = 0", "sensing.rate_hz"),
         ("rate_hz = 11", "sensing.rate_hz"),
         ("victim_range_m = inf", "sensing.victim_range_m"),
+        ("logodds_hit = -0.5", "sensing.logodds_hit"),
+        ("logodds_miss = 0.4", "sensing.logodds_miss"),
+        ("logodds_min = nan", "sensing.logodds_min"),
+        ("logodds_max = 0", "sensing.logodds_max"),
+        ("logodds_max = 1e9", "sensing.logodds_max"),
         ("lasers = 3", "lasers"),
     ] {
         let text = format!("{base}[sensing]\n{sensing}\n");
@@ -485,6 +490,20 @@ fn sensing_keys_are_validated_with_the_key_named() {
     let text = format!("{base}[sensing]\nbeams = 90\nfov_deg = 180\n");
     let s = Scenario::from_toml(&text, &root.join("maps/s.toml")).unwrap();
     assert_eq!(s.sensing.unwrap().beams, 90);
+    assert_eq!(s.sensing.unwrap().logodds, LogOdds::default());
+    let text = format!(
+        "{base}[sensing]\nlogodds_hit = 2.0\nlogodds_miss = -1.0\nlogodds_min = -4\nlogodds_max = 6\n"
+    );
+    let s = Scenario::from_toml(&text, &root.join("maps/s.toml")).unwrap();
+    assert_eq!(
+        s.sensing.unwrap().logodds,
+        LogOdds {
+            hit: 2.0,
+            miss: -1.0,
+            min: -4.0,
+            max: 6.0
+        }
+    );
     assert!(Scenario::from_toml(base, &root.join("maps/s.toml"))
         .unwrap()
         .sensing
@@ -602,6 +621,44 @@ fn explored_is_sampled_each_second_and_matches_a_recount_of_the_belief() {
     for key in ["explored", "t50_s", "t90_s", "t99_s", "idle_scans"] {
         assert!(!plain.contains(key), "{key} in a report without [sensing]");
     }
+}
+
+/// `sensing.logodds_*` reach the mission's belief: with a miss of -5 clamped at -1, every cell
+/// a lidar crossed and never hit sits at exactly -1 after one scan (the default would give
+/// -0.4, then -0.8, ...), and no cell leaves [min, max].
+#[test]
+fn the_missions_belief_uses_the_configured_log_odds() {
+    let scn = Scenario::paper().unwrap();
+    let plans = Plans::solve(&scn).unwrap();
+    let mut with = scn.clone();
+    let p = LogOdds {
+        hit: 0.5,
+        miss: -5.0,
+        min: -1.0,
+        max: 1.25,
+    };
+    with.sensing = Some(SensingConfig {
+        logodds: p,
+        ..SensingConfig::default()
+    });
+    with.sim.time_limit = 5.0;
+    let mut m = Mission::new(&with, &plans, MissionOptions::default());
+    let mut rec = rescue_sim::viz::NoopRecorder;
+    m.start(&mut rec);
+    while m.tick(&mut rec).is_none() {}
+    let b = m.belief().unwrap();
+    assert_eq!(b.params(), p);
+    let (mut free, mut at_min) = (0, 0);
+    for i in 0..scn.grid.len() {
+        let l = b.logodds(i);
+        assert!((p.min..=p.max).contains(&l), "cell {i}: {l}");
+        if b.cell(i) == Cell::Free {
+            free += 1;
+            at_min += usize::from(l == p.min);
+        }
+    }
+    // A free cell is hit only by a rare noisy return: nearly all sit at the clamp.
+    assert!(free > 100 && at_min * 10 >= free * 9, "{at_min} of {free}");
 }
 
 fn tapped_report(scn: &Scenario, plans: &Plans) -> rescue_sim::sim::MissionReport {

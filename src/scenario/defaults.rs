@@ -3,7 +3,7 @@
 //! The validator (`validate.rs`), the bare-map scenario of `plan --map`, the automatic layouts
 //! (`auto.rs`), the command line and the benchmarks all take their defaults from here.
 
-use super::{ModelKind, NoiseConfig, PlannerConfig, SensingConfig, SimConfig};
+use super::{LogOdds, ModelKind, NoiseConfig, PlannerConfig, SensingConfig, SimConfig};
 use crate::map::OccupancyGrid;
 use crate::mdp::{ActionSet, StopRule, Sweep};
 
@@ -176,6 +176,23 @@ impl Default for SensingConfig {
             range_sigma_m: 0.01,
             rate_hz: 10.0,
             victim_range_m: 5.0,
+            logodds: LogOdds::default(),
+        }
+    }
+}
+
+/// Largest magnitude of a log-odds increment or clamp (P = 1 - 1e-13 at 30: beyond it a cell
+/// could never change its class again in any mission's length).
+pub const MAX_LOGODDS: f64 = 30.0;
+
+impl Default for LogOdds {
+    /// OctoMap's: hit 0.85 (P 0.7), miss -0.4 (P 0.4), clamped to [-2, 3.5] (P 0.12, 0.97).
+    fn default() -> Self {
+        Self {
+            hit: 0.85,
+            miss: -0.4,
+            min: -2.0,
+            max: 3.5,
         }
     }
 }

@@ -48,6 +48,10 @@ pub(crate) struct RawSensing {
     pub range_sigma_m: Option<f64>,
     pub rate_hz: Option<f64>,
     pub victim_range_m: Option<f64>,
+    pub logodds_hit: Option<f64>,
+    pub logodds_miss: Option<f64>,
+    pub logodds_min: Option<f64>,
+    pub logodds_max: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -152,6 +152,23 @@ pub struct SensingConfig {
     pub rate_hz: f64,
     /// A victim is seen within this distance, in line of sight, metres.
     pub victim_range_m: f64,
+    /// How the team's belief map weighs a scan (`sensing.logodds_*`).
+    pub logodds: LogOdds,
+}
+
+/// The belief map's log-odds increments and clamps (`sensing.logodds_hit`, `logodds_miss`,
+/// `logodds_min`, `logodds_max`; OctoMap's defaults: hit 0.85 = P 0.7, miss -0.4 = P 0.4,
+/// clamped to [-2, 3.5] = P [0.12, 0.97]). Validated: `hit > 0 > miss`, `min < 0 < max`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogOdds {
+    /// Added at an occupied endpoint.
+    pub hit: f32,
+    /// Added to a traversed cell.
+    pub miss: f32,
+    /// Lower clamp.
+    pub min: f32,
+    /// Upper clamp.
+    pub max: f32,
 }
 
 /// `[knowledge]`: the team does not know the building as it is, and finds its victims by

@@ -11,7 +11,7 @@ use super::file::{
 };
 use super::{
     AssignmentRule, EventSpec, GoalSpec, ModelKind, NoiseConfig, Objective, PlannerConfig,
-    RobotSpec, Scenario, ScenarioError, ScenarioEvent, SensingConfig, SimConfig, Source,
+    LogOdds, RobotSpec, Scenario, ScenarioError, ScenarioEvent, SensingConfig, SimConfig, Source,
     TaskConfig,
 };
 use crate::map::{Cell, InflatedMap, OccupancyGrid};
@@ -363,6 +363,39 @@ fn sensing_section(
         range_sigma_m,
         rate_hz,
         victim_range_m,
+        logodds: logodds(cx, raw)?,
+    })
+}
+
+/// `sensing.logodds_*`: a hit raises a cell's log-odds and a miss lowers it, and the clamps
+/// lie on either side of 0 (the class boundary), or a cell could never change class.
+fn logodds(cx: &Ctx<'_>, raw: &toml::Spanned<RawSensing>) -> Result<LogOdds, ScenarioError> {
+    let s = raw.get_ref();
+    let d = LogOdds::default();
+    let m = defaults::MAX_LOGODDS;
+    let one = |key: &str, v: Option<f64>, dv: f32, positive: bool| {
+        let v = v.unwrap_or(f64::from(dv));
+        let ok = v.is_finite() && v.abs() <= m && if positive { v > 0.0 } else { v < 0.0 };
+        if ok {
+            Ok(v as f32)
+        } else {
+            let want = if positive {
+                format!("(0, {m}]")
+            } else {
+                format!("[-{m}, 0)")
+            };
+            Err(cx.err(
+                Some(raw.span()),
+                key,
+                format!("must be in {want} (log-odds), got {v}"),
+            ))
+        }
+    };
+    Ok(LogOdds {
+        hit: one("sensing.logodds_hit", s.logodds_hit, d.hit, true)?,
+        miss: one("sensing.logodds_miss", s.logodds_miss, d.miss, false)?,
+        min: one("sensing.logodds_min", s.logodds_min, d.min, false)?,
+        max: one("sensing.logodds_max", s.logodds_max, d.max, true)?,
     })
 }
 

@@ -15,31 +15,7 @@
 
 use super::lidar::Scan;
 use crate::map::{Cell, OccupancyGrid};
-
-/// Log-odds increments and clamps (OctoMap's defaults: hit 0.85 = P 0.7, miss -0.4 = P 0.4,
-/// clamped to [-2, 3.5] = P [0.12, 0.97]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LogOdds {
-    /// Added at an occupied endpoint.
-    pub hit: f32,
-    /// Added to a traversed cell.
-    pub miss: f32,
-    /// Lower clamp.
-    pub min: f32,
-    /// Upper clamp.
-    pub max: f32,
-}
-
-impl Default for LogOdds {
-    fn default() -> Self {
-        Self {
-            hit: 0.85,
-            miss: -0.4,
-            min: -2.0,
-            max: 3.5,
-        }
-    }
-}
+pub use crate::scenario::LogOdds;
 
 /// A log-odds occupancy grid with the geometry of a map.
 #[derive(Debug, Clone)]

@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use super::state::MissionState;
 use crate::map::{Cell, OccupancyGrid};
 use crate::scenario::{Scenario, SensingConfig};
-use crate::sensing::{BeliefMap, Disc, Lidar, LogOdds, Scan};
+use crate::sensing::{BeliefMap, Disc, Lidar, Scan};
 use crate::sim::recorder::Recorder;
 use crate::sim::Frame;
 
@@ -105,9 +105,9 @@ impl Sensing {
         Self {
             // Under [knowledge] the belief starts from what the team knows at the start.
             belief: if scn.knowledge.is_some() {
-                BeliefMap::from_prior(&scn.grid, LogOdds::default())
+                BeliefMap::from_prior(&scn.grid, cfg.logodds)
             } else {
-                BeliefMap::unknown(&scn.grid, LogOdds::default())
+                BeliefMap::unknown(&scn.grid, cfg.logodds)
             },
             reachable_total: reachable.iter().filter(|r| **r).count(),
             seen_mask: vec![false; reachable.len()],
