@@ -225,6 +225,60 @@ prior = "none"
     assert_eq!(hidden.found_at_s, None);
 }
 
+/// The collision monitor sees only the walls the team has sensed: a pillar 30 m down a
+/// corridor, beyond every lidar's range at the start, is no wall to it then (though Rapier's
+/// true collider is there), and is one once the robot has seen it; the mission stays clean.
+#[test]
+fn the_collision_monitor_sees_only_sensed_walls() {
+    let rows = [
+        "############################################",
+        "#..........................................#",
+        "#..........................................#",
+        "#..........................................#",
+        "#.................................##.......#",
+        "#.................................##.......#",
+        "#..........................................#",
+        "#..........................................#",
+        "#..........................................#",
+        "############################################",
+    ];
+    let body = r#"
+[planner]
+model = "shortest"
+[sim]
+time_limit = 300.0
+[[robots]]
+name = "r1"
+start = [2.5, 5.0]
+[[victims]]
+name = "v"
+position = [40.5, 5.0]
+[[exits]]
+name = "e"
+position = [2.5, 2.5]
+[knowledge]
+prior = "none"
+"#;
+    let scn = floor("pillar", &rows, body);
+    let plans = Plans::solve(&scn).expect("plans");
+    let mut m = Mission::new(&scn, &plans, MissionOptions::default());
+    let beside = [33.5, 5.0];
+    let mut rec = NoopRecorder;
+    m.start(&mut rec);
+    let (truth, monitor) = m.wall_distances(beside);
+    assert!((truth - 0.5).abs() < 1e-3, "true distance {truth}");
+    assert!(monitor.is_infinite(), "the monitor knew the pillar: {monitor}");
+    while m.tick(&mut rec).is_none() {}
+    let (truth, monitor) = m.wall_distances(beside);
+    assert!(
+        (truth - monitor).abs() < 1e-3,
+        "seen: true {truth}, monitor {monitor}"
+    );
+    let r = m.finish(&mut rec);
+    assert_clean(&r, "pillar");
+    assert!(r.success, "{:?}", r.failure);
+}
+
 /// A room seen through a slit too narrow for a robot: its frontier has nowhere to stand, or is
 /// given up once reached without gain, and the outcome names it.
 #[test]

@@ -75,7 +75,7 @@ struct Disc {
 fn slide(world: &World, d: &Disc, mut v: [f64; 2]) -> [f64; 2] {
     for _ in 0..2 {
         let vel = Vector::new(v[0] as Real, v[1] as Real);
-        let Some((_, hit)) = world.physics.cast_shape(
+        let Some((_, hit)) = world.monitor_physics().cast_shape(
             &d.pose,
             vel,
             &d.ball,
@@ -111,7 +111,7 @@ fn wall_fraction(world: &World, d: &Disc, v: [f64; 2], speed: f64) -> f64 {
         let filter = QueryFilter::only_fixed().predicate(&keep);
         let first =
             world
-                .physics
+                .monitor_physics()
                 .cast_shape(&d.pose, vel, &d.ball, options(d.tick, BUFFER), filter);
         let Some((handle, hit)) = first else {
             break;
@@ -127,7 +127,7 @@ fn wall_fraction(world: &World, d: &Disc, v: [f64; 2], speed: f64) -> f64 {
             let keep =
                 |h: rapier2d::prelude::ColliderHandle, _: &rapier2d::prelude::Collider| h == handle;
             world
-                .physics
+                .monitor_physics()
                 .cast_shape(
                     &d.pose,
                     vel,

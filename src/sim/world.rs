@@ -115,6 +115,16 @@ pub struct World {
     pub(crate) events: EventSink,
     /// The fixed body the wall colliders hang on.
     ground: RigidBodyHandle,
+    /// Under `[knowledge]`, the walls the collision monitor sees: those the team has sensed
+    /// (a query-only world of fixed colliders, never stepped). `None`: the monitor sees the
+    /// true walls, as in every known-map mission.
+    monitor: Option<MonitorWalls>,
+}
+
+/// The collision monitor's own walls, apart from the true colliders.
+struct MonitorWalls {
+    physics: PhysicsWorld,
+    ground: RigidBodyHandle,
 }
 
 impl World {
@@ -135,9 +145,39 @@ impl World {
             walls,
             events: EventSink::default(),
             ground,
+            monitor: None,
         };
         world.refresh_queries();
         world
+    }
+
+    /// The world the collision monitor casts the discs against: the walls given by
+    /// [`World::set_monitor_walls`] once there are any, else the true walls.
+    pub fn monitor_physics(&self) -> &PhysicsWorld {
+        self.monitor.as_ref().map_or(&self.physics, |m| &m.physics)
+    }
+
+    /// From now on the collision monitor sees `walls` instead of the true colliders (the
+    /// robots' bodies still meet the true walls, and contacts are counted against them).
+    pub fn set_monitor_walls(&mut self, walls: &[Rect]) {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::ZERO;
+        let ground = Self::insert_walls(&mut physics, walls);
+        physics.detect_collisions(&(), &());
+        self.monitor = Some(MonitorWalls { physics, ground });
+    }
+
+    /// Adds `walls` to the monitor's walls (set by [`World::set_monitor_walls`] first).
+    pub fn add_monitor_walls(&mut self, walls: &[Rect]) {
+        let Some(m) = &mut self.monitor else { return };
+        if walls.is_empty() {
+            return;
+        }
+        for r in walls {
+            m.physics
+                .insert_collider(Self::wall_collider(r), Some(m.ground));
+        }
+        m.physics.detect_collisions(&(), &());
     }
 
     /// Replaces the wall colliders (after a collapse or a clear changed the map).
@@ -164,16 +204,20 @@ impl World {
     fn insert_walls(physics: &mut PhysicsWorld, walls: &[Rect]) -> RigidBodyHandle {
         let ground = physics.insert_body(RigidBodyBuilder::fixed());
         for r in walls {
-            let hx = ((r[2] - r[0]) / 2.0) as Real;
-            let hy = ((r[3] - r[1]) / 2.0) as Real;
-            let cx = ((r[0] + r[2]) / 2.0) as Real;
-            let cy = ((r[1] + r[3]) / 2.0) as Real;
-            let col = ColliderBuilder::cuboid(hx, hy)
-                .translation(Vector::new(cx, cy))
-                .friction(0.0);
-            physics.insert_collider(col, Some(ground));
+            physics.insert_collider(Self::wall_collider(r), Some(ground));
         }
         ground
+    }
+
+    /// A cuboid collider covering the rectangle `r`.
+    fn wall_collider(r: &Rect) -> ColliderBuilder {
+        let hx = ((r[2] - r[0]) / 2.0) as Real;
+        let hy = ((r[3] - r[1]) / 2.0) as Real;
+        let cx = ((r[0] + r[2]) / 2.0) as Real;
+        let cy = ((r[1] + r[3]) / 2.0) as Real;
+        ColliderBuilder::cuboid(hx, hy)
+            .translation(Vector::new(cx, cy))
+            .friction(0.0)
     }
 
     /// Adds a robot disc: a dynamic body with locked rotation and a ball collider that reports
@@ -200,8 +244,18 @@ impl World {
     /// Exact distance from `p` to the nearest wall collider's surface (negative inside), or
     /// infinity when no wall is within [`WALL_QUERY_RANGE`] (the query then prunes early).
     pub fn wall_distance(&self, p: [f64; 2]) -> f64 {
+        Self::distance_in(&self.physics, p)
+    }
+
+    /// [`World::wall_distance`] to the walls the collision monitor sees
+    /// ([`World::monitor_physics`]).
+    pub fn monitor_wall_distance(&self, p: [f64; 2]) -> f64 {
+        Self::distance_in(self.monitor_physics(), p)
+    }
+
+    fn distance_in(physics: &PhysicsWorld, p: [f64; 2]) -> f64 {
         let point = Vector::new(p[0] as Real, p[1] as Real);
-        match self.physics.project_point(
+        match physics.project_point(
             point,
             WALL_QUERY_RANGE as Real,
             true,

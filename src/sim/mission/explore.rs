@@ -65,6 +65,8 @@ pub(crate) struct Exploration {
     retry_at: Option<f64>,
     /// The last round's frontier cells and targets, for the recorder (sent once, then `None`).
     shown: Option<Shown>,
+    /// Per cell: a wall of the collision monitor's ([`monitor_sensed_walls`]).
+    monitor_walls: Vec<bool>,
     next_sync: f64,
     strategy: ExploreStrategy,
     min_cells: usize,
@@ -93,6 +95,7 @@ impl Exploration {
             failures: Vec::new(),
             retry_at: None,
             shown: None,
+            monitor_walls: Vec::new(),
             next_sync: 0.0,
             strategy: k.strategy,
             min_cells: (k.min_frontier_m / scn.grid.resolution()).ceil().max(1.0) as usize,
@@ -137,6 +140,7 @@ pub(crate) fn after_scans(
     }
     if scanned {
         mark_searched(st, sensing);
+        monitor_seen_walls(st, sensing);
         see_victims(st, rec);
     }
     let due = st
@@ -149,6 +153,63 @@ pub(crate) fn after_scans(
         }
         sync_belief(st, sensing, rec);
     }
+}
+
+/// The collision monitor sees the walls of the team's building (the prior's, the look
+/// around's and the belief's occupied cells, and the map's border), never a true wall the team
+/// has not sensed; unknown cells are no wall to it (routes keep the inflation distance from
+/// them: `docs/exploration.md`). Built at the start; afterwards cells that became walls are
+/// added one cuboid each, and the set is built again (merged) only when a wall left it.
+pub(crate) fn monitor_sensed_walls(st: &mut MissionState<'_>) {
+    let g = st.building.grid();
+    let mask: Vec<bool> = g.cells().iter().map(|&c| c == Cell::Occupied).collect();
+    let Some(x) = &mut st.explore else { return };
+    if x.monitor_walls.len() == mask.len() {
+        let gone = x.monitor_walls.iter().zip(&mask).any(|(&m, &w)| m && !w);
+        if !gone {
+            let add: Vec<usize> = (0..mask.len())
+                .filter(|&i| mask[i] && !x.monitor_walls[i])
+                .collect();
+            x.monitor_walls = mask;
+            let rects: Vec<_> = add.iter().map(|&i| cell_rect(g, i)).collect();
+            st.world.add_monitor_walls(&rects);
+            return;
+        }
+    }
+    let walls = crate::sim::world::wall_rects(g, &mask);
+    x.monitor_walls = mask;
+    st.world.set_monitor_walls(&walls);
+}
+
+/// The square of cell `i`.
+fn cell_rect(g: &crate::map::OccupancyGrid, i: usize) -> crate::sim::world::Rect {
+    let [cx, cy] = g.cell_center(g.cell_of(i));
+    let h = g.resolution() / 2.0;
+    [cx - h, cy - h, cx + h, cy + h]
+}
+
+/// Between two syncs, a wall cell this tick's scans made occupied in the belief joins the
+/// monitor's walls at once (one cuboid a cell), so that a robot is held off a wall as soon as
+/// a lidar saw it (a collapse in front of it, say), not a second later.
+fn monitor_seen_walls(st: &mut MissionState<'_>, sensing: &Sensing) {
+    let time = st.time();
+    let Some(x) = &mut st.explore else { return };
+    let belief = sensing.belief();
+    let g = st.building.grid();
+    let mut add = Vec::new();
+    for scan in sensing.scans() {
+        if (scan.time - time).abs() > 1e-6 {
+            continue;
+        }
+        for &i in &scan.hits {
+            let i = i as usize;
+            if !x.monitor_walls[i] && belief.cell(i) == Cell::Occupied {
+                x.monitor_walls[i] = true;
+                add.push(cell_rect(g, i));
+            }
+        }
+    }
+    st.world.add_monitor_walls(&add);
 }
 
 /// The cells this tick's scans crossed within the victim range become searched.
@@ -242,6 +303,9 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
     }
     let mut changed = st.building.set_cells(&to_block, true);
     changed.extend(st.building.set_cells(&to_free, false));
+    if !to_block.is_empty() || !to_free.is_empty() {
+        monitor_sensed_walls(st);
+    }
     if !changed.is_empty() {
         changed.sort_unstable();
         changed.dedup();

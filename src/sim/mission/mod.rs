@@ -293,6 +293,16 @@ impl<'a> Mission<'a> {
         &self.st.world.walls
     }
 
+    /// Distance from `p` to the nearest true wall, and to the nearest wall the collision
+    /// monitor sees (under `[knowledge]` the walls the team has sensed; else the same), metres,
+    /// infinite beyond [`super::world::WALL_QUERY_RANGE`].
+    pub fn wall_distances(&self, p: [f64; 2]) -> (f64, f64) {
+        (
+            self.st.world.wall_distance(p),
+            self.st.world.monitor_wall_distance(p),
+        )
+    }
+
     /// Surface distance up to which robot pairs are measured (see `measure.rs`).
     pub fn measure_range(&self) -> f64 {
         self.st.measure_range()

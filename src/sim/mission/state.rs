@@ -131,7 +131,7 @@ impl<'a> MissionState<'a> {
         let n = scn.robots.len();
         let steps_per_control =
             ((1.0 / scn.sim.control_rate) / scn.sim.dt).round().max(1.0) as usize;
-        Self {
+        let mut st = Self {
             noise: Noise::new(noise, seed),
             world,
             robots,
@@ -192,7 +192,11 @@ impl<'a> MissionState<'a> {
             building: Building::new(scn),
             plans: plans.clone(),
             prep,
+        };
+        if st.explore.is_some() {
+            super::explore::monitor_sensed_walls(&mut st);
         }
+        st
     }
 
     /// The true building as it is now: the map (with the events so far); under `[knowledge]`
