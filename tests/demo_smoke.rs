@@ -64,6 +64,43 @@ fn showcase_office_writes_every_file() {
     assert_files(tmp.path(), &["office.rrd", "office_trajectories.png"]);
 }
 
+/// An exploring scenario's showcase also writes the explored share against time for both
+/// strategies (a line of each colour), and its trajectory figure is drawn on the team's map
+/// (cells never seen, grey, are left after 30 s).
+#[test]
+fn showcase_of_an_exploring_scenario_draws_both_strategies_and_the_belief() {
+    let tmp = common::tempdir().unwrap();
+    let scn = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office_explore.toml");
+    showcase(
+        tmp.path(),
+        &ShowcaseOptions {
+            scenario: Some(scn),
+            time_limit: Some(30.0),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_files(
+        tmp.path(),
+        &[
+            "office_explore.rrd",
+            "office_explore_trajectories.png",
+            "office_explore_explored.png",
+        ],
+    );
+    let count = |name: &str, rgb: [u8; 3]| {
+        let img = image::open(tmp.path().join(name)).unwrap().to_rgb8();
+        img.pixels().filter(|p| p.0 == rgb).count()
+    };
+    use rescue_sim::viz::figures::palette;
+    for k in 0..2 {
+        let n = count("office_explore_explored.png", palette(k));
+        assert!(n > 500, "series {k}: {n} pixels");
+    }
+    let grey = count("office_explore_trajectories.png", [150, 150, 150]);
+    assert!(grey > 1000, "{grey} grey pixels: no unknown cells drawn");
+}
+
 #[test]
 fn showcase_on_a_map_writes_an_editable_scenario() {
     let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.txt");

@@ -413,7 +413,32 @@ pub fn trajectory_figure(
             "where a robot gave way".into(),
         ));
     }
-    change_markers(scn, &after, &mut f);
+    if let Some(k) = &scn.knowledge {
+        // The belief is drawn as it ended: walls seen are not rubble. Victims no robot saw
+        // are drawn where they were, as crosses.
+        let mut first = true;
+        for (v, _) in &k.victims {
+            if after.victims.iter().any(|a| a.name == v.name) {
+                continue;
+            }
+            f.markers.push(Marker {
+                label: v.name.clone(),
+                pos: v.position,
+                color: [120, 120, 120],
+                shape: MarkerShape::Cross,
+                show_in_legend: false,
+            });
+            if std::mem::take(&mut first) {
+                f.legend_markers.push((
+                    [120, 120, 120],
+                    MarkerShape::Cross,
+                    "victim never seen".into(),
+                ));
+            }
+        }
+    } else {
+        change_markers(scn, &after, &mut f);
+    }
     let labelled = scn.robots.len() <= plots::LABELLED_ROBOTS;
     for (k, r) in scn.robots.iter().enumerate() {
         let t = rec.trajectory(k);
@@ -1138,6 +1163,95 @@ fn summary_md(scn: &Scenario, d: &DemoSummary) -> String {
     s
 }
 
+/// Most points a series of [`explored_figure`] draws (one every few seconds on long missions).
+const EXPLORED_POINTS: usize = 120;
+
+/// Under `[knowledge]`: the explored share against time of the recorded run (`report`, by
+/// `strategy`) and of the same floor and seed explored by the other strategy, side by side.
+fn explored_figure(
+    scn: &Scenario,
+    plans: &Plans,
+    strategy: crate::scenario::ExploreStrategy,
+    report: &MissionReport,
+    opts: &ShowcaseOptions,
+    path: &Path,
+) -> Result<(), DemoError> {
+    use crate::scenario::ExploreStrategy::{Coordinated, Nearest};
+    let other = match strategy {
+        Coordinated => Nearest,
+        Nearest => Coordinated,
+    };
+    let mut alt = scn.clone();
+    if let Some(k) = &mut alt.knowledge {
+        k.strategy = other;
+    }
+    let alt_report = Mission::new(
+        &alt,
+        plans,
+        MissionOptions {
+            seed: opts.seed,
+            noise: None,
+            time_limit: opts.time_limit,
+            ..Default::default()
+        },
+    )
+    .run(&mut crate::sim::NoopRecorder);
+    let series = |r: &MissionReport, k: crate::scenario::ExploreStrategy, color| {
+        let e = r.explored.clone().unwrap_or_default();
+        let step = e.len().div_ceil(EXPLORED_POINTS).max(1);
+        let mut points: Vec<(f64, f64)> = e
+            .iter()
+            .enumerate()
+            .step_by(step)
+            .map(|(t, x)| (t as f64, 100.0 * x))
+            .collect();
+        if let Some(&last) = e.last() {
+            if (e.len() - 1) % step != 0 {
+                points.push(((e.len() - 1) as f64, 100.0 * last));
+            }
+        }
+        let t90 = r
+            .t90_s
+            .map_or_else(|| "never".to_string(), |t| format!("{t:.0} s"));
+        Series {
+            label: format!(
+                "{} (t90 {t90}, {})",
+                k.name(),
+                if r.success {
+                    format!("all out at {:.0} s", r.sim_time_s)
+                } else {
+                    "not all out".to_string()
+                }
+            ),
+            color,
+            points,
+            intervals: Vec::new(),
+        }
+    };
+    let (coord, near) = match strategy {
+        Coordinated => (report, &alt_report),
+        Nearest => (&alt_report, report),
+    };
+    LineChart {
+        title: format!(
+            "{}, {} robots, seed {}: explored against time",
+            scn.name,
+            scn.robots.len(),
+            report.seed
+        ),
+        x_label: "simulated time (s)".into(),
+        y_label: "explored (% of the free cells reachable from a start)".into(),
+        log_x: false,
+        series: vec![
+            series(coord, Coordinated, palette(0)),
+            series(near, Nearest, palette(1)),
+        ],
+        y_range: Some((0.0, 101.0)),
+    }
+    .render_png(path)?;
+    Ok(())
+}
+
 /// Runs a multi-robot scenario and writes `<name>.rrd` and `<name>_trajectories.png` into `out`
 /// (`<name>` is the scenario file's stem: `office` for the default). With `map`, first lays a
 /// scenario out with [`auto_scenario_toml`] and writes it as `out/scenario.toml`, so it can be
@@ -1189,7 +1303,7 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
         &mem,
         &yields,
         &format!(
-            "{}: {} robots, seed {}, {} after {:.0} s (triangles: where a robot gave way)",
+            "{}: {} robots, seed {}, {} after {:.0} s ({})",
             scn.name,
             scn.robots.len(),
             report.seed,
@@ -1198,7 +1312,12 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
             } else {
                 "not finished"
             },
-            report.sim_time_s
+            report.sim_time_s,
+            if scn.knowledge.is_some() {
+                "the team's map at the end; triangles: where a robot gave way"
+            } else {
+                "triangles: where a robot gave way"
+            }
         ),
     )
     .render_png(&out.join(&png))?;
@@ -1208,8 +1327,20 @@ pub fn showcase(out: &Path, opts: &ShowcaseOptions) -> Result<ShowcaseSummary, D
     });
     files.push(DemoFile {
         name: png,
-        what: "trajectories, last positions, yield points, victims and exits".into(),
+        what: if scn.knowledge.is_some() {
+            "the team's final belief (grey: never seen), trajectories, last positions, victims found and not found, exits".into()
+        } else {
+            "trajectories, last positions, yield points, victims and exits".into()
+        },
     });
+    if let Some(k) = &scn.knowledge {
+        let png = format!("{stem}_explored.png");
+        explored_figure(&scn, &plans, k.strategy, &report, opts, &out.join(&png))?;
+        files.push(DemoFile {
+            name: png,
+            what: "explored share against time, coordinated and nearest-frontier exploration side by side (same floor and seed)".into(),
+        });
+    }
     let mut names = Names::of(&scn);
     let events = mem
         .events
