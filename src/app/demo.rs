@@ -1206,7 +1206,7 @@ fn explored_figure(
             .map(|(t, x)| (t as f64, 100.0 * x))
             .collect();
         if let Some(&last) = e.last() {
-            if (e.len() - 1) % step != 0 {
+            if !(e.len() - 1).is_multiple_of(step) {
                 points.push(((e.len() - 1) as f64, 100.0 * last));
             }
         }
