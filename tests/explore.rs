@@ -99,6 +99,107 @@ fn an_exploring_mission_is_deterministic() {
     );
 }
 
+/// `comm = "range"`: every robot keeps its own map. Within range of every other robot (a range
+/// wider than the floor) each robot's map knows, right after a sync, exactly the cells the
+/// team's belief knows; with a range no two discs can come within (1 m: two 0.8 m discs'
+/// centres are 1.6 m apart at least) no map is ever merged, so a robot's map knows only what
+/// its own scans saw, and some robot's misses cells the team knows. Both missions end clean.
+#[test]
+fn with_range_comm_robots_merge_maps_only_in_range() {
+    for (range, merges) in [(1.0e5, true), (1.0, false)] {
+        let scn = family(
+            Family::Rooms,
+            5,
+            4,
+            Explore::Unknown,
+            &format!("comm = \"range\"\ncomm_range_m = {range}"),
+        );
+        let plans = Plans::solve(&scn).expect("plans");
+        let mut m = Mission::new(&scn, &plans, MissionOptions::default());
+        let mut rec = NoopRecorder;
+        m.start(&mut rec);
+        while m.time() < 20.05 && m.tick(&mut rec).is_none() {}
+        let team = m.belief().expect("a team belief");
+        let n = scn.grid.len();
+        let team_known = (0..n).filter(|&i| team.is_known(i)).count();
+        let mut missing = 0;
+        for k in 0..scn.robots.len() {
+            if !m.robot_now(k).inside {
+                continue;
+            }
+            let own = m.robot_map(k).expect("a map a robot");
+            for i in 0..n {
+                assert!(
+                    !own.is_known(i) || team.is_known(i),
+                    "range {range}: robot {k} knows cell {i} the team does not"
+                );
+            }
+            let known = (0..n).filter(|&i| own.is_known(i)).count();
+            if merges {
+                assert_eq!(known, team_known, "range {range}: robot {k}");
+            }
+            missing = missing.max(team_known - known);
+        }
+        if !merges {
+            assert!(missing > 50, "range {range}: every map knows all but {missing} cells");
+        }
+        while m.tick(&mut rec).is_none() {}
+        let r = m.finish(&mut rec);
+        let what = format!("range {range}");
+        assert_clean(&r, &what);
+        assert!(r.success, "{what}: {:?}", r.failure);
+    }
+    // With one team map there is no map a robot.
+    let shared = family(Family::Rooms, 5, 4, Explore::Unknown, "");
+    let plans = Plans::solve(&shared).expect("plans");
+    let m = Mission::new(&shared, &plans, MissionOptions::default());
+    assert!(m.robot_map(0).is_none());
+}
+
+/// Families with maps merged only in range: every victim out, no contact, and the same run
+/// twice gives the same report.
+#[test]
+fn families_with_range_comm_succeed_and_reproduce() {
+    for (kind, seed, n) in [
+        (Family::Rooms, 6, 4),
+        (Family::Warehouse, 4, 4),
+        (Family::Corridor, 5, 2),
+    ] {
+        for strategy in ["coordinated", "nearest"] {
+            let scn = family(
+                kind,
+                seed,
+                n,
+                Explore::Unknown,
+                &format!("strategy = \"{strategy}\"\ncomm = \"range\"\ncomm_range_m = 8.0"),
+            );
+            let what = format!("{} {strategy} range 8", scn.name);
+            let mut a = run(&scn);
+            assert_clean(&a, &what);
+            assert!(a.success, "{what}: {:?}", a.failure);
+            // Regression: robots waiting where they stood called a round at every sync, and on
+            // the warehouse floor (seed 4) a robot crossing an aisle of parked robots was
+            // re-planned each second and turned back and forth (119 rounds in 280 s).
+            let rounds = a.rounds.expect("planned rounds") as f64;
+            assert!(
+                rounds * 3.0 <= a.sim_time_s,
+                "{what}: {rounds} rounds in {:.0} s",
+                a.sim_time_s
+            );
+            if strategy == "coordinated" {
+                let mut b = run(&scn);
+                a.wall_time_s = 0.0;
+                b.wall_time_s = 0.0;
+                assert_eq!(
+                    serde_json::to_string(&a).unwrap(),
+                    serde_json::to_string(&b).unwrap(),
+                    "{what}"
+                );
+            }
+        }
+    }
+}
+
 /// `prior = "map"`: the building is known, the victims are not, and are found.
 #[test]
 fn a_known_building_with_unknown_victims_is_searched_too() {
@@ -396,8 +497,29 @@ fn knowledge_errors_name_their_key() {
         assert!(e.contains(key), "{extra}: {e}");
     };
     bad("strategy = \"random\"", "knowledge.strategy");
-    bad("comm = \"range\"\ncomm_range_m = 5.0", "knowledge.comm");
+    bad("comm = \"radio\"", "knowledge.comm");
+    bad("comm = \"range\"", "knowledge.comm_range_m");
+    bad("comm = \"range\"\ncomm_range_m = 0.0", "knowledge.comm_range_m");
+    bad("comm = \"range\"\ncomm_range_m = nan", "knowledge.comm_range_m");
+    bad("comm = \"range\"\ncomm_range_m = 1e9", "knowledge.comm_range_m");
     bad("comm_range_m = 5.0", "knowledge.comm_range_m");
+    bad("comm = \"shared\"\ncomm_range_m = 5.0", "knowledge.comm_range_m");
+    let ok = load(&format!("{}comm = \"range\"\ncomm_range_m = 12.5\n", g.toml)).unwrap();
+    assert_eq!(
+        ok.knowledge.unwrap().comm,
+        rescue_sim::scenario::Comm::Range(12.5)
+    );
+    // A map a robot is bounded: 2 robots on 4100 x 2100 cells is more than 2^24 robot-cells.
+    let row = format!("#{}#", ".".repeat(4098));
+    let mut rows = vec!["#".repeat(4100)];
+    rows.extend(std::iter::repeat_n(row, 2098));
+    rows.push("#".repeat(4100));
+    let big = "name = \"big\"\n[map]\nfile = \"big.txt\"\n[[robots]]\nname = \"a\"\nstart = [5.5, 5.5]\n[[robots]]\nname = \"b\"\nstart = [9.5, 5.5]\n[[victims]]\nname = \"v\"\nposition = [20.5, 5.5]\n[[exits]]\nname = \"e\"\nposition = [2.5, 5.5]\n[knowledge]\ncomm = \"range\"\ncomm_range_m = 10.0\n"
+        .to_string();
+    let e = Scenario::from_texts("big", &big, "big.txt", &rows.join("\n"))
+        .expect_err("too many robot-cells")
+        .to_string();
+    assert!(e.contains("knowledge.comm") && e.contains("robots x"), "{e}");
     bad("min_frontier_m = -1.0", "knowledge.min_frontier_m");
     bad("min_frontier_m = nan", "knowledge.min_frontier_m");
     bad("expected_victims = -2", "knowledge.expected_victims");

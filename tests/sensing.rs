@@ -826,3 +826,90 @@ fn beams_clipping_corners_do_not_close_doors() {
         .collect();
     assert!(wrong.is_empty(), "free cells believed occupied: {wrong:?}");
 }
+
+/// A noisy scan from `me` at `time` on `g` (no other robot).
+fn scan_at(g: &OccupancyGrid, me: [f64; 2], time: f64, seed: u64) -> Scan {
+    let mut lidar = Lidar::new(SensingConfig {
+        range_sigma_m: 0.05,
+        ..SensingConfig::default()
+    });
+    let a = Disc {
+        robot: 0,
+        center: me,
+        radius: 0.8,
+    };
+    let mut scan = Scan::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    lidar.scan_into(g, false, &a, 0.0, time, &[a], &mut rng, &mut scan);
+    scan
+}
+
+fn cells_of(b: &BeliefMap, n: usize) -> Vec<(bool, f32)> {
+    (0..n).map(|i| (b.is_known(i), b.logodds(i))).collect()
+}
+
+fn merged(a: &BeliefMap, b: &BeliefMap) -> BeliefMap {
+    let mut m = a.clone();
+    m.merge(b);
+    m
+}
+
+/// `comm = "range"`'s map merge is a join: commutative, associative and idempotent (robots
+/// that meet in any order, any number of times, end with one map), and of two observations of
+/// a cell the newer wins.
+#[test]
+fn merging_maps_is_a_join_and_the_newer_observation_wins() {
+    let g = rooms_and_doors(40, 30, 9, 2, 1.0, 7);
+    let free: Vec<[f64; 2]> = (0..g.len())
+        .filter(|&i| g.cells()[i] == Cell::Free)
+        .map(|i| g.cell_center(g.cell_of(i)))
+        .collect();
+    let mut rng = XorShift::new(11);
+    let n = g.len();
+    for case in 0..20 {
+        let mut maps: Vec<BeliefMap> = (0..3)
+            .map(|_| BeliefMap::unknown(&g, LogOdds::default()))
+            .collect();
+        for (m, map) in maps.iter_mut().enumerate() {
+            for s in 0..1 + rng.below(4) {
+                let p = free[rng.below(free.len())];
+                let t = (rng.below(50) as f64) * 0.1;
+                map.integrate(&scan_at(&g, p, t, (case * 10 + m * 3 + s) as u64));
+            }
+        }
+        let [a, b, c] = [&maps[0], &maps[1], &maps[2]];
+        assert_eq!(cells_of(&merged(a, b), n), cells_of(&merged(b, a), n), "case {case}: commutative");
+        assert_eq!(
+            cells_of(&merged(&merged(a, b), c), n),
+            cells_of(&merged(a, &merged(b, c)), n),
+            "case {case}: associative"
+        );
+        assert_eq!(cells_of(&merged(a, a), n), cells_of(a, n), "case {case}: idempotent");
+        let ab = merged(a, b);
+        assert_eq!(cells_of(&merged(&ab, b), n), cells_of(&ab, n), "case {case}: again");
+        for i in 0..n {
+            // A cell known to one map only is copied; the union of what both knew is known.
+            assert_eq!(ab.is_known(i), a.is_known(i) || b.is_known(i));
+            if a.is_known(i) && !b.is_known(i) {
+                assert_eq!(ab.logodds(i), a.logodds(i));
+            }
+        }
+    }
+    // The newer wins: a cell seen free many times early, then seen once later by another map.
+    let p = free[0];
+    let mut old = BeliefMap::unknown(&g, LogOdds::default());
+    for k in 0..5 {
+        old.integrate(&scan_at(&g, p, 0.1 * k as f64, k));
+    }
+    let mut new = BeliefMap::unknown(&g, LogOdds::default());
+    new.integrate(&scan_at(&g, p, 9.0, 99));
+    let m = merged(&old, &new);
+    let mut checked = 0;
+    for i in 0..n {
+        if old.is_known(i) && new.is_known(i) {
+            assert_eq!(m.logodds(i), new.logodds(i), "cell {i}");
+            checked += usize::from(old.logodds(i) != new.logodds(i));
+        }
+    }
+    assert!(checked > 20, "{checked} cells told apart");
+}

@@ -11,6 +11,11 @@ use crate::mdp::{ActionSet, StopRule, Sweep};
 pub const ROBOT_RADIUS: f64 = 0.8;
 /// `knowledge.min_frontier_m`: frontier clusters shorter than this are no target, metres.
 pub const MIN_FRONTIER_M: f64 = 1.0;
+/// `knowledge.comm_range_m`'s largest value, metres.
+pub const MAX_COMM_RANGE: f64 = 1.0e6;
+/// With `knowledge.comm = "range"` every robot keeps a map of its own: robots times grid cells
+/// may be at most this (about 10 bytes each: 170 MB), e.g. 256 robots on 256 x 256 cells.
+pub const MAX_RANGE_MAP_CELLS: usize = 1 << 24;
 /// Safety margin added to the largest robot radius when inflating the map, metres.
 pub const INFLATION_MARGIN: f64 = 0.2;
 

@@ -185,6 +185,8 @@ pub struct Knowledge {
     pub strategy: ExploreStrategy,
     /// Frontier clusters smaller than this (metres of frontier) are no target.
     pub min_frontier_m: f64,
+    /// How the robots share what they map.
+    pub comm: Comm,
     /// The true building: the map file's grid.
     pub truth: OccupancyGrid,
     /// The map's `unknown_is_free`, for the true building (the team's own unknown is blocked).
@@ -192,6 +194,16 @@ pub struct Knowledge {
     /// Every victim, in scenario order, with whether it was reported (`known = true`: the
     /// robots are told of it at time 0); the others are found when a robot sees one.
     pub victims: Vec<(GoalSpec, bool)>,
+}
+
+/// How the robots share their maps (`knowledge.comm`; positions and plans are always shared).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Comm {
+    /// One team map, every scan in it (`"shared"`, the default).
+    Shared,
+    /// Every robot keeps its own map and merges it with those of the robots within this many
+    /// metres of it, directly or through others in range (`"range"`, `comm_range_m`).
+    Range(f64),
 }
 
 /// What the team knew of the building before it came in (`knowledge.prior`).

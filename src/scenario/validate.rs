@@ -251,6 +251,7 @@ pub(crate) fn validate_with_prior(
                 expected_victims: ks.expected_victims,
                 strategy: ks.strategy,
                 min_frontier_m: ks.min_frontier_m,
+                comm: ks.comm,
                 truth,
                 truth_unknown_is_free,
                 victims,

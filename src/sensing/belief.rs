@@ -26,6 +26,9 @@ pub struct BeliefMap {
     known: Vec<bool>,
     /// The last scan whose hits held a cell.
     occ_stamp: Vec<u32>,
+    /// When a scan last updated each cell: milliseconds of its time plus one (0: never, a
+    /// prior's cell); what [`BeliefMap::merge`] orders observations by.
+    updated: Vec<u32>,
     scans: u32,
     /// The cells the last scan made known (a reused buffer).
     newly: Vec<usize>,
@@ -58,6 +61,7 @@ impl BeliefMap {
             logodds: vec![0.0; n],
             known: vec![false; n],
             occ_stamp: vec![0; n],
+            updated: vec![0; n],
             scans: 0,
             newly: Vec::new(),
         }
@@ -134,6 +138,7 @@ impl BeliefMap {
         }
         self.scans += 1;
         let stamp = self.scans;
+        let when = scan_stamp(scan.time);
         let p = self.params;
         let mut up = Update::default();
         self.newly.clear();
@@ -145,6 +150,7 @@ impl BeliefMap {
                 self.known[i] = true;
             }
             self.logodds[i] = (self.logodds[i] + p.hit).min(p.max);
+            self.updated[i] = when;
         }
         for &i in &scan.free {
             let i = i as usize;
@@ -156,6 +162,7 @@ impl BeliefMap {
                 self.known[i] = true;
             }
             self.logodds[i] = (self.logodds[i] + p.miss).max(p.min);
+            self.updated[i] = when;
             up.cells += 1;
         }
         up.cells += scan.hits.len();
@@ -172,4 +179,34 @@ impl BeliefMap {
     pub fn is_known(&self, i: usize) -> bool {
         self.known[i]
     }
+
+    /// Takes in `other`'s map (same geometry), cell by cell: where `other` holds a newer
+    /// observation (a later scan), its log-odds replace this map's; at the same time the
+    /// higher log-odds wins (occupied over free, as within a scan). A cell known to one map
+    /// only is copied. The rule is a maximum under one order, so merging is commutative,
+    /// associative and idempotent: robots that meet in any order, any number of times, end
+    /// with the same map. Returns how many cells changed.
+    pub fn merge(&mut self, other: &BeliefMap) -> usize {
+        assert_eq!(self.logodds.len(), other.logodds.len(), "maps of one grid");
+        let mut changed = 0;
+        for i in 0..self.logodds.len() {
+            if !other.known[i] {
+                continue;
+            }
+            let newer = !self.known[i]
+                || (other.updated[i], other.logodds[i]) > (self.updated[i], self.logodds[i]);
+            if newer {
+                self.known[i] = true;
+                self.updated[i] = other.updated[i];
+                self.logodds[i] = other.logodds[i];
+                changed += 1;
+            }
+        }
+        changed
+    }
+}
+
+/// A scan's time as a merge stamp: milliseconds plus one (saturating at `u32::MAX`, 49 days).
+fn scan_stamp(time: f64) -> u32 {
+    (time.max(0.0) * 1e3).round().min(f64::from(u32::MAX - 1)) as u32 + 1
 }

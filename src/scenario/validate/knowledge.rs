@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::super::file::{RawKnowledge, RawScenario};
-use super::super::{ExploreStrategy, GoalSpec, Prior, Source};
+use super::super::{Comm, ExploreStrategy, GoalSpec, Prior, Source};
 use super::Ctx;
 use crate::map::{Cell, OccupancyGrid};
 use crate::scenario::{defaults, ScenarioError, SensingConfig};
@@ -20,6 +20,7 @@ pub(crate) struct KnowledgeStart {
     pub expected_victims: Option<usize>,
     pub strategy: ExploreStrategy,
     pub min_frontier_m: f64,
+    pub comm: Comm,
     pub known: OccupancyGrid,
 }
 
@@ -101,7 +102,7 @@ pub(crate) fn start(
             v
         }
     };
-    comm(cx, kr)?;
+    let comm = comm(cx, kr, raw.robots.len(), truth.len())?;
     let range = look_range(raw);
     let points = raw
         .robots
@@ -125,40 +126,76 @@ pub(crate) fn start(
         expected_victims,
         strategy,
         min_frontier_m,
+        comm,
         known,
     })
 }
 
-/// `knowledge.comm`: one team map. Maps merged only within a range (`"range"`) are not built
-/// yet, and say so rather than run as shared.
-fn comm(cx: &Ctx<'_>, kr: &RawKnowledge) -> Result<(), ScenarioError> {
-    if let Some(c) = &kr.comm {
-        match c.get_ref().as_str() {
-            "shared" => {}
-            "range" => {
-                return Err(cx.err(
-                    Some(c.span()),
-                    "knowledge.comm",
-                    "\"range\" (maps merged only between robots within knowledge.comm_range_m) is not supported yet: use \"shared\" (one team map)",
-                ))
-            }
-            other => {
-                return Err(cx.err(
-                    Some(c.span()),
-                    "knowledge.comm",
-                    format!("unknown value '{other}' (expected \"shared\")"),
-                ))
-            }
-        }
-    }
-    if let Some(r) = &kr.comm_range_m {
-        return Err(cx.err(
+/// `knowledge.comm`: one team map (`"shared"`), or a map a robot, merged between robots within
+/// `knowledge.comm_range_m` (`"range"`, which needs it; bounded by
+/// [`defaults::MAX_RANGE_MAP_CELLS`] robot-cells).
+fn comm(
+    cx: &Ctx<'_>,
+    kr: &RawKnowledge,
+    robots: usize,
+    cells: usize,
+) -> Result<Comm, ScenarioError> {
+    let range = kr.comm_range_m.as_ref();
+    let shared_with_range = |r: &toml::Spanned<f64>| {
+        cx.err(
             Some(r.span()),
             "knowledge.comm_range_m",
-            "is only read with knowledge.comm = \"range\", which is not supported yet",
-        ));
+            "is only read with knowledge.comm = \"range\" (the default \"shared\" keeps one team map)",
+        )
+    };
+    let Some(c) = &kr.comm else {
+        return match range {
+            Some(r) => Err(shared_with_range(r)),
+            None => Ok(Comm::Shared),
+        };
+    };
+    match c.get_ref().as_str() {
+        "shared" => match range {
+            Some(r) => Err(shared_with_range(r)),
+            None => Ok(Comm::Shared),
+        },
+        "range" => {
+            let Some(r) = range else {
+                return Err(cx.err(
+                    Some(c.span()),
+                    "knowledge.comm",
+                    "\"range\" needs knowledge.comm_range_m: the distance in metres within which robots merge their maps",
+                ));
+            };
+            let v = *r.get_ref();
+            if !(v.is_finite() && v > 0.0 && v <= defaults::MAX_COMM_RANGE) {
+                return Err(cx.err(
+                    Some(r.span()),
+                    "knowledge.comm_range_m",
+                    format!(
+                        "must be in (0, {}] metres, got {v}",
+                        defaults::MAX_COMM_RANGE
+                    ),
+                ));
+            }
+            if robots.saturating_mul(cells) > defaults::MAX_RANGE_MAP_CELLS {
+                return Err(cx.err(
+                    Some(c.span()),
+                    "knowledge.comm",
+                    format!(
+                        "\"range\" keeps a map a robot: {robots} robots x {cells} cells is more than {} (use \"shared\", fewer robots or a coarser map)",
+                        defaults::MAX_RANGE_MAP_CELLS
+                    ),
+                ));
+            }
+            Ok(Comm::Range(v))
+        }
+        other => Err(cx.err(
+            Some(c.span()),
+            "knowledge.comm",
+            format!("unknown value '{other}' (expected \"shared\" or \"range\")"),
+        )),
     }
-    Ok(())
 }
 
 /// The lidar's range for the look around (its default when `[sensing]` gives none or a value

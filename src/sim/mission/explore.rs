@@ -9,7 +9,8 @@ use super::state::MissionState;
 use super::tasks::{Targets, TaskRounds};
 use crate::explore::{self, Candidate, Frontier, View};
 use crate::map::Cell;
-use crate::scenario::{ExploreStrategy, GoalSpec, Knowledge, Scenario};
+use crate::scenario::{Comm, ExploreStrategy, GoalSpec, Knowledge, Scenario};
+use crate::sensing::BeliefMap;
 use crate::sim::controller::dist;
 use crate::sim::recorder::Recorder;
 
@@ -27,6 +28,9 @@ pub const MAX_PLAN_FAILURES: u32 = 3;
 
 /// Seconds after such a round before the next is asked for.
 pub const RETRY_AFTER: f64 = 2.0;
+
+/// Seconds after a round before a robot waiting where it stands asks for another.
+pub const WAIT_ASK: f64 = 5.0;
 
 /// A robot within this distance (metres) of its target has reached it.
 const ARRIVED: f64 = 0.5;
@@ -63,10 +67,23 @@ pub(crate) struct Exploration {
     failures: Vec<([f64; 2], u32)>,
     /// A round is asked for again at this time (after a round whose targets admitted no plan).
     retry_at: Option<f64>,
+    /// Rounds in a row whose targets admitted no plan as given: the retry waits
+    /// [`RETRY_AFTER`] doubled for each after the first (at most 4 times: 8 s, well within the
+    /// watchdog's 30 s), and robots waiting
+    /// where they stand call no round meanwhile.
+    stalls: u32,
+    /// When the last round was held.
+    last_round: f64,
     /// The last round's frontier cells and targets, for the recorder (sent once, then `None`).
     shown: Option<Shown>,
     /// Per cell: a wall of the collision monitor's ([`monitor_sensed_walls`]).
     monitor_walls: Vec<bool>,
+    /// With `knowledge.comm = "range"`: each robot's own map and searched cells.
+    pub own: Option<OwnMaps>,
+    /// Per robot: the frontier target the last round gave it (`None`: told to wait where it
+    /// stands). A robot whose target is not this one waits (held back when the round's
+    /// targets admitted no plan, too).
+    heading_to: Vec<Option<[f64; 2]>>,
     next_sync: f64,
     strategy: ExploreStrategy,
     min_cells: usize,
@@ -94,8 +111,15 @@ impl Exploration {
             over: false,
             failures: Vec::new(),
             retry_at: None,
+            stalls: 0,
+            last_round: 0.0,
             shown: None,
             monitor_walls: Vec::new(),
+            heading_to: vec![None; scn.robots.len()],
+            own: match k.comm {
+                Comm::Shared => None,
+                Comm::Range(range) => Some(OwnMaps::new(scn, range)),
+            },
             next_sync: 0.0,
             strategy: k.strategy,
             min_cells: (k.min_frontier_m / scn.grid.resolution()).ceil().max(1.0) as usize,
@@ -117,10 +141,105 @@ impl Exploration {
         self.expected.is_some_and(|e| found_now >= e)
     }
 
+    /// A round's targets admitted no plan as given: back off (see `stalls`).
+    fn stall(&mut self, now: f64) {
+        self.stalls += 1;
+        let wait = RETRY_AFTER * f64::from(1u32 << (self.stalls - 1).min(2));
+        self.retry_at = Some(now + wait);
+    }
+
     fn blacklisted(&self, p: [f64; 2]) -> bool {
         self.blacklist
             .iter()
             .any(|&b| dist(b, p) < BLACKLIST_RADIUS)
+    }
+}
+
+/// `knowledge.comm = "range"`: every robot's own map (its scans, and what it merged from
+/// robots in range) and the cells it counts as searched. The team's belief (every scan) stays
+/// the planning floor; these decide where each robot looks (`docs/exploration.md`).
+#[derive(Debug, Clone)]
+pub(crate) struct OwnMaps {
+    /// Robots within this distance (metres) of each other, directly or through others in
+    /// range, merge their maps at every sync.
+    pub range: f64,
+    pub maps: Vec<BeliefMap>,
+    pub searched: Vec<Vec<bool>>,
+}
+
+impl OwnMaps {
+    fn new(scn: &Scenario, range: f64) -> Self {
+        let params = scn.sensing.unwrap_or_default().logodds;
+        let start = BeliefMap::from_prior(&scn.grid, params);
+        let n = scn.robots.len();
+        Self {
+            range,
+            maps: vec![start; n],
+            searched: vec![vec![false; scn.grid.len()]; n],
+        }
+    }
+
+    /// The groups of robots that can talk: `members` (robot indices) linked when within
+    /// `range` of each other, in connected groups (ordered by their lowest index).
+    fn groups(&self, members: &[(usize, [f64; 2])]) -> Vec<Vec<usize>> {
+        let mut group = vec![usize::MAX; members.len()];
+        let mut out = Vec::new();
+        for s in 0..members.len() {
+            if group[s] != usize::MAX {
+                continue;
+            }
+            group[s] = out.len();
+            let mut g = vec![s];
+            let mut k = 0;
+            while k < g.len() {
+                let a = members[g[k]].1;
+                for (j, m) in members.iter().enumerate() {
+                    if group[j] == usize::MAX && dist(a, m.1) <= self.range {
+                        group[j] = out.len();
+                        g.push(j);
+                    }
+                }
+                k += 1;
+            }
+            let mut robots: Vec<usize> = g.iter().map(|&i| members[i].0).collect();
+            robots.sort_unstable();
+            out.push(robots);
+        }
+        out
+    }
+
+    /// Robots in each group merge maps and searched cells: the first takes in every other's,
+    /// then every other takes in the first's (the merge is a join, so all end equal).
+    fn merge(&mut self, members: &[(usize, [f64; 2])]) {
+        for g in self.groups(members) {
+            let Some((&first, rest)) = g.split_first() else {
+                continue;
+            };
+            for &j in rest {
+                let (a, b) = two(&mut self.maps, first, j);
+                a.merge(b);
+                let (a, b) = two(&mut self.searched, first, j);
+                a.iter_mut().zip(b.iter()).for_each(|(x, y)| *x |= *y);
+            }
+            for &j in rest {
+                let (a, b) = two(&mut self.maps, first, j);
+                b.merge(a);
+                let (a, b) = two(&mut self.searched, first, j);
+                b.copy_from_slice(a);
+            }
+        }
+    }
+}
+
+/// Mutable references to two different elements of `v`.
+fn two<T>(v: &mut [T], i: usize, j: usize) -> (&mut T, &mut T) {
+    assert_ne!(i, j);
+    if i < j {
+        let (a, b) = v.split_at_mut(j);
+        (&mut a[i], &mut b[0])
+    } else {
+        let (a, b) = v.split_at_mut(i);
+        (&mut b[0], &mut a[j])
     }
 }
 
@@ -139,6 +258,7 @@ pub(crate) fn after_scans(
         rec.frontier(&cells, &targets);
     }
     if scanned {
+        integrate_own(st, sensing);
         mark_searched(st, sensing);
         monitor_seen_walls(st, sensing);
         see_victims(st, rec);
@@ -151,6 +271,7 @@ pub(crate) fn after_scans(
         if let Some(x) = &mut st.explore {
             x.next_sync += SYNC_PERIOD;
         }
+        merge_in_range(st);
         sync_belief(st, sensing, rec);
     }
 }
@@ -212,6 +333,34 @@ fn monitor_seen_walls(st: &mut MissionState<'_>, sensing: &Sensing) {
     st.world.add_monitor_walls(&add);
 }
 
+/// With `comm = "range"`, every scan of this tick goes into its robot's own map too.
+fn integrate_own(st: &mut MissionState<'_>, sensing: &Sensing) {
+    let time = st.time();
+    let Some(own) = st.explore.as_mut().and_then(|x| x.own.as_mut()) else {
+        return;
+    };
+    for scan in sensing.scans() {
+        if (scan.time - time).abs() <= 1e-6 {
+            own.maps[scan.robot].integrate(scan);
+        }
+    }
+}
+
+/// With `comm = "range"`, at every sync the working robots in the building merge their maps
+/// with those in range of them.
+fn merge_in_range(st: &mut MissionState<'_>) {
+    let members: Vec<(usize, [f64; 2])> = st
+        .robots
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.active())
+        .map(|(k, r)| (k, r.pos))
+        .collect();
+    if let Some(own) = st.explore.as_mut().and_then(|x| x.own.as_mut()) {
+        own.merge(&members);
+    }
+}
+
 /// The cells this tick's scans crossed within the victim range become searched.
 fn mark_searched(st: &mut MissionState<'_>, sensing: &Sensing) {
     let time = st.time();
@@ -222,16 +371,26 @@ fn mark_searched(st: &mut MissionState<'_>, sensing: &Sensing) {
         if (scan.time - time).abs() > 1e-6 {
             continue;
         }
+        let mut own = x.own.as_mut().map(|o| &mut o.searched[scan.robot]);
         for &i in &scan.free {
             let i = i as usize;
-            if x.searched[i] {
+            let known_to_robot = own.as_ref().map_or(x.searched[i], |o| o[i]);
+            if x.searched[i] && known_to_robot {
                 continue;
             }
             let c = grid.cell_center(grid.cell_of(i));
             if dist(c, scan.origin) <= x.see {
-                x.searched[i] = true;
-                x.searched_by[scan.robot] += 1;
-                progress = true;
+                if !x.searched[i] {
+                    x.searched[i] = true;
+                    progress = true;
+                }
+                if !known_to_robot {
+                    // New to the robot (to the team, with one team map): it searched something.
+                    x.searched_by[scan.robot] += 1;
+                }
+                if let Some(o) = own.as_mut() {
+                    o[i] = true;
+                }
             }
         }
     }
@@ -322,12 +481,18 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
     }
     let stale = {
         let Some(x) = &st.explore else { return };
-        let view_cells = ViewCells::of(st);
-        let view = view_cells.view(st);
-        st.robots.iter().any(|r| {
+        let team = ViewCells::of(st);
+        let view = team.view(st);
+        st.robots.iter().enumerate().any(|(k, r)| {
             r.active()
                 && r.explore_target.is_some_and(|t| {
-                    explore::gain_at(&view, t, x.see) == 0 && dist(r.pos, t) > ARRIVED
+                    let gain = match (own_view_cells(st, &team, k), &x.own) {
+                        (Some(cells), Some(own)) => {
+                            explore::gain_at(&cells.view_with(st, &own.searched[k]), t, x.see)
+                        }
+                        _ => explore::gain_at(&view, t, x.see),
+                    };
+                    gain == 0 && dist(r.pos, t) > ARRIVED
                 })
         })
     };
@@ -345,10 +510,23 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
             x.retry_at = None;
         }
     }
-    let arrived = st
-        .robots
-        .iter()
-        .any(|r| r.active() && r.explore_target.is_some_and(|t| dist(r.pos, t) <= ARRIVED));
+    // A robot waiting where it stands asks again [`WAIT_ASK`] after the last round (the
+    // frontier may have grown a target for it), and not while the rounds back off after a
+    // round whose targets admitted no plan. Asking at every sync made a round each second:
+    // on a 4-robot warehouse floor with `comm = "range"` each re-planned a robot crossing an
+    // aisle of parked robots from scratch, it turned back and forth and never got there, and
+    // failed searches there cost a second of wall time each.
+    let may_ask = st
+        .explore
+        .as_ref()
+        .is_some_and(|x| x.stalls == 0 && st.time() + 1e-9 >= x.last_round + WAIT_ASK);
+    let heading_to = |k: usize| st.explore.as_ref().and_then(|x| x.heading_to[k]);
+    let arrived = st.robots.iter().enumerate().any(|(k, r)| {
+        let waiting = r.explore_target != heading_to(k);
+        r.active()
+            && (!waiting || may_ask)
+            && r.explore_target.is_some_and(|t| dist(r.pos, t) <= ARRIVED)
+    });
     if arrived {
         st.round_due = true;
     }
@@ -362,6 +540,7 @@ struct ViewCells {
 }
 
 impl ViewCells {
+    /// The team's building.
     fn of(st: &MissionState<'_>) -> Self {
         let g = st.building.grid();
         Self {
@@ -371,19 +550,100 @@ impl ViewCells {
         }
     }
 
+    /// A robot's own map (`comm = "range"`), with the team's admissible cells: routes are
+    /// planned on the team's building.
+    fn of_map(map: &BeliefMap, admissible: &[bool]) -> Self {
+        let n = admissible.len();
+        Self {
+            occupied: (0..n).map(|i| map.cell(i) == Cell::Occupied).collect(),
+            free: (0..n).map(|i| map.cell(i) == Cell::Free).collect(),
+            admissible: admissible.to_vec(),
+        }
+    }
+
+    /// The view with the team's searched cells.
     fn view<'v>(&'v self, st: &'v MissionState<'_>) -> View<'v> {
+        self.view_with(st, &st.explore.as_ref().expect("under [knowledge]").searched)
+    }
+
+    fn view_with<'v>(&'v self, st: &MissionState<'_>, searched: &'v [bool]) -> View<'v> {
         let g = st.building.grid();
         View {
             width: g.width(),
             height: g.height(),
             resolution: g.resolution(),
             origin: g.origin(),
-            searched: &st.explore.as_ref().expect("under [knowledge]").searched,
+            searched,
             occupied: &self.occupied,
             free: &self.free,
             admissible: &self.admissible,
         }
     }
+}
+
+/// With `comm = "range"`: robot `k`'s own view (its map and its searched cells).
+fn own_view_cells(st: &MissionState<'_>, team: &ViewCells, k: usize) -> Option<ViewCells> {
+    let own = st.explore.as_ref()?.own.as_ref()?;
+    Some(ViewCells::of_map(&own.maps[k], &team.admissible))
+}
+
+/// Who may take a target: anyone (`None`), or the robots whose own maps show it.
+type Owners = Option<Vec<usize>>;
+
+/// The frontier targets of a round and who may take each: with one team map, the team's
+/// frontier, open to all; with `comm = "range"`, each explorer's frontier on its own map, open
+/// to the robots whose maps show it. Targets of several maps with one standing cell are one
+/// target (plans are shared, so it goes to one robot at most, as with one team map). When no
+/// explorer's own map shows a target but the team's does, the team's are given (so that a
+/// search never stalls on robots that have not met).
+fn round_frontier(
+    st: &MissionState<'_>,
+    team: &ViewCells,
+    explorers: &[usize],
+) -> (Frontier, Vec<Owners>) {
+    let x = st.explore.as_ref().expect("under [knowledge]");
+    let team_frontier = || {
+        let f = explore::frontier_targets(&team.view(st), x.min_cells, STAND_REACH, x.see);
+        let n = f.targets.len();
+        (f, vec![None; n])
+    };
+    let Some(own) = &x.own else {
+        return team_frontier();
+    };
+    let mut all = Frontier::default();
+    let mut owner: Vec<Owners> = Vec::new();
+    for &k in explorers {
+        let cells = ViewCells::of_map(&own.maps[k], &team.admissible);
+        let f = explore::frontier_targets(
+            &cells.view_with(st, &own.searched[k]),
+            x.min_cells,
+            STAND_REACH,
+            x.see,
+        );
+        for t in f.targets {
+            match all.targets.iter().position(|u| u.stand == t.stand) {
+                Some(j) => {
+                    if let Some(o) = &mut owner[j] {
+                        o.push(k);
+                    }
+                }
+                None => {
+                    all.targets.push(t);
+                    owner.push(Some(vec![k]));
+                }
+            }
+        }
+        for u in f.unreachable {
+            if !all.unreachable.iter().any(|v| v.at == u.at) {
+                all.unreachable.push(u);
+            }
+        }
+        all.small += f.small;
+    }
+    if all.targets.is_empty() {
+        return team_frontier();
+    }
+    (all, owner)
 }
 
 /// The rounds under `[knowledge]`: found victims first ([`TaskRounds`]), then every free robot
@@ -405,6 +665,10 @@ impl Targets for ExploreRounds {
         margin: f64,
     ) -> Vec<(usize, usize)> {
         let mut reenter = TaskRounds.round(st, states, in_play, margin);
+        let now = st.time();
+        if let Some(x) = &mut st.explore {
+            x.last_round = now;
+        }
         self.given.resize(st.robots.len(), None);
         self.blacklist_fruitless(st);
         let searching = st.explore.as_ref().is_some_and(|x| !x.over);
@@ -438,16 +702,19 @@ impl Targets for ExploreRounds {
             return reenter;
         }
         let cells = ViewCells::of(st);
-        let (frontier, mut unreachable, see, strategy) = {
+        let (frontier, owner, mut unreachable, see, strategy) = {
             let x = st.explore.as_ref().expect("under [knowledge]");
-            let view = cells.view(st);
-            let mut f = explore::frontier_targets(&view, x.min_cells, STAND_REACH, x.see);
-            let (kept, dropped): (Vec<_>, Vec<_>) =
-                f.targets.into_iter().partition(|t| !x.blacklisted(t.point));
-            f.targets = kept;
+            let (mut f, owner) = round_frontier(st, &cells, &explorers);
+            let (kept, dropped): (Vec<_>, Vec<_>) = f
+                .targets
+                .into_iter()
+                .zip(owner)
+                .partition(|(t, _)| !x.blacklisted(t.point));
+            let (targets, owner): (Vec<_>, Vec<_>) = kept.into_iter().unzip();
+            f.targets = targets;
             let mut u: Vec<[f64; 2]> = f.unreachable.iter().map(|u| u.at).collect();
-            u.extend(dropped.iter().map(|t| t.point));
-            (f, u, x.see, x.strategy)
+            u.extend(dropped.iter().map(|(t, _)| t.point));
+            (f, owner, u, x.see, x.strategy)
         };
         let view = cells.view(st);
         let candidates: Vec<Candidate> = explorers
@@ -457,7 +724,15 @@ impl Targets for ExploreRounds {
                 let d = explore::distances_from(&view, st.nav().cell_at(p));
                 Candidate {
                     robot: k,
-                    cost: frontier.targets.iter().map(|t| d[t.stand]).collect(),
+                    cost: frontier
+                        .targets
+                        .iter()
+                        .zip(&owner)
+                        .map(|(t, o)| match o {
+                            Some(o) if !o.contains(&k) => f64::INFINITY,
+                            _ => d[t.stand],
+                        })
+                        .collect(),
                 }
             })
             .collect();
@@ -509,12 +784,19 @@ impl Targets for ExploreRounds {
             x.unreachable = unreachable;
             x.shown = Some((cells, parks.iter().map(|&(k, p, _)| (k, p)).collect()));
         }
+        if let Some(x) = &mut st.explore {
+            x.heading_to.iter_mut().for_each(|w| *w = None);
+        }
         for (k, p, frontier_target) in parks {
             states[k].target = Some(p);
             // A robot told to wait where it stands was given no target: nothing to give up.
             self.given[k] = frontier_target.then_some(p);
             if let Some(x) = &mut st.explore {
                 x.searched_by[k] = 0;
+                // A frontier target where the robot already stands calls no round when
+                // "reached": the robot is there, so it waits like one given none.
+                let away = states[k].position.is_some_and(|q| dist(q, p) > ARRIVED);
+                x.heading_to[k] = (frontier_target && away).then_some(p);
             }
         }
         reenter
@@ -549,13 +831,19 @@ impl Targets for ExploreRounds {
             }
         }
         self.given.iter_mut().for_each(|g| *g = None);
-        x.retry_at = Some(now + RETRY_AFTER);
+        x.stall(now);
     }
 
     fn deferred(&mut self, st: &mut MissionState<'_>) {
         let now = st.time();
         if let Some(x) = &mut st.explore {
-            x.retry_at = Some(now + RETRY_AFTER);
+            x.stall(now);
+        }
+    }
+
+    fn planned(&mut self, st: &mut MissionState<'_>) {
+        if let Some(x) = &mut st.explore {
+            x.stalls = 0;
         }
     }
 }

@@ -288,6 +288,16 @@ impl<'a> Mission<'a> {
         self.sensing.as_ref().map(|s| s.belief())
     }
 
+    /// With `knowledge.comm = "range"`, robot `k`'s own map (its scans and what it merged from
+    /// robots in range); `None` otherwise.
+    pub fn robot_map(&self, k: usize) -> Option<&crate::sensing::BeliefMap> {
+        self.st
+            .explore
+            .as_ref()
+            .and_then(|x| x.own.as_ref())
+            .and_then(|o| o.maps.get(k))
+    }
+
     /// The wall rectangles of the world.
     pub fn walls(&self) -> &[super::world::Rect] {
         &self.st.world.walls

@@ -499,6 +499,9 @@ impl<T: Targets> Planned<T> {
         let movers: Vec<usize> = (0..n)
             .filter(|&k| states[k].target.is_some() && states[k].target != states[k].position)
             .collect();
+        if planned.is_ok() && why == Replan::Round {
+            self.targets.planned(st);
+        }
         if planned.is_err() && why == Replan::Round && !movers.is_empty() {
             // The exploring robots' targets admit no joint plan (a search over budget in a
             // crowd, mostly). Fewer of them move: the first half keep their targets and the

@@ -146,6 +146,9 @@ pub(crate) trait Targets {
     /// Some of the round's targets in `states` were held back so that a joint plan came out:
     /// the round is to be tried again soon.
     fn deferred(&mut self, _st: &mut MissionState<'_>) {}
+
+    /// The round's targets admitted a joint plan as they were given.
+    fn planned(&mut self, _st: &mut MissionState<'_>) {}
 }
 
 /// Rounds of assignment over the victims waiting ([`crate::tasks::plan_round`], the rule of
