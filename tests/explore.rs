@@ -141,7 +141,10 @@ fn with_range_comm_robots_merge_maps_only_in_range() {
             missing = missing.max(team_known - known);
         }
         if !merges {
-            assert!(missing > 50, "range {range}: every map knows all but {missing} cells");
+            assert!(
+                missing > 50,
+                "range {range}: every map knows all but {missing} cells"
+            );
         }
         while m.tick(&mut rec).is_none() {}
         let r = m.finish(&mut rec);
@@ -368,7 +371,10 @@ prior = "none"
     m.start(&mut rec);
     let (truth, monitor) = m.wall_distances(beside);
     assert!((truth - 0.5).abs() < 1e-3, "true distance {truth}");
-    assert!(monitor.is_infinite(), "the monitor knew the pillar: {monitor}");
+    assert!(
+        monitor.is_infinite(),
+        "the monitor knew the pillar: {monitor}"
+    );
     while m.tick(&mut rec).is_none() {}
     let (truth, monitor) = m.wall_distances(beside);
     assert!(
@@ -499,12 +505,28 @@ fn knowledge_errors_name_their_key() {
     bad("strategy = \"random\"", "knowledge.strategy");
     bad("comm = \"radio\"", "knowledge.comm");
     bad("comm = \"range\"", "knowledge.comm_range_m");
-    bad("comm = \"range\"\ncomm_range_m = 0.0", "knowledge.comm_range_m");
-    bad("comm = \"range\"\ncomm_range_m = nan", "knowledge.comm_range_m");
-    bad("comm = \"range\"\ncomm_range_m = 1e9", "knowledge.comm_range_m");
+    bad(
+        "comm = \"range\"\ncomm_range_m = 0.0",
+        "knowledge.comm_range_m",
+    );
+    bad(
+        "comm = \"range\"\ncomm_range_m = nan",
+        "knowledge.comm_range_m",
+    );
+    bad(
+        "comm = \"range\"\ncomm_range_m = 1e9",
+        "knowledge.comm_range_m",
+    );
     bad("comm_range_m = 5.0", "knowledge.comm_range_m");
-    bad("comm = \"shared\"\ncomm_range_m = 5.0", "knowledge.comm_range_m");
-    let ok = load(&format!("{}comm = \"range\"\ncomm_range_m = 12.5\n", g.toml)).unwrap();
+    bad(
+        "comm = \"shared\"\ncomm_range_m = 5.0",
+        "knowledge.comm_range_m",
+    );
+    let ok = load(&format!(
+        "{}comm = \"range\"\ncomm_range_m = 12.5\n",
+        g.toml
+    ))
+    .unwrap();
     assert_eq!(
         ok.knowledge.unwrap().comm,
         rescue_sim::scenario::Comm::Range(12.5)
@@ -519,7 +541,10 @@ fn knowledge_errors_name_their_key() {
     let e = Scenario::from_texts("big", &big, "big.txt", &rows.join("\n"))
         .expect_err("too many robot-cells")
         .to_string();
-    assert!(e.contains("knowledge.comm") && e.contains("robots x"), "{e}");
+    assert!(
+        e.contains("knowledge.comm") && e.contains("robots x"),
+        "{e}"
+    );
     bad("min_frontier_m = -1.0", "knowledge.min_frontier_m");
     bad("min_frontier_m = nan", "knowledge.min_frontier_m");
     bad("expected_victims = -2", "knowledge.expected_victims");

@@ -878,15 +878,27 @@ fn merging_maps_is_a_join_and_the_newer_observation_wins() {
             }
         }
         let [a, b, c] = [&maps[0], &maps[1], &maps[2]];
-        assert_eq!(cells_of(&merged(a, b), n), cells_of(&merged(b, a), n), "case {case}: commutative");
+        assert_eq!(
+            cells_of(&merged(a, b), n),
+            cells_of(&merged(b, a), n),
+            "case {case}: commutative"
+        );
         assert_eq!(
             cells_of(&merged(&merged(a, b), c), n),
             cells_of(&merged(a, &merged(b, c)), n),
             "case {case}: associative"
         );
-        assert_eq!(cells_of(&merged(a, a), n), cells_of(a, n), "case {case}: idempotent");
+        assert_eq!(
+            cells_of(&merged(a, a), n),
+            cells_of(a, n),
+            "case {case}: idempotent"
+        );
         let ab = merged(a, b);
-        assert_eq!(cells_of(&merged(&ab, b), n), cells_of(&ab, n), "case {case}: again");
+        assert_eq!(
+            cells_of(&merged(&ab, b), n),
+            cells_of(&ab, n),
+            "case {case}: again"
+        );
         for i in 0..n {
             // A cell known to one map only is copied; the union of what both knew is known.
             assert_eq!(ab.is_known(i), a.is_known(i) || b.is_known(i));

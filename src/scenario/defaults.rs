@@ -14,7 +14,7 @@ pub const MIN_FRONTIER_M: f64 = 1.0;
 /// `knowledge.comm_range_m`'s largest value, metres.
 pub const MAX_COMM_RANGE: f64 = 1.0e6;
 /// With `knowledge.comm = "range"` every robot keeps a map of its own: robots times grid cells
-/// may be at most this (about 10 bytes each: 170 MB), e.g. 256 robots on 256 x 256 cells.
+/// may be at most this (about 15 bytes each: 250 MB), e.g. 256 robots on 256 x 256 cells.
 pub const MAX_RANGE_MAP_CELLS: usize = 1 << 24;
 /// Safety margin added to the largest robot radius when inflating the map, metres.
 pub const INFLATION_MARGIN: f64 = 0.2;

@@ -10,8 +10,8 @@ use super::file::{
     RawTasks,
 };
 use super::{
-    AssignmentRule, EventSpec, GoalSpec, ModelKind, NoiseConfig, Objective, PlannerConfig,
-    LogOdds, RobotSpec, Scenario, ScenarioError, ScenarioEvent, SensingConfig, SimConfig, Source,
+    AssignmentRule, EventSpec, GoalSpec, LogOdds, ModelKind, NoiseConfig, Objective, PlannerConfig,
+    RobotSpec, Scenario, ScenarioError, ScenarioEvent, SensingConfig, SimConfig, Source,
     TaskConfig,
 };
 use crate::map::{Cell, InflatedMap, OccupancyGrid};

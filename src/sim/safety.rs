@@ -109,10 +109,13 @@ fn wall_fraction(world: &World, d: &Disc, v: [f64; 2], speed: f64) -> f64 {
             !skip.contains(&Some(h))
         };
         let filter = QueryFilter::only_fixed().predicate(&keep);
-        let first =
-            world
-                .monitor_physics()
-                .cast_shape(&d.pose, vel, &d.ball, options(d.tick, BUFFER), filter);
+        let first = world.monitor_physics().cast_shape(
+            &d.pose,
+            vel,
+            &d.ball,
+            options(d.tick, BUFFER),
+            filter,
+        );
         let Some((handle, hit)) = first else {
             break;
         };

@@ -17,6 +17,7 @@
 
 mod actuation;
 mod building;
+mod comm;
 mod coordinator;
 mod events;
 mod explore;
