@@ -1217,10 +1217,9 @@ fn explored_figure(
             label: format!(
                 "{} (t90 {t90}, {})",
                 k.name(),
-                if r.success {
-                    format!("all out at {:.0} s", r.sim_time_s)
-                } else {
-                    "not all out".to_string()
+                match (r.success, r.makespan_s) {
+                    (true, Some(m)) => format!("last victim out at {m:.0} s"),
+                    _ => "not every victim out".to_string(),
                 }
             ),
             color,
