@@ -208,11 +208,14 @@ def test_a_recording_is_written(tmp_path):
 def test_ctrl_c_raises_keyboard_interrupt_and_stops_the_batch():
     s = rs.Scenario.paper()
     s.solve()
-    # Ctrl-C once a second until the batch stops. One signal sent once hung a CI run in
-    # session 9 (the batch ran on; it never raised, and the run was killed after 8 min), and
-    # did not again in many runs: whatever lost it, a later Ctrl-C must still stop the batch.
-    # 20,000 seeds take one to two minutes uninterrupted, so a batch that ignores every Ctrl-C
-    # fails this test ("DID NOT RAISE") instead of hanging it.
+    # Python turns SIGINT into KeyboardInterrupt only if it was not ignored when the
+    # interpreter started; a test run started from a background job inherits SIGINT ignored
+    # (two fresh-clone CI runs launched so in session 9 hung here, then failed). Install
+    # Python's own handler, as an interactive session has it, and put back what was there.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    # Ctrl-C once a second until the batch stops. 20,000 seeds take one to two minutes
+    # uninterrupted, so a batch that ignores Ctrl-C fails this test ("DID NOT RAISE") instead
+    # of hanging it.
     done = threading.Event()
 
     def ctrl_c():
@@ -224,11 +227,14 @@ def test_ctrl_c_raises_keyboard_interrupt_and_stops_the_batch():
     try:
         with pytest.raises(KeyboardInterrupt):
             s.batch(seeds=20_000, jobs=2)
+        done.set()
+        poker.join()
+        # The library installed no handler: Python's own is still there.
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         done.set()
         poker.join()
-    # The library installed no handler: Python's own is still there.
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, previous)
 
 
 def test_review_regressions_raise_instead_of_crashing():
