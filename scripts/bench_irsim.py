@@ -16,8 +16,18 @@ from pathlib import Path
 
 import irsim
 
-SCALE = float(sys.argv[1]) if len(sys.argv) > 1 else 1.0
 LIDAR_STEPS = {1: 2000, 4: 500, 16: 200, 64: 50}
+
+# A robot's `lidar2d` as both IR-SIM benchmarks give it (360 beams over 360 degrees, 10 m),
+# under its robot entry (`scripts/bench_irsim_floor.py` imports it).
+LIDAR_YAML = [
+    "    sensors:",
+    "      - name: 'lidar2d'",
+    "        range_min: 0",
+    "        range_max: 10",
+    "        angle_range: 6.283",
+    "        number: 360",
+]
 
 
 def world(n, lidar):
@@ -39,14 +49,7 @@ def world(n, lidar):
         "    goal: [25, 25, 0]",
     ]
     if lidar:
-        lines += [
-            "    sensors:",
-            "      - name: 'lidar2d'",
-            "        range_min: 0",
-            "        range_max: 10",
-            "        angle_range: 6.283",
-            "        number: 360",
-        ]
+        lines += LIDAR_YAML
     lines.append("obstacle:")
     for _ in range(12):
         x, y = rng.uniform(5, 45), rng.uniform(5, 45)
@@ -57,22 +60,28 @@ def world(n, lidar):
     return "\n".join(lines) + "\n"
 
 
-print("| IR-SIM 2.12.0, 50 x 50 m, 12 obstacles | robots | steps/s, 360-beam lidar | steps/s, no lidar |")
-print("|---|---|---|---|")
-with tempfile.TemporaryDirectory() as d:
-    for n in [1, 4, 16, 64]:
-        rates = []
-        for lidar in [True, False]:
-            p = Path(d) / f"w{n}{lidar}.yaml"
-            p.write_text(world(n, lidar))
-            best = 0.0
-            steps = max(10, int(SCALE * (LIDAR_STEPS[n] if lidar else 2000)))
-            for rep in range(3):
-                env = irsim.make(str(p), headless=True, seed=rep + 1, log_level="ERROR")
-                t = time.perf_counter()
-                for _ in range(steps):
-                    env.step()
-                best = max(best, steps / (time.perf_counter() - t))
-                env.end(0) if hasattr(env, "end") else None
-            rates.append(best)
-        print(f"| | {n} | {rates[0]:,.1f} | {rates[1]:,.1f} |", flush=True)
+def main():
+    scale = float(sys.argv[1]) if len(sys.argv) > 1 else 1.0
+    print("| IR-SIM 2.12.0, 50 x 50 m, 12 obstacles | robots | steps/s, 360-beam lidar | steps/s, no lidar |")
+    print("|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as d:
+        for n in [1, 4, 16, 64]:
+            rates = []
+            for lidar in [True, False]:
+                p = Path(d) / f"w{n}{lidar}.yaml"
+                p.write_text(world(n, lidar))
+                best = 0.0
+                steps = max(10, int(scale * (LIDAR_STEPS[n] if lidar else 2000)))
+                for rep in range(3):
+                    env = irsim.make(str(p), headless=True, seed=rep + 1, log_level="ERROR")
+                    t = time.perf_counter()
+                    for _ in range(steps):
+                        env.step()
+                    best = max(best, steps / (time.perf_counter() - t))
+                    env.end(0) if hasattr(env, "end") else None
+                rates.append(best)
+            print(f"| | {n} | {rates[0]:,.1f} | {rates[1]:,.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

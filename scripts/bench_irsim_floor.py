@@ -28,6 +28,8 @@ import numpy as np
 import irsim
 import matplotlib
 
+from bench_irsim import LIDAR_YAML
+
 matplotlib.use("Agg")
 import matplotlib.image as mpimg  # noqa: E402
 
@@ -65,13 +67,7 @@ def world_yaml(png, w, h, starts, goals):
             "    vel_max: [1, 1]",
             f"    state: [{s[0]}, {s[1]}, 0]",
             f"    goal: [{g[0]}, {g[1]}, 0]",
-            "    sensors:",
-            "      - name: 'lidar2d'",
-            "        range_min: 0",
-            "        range_max: 10",
-            "        angle_range: 6.283",
-            "        number: 360",
-        ]
+        ] + LIDAR_YAML
     return "\n".join(lines) + "\n"
 
 

@@ -371,11 +371,12 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
         st.robots.iter().enumerate().any(|(k, r)| {
             r.active()
                 && r.explore_target.is_some_and(|t| {
-                    let gain = match (own_view_cells(st, &team, k), &x.own) {
-                        (Some(cells), Some(own)) => {
+                    let gain = match &x.own {
+                        Some(own) => {
+                            let cells = ViewCells::of_map(&own.maps[k], &team.admissible);
                             explore::gain_at(&cells.view_with(st, &own.searched[k]), t, x.see)
                         }
-                        _ => explore::gain_at(&view, t, x.see),
+                        None => explore::gain_at(&view, t, x.see),
                     };
                     gain == 0 && dist(r.pos, t) > ARRIVED
                 })
@@ -417,32 +418,33 @@ fn sync_belief(st: &mut MissionState<'_>, sensing: &Sensing, rec: &mut dyn Recor
     }
 }
 
-/// The cell classes a [`View`] borrows.
-struct ViewCells {
+/// The cell classes a [`View`] borrows (a robot's own map borrows the team's admissible
+/// cells).
+struct ViewCells<'a> {
     occupied: Vec<bool>,
     free: Vec<bool>,
-    admissible: Vec<bool>,
+    admissible: std::borrow::Cow<'a, [bool]>,
 }
 
-impl ViewCells {
+impl<'a> ViewCells<'a> {
     /// The team's building.
     fn of(st: &MissionState<'_>) -> Self {
         let g = st.building.grid();
         Self {
             occupied: g.cells().iter().map(|&c| c == Cell::Occupied).collect(),
             free: g.cells().iter().map(|&c| c == Cell::Free).collect(),
-            admissible: st.building.floor().admissible_mask(),
+            admissible: st.building.floor().admissible_mask().into(),
         }
     }
 
     /// A robot's own map (`comm = "range"`), with the team's admissible cells: routes are
     /// planned on the team's building.
-    fn of_map(map: &BeliefMap, admissible: &[bool]) -> Self {
+    fn of_map(map: &BeliefMap, admissible: &'a [bool]) -> Self {
         let n = admissible.len();
         Self {
             occupied: (0..n).map(|i| map.cell(i) == Cell::Occupied).collect(),
             free: (0..n).map(|i| map.cell(i) == Cell::Free).collect(),
-            admissible: admissible.to_vec(),
+            admissible: admissible.into(),
         }
     }
 
@@ -469,12 +471,6 @@ impl ViewCells {
     }
 }
 
-/// With `comm = "range"`: robot `k`'s own view (its map and its searched cells).
-fn own_view_cells(st: &MissionState<'_>, team: &ViewCells, k: usize) -> Option<ViewCells> {
-    let own = st.explore.as_ref()?.own.as_ref()?;
-    Some(ViewCells::of_map(&own.maps[k], &team.admissible))
-}
-
 /// Who may take a target: anyone (`None`), or the robots whose own maps show it.
 type Owners = Option<Vec<usize>>;
 
@@ -486,7 +482,7 @@ type Owners = Option<Vec<usize>>;
 /// search never stalls on robots that have not met).
 fn round_frontier(
     st: &MissionState<'_>,
-    team: &ViewCells,
+    team: &ViewCells<'_>,
     explorers: &[usize],
 ) -> (Frontier, Vec<Owners>) {
     let x = st.explore.as_ref().expect("under [knowledge]");
