@@ -97,7 +97,9 @@ fn auto_layouts(dir: &std::path::Path, family: Family, seed: u64, robots: usize)
 }
 
 /// The dead-end floor of `tasks_stress`'s case of seed 1012 (its events left out: they come
-/// later), whose first trips admit no joint plan: everyone goes out first.
+/// later), whose first trips admit no joint plan: everyone goes out first. The floor is the
+/// family's as it was until session 10, with a 4 m corridor (`tests/data/floors`), since the
+/// family's 3 m corridor gives this layout no such trips.
 fn stress_dead_ends(dir: &std::path::Path) -> Vec<(String, Scenario)> {
     use rand::{RngExt, SeedableRng};
     let k = Family::ALL
@@ -109,9 +111,10 @@ fn stress_dead_ends(dir: &std::path::Path) -> Vec<(String, Scenario)> {
         .filter_map(|seed| {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 31 + k as u64);
             let robots = rng.random_range(2..=16usize);
-            let g = generate(Family::DeadEnd, seed, 2).ok()?;
-            let map = dir.join(&g.map_file);
-            std::fs::write(&map, &g.map_text).unwrap();
+            let floor = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("tests/data/floors/dead-end-s{seed}-4m.txt"));
+            let map = dir.join(format!("dead-end-s{seed}-n2.txt"));
+            std::fs::copy(&floor, &map).unwrap_or_else(|e| panic!("{}: {e}", floor.display()));
             let toml = common::stress_case_toml(&map, &mut rng, robots, seed)?;
             let path = dir.join(format!("stress-{seed}.toml"));
             std::fs::write(&path, toml).unwrap();

@@ -2,6 +2,8 @@
 //! every mission succeeds with no deadlock and no contact, the schedule orders every pair of
 //! conflicting visits, and the infeasible family is reported as infeasible, never as a deadlock.
 
+mod common;
+
 use rayon::prelude::*;
 
 use rescue_sim::coord::CoordError;
@@ -85,20 +87,6 @@ fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
     reports
 }
 
-fn assert_clean(r: &MissionReport) {
-    let walls: u32 = r.robots.iter().map(|x| x.wall_contacts).sum();
-    assert!(
-        r.success && !r.deadlock && r.robot_contacts == 0 && walls == 0,
-        "{} seed {}: success {}, deadlock {}, robot contacts {}, wall contacts {walls}, failure {:?}",
-        r.scenario,
-        r.seed,
-        r.success,
-        r.deadlock,
-        r.robot_contacts,
-        r.failure
-    );
-}
-
 /// 4 families x N in {2, 3, 4, 8, 16} x 3 floors x 4 seeds = 240 missions.
 #[test]
 fn every_family_and_robot_count_completes_without_contact() {
@@ -121,7 +109,7 @@ fn every_family_and_robot_count_completes_without_contact() {
         .collect();
     assert_eq!(reports.len(), 240);
     for r in &reports {
-        assert_clean(r);
+        common::assert_clean(r);
     }
 }
 
@@ -449,6 +437,7 @@ fn the_strict_heuristic_alone_keeps_the_transition_rule() {
             margin: 0.4,
             memory_budget: 64 << 20,
             push: PushMode::Strict,
+            refine: rescue_sim::coord::lns::Refine::OFF,
         };
         if let Ok(plan) = solve(&problem) {
             let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
@@ -472,6 +461,6 @@ fn tiny_pickup_and_exit_radii_still_complete() {
     scn.sim.exit_radius = 0.05;
     let reports = missions(&scn, 1..3);
     for r in &reports {
-        assert_clean(r);
+        common::assert_clean(r);
     }
 }

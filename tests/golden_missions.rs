@@ -7,7 +7,7 @@
 //!
 //! `RESCUE_SIM_BLESS=1 cargo test --release --test golden_missions` writes
 //! `tests/data/golden/expected.json` anew; do that only for a change that is meant to move a
-//! mission, and say so in the commit.
+//! mission, say so in the commit, and list what moved in `tests/data/golden/CHANGES.md`.
 
 use std::path::{Path, PathBuf};
 

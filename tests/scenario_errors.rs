@@ -419,6 +419,19 @@ fn slip_out_of_range() {
 }
 
 #[test]
+fn unknown_coordination_graph() {
+    fails(
+        "graph.toml",
+        &edit("seed = 3", "seed = 3\ncoord_graph = \"wide\""),
+        &[
+            "sim.coord_graph",
+            "unknown coordination graph 'wide'",
+            "\"lanes\"",
+        ],
+    );
+}
+
+#[test]
 fn unknown_noise_name() {
     fails(
         "noise.toml",

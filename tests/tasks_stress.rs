@@ -99,9 +99,23 @@ fn run_case(seed: u64, k: usize, most: usize) -> Option<(MissionReport, Option<S
         robots.max(4)
     };
     let g = generate(family, seed, floor_robots).ok()?;
+    run_case_on(seed, k, most, &g.map_file, &g.map_text)
+}
+
+/// [`run_case`] on the floor `map_text` (its file name `map_file`) instead of the family's.
+fn run_case_on(
+    seed: u64,
+    k: usize,
+    most: usize,
+    map_file: &str,
+    map_text: &str,
+) -> Option<(MissionReport, Option<String>)> {
+    let family = Family::ALL[k];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 31 + k as u64);
+    let robots = rng.random_range(2..=most);
     let dir = common::tempdir().unwrap();
-    let map = dir.path().join(&g.map_file);
-    std::fs::write(&map, &g.map_text).unwrap();
+    let map = dir.path().join(map_file);
+    std::fs::write(&map, map_text).unwrap();
     let toml = common::stress_case_toml(&map, &mut rng, robots, seed)?;
     let base_path = dir.path().join("base.toml");
     std::fs::write(&base_path, &toml).unwrap();
@@ -160,13 +174,19 @@ fn random_tasks_and_events_on_generated_floors_end_cleanly() {
 /// The case that found the first-trips fallback: on the dead-end floor of seed 1012 (at most 16
 /// robots) the first trips of the three robots admit no joint plan, and the mission ended at
 /// time 0 with `infeasible`. Now every robot goes out first and the rounds send them back in.
+/// The floor is the family's until session 10 (a 4 m corridor, `tests/data/floors`).
 #[test]
 fn first_trips_without_a_joint_plan_send_everyone_out_first() {
     let dead_end = Family::ALL
         .iter()
         .position(|&f| f == Family::DeadEnd)
         .unwrap();
-    let (r, broke) = run_case(1012, dead_end, 16).expect("the floor takes a layout");
+    let floor = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/floors/dead-end-s1012-4m.txt");
+    let text =
+        std::fs::read_to_string(&floor).unwrap_or_else(|e| panic!("{}: {e}", floor.display()));
+    let (r, broke) = run_case_on(1012, dead_end, 16, "dead-end-s1012-n2.txt", &text)
+        .expect("the floor takes a layout");
     assert_eq!(broke, None);
     assert!(
         r.events

@@ -30,8 +30,12 @@ pub enum Suite {
     Noise,
     /// Missions per second of the paper scenario, one thread against all cores.
     Throughput,
-    /// Planned coordination on generated families and on den520d with 16 to 64 robots.
+    /// Planned coordination on generated families and on den520d with 16 to 256 robots (and
+    /// `coord-graphs`).
     Coord,
+    /// The coordination graphs (`sim.coord_graph`: cell centres, lanes) side by side on the
+    /// corridor and rooms families.
+    CoordGraphs,
     /// Re-solving every goal after a collapse or a clear (`Scenario::set_cells` + `Plans::resolve`).
     Replan,
     /// The lidar's rays, the belief map's update, missions with lidars on and off.
@@ -99,6 +103,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     if matches!(a.suite, Suite::Coord | Suite::All) {
         let den = shared_maps(&a).map(|d| d.join("movingai/den520d.map"));
         super::bench_coord::coord(a.quick, den.as_deref())?;
+    }
+    if a.suite == Suite::CoordGraphs {
+        super::bench_coord::graphs_side_by_side(a.quick)?;
     }
     Ok(ExitCode::SUCCESS)
 }

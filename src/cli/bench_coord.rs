@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::plans::Plans;
-use rescue_sim::scenario::Scenario;
+use rescue_sim::scenario::{CoordGraphKind, Scenario};
 use rescue_sim::sim::{run_seeds, Mission, MissionOptions, MissionReport, Prepared};
 use rescue_sim::viz::NoopRecorder;
 
@@ -192,6 +192,42 @@ fn header() {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
+/// The scenarios of `family` with `n` robots on its floors of seeds 1000, 1001, ... (`floors`
+/// of them; a floor that fits no layout of `n` robots is left out).
+fn family_floors(family: Family, floors: u64, n: usize) -> anyhow::Result<Vec<Scenario>> {
+    Ok((0..floors)
+        .filter_map(|f| generate(family, 1000 + f, n).ok())
+        .map(|g| g.scenario())
+        .collect::<Result<_, _>>()?)
+}
+
+/// The two coordination graphs (`sim.coord_graph`) side by side on the floors whose corridors
+/// and doors are 4 m wide (one lane on the cell centres, two with lanes), where the robots drive
+/// both ways: the same floors and seeds, each row once with each graph.
+pub fn graphs_side_by_side(quick: bool) -> anyhow::Result<()> {
+    let (floors, seeds, counts): (u64, u64, &[usize]) = if quick {
+        (2, 2, &[8, 16])
+    } else {
+        (5, 2, &[16, 32])
+    };
+    println!("\n## Coordination graphs side by side: `sim.coord_graph` \"centres\" and \"lanes\" ({floors} floors x {seeds} seeds per row)\n");
+    let mut rows = Vec::new();
+    for family in [Family::Corridor, Family::Rooms] {
+        for &n in counts {
+            for graph in [CoordGraphKind::Centres, CoordGraphKind::Lanes] {
+                let mut scenarios = family_floors(family, floors, n)?;
+                for s in &mut scenarios {
+                    s.sim.coord_graph = graph;
+                }
+                let label = format!("{} ({})", family.name(), graph.name());
+                rows.push((label, n, measure(&scenarios, seeds)?));
+            }
+        }
+    }
+    print_table(rows);
+    Ok(())
+}
+
 /// The coordination benchmark: each family at growing robot counts (several floors, several
 /// seeds each), then den520d with the showcase's auto layout (if `den520d` is given).
 pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<()> {
@@ -220,10 +256,7 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
                 continue;
             }
             let (floors, seeds) = if n > 64 { (2, 1) } else { (floors, seeds) };
-            let scenarios: Vec<Scenario> = (0..floors)
-                .filter_map(|f| generate(family, 1000 + f, n).ok())
-                .map(|g| g.scenario())
-                .collect::<Result<_, _>>()?;
+            let scenarios = family_floors(family, floors, n)?;
             if scenarios.is_empty() {
                 unfit.push(format!("- no {} floor fits {n} robots", family.name()));
                 continue;
@@ -235,6 +268,7 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
     for u in unfit {
         println!("{u}");
     }
+    graphs_side_by_side(quick)?;
     if let Some(map) = den520d {
         println!();
         println!("## Coordination: den520d, the showcase's auto layout with 2 exits ({seeds} seeds per row, 1 at 128 and 256 robots)\n");

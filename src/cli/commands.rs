@@ -345,6 +345,13 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
                 c.graph.cell,
                 c.plan.nodes
             );
+            let f = &c.plan.refined;
+            if f.iterations > 0 {
+                println!(
+                    "  refined (sim.coord_refine): makespan {} -> {} steps, sum of exits {} -> {}, {} of {} neighbourhoods kept, work {}",
+                    f.makespan.0, f.makespan.1, f.sum_of_times.0, f.sum_of_times.1, f.improved, f.iterations, f.work
+                );
+            }
             Ok(ExitCode::SUCCESS)
         }
         Start::Fails(why) => {

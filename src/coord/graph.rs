@@ -14,6 +14,8 @@ use std::collections::VecDeque;
 
 use crate::map::OccupancyGrid;
 
+use super::lanes::{self, Lanes};
+
 /// No vertex / no agent.
 pub const NONE: u32 = u32::MAX;
 
@@ -47,6 +49,17 @@ impl CoordGraph {
     /// The graph over `grid` where `admissible` (one flag per fine cell) holds; `anchors` are
     /// points (goals, then starts) that become the points of their blocks, first one wins.
     pub fn new(grid: &OccupancyGrid, admissible: &[bool], anchors: &[[f64; 2]]) -> Self {
+        Self::with_lanes(grid, admissible, anchors, None)
+    }
+
+    /// [`CoordGraph::new`], with the standing points beside walls moved off their cell centres
+    /// toward the walls when `lanes` is given ([`Lanes`]).
+    pub fn with_lanes(
+        grid: &OccupancyGrid,
+        admissible: &[bool],
+        anchors: &[[f64; 2]],
+        lanes: Option<Lanes>,
+    ) -> Self {
         let res = grid.resolution();
         let k = ((TARGET_CELL_M / res).floor() as usize).max(1);
         let (w, h) = (grid.width(), grid.height());
@@ -68,6 +81,7 @@ impl CoordGraph {
         let mut block_of = Vec::new();
         let mut points = Vec::new();
         let mut fine = Vec::new();
+        let mut anchored = Vec::new();
         for br in 0..rows {
             for bc in 0..cols {
                 let b = br * cols + bc;
@@ -93,6 +107,7 @@ impl CoordGraph {
                     best.map(|(_, i)| (i, grid.cell_center(grid.cell_of(i))))
                 });
                 if let Some((i, p)) = pick {
+                    anchored.push(anchor_of_block[b].is_some());
                     vertex_of_block[b] = points.len() as u32;
                     block_of.push(b as u32);
                     points.push(p);
@@ -133,6 +148,9 @@ impl CoordGraph {
                 out
             })
             .collect();
+        if let Some(lanes) = lanes.filter(|_| k == 1) {
+            lanes::spread(&mut g, grid, admissible, &anchored, lanes);
+        }
         g
     }
 
@@ -178,6 +196,11 @@ impl CoordGraph {
     /// The world point of vertex `v`.
     pub fn point(&self, v: u32) -> [f64; 2] {
         self.points[v as usize]
+    }
+
+    /// Moves vertex `v`'s point (within its block: [`lanes::spread`]).
+    pub(super) fn set_point(&mut self, v: u32, p: [f64; 2]) {
+        self.points[v as usize] = p;
     }
 
     /// The fine cell under vertex `v`'s point.

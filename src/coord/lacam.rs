@@ -15,6 +15,7 @@ use crate::geom::dist;
 use std::collections::{HashMap, VecDeque};
 
 use super::graph::{CoordGraph, NONE};
+use super::lns::{Refine, RefineStats};
 
 /// A state is a vertex in the low bits and the leg (victims picked up so far) above them.
 const LEG_SHIFT: u32 = 28;
@@ -27,12 +28,12 @@ pub const MAX_VERTICES: usize = VERTEX_MASK as usize;
 pub const EXITED: u32 = NONE;
 
 /// The vertex of an encoded state (not `EXITED`).
-fn vert(s: u32) -> u32 {
+pub(super) fn vert(s: u32) -> u32 {
     s & VERTEX_MASK
 }
 
 /// The leg of an encoded state: victims of its trip picked up so far.
-fn leg(s: u32) -> usize {
+pub(super) fn leg(s: u32) -> usize {
     (s >> LEG_SHIFT) as usize
 }
 
@@ -93,6 +94,46 @@ pub struct Problem<'a> {
     pub memory_budget: usize,
     /// The generator's push heuristic.
     pub push: PushMode,
+    /// The search on the plan found ([`super::lns`]); [`Refine::OFF`]: none.
+    pub refine: Refine,
+}
+
+impl Problem<'_> {
+    /// The encoded state of robot `i` arriving at `v` on leg `leg` (the leg advances at each
+    /// victim of its trip it reaches, several at once where they share a vertex).
+    pub(super) fn arrive(&self, i: usize, v: u32, mut leg: usize) -> u32 {
+        let a = &self.agents[i];
+        while leg < a.victims.len() && v == self.goals[a.victims[leg]].vertex {
+            leg += 1;
+        }
+        v | ((leg as u32) << LEG_SHIFT)
+    }
+
+    /// The field of the goal robot `i` heads for on leg `leg`.
+    pub(super) fn goal_on(&self, i: usize, leg: usize) -> &GoalField {
+        let a = &self.agents[i];
+        &self.goals[a.victims.get(leg).copied().unwrap_or(a.exit)]
+    }
+
+    /// Whether robot `i` in state `s` stands on its last goal with its trip done.
+    pub(super) fn at_last_goal(&self, i: usize, s: u32) -> bool {
+        s != EXITED
+            && leg(s) == self.agents[i].victims.len()
+            && vert(s) == self.goal_on(i, leg(s)).vertex
+    }
+
+    /// Hops robot `i` in state `s` (not out) has left through the rest of its trip to its
+    /// last goal; at least [`NONE`] when a goal is unreachable from where it stands.
+    pub(super) fn hops_left(&self, i: usize, s: u32) -> u64 {
+        let mut at = vert(s);
+        let mut hops = 0u64;
+        for k in leg(s)..=self.agents[i].victims.len() {
+            let g = self.goal_on(i, k);
+            hops += g.hops[at as usize] as u64;
+            at = g.vertex;
+        }
+        hops
+    }
 }
 
 /// One stop of a robot's planned route: a vertex and the plan time it arrives there.
@@ -118,6 +159,8 @@ pub struct JointPlan {
     /// Per robot, the plan step at which it is out of the building (`None` when it started
     /// out): until then it stands at its last stop reached.
     pub exits: Vec<Option<u32>>,
+    /// What the search on the plan did ([`super::lns`]; all zero when it did not run).
+    pub refined: RefineStats,
 }
 
 /// Why no joint plan came out.
@@ -161,7 +204,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
             if a.start == NONE {
                 EXITED
             } else {
-                gen.arrive(i, a.start, 0)
+                p.arrive(i, a.start, 0)
             }
         })
         .collect();
@@ -303,6 +346,36 @@ fn backtrack(p: &Problem<'_>, nodes: &[HNode], goal: usize, count: usize) -> Joi
     }
     seq.reverse();
     remove_loops(p, &mut seq);
+    let refined = refine(p, &mut seq);
+    plan_of_sequence(&seq, count, "lacam", refined)
+}
+
+/// The search on the plan ([`super::lns`]) when the problem asks for it: `seq` becomes the
+/// better plan, checked whole against the transition rule (valid by construction; a plan that
+/// were not would be dropped for the one given).
+fn refine(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>) -> RefineStats {
+    if p.refine.iterations == 0 {
+        return RefineStats::default();
+    }
+    let mut better = seq.clone();
+    let stats = super::lns::improve(p, &mut better, p.refine);
+    let valid = super::lns::valid_sequence(p, &better);
+    debug_assert!(valid, "the search on the plan broke the transition rule");
+    if valid {
+        *seq = better;
+        stats
+    } else {
+        RefineStats::default()
+    }
+}
+
+/// The joint plan of the configuration sequence `seq`.
+fn plan_of_sequence(
+    seq: &[Vec<u32>],
+    nodes: usize,
+    method: &'static str,
+    refined: RefineStats,
+) -> JointPlan {
     let n = seq[0].len();
     let mut routes: Vec<Vec<Step>> = vec![Vec::new(); n];
     for (t, cfg) in seq.iter().enumerate() {
@@ -328,10 +401,34 @@ fn backtrack(p: &Problem<'_>, nodes: &[HNode], goal: usize, count: usize) -> Joi
     JointPlan {
         routes,
         makespan: (seq.len() - 1) as u32,
-        nodes: count,
-        method: "lacam",
+        nodes,
+        method,
         exits,
+        refined,
     }
+}
+
+/// The configuration sequence of the one-after-another plan (its routes and exits), each robot
+/// with its leg as it goes.
+fn sequence_of_plan(p: &Problem<'_>, plan: &JointPlan) -> Vec<Vec<u32>> {
+    let t_len = plan.makespan as usize + 1;
+    let mut seq = vec![vec![EXITED; plan.routes.len()]; t_len];
+    for (i, route) in plan.routes.iter().enumerate() {
+        if route.is_empty() {
+            continue;
+        }
+        let out = plan.exits[i].map_or(t_len, |t| t as usize);
+        let mut l = 0;
+        for (k, st) in route.iter().enumerate() {
+            let s = p.arrive(i, st.v, l);
+            l = leg(s);
+            let until = route.get(k + 1).map_or(out, |nx| nx.t as usize);
+            for row in seq.iter_mut().take(until.min(out)).skip(st.t as usize) {
+                row[i] = s;
+            }
+        }
+    }
+    seq
 }
 
 /// Loops a robot's route makes without need, taken out of a found plan: where robot `i` is in
@@ -475,13 +572,21 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
         }
         left.remove(slot);
     }
-    Some(JointPlan {
+    let plan = JointPlan {
         routes,
         makespan: t,
         nodes: 0,
         method: "sequential",
         exits,
-    })
+        refined: RefineStats::default(),
+    };
+    if p.refine.iterations == 0 {
+        return Some(plan);
+    }
+    let mut seq = sequence_of_plan(p, &plan);
+    debug_assert!(super::lns::valid_sequence(p, &seq));
+    let refined = refine(p, &mut seq);
+    Some(plan_of_sequence(&seq, 0, "sequential", refined))
 }
 
 /// Breadth-first path from `s` to `goal` through vertices where `free` holds (`s` included).
@@ -539,41 +644,18 @@ impl<'p, 'a> Generator<'p, 'a> {
         }
     }
 
-    /// The encoded state of robot `i` arriving at `v` on leg `leg` (the leg advances at each
-    /// victim of its trip it reaches, several at once where they share a vertex).
-    fn arrive(&self, i: usize, v: u32, mut leg: usize) -> u32 {
-        let a = &self.p.agents[i];
-        while leg < a.victims.len() && v == self.p.goals[a.victims[leg]].vertex {
-            leg += 1;
-        }
-        v | ((leg as u32) << LEG_SHIFT)
-    }
-
-    /// The field of the goal robot `i` heads for on leg `leg`.
-    fn goal_on(&self, i: usize, leg: usize) -> &GoalField {
-        let a = &self.p.agents[i];
-        &self.p.goals[a.victims.get(leg).copied().unwrap_or(a.exit)]
-    }
-
     fn goal_of(&self, i: usize, s: u32) -> &GoalField {
-        self.goal_on(i, leg(s))
+        self.p.goal_on(i, leg(s))
     }
 
     /// Whether robot `i` in state `s` must leave now (it stands on its exit, its trip done).
     fn must_exit(&self, i: usize, s: u32) -> bool {
-        !self.p.agents[i].parks && self.at_last_goal(i, s)
-    }
-
-    /// Whether robot `i` in state `s` stands on its last goal with its trip done.
-    fn at_last_goal(&self, i: usize, s: u32) -> bool {
-        s != EXITED
-            && leg(s) == self.p.agents[i].victims.len()
-            && vert(s) == self.goal_of(i, s).vertex
+        !self.p.agents[i].parks && self.p.at_last_goal(i, s)
     }
 
     /// Whether robot `i` in state `s` is done: out, or parked on its last goal.
     fn done(&self, i: usize, s: u32) -> bool {
-        s == EXITED || (self.p.agents[i].parks && self.at_last_goal(i, s))
+        s == EXITED || (self.p.agents[i].parks && self.p.at_last_goal(i, s))
     }
 
     /// Sum over robots of the hops left (a leg counts the way on through the rest of the trip
@@ -585,15 +667,7 @@ impl<'p, 'a> Generator<'p, 'a> {
                 if s == EXITED {
                     return 0;
                 }
-                let a = &self.p.agents[i];
-                let mut at = vert(s);
-                let mut hops = 0u64;
-                for k in leg(s)..=a.victims.len() {
-                    let g = self.goal_on(i, k);
-                    hops += g.hops[at as usize] as u64;
-                    at = g.vertex;
-                }
-                hops + u64::from(!a.parks)
+                self.p.hops_left(i, s) + u64::from(!self.p.agents[i].parks)
             })
             .sum()
     }
@@ -720,7 +794,7 @@ impl<'p, 'a> Generator<'p, 'a> {
                     if v == EXITED {
                         EXITED
                     } else {
-                        self.arrive(i, v, leg(config[i]))
+                        self.p.arrive(i, v, leg(config[i]))
                     }
                 })
                 .collect()

@@ -12,10 +12,13 @@
 
 pub mod graph;
 pub mod lacam;
+pub mod lanes;
+pub mod lns;
 pub mod tpg;
 
 pub use graph::CoordGraph;
 pub use lacam::{AgentSpec, GoalField, JointPlan, SearchFailure, Step};
+pub use lanes::Lanes;
 pub use tpg::Schedule;
 
 use crate::geom::dist;
@@ -64,6 +67,11 @@ pub struct CoordConfig {
     pub margin: f64,
     /// Memory bound of the search, bytes.
     pub memory_budget: usize,
+    /// Standing points moved toward the walls, lanes as wide as the building allows
+    /// (`sim.coord_graph = "lanes"`, [`lanes`]); `None`: cell centres.
+    pub lanes: Option<Lanes>,
+    /// The search on the first plan found (`sim.coord_refine`, [`lns`]).
+    pub refine: lns::Refine,
 }
 
 impl Default for CoordConfig {
@@ -71,6 +79,8 @@ impl Default for CoordConfig {
         Self {
             margin: DEFAULT_MARGIN,
             memory_budget: DEFAULT_MEMORY_BUDGET,
+            lanes: None,
+            refine: lns::Refine::OFF,
         }
     }
 }
@@ -195,7 +205,8 @@ pub struct Coordination {
     pub plan: JointPlan,
     /// Its execution order.
     pub schedule: Schedule,
-    /// The gap kept, metres.
+    /// The gap kept between discs at conflicting standing points, metres (the configured
+    /// margin, less [`lanes::LANE_SLACK`] with lanes).
     pub margin: f64,
     /// Radii of the robots.
     pub radii: Vec<f64>,
@@ -221,7 +232,13 @@ impl Coordination {
             .map(|g| g.position)
             .chain(robots.iter().filter_map(|r| r.position))
             .collect();
-        let graph = CoordGraph::new(grid, admissible, &anchors);
+        let graph = CoordGraph::with_lanes(grid, admissible, &anchors, cfg.lanes);
+        // Moved points give up a little of the margin (`lanes::LANE_SLACK`).
+        let margin = if cfg.lanes.is_some() && graph.k == 1 {
+            cfg.margin - lanes::LANE_SLACK
+        } else {
+            cfg.margin
+        };
         if graph.len() >= lacam::MAX_VERTICES {
             return Err(CoordError::TooLarge {
                 vertices: graph.len(),
@@ -290,7 +307,7 @@ impl Coordination {
                 }
                 let (pa, pb) = (graph.point(starts[a]), graph.point(starts[b]));
                 let d = dist(pa, pb);
-                let need = robots[a].radius + robots[b].radius + cfg.margin;
+                let need = robots[a].radius + robots[b].radius + margin;
                 if d < need {
                     return Err(CoordError::StartsTooClose {
                         a: robots[a].name.clone(),
@@ -306,9 +323,10 @@ impl Coordination {
             graph: &graph,
             goals: &fields,
             agents,
-            margin: cfg.margin,
+            margin,
             memory_budget: cfg.memory_budget,
             push: lacam::PushMode::StepAside,
+            refine: cfg.refine,
         };
         // LaCAM with each generator heuristic in turn; when neither finds a plan within the
         // budget, serve the robots one after another. An exhausted search is a proof that no
@@ -351,7 +369,7 @@ impl Coordination {
             (None, None) => unreachable!("at least one search ran"),
         };
         let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
-        let schedule = Schedule::new(&graph, &plan, &radii, cfg.margin);
+        let schedule = Schedule::new(&graph, &plan, &radii, margin);
         let victim_vertices = robots
             .iter()
             .map(|r| {
@@ -368,7 +386,7 @@ impl Coordination {
             graph,
             plan,
             schedule,
-            margin: cfg.margin,
+            margin,
             radii,
         })
     }

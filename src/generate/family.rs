@@ -30,7 +30,7 @@ pub enum Family {
     /// A hall with pillars; all robots start packed near the one exit and fan out to victims
     /// spread over the hall, then come back through the crowd.
     Crowd,
-    /// A closed one-lane corridor with a robot at each end whose victim lies behind the other:
+    /// A closed one-lane (3 m) corridor with a robot at each end whose victim lies behind the other:
     /// no joint plan exists (the coordinator must say so).
     DeadEnd,
 }
@@ -662,8 +662,10 @@ fn corridor(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
 
 fn dead_end(rng: &mut ChaCha8Rng, n: usize) -> (Canvas, Planner) {
     let len = rng.random_range(14..=30usize);
-    let mut c = Canvas::new(len + 2, 6);
-    c.carve(1, 1, len + 1, 5);
+    // 3 m wide: one lane for 0.8 m discs whatever the graph (`sim.coord_graph = "lanes"`
+    // makes a 4 m corridor two lanes).
+    let mut c = Canvas::new(len + 2, 5);
+    c.carve(1, 1, len + 1, 4);
     let plan: Planner = Box::new(move |_grid, _adm, _rng| {
         if n != 2 {
             return Err("the dead-end family has exactly 2 robots".into());

@@ -18,6 +18,8 @@ pub const MAX_COMM_RANGE: f64 = 1.0e6;
 pub const MAX_RANGE_MAP_CELLS: usize = 1 << 24;
 /// Safety margin added to the largest robot radius when inflating the map, metres.
 pub const INFLATION_MARGIN: f64 = 0.2;
+/// Most neighbourhoods `sim.coord_refine` may ask the search on a joint plan for.
+pub const MAX_COORD_REFINE: i64 = 100_000;
 
 /// Smallest physics step, seconds (10 kHz; a smaller step only multiplies the work).
 pub const MIN_DT: f64 = 1e-4;
@@ -108,6 +110,8 @@ impl Default for SimConfig {
             watchdog: 30.0,
             coordination: super::CoordinationMode::Planned,
             coord_margin: crate::coord::DEFAULT_MARGIN,
+            coord_graph: super::CoordGraphKind::Centres,
+            coord_refine: 200,
             safety: true,
             replan_deviation: 1.5,
         }

@@ -133,6 +133,8 @@ pub(crate) struct RawSim {
     pub watchdog: Option<f64>,
     pub coordination: Option<String>,
     pub coord_margin: Option<f64>,
+    pub coord_graph: Option<String>,
+    pub coord_refine: Option<i64>,
     pub replan_deviation: Option<f64>,
     pub safety: Option<bool>,
 }

@@ -113,6 +113,28 @@ impl NoiseConfig {
     }
 }
 
+/// Where the coordination graph's robots stand (`sim.coord_graph`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoordGraphKind {
+    /// On the cell centres (the blocks' on fine maps): the graph of every release before
+    /// issue 21, the default.
+    Centres,
+    /// Beside walls, moved off the centres toward them as far as the clearance allows, so that a
+    /// corridor holds as many lanes as discs fit side by side in it (`coord::lanes`).
+    Lanes,
+}
+
+impl CoordGraphKind {
+    /// `"centres"` or `"lanes"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CoordGraphKind::Centres => "centres",
+            CoordGraphKind::Lanes => "lanes",
+        }
+    }
+}
+
 /// Who decides which robot goes first where their discs would meet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -277,6 +299,10 @@ pub struct SimConfig {
     pub coordination: CoordinationMode,
     /// Planned coordination: gap kept between discs' surfaces at their standing points, metres.
     pub coord_margin: f64,
+    /// Planned coordination: where the coordination graph's standing points are.
+    pub coord_graph: CoordGraphKind,
+    /// Planned coordination: neighbourhoods the search on each joint plan tries (0: none).
+    pub coord_refine: u32,
     /// The collision monitor between command and body (shape casts against walls and robots).
     pub safety: bool,
     /// Planned coordination: distance from its route (metres) beyond which a robot, for

@@ -992,6 +992,34 @@ fn sim_section(cx: &Ctx<'_>, s: &RawSim, robots: &[RobotSpec]) -> Result<SimConf
             0.05,
             5.0,
         )?,
+        coord_graph: match s.coord_graph.as_deref() {
+            None => d.coord_graph,
+            Some("centres") => super::CoordGraphKind::Centres,
+            Some("lanes") => super::CoordGraphKind::Lanes,
+            Some(other) => {
+                return Err(cx.err(
+                    None,
+                    "sim.coord_graph",
+                    format!(
+                        "unknown coordination graph '{other}' (expected \"centres\" or \"lanes\")"
+                    ),
+                ))
+            }
+        },
+        coord_refine: match s.coord_refine {
+            None => d.coord_refine,
+            Some(k) if (0..=defaults::MAX_COORD_REFINE).contains(&k) => k as u32,
+            Some(k) => {
+                return Err(cx.err(
+                    None,
+                    "sim.coord_refine",
+                    format!(
+                        "must be an integer in [0, {}], got {k}",
+                        defaults::MAX_COORD_REFINE
+                    ),
+                ))
+            }
+        },
         safety: s.safety.unwrap_or(d.safety),
         replan_deviation: cx.in_range(
             "sim.replan_deviation",

@@ -205,3 +205,18 @@ pub fn run(args: &[&str], dir: &std::path::Path) -> std::process::Output {
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
+
+/// A mission that succeeded with no deadlock and no contact, else a panic naming it.
+pub fn assert_clean(r: &rescue_sim::sim::MissionReport) {
+    let walls: u32 = r.robots.iter().map(|x| x.wall_contacts).sum();
+    assert!(
+        r.success && !r.deadlock && r.robot_contacts == 0 && walls == 0,
+        "{} seed {}: success {}, deadlock {}, robot contacts {}, wall contacts {walls}, failure {:?}",
+        r.scenario,
+        r.seed,
+        r.success,
+        r.deadlock,
+        r.robot_contacts,
+        r.failure
+    );
+}

@@ -188,9 +188,23 @@ pub fn plan_from_on(
                 .unwrap_or(usize::MAX),
         })
         .collect();
+    let lanes = (scn.sim.coord_graph == crate::scenario::CoordGraphKind::Lanes && floor.inflate)
+        .then_some(crate::coord::Lanes {
+            clearance: floor.inflated.radius + floor.inflated.margin,
+            unknown_is_free: floor.unknown_is_free,
+        });
     let cfg = crate::coord::CoordConfig {
         margin: scn.sim.coord_margin,
         memory_budget,
+        lanes,
+        refine: crate::coord::lns::Refine {
+            iterations: scn.sim.coord_refine,
+            objective: match scn.tasks.objective {
+                crate::scenario::Objective::Makespan => crate::coord::lns::Objective::Makespan,
+                crate::scenario::Objective::SumOfTimes => crate::coord::lns::Objective::SumOfTimes,
+            },
+            ..crate::coord::lns::Refine::OFF
+        },
     };
     Coordination::plan(floor.grid, &admissible, &goals, &robots, cfg)
 }

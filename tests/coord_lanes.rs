@@ -1,0 +1,222 @@
+//! `sim.coord_graph = "lanes"` (issue 21): standing points beside walls moved toward them, so
+//! that a corridor holds as many lanes as discs fit side by side in it. Checked against an
+//! independent oracle (every wall cell's square, brute force; segments sampled), on the floor
+//! that is one lane on the cell centres and two with lanes, and on generated families.
+
+mod common;
+
+use rayon::prelude::*;
+
+use rescue_sim::coord::{CoordError, CoordGraph, Lanes};
+use rescue_sim::generate::family::{generate, Family};
+use rescue_sim::map::OccupancyGrid;
+use rescue_sim::plans::Plans;
+use rescue_sim::scenario::{CoordGraphKind, Scenario};
+use rescue_sim::sim::{plan_coordination, run_seeds, Prepared};
+
+fn with_lanes(mut scn: Scenario) -> Scenario {
+    scn.sim.coord_graph = CoordGraphKind::Lanes;
+    scn
+}
+
+fn family(kind: Family, seed: u64, robots: usize) -> Scenario {
+    let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
+    g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name))
+}
+
+/// The distance from `p` to the nearest wall square (the map's border counts), brute force.
+fn oracle_clearance(grid: &OccupancyGrid, blocked: &[bool], p: [f64; 2]) -> f64 {
+    let (o, s) = (grid.origin(), grid.resolution());
+    let (w, h) = (grid.width() as i64, grid.height() as i64);
+    let mut best = f64::INFINITY;
+    for r in -1..=h {
+        for c in -1..=w {
+            let inside = c >= 0 && r >= 0 && c < w && r < h;
+            if inside && !blocked[(r * w + c) as usize] {
+                continue;
+            }
+            let lo = [o[0] + c as f64 * s, o[1] + r as f64 * s];
+            let dx = (lo[0] - p[0]).max(p[0] - lo[0] - s).max(0.0);
+            let dy = (lo[1] - p[1]).max(p[1] - lo[1] - s).max(0.0);
+            best = best.min(dx.hypot(dy));
+        }
+    }
+    best
+}
+
+/// Every moved point keeps the clearance, inside its own cell; every edge from a moved point
+/// keeps it along the way (sampled every centimetre), or the neighbour's own where that is less.
+fn assert_lanes_safe(scn: &Scenario) {
+    let grid = &scn.grid;
+    let adm = scn.admissible_mask();
+    let need = scn.inflated.radius + scn.inflated.margin;
+    let anchors: Vec<[f64; 2]> = scn.robots.iter().map(|r| r.start).collect();
+    let lanes = Lanes {
+        clearance: need,
+        unknown_is_free: scn.unknown_is_free,
+    };
+    let g = CoordGraph::with_lanes(grid, &adm, &anchors, Some(lanes));
+    let plain = CoordGraph::new(grid, &adm, &anchors);
+    assert_eq!(
+        g.len(),
+        plain.len(),
+        "{}: lanes move points, not vertices",
+        scn.name
+    );
+    let blocked = grid.blocked_mask(scn.unknown_is_free);
+    let mut moved = 0;
+    for v in 0..g.len() as u32 {
+        let (p, c) = (g.point(v), plain.point(v));
+        if p == c {
+            continue;
+        }
+        moved += 1;
+        let cell = grid.world_to_cell(p).expect("on the map");
+        assert_eq!(
+            grid.index(cell),
+            g.fine_cell(v),
+            "{}: {p:?} left its cell",
+            scn.name
+        );
+        assert_eq!(g.vertex_at(grid, p), v, "{}: {p:?}", scn.name);
+        let cl = oracle_clearance(grid, &blocked, p);
+        assert!(
+            cl >= need - 1e-9,
+            "{}: {p:?} clearance {cl} < {need}",
+            scn.name
+        );
+        for u in g.neighbors(v) {
+            let q = g.point(u);
+            let floor = need.min(oracle_clearance(grid, &blocked, q));
+            let len = ((q[0] - p[0]).hypot(q[1] - p[1]) / 0.01).ceil() as usize;
+            for k in 0..=len {
+                let t = k as f64 / len.max(1) as f64;
+                let x = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+                let cl = oracle_clearance(grid, &blocked, x);
+                assert!(
+                    cl >= floor - 1e-9,
+                    "{}: edge {p:?} -> {q:?} passes {cl} m from a wall at {x:?}",
+                    scn.name
+                );
+            }
+        }
+    }
+    assert!(moved > 0, "{}: no point moved", scn.name);
+}
+
+/// The 4 m closed corridor of the old dead-end floor (vendored with the golden missions): one
+/// lane on the cell centres (no joint plan exists, the search proves it), two with lanes, where
+/// the two robots pass each other without contact.
+#[test]
+fn a_four_metre_corridor_is_one_lane_on_centres_and_two_with_lanes() {
+    let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/golden/dead-end-s51-n2.toml");
+    let scn = Scenario::load(&file).expect("golden scenario");
+    let plans = Plans::solve(&scn).expect("plans");
+    match plan_coordination(&scn, &plans) {
+        Err(CoordError::Infeasible { exhausted, .. }) => assert!(exhausted),
+        other => panic!("one lane on the cell centres: {other:?}"),
+    }
+    let scn = with_lanes(scn);
+    let c = plan_coordination(&scn, &plans).expect("two lanes give a joint plan");
+    // The corridor's rows (centres 2.5 and 3.5, 1 m apart) stand 1.005 m from their walls.
+    let rows: std::collections::BTreeSet<i64> = (0..c.graph.len() as u32)
+        .map(|v| (c.graph.point(v)[1] * 1000.0).round() as i64)
+        .collect();
+    assert!(rows.contains(&2005) && rows.contains(&3995), "{rows:?}");
+    let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
+    assert_eq!(c.schedule.check_pairwise(&c.graph, &radii, c.margin), None);
+    assert_lanes_safe(&scn);
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    for r in run_seeds(&scn, &plans, &prepared, 1..=4, None) {
+        common::assert_clean(&r);
+    }
+}
+
+/// The dead-end family stays infeasible by construction with either graph (its corridor is
+/// 3 m: one lane for 0.8 m discs however the points stand).
+#[test]
+fn the_dead_end_family_is_infeasible_on_both_graphs() {
+    for seed in 1..=4 {
+        let scn = with_lanes(family(Family::DeadEnd, seed, 2));
+        let plans = Plans::solve(&scn).expect("plans");
+        match plan_coordination(&scn, &plans) {
+            Err(CoordError::Infeasible { exhausted, .. }) => assert!(exhausted, "seed {seed}"),
+            other => panic!("seed {seed}: expected infeasible, got {other:?}"),
+        }
+    }
+}
+
+/// Moved points and their edges keep the clearance on every family and on a real map.
+#[test]
+fn moved_points_keep_their_clearance_on_families_and_real_maps() {
+    for (kind, seed, n) in [
+        (Family::Corridor, 3, 8),
+        (Family::Rooms, 4, 8),
+        (Family::Warehouse, 5, 8),
+        (Family::Crowd, 6, 8),
+    ] {
+        assert_lanes_safe(&family(kind, seed, n));
+    }
+    let path = common::maps_dir().join("movingai/den312d.map");
+    let toml = rescue_sim::generate::auto::auto_scenario_toml(
+        &path,
+        &path.display().to_string(),
+        &rescue_sim::generate::auto::AutoLayout {
+            robots: 4,
+            exits: 2,
+            ..Default::default()
+        },
+    )
+    .expect("auto layout");
+    let dir = common::tempdir().unwrap();
+    let file = dir.path().join("auto.toml");
+    std::fs::write(&file, toml).unwrap();
+    let scn = Scenario::load(&file).expect("den312d");
+    assert_lanes_safe(&scn);
+}
+
+/// Missions on the lanes graph: every family, 2 to 8 robots, two floors and two seeds each,
+/// complete with no deadlock and no contact, and their schedules order every conflicting pair.
+#[test]
+fn families_with_lanes_complete_without_contact() {
+    let mut cases = Vec::new();
+    for kind in [
+        Family::Corridor,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+    ] {
+        for n in [2, 4, 8] {
+            for floor in 0..2u64 {
+                cases.push((kind, n, 300 + floor * 11 + n as u64));
+            }
+        }
+    }
+    let failures: Vec<String> = cases
+        .par_iter()
+        .flat_map(|&(kind, n, seed)| {
+            let scn = with_lanes(family(kind, seed, n));
+            let plans = Plans::solve(&scn).expect("plans");
+            let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+            let Some(c) = prepared.coordination() else {
+                return vec![format!("{}: {:?}", scn.name, prepared.coordination_error())];
+            };
+            let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
+            let mut out = Vec::new();
+            if let Some(pair) = c.schedule.check_pairwise(&c.graph, &radii, c.margin) {
+                out.push(format!(
+                    "{}: unordered conflicting visits {pair:?}",
+                    scn.name
+                ));
+            }
+            for r in run_seeds(&scn, &plans, &prepared, 1..=2, None) {
+                if !(r.success && !r.deadlock && r.robot_contacts == 0 && r.wall_contacts() == 0) {
+                    out.push(format!("{} seed {}: {:?}", scn.name, r.seed, r.failure));
+                }
+            }
+            out
+        })
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
+}
