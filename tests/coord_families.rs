@@ -438,6 +438,7 @@ fn the_strict_heuristic_alone_keeps_the_transition_rule() {
             memory_budget: 64 << 20,
             push: PushMode::Strict,
             refine: rescue_sim::coord::lns::Refine::OFF,
+            ties: Default::default(),
         };
         if let Ok(plan) = solve(&problem) {
             let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();

@@ -31,11 +31,14 @@ pub enum Suite {
     /// Missions per second of the paper scenario, one thread against all cores.
     Throughput,
     /// Planned coordination on generated families and on den520d with 16 to 256 robots (and
-    /// `coord-graphs`).
+    /// `coord-graphs`, `coord-shortcuts`).
     Coord,
     /// The coordination graphs (`sim.coord_graph`: cell centres, lanes) side by side on the
     /// corridor and rooms families.
     CoordGraphs,
+    /// Straight drives past stops (`sim.shortcuts`) off and on, side by side on the crowd,
+    /// rooms and warehouse families.
+    CoordShortcuts,
     /// Re-solving every goal after a collapse or a clear (`Scenario::set_cells` + `Plans::resolve`).
     Replan,
     /// The lidar's rays, the belief map's update, missions with lidars on and off.
@@ -106,6 +109,9 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if a.suite == Suite::CoordGraphs {
         super::bench_coord::graphs_side_by_side(a.quick)?;
+    }
+    if a.suite == Suite::CoordShortcuts {
+        super::bench_coord::shortcuts_side_by_side(a.quick)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -67,6 +67,9 @@ struct Row {
     replans: Vec<f64>,
     rounds: Vec<f64>,
     wait_s: Vec<f64>,
+    /// Per successful mission, the median robot's driven path over its any-angle reference
+    /// ([`path_over_reference`]); measured up to [`PATH_ROBOTS`] robots.
+    path_ratio: Vec<f64>,
     /// Why missions failed: each reason once, with its count.
     failures: Vec<(String, usize)>,
 }
@@ -79,6 +82,75 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
+/// Most robots of a mission whose paths are measured against their any-angle references (the
+/// references of larger teams on large floors take minutes).
+const PATH_ROBOTS: usize = 64;
+
+/// The any-angle reference of a robot's trips (`map::anyangle`, Theta* over the admissible
+/// cells' corners): from its start through each trip's victims to the trip's exit, the next
+/// trip from that exit, each leg shortened by the pick-up or exit radius at each end that is
+/// one (a robot's trip counts a victim picked up, and an exit taken, that far away). Legs are
+/// cached by their ends, for the scenario's seeds.
+struct References<'a> {
+    scn: &'a Scenario,
+    admissible: Vec<bool>,
+    legs: std::sync::Mutex<std::collections::HashMap<[u64; 4], Option<f64>>>,
+}
+
+impl<'a> References<'a> {
+    fn new(scn: &'a Scenario) -> Self {
+        Self {
+            scn,
+            admissible: scn.admissible_mask(),
+            legs: Default::default(),
+        }
+    }
+
+    fn leg(&self, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
+        let key = [a[0].to_bits(), a[1].to_bits(), b[0].to_bits(), b[1].to_bits()];
+        if let Some(&l) = self.legs.lock().expect("no panic holds it").get(&key) {
+            return l;
+        }
+        let l = rescue_sim::map::anyangle::theta_star_length(&self.scn.grid, &self.admissible, a, b);
+        self.legs.lock().expect("no panic holds it").insert(key, l);
+        l
+    }
+
+    /// The robot `k`'s reference in `r`, metres (`None` when a trip did not end at an exit).
+    fn robot(&self, r: &MissionReport, k: usize) -> Option<f64> {
+        let scn = self.scn;
+        let (pick, out) = (scn.sim.pickup_radius, scn.sim.exit_radius);
+        let mut at = (scn.robots[k].start, 0.0);
+        let mut total = 0.0;
+        for trip in &r.robots[k].trips {
+            let exit = scn.exits.iter().find(|e| Some(&e.name) == trip.exit.as_ref())?;
+            let stops = trip
+                .victims
+                .iter()
+                .map(|n| scn.victims.iter().find(|v| &v.name == n).map(|v| (v.position, pick)))
+                .chain(std::iter::once(Some((exit.position, out))));
+            for stop in stops {
+                let stop = stop?;
+                total += (self.leg(at.0, stop.0)? - at.1 - stop.1).max(0.0);
+                at = stop;
+            }
+        }
+        Some(total)
+    }
+}
+
+/// The median over the robots that drove of driven path over any-angle reference.
+fn path_over_reference(refs: &References<'_>, r: &MissionReport) -> Option<f64> {
+    let mut ratios: Vec<f64> = (0..r.robots.len())
+        .into_par_iter()
+        .filter_map(|k| {
+            let reference = refs.robot(r, k)?;
+            (reference > 1.0).then(|| r.robots[k].path_length_m / reference)
+        })
+        .collect();
+    (!ratios.is_empty()).then(|| median(&mut ratios))
+}
+
 /// Runs `seeds` missions on each scenario; planning (MDPs and the joint plan) once per scenario.
 fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
     let mut row = Row::default();
@@ -89,7 +161,11 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
         row.plan_ms.push(1e3 * t.elapsed().as_secs_f64());
         let bound = lower_bound(scn, &plans);
         let reports: Vec<MissionReport> = run_seeds(scn, &plans, &prepared, 1..=seeds, None);
+        let refs = References::new(scn);
         for r in &reports {
+            if r.success && scn.robots.len() <= PATH_ROBOTS {
+                row.path_ratio.extend(path_over_reference(&refs, r));
+            }
             row.missions += 1;
             row.ok += r.success as usize;
             row.deadlocks += r.deadlock as usize;
@@ -165,7 +241,7 @@ fn print_row(label: &str, n: usize, mut r: Row) {
         .collect();
     let mut ratio = ratio;
     println!(
-        "| {label} | {n} | {} | {}/{} | {} | {} | {} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} / {:.1} | {:.0} | {:.1} | {:.0} |",
+        "| {label} | {n} | {} | {}/{} | {} | {} | {} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} / {:.1} | {:.0} | {} | {:.1} | {:.0} |",
         r.missions,
         r.ok,
         r.missions,
@@ -182,14 +258,19 @@ fn print_row(label: &str, n: usize, mut r: Row) {
         mean(&r.replans),
         mean(&r.rounds),
         median(&mut r.wait_s),
+        if r.path_ratio.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.3}", median(&mut r.path_ratio))
+        },
         median(&mut r.plan_ms),
         median(&mut r.rtf)
     );
 }
 
 fn header() {
-    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | plan / plan bound | critical / plan bound | executed / planned | executed / critical | replans / rounds (mean) | robot wait s (median) | joint planning ms | real-time factor |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | plan / plan bound | critical / plan bound | executed / planned | executed / critical | replans / rounds (mean) | robot wait s (median) | path / any-angle (median) | joint planning ms | real-time factor |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
 /// The scenarios of `family` with `n` robots on its floors of seeds 1000, 1001, ... (`floors`
@@ -220,6 +301,36 @@ pub fn graphs_side_by_side(quick: bool) -> anyhow::Result<()> {
                     s.sim.coord_graph = graph;
                 }
                 let label = format!("{} ({})", family.name(), graph.name());
+                rows.push((label, n, measure(&scenarios, seeds)?));
+            }
+        }
+    }
+    print_table(rows);
+    Ok(())
+}
+
+/// Straight drives past stops (`sim.shortcuts`) on and off, side by side: the same floors and
+/// seeds, each row once stop by stop and once with shortcuts.
+pub fn shortcuts_side_by_side(quick: bool) -> anyhow::Result<()> {
+    let (floors, seeds, counts): (u64, u64, &[usize]) = if quick {
+        (2, 2, &[8])
+    } else {
+        (5, 2, &[16])
+    };
+    println!("\n## Straight drives side by side: `sim.shortcuts` false and true ({floors} floors x {seeds} seeds per row)\n");
+    let mut rows = Vec::new();
+    for family in [Family::Crowd, Family::Rooms, Family::Warehouse] {
+        for &n in counts {
+            for on in [false, true] {
+                let mut scenarios = family_floors(family, floors, n)?;
+                for s in &mut scenarios {
+                    s.sim.shortcuts = on;
+                }
+                let label = format!(
+                    "{} ({})",
+                    family.name(),
+                    if on { "shortcuts" } else { "stop by stop" }
+                );
                 rows.push((label, n, measure(&scenarios, seeds)?));
             }
         }
@@ -269,6 +380,7 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
         println!("{u}");
     }
     graphs_side_by_side(quick)?;
+    shortcuts_side_by_side(quick)?;
     if let Some(map) = den520d {
         println!();
         println!("## Coordination: den520d, the showcase's auto layout with 2 exits ({seeds} seeds per row, 1 at 128 and 256 robots)\n");

@@ -27,6 +27,19 @@ pub const MAX_VERTICES: usize = VERTEX_MASK as usize;
 /// Encoded state of a robot that left the building.
 pub const EXITED: u32 = NONE;
 
+/// Distance from `p` to the line through `a` and `b` (to `a` when they coincide), rounded to a
+/// millimetre so that points symmetric about the line tie exactly.
+fn off_line(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len = dx.hypot(dy);
+    let d = if len > 0.0 {
+        ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx).abs() / len
+    } else {
+        (p[0] - a[0]).hypot(p[1] - a[1])
+    };
+    (d * 1000.0).round()
+}
+
 /// The vertex of an encoded state (not `EXITED`).
 pub(super) fn vert(s: u32) -> u32 {
     s & VERTEX_MASK
@@ -96,6 +109,22 @@ pub struct Problem<'a> {
     pub push: PushMode,
     /// The search on the plan found ([`super::lns`]); [`Refine::OFF`]: none.
     pub refine: Refine,
+    /// Which of equally short moves the generator prefers.
+    pub ties: Ties,
+}
+
+/// Which of a robot's equally short moves the configuration generator prefers
+/// (`sim.coord_ties`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Ties {
+    /// The one nearest the straight line from where the robot's leg began to its goal, then
+    /// the lower MDP cost: an unhindered robot takes the staircase along the straight line,
+    /// which straight drives past stops cut ([`super::shortcut`]).
+    #[default]
+    Line,
+    /// The lower MDP cost: an unhindered robot drives its policy's route (the choice before
+    /// the straight drives; in open space often an L).
+    Policy,
 }
 
 impl Problem<'_> {
@@ -113,6 +142,15 @@ impl Problem<'_> {
     pub(super) fn goal_on(&self, i: usize, leg: usize) -> &GoalField {
         let a = &self.agents[i];
         &self.goals[a.victims.get(leg).copied().unwrap_or(a.exit)]
+    }
+
+    /// Where robot `i`'s leg `leg` begins: its start, else the victim of the leg before.
+    pub(super) fn leg_start(&self, i: usize, leg: usize) -> u32 {
+        let a = &self.agents[i];
+        match leg.checked_sub(1) {
+            None => a.start,
+            Some(k) => self.goals[a.victims[k]].vertex,
+        }
     }
 
     /// Whether robot `i` in state `s` stands on its last goal with its trip done.
@@ -850,17 +888,22 @@ impl<'p, 'a> Generator<'p, 'a> {
     }
 
     /// Candidate vertices of robot `i` (state `s`), best first: fewer hops to its goal, then
-    /// staying, then the lower MDP cost.
+    /// staying, then the nearer to the straight line from where its leg began to its goal (so
+    /// that among equally short routes an unhindered robot takes the staircase along that
+    /// line, which straight drives past stops then cut: `shortcut`), then the lower MDP cost.
     fn candidates(&self, i: usize, s: u32) -> Vec<u32> {
         let v = vert(s);
         let goal = self.goal_of(i, s);
-        let mut c: Vec<u32> = std::iter::once(v)
-            .chain(self.p.graph.neighbors(v))
-            .collect();
+        let g = self.p.graph;
+        let (from, to) = (g.point(self.p.leg_start(i, leg(s))), g.point(goal.vertex));
+        let line = self.p.ties == Ties::Line;
+        let off = |u: u32| if line { off_line(g.point(u), from, to) } else { 0.0 };
+        let mut c: Vec<u32> = std::iter::once(v).chain(g.neighbors(v)).collect();
         c.sort_by(|&a, &b| {
             goal.hops[a as usize]
                 .cmp(&goal.hops[b as usize])
                 .then((a != v).cmp(&(b != v)))
+                .then(off(a).total_cmp(&off(b)))
                 .then(goal.tie[a as usize].total_cmp(&goal.tie[b as usize]))
                 .then(a.cmp(&b))
         });

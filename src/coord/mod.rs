@@ -3,8 +3,8 @@
 //! Between the policies (one per goal, from [`crate::mdp`]) and the controller (in
 //! [`crate::sim`]): [`Coordination::plan`] builds the [`CoordGraph`] over the admissible cells,
 //! finds a joint plan with LaCAM over disc footprints ([`lacam`]) guided by each goal's hop
-//! distance with the goal's MDP value breaking ties (so an unhindered robot drives its policy's
-//! route), and turns it into a [`Schedule`] ([`tpg`]) that the simulation executes: a robot heads
+//! distance (among equally short moves the one nearest the straight line of the robot's leg,
+//! then the goal's MDP value), and turns it into a [`Schedule`] ([`tpg`]) that the simulation executes: a robot heads
 //! for its next stop only once the robots scheduled near it before have moved on.
 //!
 //! This module knows nothing of Rapier, Rerun or scenarios: it takes a grid, a mask and the
@@ -14,11 +14,14 @@ pub mod graph;
 pub mod lacam;
 pub mod lanes;
 pub mod lns;
+pub mod shortcut;
 pub mod tpg;
+pub mod walls;
 
 pub use graph::CoordGraph;
 pub use lacam::{AgentSpec, GoalField, JointPlan, SearchFailure, Step};
 pub use lanes::Lanes;
+pub use walls::WallClearance;
 pub use tpg::Schedule;
 
 use crate::geom::dist;
@@ -72,6 +75,11 @@ pub struct CoordConfig {
     pub lanes: Option<Lanes>,
     /// The search on the first plan found (`sim.coord_refine`, [`lns`]).
     pub refine: lns::Refine,
+    /// Straight drives past stops where the walls allow (`sim.shortcuts`, [`shortcut`]);
+    /// `None`: stop by stop.
+    pub shortcuts: Option<WallClearance>,
+    /// Which of equally short moves the joint search prefers (`sim.coord_ties`).
+    pub ties: lacam::Ties,
 }
 
 impl Default for CoordConfig {
@@ -81,6 +89,8 @@ impl Default for CoordConfig {
             memory_budget: DEFAULT_MEMORY_BUDGET,
             lanes: None,
             refine: lns::Refine::OFF,
+            shortcuts: None,
+            ties: lacam::Ties::Line,
         }
     }
 }
@@ -215,6 +225,8 @@ pub struct Coordination {
     /// The joint plan's lower bound, in plan steps: the longest of the robots' trips alone
     /// (shortest routes on the graph through its victims to its exit, no other robot).
     pub bound_steps: u32,
+    /// The wall clearance straight drives past stops keep (`None`: none are driven).
+    pub shortcuts: Option<WallClearance>,
 }
 
 impl Coordination {
@@ -327,6 +339,7 @@ impl Coordination {
             memory_budget: cfg.memory_budget,
             push: lacam::PushMode::StepAside,
             refine: cfg.refine,
+            ties: cfg.ties,
         };
         // LaCAM with each generator heuristic in turn; when neither finds a plan within the
         // budget, serve the robots one after another. An exhausted search is a proof that no
@@ -383,6 +396,7 @@ impl Coordination {
         Ok(Self {
             victim_vertices,
             bound_steps,
+            shortcuts: cfg.shortcuts,
             graph,
             plan,
             schedule,

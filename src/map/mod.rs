@@ -1,5 +1,6 @@
 //! Occupancy grids: the grid type, file formats, clearance field and inflation.
 
+pub mod anyangle;
 mod error;
 pub mod formats;
 mod grid;

@@ -112,6 +112,8 @@ impl Default for SimConfig {
             coord_margin: crate::coord::DEFAULT_MARGIN,
             coord_graph: super::CoordGraphKind::Centres,
             coord_refine: 200,
+            shortcuts: true,
+            coord_ties: super::CoordTies::Line,
             safety: true,
             replan_deviation: 1.5,
         }

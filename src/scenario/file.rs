@@ -135,6 +135,8 @@ pub(crate) struct RawSim {
     pub coord_margin: Option<f64>,
     pub coord_graph: Option<String>,
     pub coord_refine: Option<i64>,
+    pub shortcuts: Option<bool>,
+    pub coord_ties: Option<String>,
     pub replan_deviation: Option<f64>,
     pub safety: Option<bool>,
 }

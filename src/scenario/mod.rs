@@ -135,6 +135,17 @@ impl CoordGraphKind {
     }
 }
 
+/// Which of a robot's equally short moves the joint search prefers (`sim.coord_ties`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoordTies {
+    /// The one nearest the straight line of the robot's leg, then the MDP's: the default.
+    Line,
+    /// The MDP's: an unhindered robot drives its policy's route (every release before the
+    /// straight drives past stops, issue 21).
+    Policy,
+}
+
 /// Who decides which robot goes first where their discs would meet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -303,6 +314,11 @@ pub struct SimConfig {
     pub coord_graph: CoordGraphKind,
     /// Planned coordination: neighbourhoods the search on each joint plan tries (0: none).
     pub coord_refine: u32,
+    /// Planned coordination: a robot drives straight to a later stop of its route where the
+    /// admissible cells and the schedule allow it (else the graph's staircase, stop by stop).
+    pub shortcuts: bool,
+    /// Planned coordination: which of equally short moves the joint search prefers.
+    pub coord_ties: CoordTies,
     /// The collision monitor between command and body (shape casts against walls and robots).
     pub safety: bool,
     /// Planned coordination: distance from its route (metres) beyond which a robot, for

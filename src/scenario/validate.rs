@@ -1020,6 +1020,19 @@ fn sim_section(cx: &Ctx<'_>, s: &RawSim, robots: &[RobotSpec]) -> Result<SimConf
                 ))
             }
         },
+        shortcuts: s.shortcuts.unwrap_or(d.shortcuts),
+        coord_ties: match s.coord_ties.as_deref() {
+            None => d.coord_ties,
+            Some("line") => super::CoordTies::Line,
+            Some("policy") => super::CoordTies::Policy,
+            Some(other) => {
+                return Err(cx.err(
+                    None,
+                    "sim.coord_ties",
+                    format!("unknown tie-break '{other}' (expected \"line\" or \"policy\")"),
+                ))
+            }
+        },
         safety: s.safety.unwrap_or(d.safety),
         replan_deviation: cx.in_range(
             "sim.replan_deviation",

@@ -72,6 +72,13 @@ pub fn plan_from(
     plan_from_on(&scn.floor(), scn, plans, states, memory_budget)
 }
 
+/// Most neighbourhoods the search on a joint plan tries when the plan sends robots to frontier
+/// targets: such rounds come every few seconds, their targets change as the map grows, and
+/// 200 neighbourhoods a round cost five times the rest of an exploring mission's work for no
+/// shorter mission (measured on `generate rooms --seed 21 --robots 16 --explore`: 34 s of wall
+/// time against 6 s without the search, 242 s simulated against 232 s).
+pub const EXPLORE_REFINE: u32 = 20;
+
 /// [`plan_from`] on the floor `floor` (the building as a mission has changed it).
 pub fn plan_from_on(
     floor: &Floor<'_>,
@@ -188,17 +195,28 @@ pub fn plan_from_on(
                 .unwrap_or(usize::MAX),
         })
         .collect();
-    let lanes = (scn.sim.coord_graph == crate::scenario::CoordGraphKind::Lanes && floor.inflate)
-        .then_some(crate::coord::Lanes {
-            clearance: floor.inflated.radius + floor.inflated.margin,
-            unknown_is_free: floor.unknown_is_free,
-        });
+    // The walls the robots keep clear of: only on an inflated map has the plan a clearance.
+    let walls = floor.inflate.then_some(crate::coord::WallClearance {
+        clearance: floor.inflated.radius + floor.inflated.margin,
+        unknown_is_free: floor.unknown_is_free,
+    });
+    let lanes = walls.filter(|_| scn.sim.coord_graph == crate::scenario::CoordGraphKind::Lanes);
+    let shortcuts = walls.filter(|_| scn.sim.shortcuts);
     let cfg = crate::coord::CoordConfig {
         margin: scn.sim.coord_margin,
         memory_budget,
         lanes,
+        shortcuts,
+        ties: match scn.sim.coord_ties {
+            crate::scenario::CoordTies::Line => crate::coord::lacam::Ties::Line,
+            crate::scenario::CoordTies::Policy => crate::coord::lacam::Ties::Policy,
+        },
         refine: crate::coord::lns::Refine {
-            iterations: scn.sim.coord_refine,
+            iterations: if states.iter().any(|st| st.target.is_some()) {
+                scn.sim.coord_refine.min(EXPLORE_REFINE)
+            } else {
+                scn.sim.coord_refine
+            },
             objective: match scn.tasks.objective {
                 crate::scenario::Objective::Makespan => crate::coord::lns::Objective::Makespan,
                 crate::scenario::Objective::SumOfTimes => crate::coord::lns::Objective::SumOfTimes,

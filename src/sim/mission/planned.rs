@@ -14,7 +14,7 @@ use super::coordinator::Coordinator;
 use super::joint::{plan_from_on, PlanState};
 use super::state::MissionState;
 use super::tasks::{self, Targets};
-use crate::coord::Coordination;
+use crate::coord::{shortcut, Coordination};
 use crate::sim::controller::{dist, dist_to_path};
 use crate::sim::geom_unit as unit;
 use crate::sim::recorder::Recorder;
@@ -47,6 +47,11 @@ struct Execution {
     progress: Vec<u32>,
     /// Per robot, whether it was allowed to head for its next stop and has not reached it yet.
     going: Vec<bool>,
+    /// Per robot going, the stop it heads for: the next, or a later one it drives straight to
+    /// (`sim.shortcuts`, [`crate::coord::shortcut`]).
+    target: Vec<u32>,
+    /// Buffers of the straight drives' tests.
+    scratch: shortcut::Scratch,
     /// Per robot, since when it has been off its route (see [`REPLAN_AFTER`]).
     off_route_since: Vec<Option<f64>>,
     /// Per robot, the indices of the stops of the victims it has not picked up yet, in order.
@@ -75,6 +80,8 @@ impl Execution {
             coord,
             progress: vec![0; n],
             going: vec![false; n],
+            target: vec![0; n],
+            scratch: shortcut::Scratch::default(),
             off_route_since: vec![None; n],
             pickup_stops,
         }
@@ -296,11 +303,14 @@ impl<T: Targets> Planned<T> {
                 }
                 match blocker(st, ex, i, p + 1) {
                     Some(j) => return Some(j),
-                    None => ex.going[i] = true,
+                    None => {
+                        ex.going[i] = true;
+                        ex.target[i] = straight_to(st, ex, i, p) as u32;
+                    }
                 }
             }
-            if dist(st.robots[i].pos, ex.stop(i, p + 1)) <= tol {
-                ex.progress[i] += 1;
+            if dist(st.robots[i].pos, ex.stop(i, ex.target[i] as usize)) <= tol {
+                ex.progress[i] = ex.target[i];
                 ex.going[i] = false;
                 st.last_progress = st.time();
             } else {
@@ -313,13 +323,12 @@ impl<T: Targets> Planned<T> {
     /// The command that drives robot `i` to its next stop, or holds it at its current one.
     fn command(&self, st: &MissionState<'_>, i: usize) -> [f64; 2] {
         let ex = &self.ex;
-        let p = ex.progress[i] as usize;
         let route = &ex.coord.schedule.routes[i];
         let (target, full) = if ex.going[i] {
-            let next_free = p + 2 < route.len()
-                && !ex.picking_up(i, p + 1)
-                && blocker(st, ex, i, p + 2).is_none();
-            (ex.stop(i, p + 1), next_free)
+            let t = ex.target[i] as usize;
+            let next_free =
+                t + 1 < route.len() && !ex.picking_up(i, t) && blocker(st, ex, i, t + 1).is_none();
+            (ex.stop(i, t), next_free)
         } else {
             (holding_point(st, ex, i), false)
         };
@@ -393,9 +402,11 @@ impl<T: Targets> Planned<T> {
             let since = self.replan_pending.map_or(now, |p| p.1);
             self.replan_pending = Some((Replan::Round, since));
             st.round_due = false;
+            self.cut_drives_short(st);
         } else if self.replan_pending.is_none() {
             if let Some(i) = off {
                 self.replan_pending = Some((Replan::OffRoute(i), now));
+                self.cut_drives_short(st);
             }
         }
         // Plan once every other robot stands at a stop (then their stops are where they are),
@@ -414,6 +425,26 @@ impl<T: Targets> Planned<T> {
         }
     }
 
+    /// A replan is due: every robot driving straight past stops heads instead for the stop of
+    /// its drive nearest to where it is (the stops it passes are its own until it reaches the
+    /// drive's end, so it may stand at any of them), and so stands at a stop soon: a new plan
+    /// starts every robot from a stop it stands on, and a drive of up to
+    /// [`crate::coord::shortcut::MAX_LENGTH_M`] would outlast [`REPLAN_WAIT`].
+    fn cut_drives_short(&mut self, st: &MissionState<'_>) {
+        let ex = &mut self.ex;
+        for i in 0..st.robots.len() {
+            let (p, t) = (ex.progress[i] as usize, ex.target[i] as usize);
+            if !ex.going[i] || t <= p + 1 {
+                continue;
+            }
+            let pos = st.robots[i].pos;
+            let nearest = (p + 1..=t)
+                .min_by(|&a, &b| dist(pos, ex.stop(i, a)).total_cmp(&dist(pos, ex.stop(i, b))))
+                .unwrap_or(t);
+            ex.target[i] = nearest as u32;
+        }
+    }
+
     /// The first robot that has been off its route for [`REPLAN_AFTER`] seconds, once a replan
     /// may be made.
     fn off_route(&mut self, st: &MissionState<'_>) -> Option<usize> {
@@ -428,7 +459,7 @@ impl<T: Targets> Planned<T> {
             let p = ex.progress[i] as usize;
             let a = ex.stop(i, p);
             let b = if ex.going[i] && p + 1 < route.len() {
-                ex.stop(i, p + 1)
+                ex.stop(i, ex.target[i] as usize)
             } else {
                 a
             };
@@ -701,6 +732,48 @@ fn holding_point(st: &MissionState<'_>, ex: &Execution, i: usize) -> [f64; 2] {
     } else {
         ex.stop(i, p)
     }
+}
+
+/// The stop robot `i`, at stop `p` and free to head for `p + 1`, heads for: the farthest it
+/// may drive straight to ([`Coordination::shortcut`]) when the way there is also clear of
+/// every other robot's disc by [`CLEAR_GAP`] now, else `p + 1`.
+fn straight_to(st: &MissionState<'_>, ex: &mut Execution, i: usize, p: usize) -> usize {
+    if ex.coord.shortcuts.is_none() {
+        return p + 1;
+    }
+    let mut scratch = std::mem::take(&mut ex.scratch);
+    let exit = st.scn.exits[st.robots[i].exit].position;
+    let exit_radius = st.scn.sim.exit_radius;
+    let q = {
+        let ex = &*ex;
+        ex.coord.shortcut(st.building.floor().grid, i, p, &mut scratch, |k| {
+            // Never past a victim to pick up nor past the exit it may leave by.
+            !ex.picking_up(i, k - 1)
+                && dist(ex.stop(i, k - 1), exit) > exit_radius
+                && blocker(st, ex, i, k).is_none()
+        })
+    };
+    ex.scratch = scratch;
+    if q > p + 1 && !way_clear(st, i, ex.stop(i, p), ex.stop(i, q)) {
+        return p + 1;
+    }
+    q
+}
+
+/// Whether the disc of robot `i` swept from `a` to `b` (a capsule) keeps [`CLEAR_GAP`] from the
+/// disc of every other robot under control.
+fn way_clear(st: &MissionState<'_>, i: usize, a: [f64; 2], b: [f64; 2]) -> bool {
+    let v = |p: [f64; 2]| parry2d::math::Vector::new(p[0] as f32, p[1] as f32);
+    let way = parry2d::shape::Capsule::new(v(a), v(b), st.robots[i].radius as f32);
+    let origin = parry2d::math::Pose::from_translation(v([0.0, 0.0]));
+    st.robots.iter().enumerate().all(|(j, rj)| {
+        if j == i || !rj.coordinated() {
+            return true;
+        }
+        let at = parry2d::math::Pose::from_translation(v(rj.pos));
+        query::distance(&origin, &way, &at, &Ball::new(rj.radius as f32))
+            .map_or(true, |d| d.distance as f64 >= CLEAR_GAP)
+    })
 }
 
 /// The first robot that robot `i` must still wait for before heading for stop `k`.
