@@ -46,7 +46,10 @@ fn deps_met(c: &Coordination, ends: &[usize], progress: &[usize], i: usize, k: u
 fn wall_distance(scn: &Scenario, blocked: &[bool], p: [f64; 2], reach: i64) -> f64 {
     let (o, s) = (scn.grid.origin(), scn.grid.resolution());
     let (w, h) = (scn.grid.width() as i64, scn.grid.height() as i64);
-    let (pc, pr) = (((p[0] - o[0]) / s).floor() as i64, ((p[1] - o[1]) / s).floor() as i64);
+    let (pc, pr) = (
+        ((p[0] - o[0]) / s).floor() as i64,
+        ((p[1] - o[1]) / s).floor() as i64,
+    );
     let mut best = f64::INFINITY;
     for r in pr - reach..=pr + reach {
         for c in pc - reach..=pc + reach {
@@ -82,7 +85,12 @@ fn segment_distance(u: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 /// The plans of a few families at 8 and 16 robots, with their scenarios.
 fn family_plans() -> Vec<(Scenario, Coordination)> {
     let mut cases = Vec::new();
-    for kind in [Family::Crowd, Family::Rooms, Family::Warehouse, Family::Corridor] {
+    for kind in [
+        Family::Crowd,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Corridor,
+    ] {
         for (seed, n) in [(301, 8), (302, 16)] {
             cases.push((kind, seed, n));
         }
@@ -93,7 +101,11 @@ fn family_plans() -> Vec<(Scenario, Coordination)> {
             let scn = family(kind, seed, n);
             let plans = Plans::solve(&scn).expect("plans");
             let c = plan_coordination(&scn, &plans).expect("a joint plan");
-            assert!(c.shortcuts.is_some(), "{}: shortcuts are on by default", scn.name);
+            assert!(
+                c.shortcuts.is_some(),
+                "{}: shortcuts are on by default",
+                scn.name
+            );
             (scn, c)
         })
         .collect()
@@ -175,7 +187,10 @@ fn every_shortcut_passes_the_four_tests_by_brute_force() {
     let shortcuts: usize = taken.iter().map(|t| t.0).sum();
     let cut: usize = taken.iter().map(|t| t.1).sum();
     assert!(shortcuts > 1000, "only {shortcuts} shortcuts offered");
-    assert!(cut > 0, "no shortcut ended at a stop another robot waits for");
+    assert!(
+        cut > 0,
+        "no shortcut ended at a stop another robot waits for"
+    );
 }
 
 /// Every dependency met but one: a shortcut never passes a stop whose dependencies the
@@ -223,16 +238,26 @@ fn schedules_with_shortcuts_step_to_their_end() {
                 if routes[i].is_empty() || p >= ends[i] || !deps_met(c, &ends, &before, i, p + 1) {
                     continue;
                 }
-                let q = c.shortcut(&scn.grid, i, p, &mut scratch, |k| deps_met(c, &ends, &before, i, k));
+                let q = c.shortcut(&scn.grid, i, p, &mut scratch, |k| {
+                    deps_met(c, &ends, &before, i, k)
+                });
                 progress[i] = q;
                 moved = true;
             }
-            assert!(moved, "{}: no robot can move at step {t}: {progress:?}", scn.name);
+            assert!(
+                moved,
+                "{}: no robot can move at step {t}: {progress:?}",
+                scn.name
+            );
             t += 1;
             assert!(t < 100_000, "{}: does not end", scn.name);
         }
         let stop_by_stop = c.schedule.asap_steps(&ends).expect("no cycle");
-        assert!(t as u32 <= stop_by_stop.max(1) * 2, "{}: {t} vs {stop_by_stop}", scn.name);
+        assert!(
+            t as u32 <= stop_by_stop.max(1) * 2,
+            "{}: {t} vs {stop_by_stop}",
+            scn.name
+        );
     });
 }
 
@@ -274,10 +299,16 @@ position = [2.5, 2.5]
         r.robots[0].path_length_m / straight
     };
     let (on, off) = (path(true), path(false));
-    assert!(on <= 1.08, "with shortcuts the path is {on:.3} of the straight line");
+    assert!(
+        on <= 1.08,
+        "with shortcuts the path is {on:.3} of the straight line"
+    );
     // The staircase (37 % longer along this line than the line itself) with its corners cut
     // where the robot counts a stop reached, 0.3 m before it.
-    assert!(off > 1.12, "stop by stop the path is {off:.3} of the straight line");
+    assert!(
+        off > 1.12,
+        "stop by stop the path is {off:.3} of the straight line"
+    );
     eprintln!("open floor: path over the straight line {on:.3} with shortcuts, {off:.3} without");
 }
 
@@ -286,7 +317,12 @@ position = [2.5, 2.5]
 #[test]
 fn family_missions_with_shortcuts_run_clean() {
     let mut cases = Vec::new();
-    for kind in [Family::Crowd, Family::Rooms, Family::Warehouse, Family::Corridor] {
+    for kind in [
+        Family::Crowd,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Corridor,
+    ] {
         cases.push((kind, 411, 16));
     }
     cases.push((Family::Crowd, 412, 32));

@@ -436,7 +436,11 @@ fn unknown_coordination_tie_break_and_a_shortcuts_flag_that_is_not_a_bool() {
     fails(
         "ties.toml",
         &edit("seed = 3", "seed = 3\ncoord_ties = \"diagonal\""),
-        &["sim.coord_ties", "unknown tie-break 'diagonal'", "\"policy\""],
+        &[
+            "sim.coord_ties",
+            "unknown tie-break 'diagonal'",
+            "\"policy\"",
+        ],
     );
     fails(
         "shortcuts.toml",

@@ -107,11 +107,17 @@ impl<'a> References<'a> {
     }
 
     fn leg(&self, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
-        let key = [a[0].to_bits(), a[1].to_bits(), b[0].to_bits(), b[1].to_bits()];
+        let key = [
+            a[0].to_bits(),
+            a[1].to_bits(),
+            b[0].to_bits(),
+            b[1].to_bits(),
+        ];
         if let Some(&l) = self.legs.lock().expect("no panic holds it").get(&key) {
             return l;
         }
-        let l = rescue_sim::map::anyangle::theta_star_length(&self.scn.grid, &self.admissible, a, b);
+        let l =
+            rescue_sim::map::anyangle::theta_star_length(&self.scn.grid, &self.admissible, a, b);
         self.legs.lock().expect("no panic holds it").insert(key, l);
         l
     }
@@ -123,11 +129,19 @@ impl<'a> References<'a> {
         let mut at = (scn.robots[k].start, 0.0);
         let mut total = 0.0;
         for trip in &r.robots[k].trips {
-            let exit = scn.exits.iter().find(|e| Some(&e.name) == trip.exit.as_ref())?;
+            let exit = scn
+                .exits
+                .iter()
+                .find(|e| Some(&e.name) == trip.exit.as_ref())?;
             let stops = trip
                 .victims
                 .iter()
-                .map(|n| scn.victims.iter().find(|v| &v.name == n).map(|v| (v.position, pick)))
+                .map(|n| {
+                    scn.victims
+                        .iter()
+                        .find(|v| &v.name == n)
+                        .map(|v| (v.position, pick))
+                })
                 .chain(std::iter::once(Some((exit.position, out))));
             for stop in stops {
                 let stop = stop?;
@@ -312,11 +326,8 @@ pub fn graphs_side_by_side(quick: bool) -> anyhow::Result<()> {
 /// Straight drives past stops (`sim.shortcuts`) on and off, side by side: the same floors and
 /// seeds, each row once stop by stop and once with shortcuts.
 pub fn shortcuts_side_by_side(quick: bool) -> anyhow::Result<()> {
-    let (floors, seeds, counts): (u64, u64, &[usize]) = if quick {
-        (2, 2, &[8])
-    } else {
-        (5, 2, &[16])
-    };
+    let (floors, seeds, counts): (u64, u64, &[usize]) =
+        if quick { (2, 2, &[8]) } else { (5, 2, &[16]) };
     println!("\n## Straight drives side by side: `sim.shortcuts` false and true ({floors} floors x {seeds} seeds per row)\n");
     let mut rows = Vec::new();
     for family in [Family::Crowd, Family::Rooms, Family::Warehouse] {

@@ -897,7 +897,13 @@ impl<'p, 'a> Generator<'p, 'a> {
         let g = self.p.graph;
         let (from, to) = (g.point(self.p.leg_start(i, leg(s))), g.point(goal.vertex));
         let line = self.p.ties == Ties::Line;
-        let off = |u: u32| if line { off_line(g.point(u), from, to) } else { 0.0 };
+        let off = |u: u32| {
+            if line {
+                off_line(g.point(u), from, to)
+            } else {
+                0.0
+            }
+        };
         let mut c: Vec<u32> = std::iter::once(v).chain(g.neighbors(v)).collect();
         c.sort_by(|&a, &b| {
             goal.hops[a as usize]

@@ -21,8 +21,8 @@ pub mod walls;
 pub use graph::CoordGraph;
 pub use lacam::{AgentSpec, GoalField, JointPlan, SearchFailure, Step};
 pub use lanes::Lanes;
-pub use walls::WallClearance;
 pub use tpg::Schedule;
+pub use walls::WallClearance;
 
 use crate::geom::dist;
 use crate::map::OccupancyGrid;

@@ -127,7 +127,9 @@ impl Coordination {
         let (rmin, rmax) = self
             .radii
             .iter()
-            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
+                (lo.min(r), hi.max(r))
+            });
         let covers = ri + rmin + self.margin;
         let far = ri + rmax + self.margin;
         let bound = (far * far - g.cell * g.cell / 4.0).max(0.0).sqrt();

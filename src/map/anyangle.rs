@@ -100,7 +100,7 @@ pub fn theta_star_length(
             next.push(goal);
         } else {
             let (c, r) = ((x % (w + 1)) as i64, (x / (w + 1)) as i64);
-            for (dc, dr) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+            for (dc, dr) in crate::map::OFFSETS8 {
                 let (nc, nr) = (c + dc, r + dr);
                 if nc >= 0 && nr >= 0 && nc <= w as i64 && nr <= h as i64 {
                     next.push(nr as usize * (w + 1) + nc as usize);
@@ -143,7 +143,8 @@ pub fn line_of_sight(grid: &OccupancyGrid, admissible: &[bool], a: [f64; 2], b: 
     let (w, h) = (grid.width() as i64, grid.height() as i64);
     let fa = [(a[0] - o[0]) / s, (a[1] - o[1]) / s];
     let fb = [(b[0] - o[0]) / s, (b[1] - o[1]) / s];
-    let open = |c: i64, r: i64| c >= 0 && r >= 0 && c < w && r < h && admissible[(r * w + c) as usize];
+    let open =
+        |c: i64, r: i64| c >= 0 && r >= 0 && c < w && r < h && admissible[(r * w + c) as usize];
     let mut ts = vec![0.0, 1.0];
     for axis in 0..2 {
         let (lo, hi) = (fa[axis].min(fb[axis]), fa[axis].max(fb[axis]));
@@ -258,7 +259,10 @@ mod tests {
             });
             let exact = line_of_sight(&g, &adm, a, b);
             // Sampling can miss a sliver of a cell the segment only grazes, never the reverse.
-            assert!(!exact || sampled, "{a:?} -> {b:?}: sees, but a sample is blocked");
+            assert!(
+                !exact || sampled,
+                "{a:?} -> {b:?}: sees, but a sample is blocked"
+            );
             blocked += !exact as usize;
             missed += (sampled && !exact) as usize;
         }

@@ -27,16 +27,7 @@ impl Navigator {
         }
         while let Some(x) = q.pop_front() {
             let (c, r) = ((x % w) as i64, (x / w) as i64);
-            for (dc, dr) in [
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (1, -1),
-                (-1, 1),
-                (-1, -1),
-            ] {
+            for (dc, dr) in crate::map::OFFSETS8 {
                 let (nc, nr) = (c + dc, r + dr);
                 if nc < 0 || nr < 0 || nc >= w as i64 || nr >= h as i64 {
                     continue;

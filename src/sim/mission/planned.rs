@@ -746,12 +746,13 @@ fn straight_to(st: &MissionState<'_>, ex: &mut Execution, i: usize, p: usize) ->
     let exit_radius = st.scn.sim.exit_radius;
     let q = {
         let ex = &*ex;
-        ex.coord.shortcut(st.building.floor().grid, i, p, &mut scratch, |k| {
-            // Never past a victim to pick up nor past the exit it may leave by.
-            !ex.picking_up(i, k - 1)
-                && dist(ex.stop(i, k - 1), exit) > exit_radius
-                && blocker(st, ex, i, k).is_none()
-        })
+        ex.coord
+            .shortcut(st.building.floor().grid, i, p, &mut scratch, |k| {
+                // Never past a victim to pick up nor past the exit it may leave by.
+                !ex.picking_up(i, k - 1)
+                    && dist(ex.stop(i, k - 1), exit) > exit_radius
+                    && blocker(st, ex, i, k).is_none()
+            })
     };
     ex.scratch = scratch;
     if q > p + 1 && !way_clear(st, i, ex.stop(i, p), ex.stop(i, q)) {
