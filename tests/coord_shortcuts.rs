@@ -12,12 +12,19 @@ use rescue_sim::coord::shortcut::Scratch;
 use rescue_sim::coord::Coordination;
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::plans::Plans;
-use rescue_sim::scenario::Scenario;
+use rescue_sim::scenario::{CoordTies, Scenario};
 use rescue_sim::sim::{plan_coordination, run_seeds, Prepared};
 
+/// A family's scenario with straight drives on and the line tie-break (both off by default).
 fn family(kind: Family, seed: u64, robots: usize) -> Scenario {
     let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
-    g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name))
+    with_straight_drives(g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name)))
+}
+
+fn with_straight_drives(mut scn: Scenario) -> Scenario {
+    scn.sim.shortcuts = true;
+    scn.sim.coord_ties = CoordTies::Line;
+    scn
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -101,11 +108,7 @@ fn family_plans() -> Vec<(Scenario, Coordination)> {
             let scn = family(kind, seed, n);
             let plans = Plans::solve(&scn).expect("plans");
             let c = plan_coordination(&scn, &plans).expect("a joint plan");
-            assert!(
-                c.shortcuts.is_some(),
-                "{}: shortcuts are on by default",
-                scn.name
-            );
+            assert!(c.shortcuts.is_some(), "{}: shortcuts are on", scn.name);
             (scn, c)
         })
         .collect()
@@ -287,7 +290,9 @@ position = [2.5, 2.5]
 "#;
     let toml = format!("name = \"open\"\n[map]\nfile = \"open.txt\"\n{body}");
     let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
-    let scn = Scenario::from_texts("open", &toml, "open.txt", &rows.join("\n")).expect("scenario");
+    let scn = with_straight_drives(
+        Scenario::from_texts("open", &toml, "open.txt", &rows.join("\n")).expect("scenario"),
+    );
     let straight = dist([3.5, 3.5], [27.5, 17.5]) + dist([27.5, 17.5], [2.5, 2.5]);
     let path = |shortcuts: bool| {
         let mut s = scn.clone();

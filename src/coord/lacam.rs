@@ -120,10 +120,10 @@ pub enum Ties {
     /// The one nearest the straight line from where the robot's leg began to its goal, then
     /// the lower MDP cost: an unhindered robot takes the staircase along the straight line,
     /// which straight drives past stops cut ([`super::shortcut`]).
-    #[default]
     Line,
-    /// The lower MDP cost: an unhindered robot drives its policy's route (the choice before
-    /// the straight drives; in open space often an L).
+    /// The lower MDP cost: an unhindered robot drives its policy's route (in open space often
+    /// an L, which no straight drive can cut). The default.
+    #[default]
     Policy,
 }
 

@@ -90,7 +90,7 @@ impl Default for CoordConfig {
             lanes: None,
             refine: lns::Refine::OFF,
             shortcuts: None,
-            ties: lacam::Ties::Line,
+            ties: lacam::Ties::Policy,
         }
     }
 }

@@ -112,8 +112,8 @@ impl Default for SimConfig {
             coord_margin: crate::coord::DEFAULT_MARGIN,
             coord_graph: super::CoordGraphKind::Centres,
             coord_refine: 200,
-            shortcuts: true,
-            coord_ties: super::CoordTies::Line,
+            shortcuts: false,
+            coord_ties: super::CoordTies::Policy,
             safety: true,
             replan_deviation: 1.5,
         }

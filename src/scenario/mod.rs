@@ -139,10 +139,11 @@ impl CoordGraphKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CoordTies {
-    /// The one nearest the straight line of the robot's leg, then the MDP's: the default.
+    /// The one nearest the straight line of the robot's leg, then the MDP's (for straight
+    /// drives past stops: an unhindered robot takes the staircase along the line).
     Line,
-    /// The MDP's: an unhindered robot drives its policy's route (every release before the
-    /// straight drives past stops, issue 21).
+    /// The MDP's: an unhindered robot drives its policy's route (the default, and every
+    /// release's before issue 21).
     Policy,
 }
 
@@ -315,7 +316,8 @@ pub struct SimConfig {
     /// Planned coordination: neighbourhoods the search on each joint plan tries (0: none).
     pub coord_refine: u32,
     /// Planned coordination: a robot drives straight to a later stop of its route where the
-    /// admissible cells and the schedule allow it (else the graph's staircase, stop by stop).
+    /// walls and the schedule allow it (else, and by default, the graph's staircase, stop by
+    /// stop).
     pub shortcuts: bool,
     /// Planned coordination: which of equally short moves the joint search prefers.
     pub coord_ties: CoordTies,
