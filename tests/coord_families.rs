@@ -91,12 +91,7 @@ fn missions(scn: &Scenario, seeds: std::ops::Range<u64>) -> Vec<MissionReport> {
 #[test]
 fn every_family_and_robot_count_completes_without_contact() {
     let mut cases = Vec::new();
-    for kind in [
-        Family::Corridor,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Crowd,
-    ] {
+    for kind in Family::SOLVABLE {
         for n in [2, 3, 4, 8, 16] {
             for floor in 0..3u64 {
                 cases.push((kind, n, 100 + floor * 7 + n as u64));
@@ -252,12 +247,7 @@ fn check_rule(c: &rescue_sim::coord::Coordination, name: &str) -> usize {
 #[test]
 fn plans_keep_the_transition_rule_with_their_loops_taken_out() {
     let mut cases = Vec::new();
-    for kind in [
-        Family::Corridor,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Crowd,
-    ] {
+    for kind in Family::SOLVABLE {
         for n in [4, 8, 16, 24] {
             cases.push((kind, 1000 + n as u64, n));
         }

@@ -181,12 +181,7 @@ fn moved_points_keep_their_clearance_on_families_and_real_maps() {
 #[test]
 fn families_with_lanes_complete_without_contact() {
     let mut cases = Vec::new();
-    for kind in [
-        Family::Corridor,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Crowd,
-    ] {
+    for kind in Family::SOLVABLE {
         for n in [2, 4, 8] {
             for floor in 0..2u64 {
                 cases.push((kind, n, 300 + floor * 11 + n as u64));

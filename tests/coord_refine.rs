@@ -42,12 +42,7 @@ fn assert_ordered(c: &Coordination, scn: &Scenario) {
 #[test]
 fn refined_plans_are_never_worse_and_run_clean() {
     let mut cases = Vec::new();
-    for kind in [
-        Family::Corridor,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Crowd,
-    ] {
+    for kind in Family::SOLVABLE {
         for n in [8, 16] {
             for objective in [Objective::Makespan, Objective::SumOfTimes] {
                 cases.push((kind, 700 + n as u64, n, objective));

@@ -1,8 +1,9 @@
 //! Straight drives past stops (`sim.shortcuts`, `coord::shortcut`, issue 21; the argument is in
-//! `docs/coordination.md`, "Straight drives past stops"). Each of the four tests a shortcut must
-//! pass is checked against an independent brute-force oracle on every shortcut the plans of
-//! generated families offer; the schedules with shortcuts taken step to their end; a robot on
-//! an open floor drives the straight line, not the staircase; missions stay clean.
+//! `docs/coordination.md`, "Straight drives past stops"). Each of the three tests a shortcut
+//! must pass, and the releases on the way, are checked against an independent brute-force
+//! oracle on every shortcut the plans of generated families offer; the schedules with
+//! shortcuts taken step to their end; a robot on an open floor drives the straight line, not
+//! the staircase; missions stay clean.
 
 mod common;
 
@@ -92,12 +93,7 @@ fn segment_distance(u: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 /// The plans of a few families at 8 and 16 robots, with their scenarios.
 fn family_plans() -> Vec<(Scenario, Coordination)> {
     let mut cases = Vec::new();
-    for kind in [
-        Family::Crowd,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Corridor,
-    ] {
+    for kind in Family::SOLVABLE {
         for (seed, n) in [(301, 8), (302, 16)] {
             cases.push((kind, seed, n));
         }
@@ -115,13 +111,14 @@ fn family_plans() -> Vec<(Scenario, Coordination)> {
 }
 
 /// Every shortcut the plans offer, from every stop, with every dependency taken as met (the
-/// widest the execution's part of the tests can be): the four tests hold by brute force.
-/// Test 1, no dependency on a stop passed; test 3, the segment's distance to every wall square
-/// (sampled every centimetre) at least the least of the clearance and the stops'; test 4, every
-/// graph point that conflicts with none of the drive's stops at least the staircase's bound
-/// from the segment.
+/// widest the execution's part of the tests can be): the tests hold by brute force. Test 2,
+/// the segment's distance to every wall square (sampled every 2 cm) at least the least of the
+/// clearance and the stops'; test 3, every graph point that conflicts with none of the drive's
+/// stops at least the staircase's bound from the segment; the releases, every point that
+/// conflicts with one of the stops `p .. k - 1` and none of `k ..= q` at least that bound from
+/// the rest of the segment once the progress counts as `k`.
 #[test]
-fn every_shortcut_passes_the_four_tests_by_brute_force() {
+fn every_shortcut_passes_its_tests_and_releases_by_brute_force() {
     let cases = family_plans();
     let taken: Vec<(usize, usize)> = cases
         .par_iter()
@@ -134,28 +131,47 @@ fn every_shortcut_passes_the_four_tests_by_brute_force() {
             let covers = 2.0 * r + c.margin;
             let bound = (covers * covers - g.cell * g.cell / 4.0).sqrt();
             let mut scratch = Scratch::default();
-            let (mut shortcuts, mut cut_by_release) = (0, 0);
+            let (mut shortcuts, mut early) = (0, 0);
             for (i, route) in c.schedule.routes.iter().enumerate() {
                 for p in 0..route.len().saturating_sub(2) {
                     let q = c.shortcut(&scn.grid, i, p, &mut scratch, |_| true);
                     assert!(q > p && q < route.len(), "{}: {i} {p} -> {q}", scn.name);
+                    let fractions = scratch.release_fractions().to_vec();
+                    assert_eq!(fractions.len(), q - p + 1, "{}: {i} {p}", scn.name);
+                    assert_eq!(fractions[0], 0.0);
+                    assert_eq!(fractions[q - p], f64::INFINITY);
                     if q == p + 1 {
                         continue;
                     }
                     shortcuts += 1;
-                    // Test 1.
-                    for k in p + 1..q {
-                        assert!(
-                            !c.schedule.releases[i][k],
-                            "{}: robot {i} passes stop {k}, which releases another",
-                            scn.name
-                        );
-                    }
-                    if c.schedule.releases[i][q] && q + 1 < route.len() {
-                        cut_by_release += 1;
-                    }
                     let (a, b) = (g.point(route[p].v), g.point(route[q].v));
-                    // Test 3.
+                    // The releases.
+                    let stop = |k: usize| g.point(route[k].v);
+                    for k in p + 1..q {
+                        let f = fractions[k - p];
+                        assert!(f >= fractions[k - p - 1], "{}: not monotone", scn.name);
+                        if !f.is_finite() {
+                            continue;
+                        }
+                        early += 1;
+                        let x = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+                        for u in 0..g.len() as u32 {
+                            let pu = g.point(u);
+                            let before = (p..k).any(|m| dist(pu, stop(m)) < covers);
+                            let after = (k..=q).any(|m| dist(pu, stop(m)) < covers);
+                            if !before || after {
+                                continue;
+                            }
+                            let closest = segment_distance(pu, x, b);
+                            assert!(
+                                closest >= bound - 1e-9,
+                                "{}: robot {i}'s drive {a:?} -> {b:?} counts as stop {k} at \
+                                 {x:?}, {closest} m from {pu:?}, which its stop {k} releases",
+                                scn.name
+                            );
+                        }
+                    }
+                    // Test 2.
                     let floor = (p..=q)
                         .map(|k| wall_distance(scn, &blocked, g.point(route[k].v), reach))
                         .fold(need, f64::min);
@@ -168,7 +184,7 @@ fn every_shortcut_passes_the_four_tests_by_brute_force() {
                             scn.name
                         );
                     }
-                    // Test 4.
+                    // Test 3.
                     for u in 0..g.len() as u32 {
                         let pu = g.point(u);
                         if (p..=q).any(|k| dist(pu, g.point(route[k].v)) < covers) {
@@ -184,20 +200,17 @@ fn every_shortcut_passes_the_four_tests_by_brute_force() {
                     }
                 }
             }
-            (shortcuts, cut_by_release)
+            (shortcuts, early)
         })
         .collect();
     let shortcuts: usize = taken.iter().map(|t| t.0).sum();
-    let cut: usize = taken.iter().map(|t| t.1).sum();
+    let early: usize = taken.iter().map(|t| t.1).sum();
     assert!(shortcuts > 1000, "only {shortcuts} shortcuts offered");
-    assert!(
-        cut > 0,
-        "no shortcut ended at a stop another robot waits for"
-    );
+    assert!(early > 1000, "only {early} stops released before arrival");
 }
 
 /// Every dependency met but one: a shortcut never passes a stop whose dependencies the
-/// execution says are unmet (test 2 is the execution's, through `may_pass`).
+/// execution says are unmet (test 1 is the execution's, through `may_pass`).
 #[test]
 fn a_shortcut_stops_before_a_stop_it_may_not_head_for() {
     let (scn, c) = family_plans().swap_remove(0);
@@ -322,12 +335,7 @@ position = [2.5, 2.5]
 #[test]
 fn family_missions_with_shortcuts_run_clean() {
     let mut cases = Vec::new();
-    for kind in [
-        Family::Crowd,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Corridor,
-    ] {
+    for kind in Family::SOLVABLE {
         cases.push((kind, 411, 16));
     }
     cases.push((Family::Crowd, 412, 32));
@@ -340,4 +348,35 @@ fn family_missions_with_shortcuts_run_clean() {
             common::assert_clean(&r);
         }
     });
+}
+
+/// Regression (session 12): the search on the plan (`sim.coord_refine`, on by default) repaired
+/// routes by safe interval path planning with its own tie order, so under the line ties a
+/// repaired robot on an open floor drove an L again, which no straight drive cuts: on
+/// `generate crowd --seed 1 --robots 4` the robots drove 1.29-1.38 times their any-angle paths
+/// (Theta*), and within 1.13 with the search off. Its repairs now prefer the line as well.
+#[test]
+fn repaired_routes_keep_to_the_line() {
+    let scn = family(Family::Crowd, 1, 4);
+    assert!(scn.sim.coord_refine > 0, "the search on the plan is on");
+    let plans = Plans::solve(&scn).expect("plans");
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    let r = run_seeds(&scn, &plans, &prepared, 1..=1, None).remove(0);
+    common::assert_clean(&r);
+    let admissible = scn.admissible_mask();
+    let leg = |a: [f64; 2], b: [f64; 2]| {
+        rescue_sim::map::anyangle::theta_star_length(&scn.grid, &admissible, a, b).expect("a path")
+    };
+    let exit = scn.exits[0].position;
+    for (k, robot) in scn.robots.iter().enumerate() {
+        let victim = scn.victims[robot.victim.expect("its victim")].position;
+        let reference = leg(robot.start, victim) + leg(victim, exit);
+        let ratio = r.robots[k].path_length_m / reference;
+        assert!(
+            ratio <= 1.15,
+            "{}: robot {} drove {ratio:.3} of its any-angle path",
+            scn.name,
+            robot.name
+        );
+    }
 }

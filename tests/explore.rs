@@ -726,12 +726,7 @@ fn stress_floors_that_once_failed_now_succeed() {
 /// still reachable on the damaged floor (the scenario validates).
 #[test]
 fn a_damaged_floor_differs_from_its_prior_both_ways() {
-    for kind in [
-        Family::Rooms,
-        Family::Corridor,
-        Family::Warehouse,
-        Family::Crowd,
-    ] {
+    for kind in Family::SOLVABLE {
         let plain = generate(kind, 5, 4).unwrap();
         let g = generate_exploring(kind, 5, 4, Explore::Damaged).unwrap();
         let (_, prior) = g.prior.as_ref().expect("a prior");

@@ -323,12 +323,12 @@ pub fn graphs_side_by_side(quick: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Straight drives past stops (`sim.shortcuts`) on and off, side by side: the same floors and
-/// seeds, each row once stop by stop and once with shortcuts.
+/// Straight drives past stops (`sim.shortcuts` with `sim.coord_ties = "line"`) against the
+/// defaults (stop by stop, the policy's ties), side by side: the same floors and seeds.
 pub fn shortcuts_side_by_side(quick: bool) -> anyhow::Result<()> {
     let (floors, seeds, counts): (u64, u64, &[usize]) =
         if quick { (2, 2, &[8]) } else { (5, 2, &[16]) };
-    println!("\n## Straight drives side by side: `sim.shortcuts` false and true ({floors} floors x {seeds} seeds per row)\n");
+    println!("\n## Straight drives side by side: the defaults, and `sim.shortcuts = true` with `sim.coord_ties = \"line\"` ({floors} floors x {seeds} seeds per row)\n");
     let mut rows = Vec::new();
     for family in [Family::Crowd, Family::Rooms, Family::Warehouse] {
         for &n in counts {
@@ -336,6 +336,9 @@ pub fn shortcuts_side_by_side(quick: bool) -> anyhow::Result<()> {
                 let mut scenarios = family_floors(family, floors, n)?;
                 for s in &mut scenarios {
                     s.sim.shortcuts = on;
+                    if on {
+                        s.sim.coord_ties = rescue_sim::scenario::CoordTies::Line;
+                    }
                 }
                 let label = format!(
                     "{} ({})",
@@ -357,12 +360,7 @@ pub fn coord(quick: bool, den520d: Option<&std::path::Path>) -> anyhow::Result<(
     println!("## Coordination: planned, generated families ({floors} floors x {seeds} seeds per row, 2 x 1 at 128 and 256 robots, gaussian noise)\n");
     let mut rows = Vec::new();
     let mut unfit = Vec::new();
-    for family in [
-        Family::Corridor,
-        Family::Rooms,
-        Family::Warehouse,
-        Family::Crowd,
-    ] {
+    for family in Family::SOLVABLE {
         // The warehouse family also at 128 and 256 robots (2 floors, 1 seed each: a mission of
         // 256 robots is minutes of work).
         let big: &[usize] = if family == Family::Warehouse && !quick {

@@ -29,7 +29,7 @@ pub const EXITED: u32 = NONE;
 
 /// Distance from `p` to the line through `a` and `b` (to `a` when they coincide), rounded to a
 /// millimetre so that points symmetric about the line tie exactly.
-fn off_line(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+pub(super) fn off_line(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len = dx.hypot(dy);
     let d = if len > 0.0 {

@@ -19,7 +19,7 @@ use std::collections::{BinaryHeap, HashMap};
 use crate::geom::dist;
 
 use super::graph::NONE;
-use super::lacam::{leg, vert, Problem, EXITED};
+use super::lacam::{leg, off_line, vert, Problem, Ties, EXITED};
 
 /// What the search on the plan minimises (`[tasks] objective`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -259,10 +259,23 @@ impl Agent<'_, '_> {
         let mut nodes: Vec<(u32, u32, u32, u32)> = vec![(s0, k0 as u32, 0, NONE)];
         let mut best: HashMap<(u32, u32), u32> = HashMap::new();
         best.insert((s0, k0 as u32), 0);
+        // Among nodes as promising and as deep, the one nearest the straight line of its leg
+        // first under the line ties (as the configuration generator prefers), so that an
+        // unhindered repaired route is the staircase along the line, not an L.
+        let line = self.p.ties == Ties::Line;
+        let off = |s: u32| -> u32 {
+            if !line {
+                return 0;
+            }
+            let (i, l) = (self.i, leg(s));
+            let from = g.point(self.p.leg_start(i, l));
+            let to = g.point(self.p.goal_on(i, l).vertex);
+            off_line(g.point(vert(s)), from, to) as u32
+        };
         let mut open = BinaryHeap::new();
-        open.push(Reverse((self.h(s0), Reverse(0u32), 0u32)));
+        open.push(Reverse((self.h(s0), Reverse(0u32), 0u32, 0u32)));
         let mut expanded = 0usize;
-        while let Some(Reverse((_, Reverse(a), id))) = open.pop() {
+        while let Some(Reverse((_, Reverse(a), _, id))) = open.pop() {
             let (s, k, arr, _) = nodes[id as usize];
             if arr != a || best.get(&(s, k)).is_some_and(|&b| b < a) {
                 continue;
@@ -309,6 +322,7 @@ impl Agent<'_, '_> {
                     open.push(Reverse((
                         arrive.saturating_add(h),
                         Reverse(arrive),
+                        off(s2),
                         nodes.len() as u32 - 1,
                     )));
                 }

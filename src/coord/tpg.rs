@@ -20,9 +20,6 @@ pub struct Schedule {
     pub routes: Vec<Vec<Step>>,
     /// `deps[i][k]`: `(j, progress)` pairs that must hold before robot `i` heads for stop `k`.
     pub deps: Vec<Vec<Vec<(u32, u32)>>>,
-    /// `releases[i][k]`: some other robot's dependency waits for robot `i` to reach its stop
-    /// `k` (a stop a straight drive may not pass without reaching: [`super::shortcut`]).
-    pub releases: Vec<Vec<bool>>,
 }
 
 impl Schedule {
@@ -87,22 +84,9 @@ impl Schedule {
             }
             start = end;
         }
-        let mut releases: Vec<Vec<bool>> = plan
-            .routes
-            .iter()
-            .map(|r| vec![false; r.len() + 1])
-            .collect();
-        for stops in &deps {
-            for list in stops {
-                for &(j, m) in list {
-                    releases[j as usize][m as usize] = true;
-                }
-            }
-        }
         Self {
             routes: plan.routes.clone(),
             deps,
-            releases,
         }
     }
 

@@ -36,6 +36,15 @@ pub enum Family {
 }
 
 impl Family {
+    /// The families whose floors admit a joint plan: all but the dead end, which is infeasible
+    /// by construction.
+    pub const SOLVABLE: [Family; 4] = [
+        Family::Corridor,
+        Family::Rooms,
+        Family::Warehouse,
+        Family::Crowd,
+    ];
+
     /// Every family.
     pub const ALL: [Family; 5] = [
         Family::Corridor,

@@ -50,6 +50,13 @@ struct Execution {
     /// Per robot going, the stop it heads for: the next, or a later one it drives straight to
     /// (`sim.shortcuts`, [`crate::coord::shortcut`]).
     target: Vec<u32>,
+    /// Per robot, the stop its progress counts as to the robots that wait for it: its progress,
+    /// or on a straight drive the farthest stop of the drive whose release fraction it has
+    /// driven past ([`shortcut::Scratch::release_fractions`]). Never decreases within a plan.
+    reached: Vec<u32>,
+    /// Per robot on a straight drive, the drive's release fractions (empty once it was cut
+    /// short: then only arrival counts).
+    release: Vec<Vec<f64>>,
     /// Buffers of the straight drives' tests.
     scratch: shortcut::Scratch,
     /// Per robot, since when it has been off its route (see [`REPLAN_AFTER`]).
@@ -81,6 +88,8 @@ impl Execution {
             progress: vec![0; n],
             going: vec![false; n],
             target: vec![0; n],
+            reached: vec![0; n],
+            release: vec![Vec::new(); n],
             scratch: shortcut::Scratch::default(),
             off_route_since: vec![None; n],
             pickup_stops,
@@ -100,6 +109,22 @@ impl Execution {
     /// Position of stop `p` of robot `i`.
     fn stop(&self, i: usize, p: usize) -> [f64; 2] {
         self.coord.graph.point(self.coord.schedule.routes[i][p].v)
+    }
+
+    /// Robot `i` on a straight drive at `pos`: the stops whose release fractions it has driven
+    /// past count as reached to the others.
+    fn pass_stops(&mut self, i: usize, pos: [f64; 2]) {
+        let p = self.progress[i] as usize;
+        let fractions = &self.release[i];
+        if !self.going[i] || fractions.len() < 3 {
+            return;
+        }
+        let (a, b) = (self.stop(i, p), self.stop(i, self.target[i] as usize));
+        let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
+        let along = ((pos[0] - a[0]) * ux + (pos[1] - a[1]) * uy) / (ux * ux + uy * uy);
+        let passed = fractions.iter().take_while(|&&f| f <= along).count();
+        let at = (p + passed.max(1) - 1) as u32;
+        self.reached[i] = self.reached[i].max(at);
     }
 
     /// Arrival tolerance at a stop, metres.
@@ -187,6 +212,7 @@ impl<T: Targets> Coordinator for Planned<T> {
         for i in 0..st.robots.len() {
             if !st.robots[i].coordinated() {
                 self.ex.progress[i] = self.ex.coord.schedule.routes[i].len() as u32;
+                self.ex.reached[i] = self.ex.progress[i];
                 self.ex.going[i] = false;
             }
         }
@@ -306,11 +332,16 @@ impl<T: Targets> Planned<T> {
                     None => {
                         ex.going[i] = true;
                         ex.target[i] = straight_to(st, ex, i, p) as u32;
+                        let fractions = ex.scratch.release_fractions();
+                        ex.release[i].clear();
+                        ex.release[i].extend_from_slice(fractions);
                     }
                 }
             }
+            ex.pass_stops(i, st.robots[i].pos);
             if dist(st.robots[i].pos, ex.stop(i, ex.target[i] as usize)) <= tol {
                 ex.progress[i] = ex.target[i];
+                ex.reached[i] = ex.reached[i].max(ex.progress[i]);
                 ex.going[i] = false;
                 st.last_progress = st.time();
             } else {
@@ -426,10 +457,11 @@ impl<T: Targets> Planned<T> {
     }
 
     /// A replan is due: every robot driving straight past stops heads instead for the stop of
-    /// its drive nearest to where it is (the stops it passes are its own until it reaches the
-    /// drive's end, so it may stand at any of them), and so stands at a stop soon: a new plan
-    /// starts every robot from a stop it stands on, and a drive of up to
-    /// [`crate::coord::shortcut::MAX_LENGTH_M`] would outlast [`REPLAN_WAIT`].
+    /// its drive nearest to where it is among those not yet released to the others (those are
+    /// its own until it reaches them, so it may stand at any of them), and so stands at a stop
+    /// soon: a new plan starts every robot from a stop it stands on, and a drive of up to
+    /// [`crate::coord::shortcut::MAX_LENGTH_M`] would outlast [`REPLAN_WAIT`]. No stop is
+    /// released on the way there.
     fn cut_drives_short(&mut self, st: &MissionState<'_>) {
         let ex = &mut self.ex;
         for i in 0..st.robots.len() {
@@ -438,10 +470,12 @@ impl<T: Targets> Planned<T> {
                 continue;
             }
             let pos = st.robots[i].pos;
-            let nearest = (p + 1..=t)
+            let from = (p + 1).max(ex.reached[i] as usize);
+            let nearest = (from..=t)
                 .min_by(|&a, &b| dist(pos, ex.stop(i, a)).total_cmp(&dist(pos, ex.stop(i, b))))
                 .unwrap_or(t);
             ex.target[i] = nearest as u32;
+            ex.release[i].clear();
         }
     }
 
@@ -784,7 +818,7 @@ fn blocker(st: &MissionState<'_>, ex: &Execution, i: usize, k: usize) -> Option<
     let q = ex.stop(i, k);
     for &(j, need) in deps {
         let j = j as usize;
-        if ex.progress[j] < need {
+        if ex.reached[j] < need {
             return Some(j);
         }
         let rj = &st.robots[j];
