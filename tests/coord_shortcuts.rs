@@ -353,30 +353,36 @@ fn family_missions_with_shortcuts_run_clean() {
 /// Regression (session 12): the search on the plan (`sim.coord_refine`, on by default) repaired
 /// routes by safe interval path planning with its own tie order, so under the line ties a
 /// repaired robot on an open floor drove an L again, which no straight drive cuts: on
-/// `generate crowd --seed 1 --robots 4` the robots drove 1.29-1.38 times their any-angle paths
-/// (Theta*), and within 1.13 with the search off. Its repairs now prefer the line as well.
+/// `generate crowd --seed 1 --robots 4` the robots drove up to 1.35 times their any-angle paths
+/// (Theta*), and within 1.13 with the search off. Its repairs now prefer the line as well, and
+/// with straight drives on every route is straightened after the search (`Refine::straighten`),
+/// so the policy's ties drive near the line too.
 #[test]
 fn repaired_routes_keep_to_the_line() {
-    let scn = family(Family::Crowd, 1, 4);
-    assert!(scn.sim.coord_refine > 0, "the search on the plan is on");
-    let plans = Plans::solve(&scn).expect("plans");
-    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
-    let r = run_seeds(&scn, &plans, &prepared, 1..=1, None).remove(0);
-    common::assert_clean(&r);
-    let admissible = scn.admissible_mask();
-    let leg = |a: [f64; 2], b: [f64; 2]| {
-        rescue_sim::map::anyangle::theta_star_length(&scn.grid, &admissible, a, b).expect("a path")
-    };
-    let exit = scn.exits[0].position;
-    for (k, robot) in scn.robots.iter().enumerate() {
-        let victim = scn.victims[robot.victim.expect("its victim")].position;
-        let reference = leg(robot.start, victim) + leg(victim, exit);
-        let ratio = r.robots[k].path_length_m / reference;
-        assert!(
-            ratio <= 1.15,
-            "{}: robot {} drove {ratio:.3} of its any-angle path",
-            scn.name,
-            robot.name
-        );
+    for ties in [CoordTies::Line, CoordTies::Policy] {
+        let mut scn = family(Family::Crowd, 1, 4);
+        scn.sim.coord_ties = ties;
+        assert!(scn.sim.coord_refine > 0, "the search on the plan is on");
+        let plans = Plans::solve(&scn).expect("plans");
+        let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+        let r = run_seeds(&scn, &plans, &prepared, 1..=1, None).remove(0);
+        common::assert_clean(&r);
+        let admissible = scn.admissible_mask();
+        let leg = |a: [f64; 2], b: [f64; 2]| {
+            rescue_sim::map::anyangle::theta_star_length(&scn.grid, &admissible, a, b)
+                .expect("a path")
+        };
+        let exit = scn.exits[0].position;
+        for (k, robot) in scn.robots.iter().enumerate() {
+            let victim = scn.victims[robot.victim.expect("its victim")].position;
+            let reference = leg(robot.start, victim) + leg(victim, exit);
+            let ratio = r.robots[k].path_length_m / reference;
+            assert!(
+                ratio <= 1.15,
+                "{} ({ties:?} ties): robot {} drove {ratio:.3} of its any-angle path",
+                scn.name,
+                robot.name
+            );
+        }
     }
 }

@@ -392,7 +392,7 @@ fn backtrack(p: &Problem<'_>, nodes: &[HNode], goal: usize, count: usize) -> Joi
 /// better plan, checked whole against the transition rule (valid by construction; a plan that
 /// were not would be dropped for the one given).
 fn refine(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>) -> RefineStats {
-    if p.refine.iterations == 0 {
+    if p.refine.iterations == 0 && !p.refine.straighten {
         return RefineStats::default();
     }
     let mut better = seq.clone();

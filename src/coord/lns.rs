@@ -44,6 +44,11 @@ pub struct Refine {
     pub work: u64,
     /// What counts as better.
     pub objective: Objective,
+    /// After the neighbourhoods, every robot is planned again in turn against the others,
+    /// preferring among its earliest routes the one nearest the straight lines of its legs,
+    /// and keeps the new route where it is out no later: the staircases along the line that
+    /// straight drives cut (`sim.shortcuts`).
+    pub straighten: bool,
 }
 
 impl Refine {
@@ -54,6 +59,7 @@ impl Refine {
         expansions: 20_000,
         work: 100_000_000,
         objective: Objective::Makespan,
+        straighten: false,
     };
 }
 
@@ -244,7 +250,7 @@ impl Agent<'_, '_> {
     /// `min(e, f)`. It leaves by its exit at the step after it arrives there with its trip
     /// done, if the exit is safe at that step too; a parking robot is done when it reaches its
     /// target in an interval that lasts for good.
-    fn plan(&self, r: &Routes, budget: usize, work: &mut u64) -> Option<Vec<u32>> {
+    fn plan(&self, r: &Routes, budget: usize, line: bool, work: &mut u64) -> Option<Vec<u32>> {
         let s0 = r.paths[self.i][0];
         if s0 == EXITED {
             return Some(vec![EXITED]);
@@ -260,9 +266,8 @@ impl Agent<'_, '_> {
         let mut best: HashMap<(u32, u32), u32> = HashMap::new();
         best.insert((s0, k0 as u32), 0);
         // Among nodes as promising and as deep, the one nearest the straight line of its leg
-        // first under the line ties (as the configuration generator prefers), so that an
-        // unhindered repaired route is the staircase along the line, not an L.
-        let line = self.p.ties == Ties::Line;
+        // first when `line` (as the configuration generator does under the line ties), so
+        // that an unhindered route is the staircase along the line, not an L.
         let off = |s: u32| -> u32 {
             if !line {
                 return 0;
@@ -397,9 +402,29 @@ pub(super) fn improve(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>, cfg: Refine) -> 
     let movable: Vec<usize> = (0..n)
         .filter(|&i| r.paths[i][0] != EXITED && !p.agents[i].parks)
         .collect();
-    if cfg.iterations == 0 || movable.len() < 2 {
-        return stats;
+    if cfg.iterations > 0 && movable.len() >= 2 {
+        neighbourhoods(p, &mut r, &movable, cfg, &mut stats);
     }
+    if cfg.straighten {
+        straighten(p, &mut r, &movable, cfg, &mut stats);
+    }
+    stats.makespan.1 = r.makespan();
+    stats.sum_of_times.1 = r.sum_of_times();
+    *seq = r.to_sequence();
+    stats
+}
+
+/// The large neighbourhood search: `cfg.iterations` neighbourhoods of `movable` robots taken
+/// out and planned again one after another, kept where the plan is better.
+fn neighbourhoods(
+    p: &Problem<'_>,
+    r: &mut Routes,
+    movable: &[usize],
+    cfg: Refine,
+    stats: &mut RefineStats,
+) {
+    let n = r.paths.len();
+    let line = p.ties == Ties::Line;
     // The earliest each robot could be out alone: its delay is its cost above that.
     let alone: Vec<u64> = (0..n)
         .map(|i| match r.paths[i][0] {
@@ -415,8 +440,8 @@ pub(super) fn improve(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>, cfg: Refine) -> 
             break;
         }
         stats.iterations += 1;
-        let chosen = neighbourhood(&r, p, &movable, &alone, &mut tabu, it, k, &mut rng);
-        let before = key(&r, cfg.objective);
+        let chosen = neighbourhood(r, p, movable, &alone, &mut tabu, it, k, &mut rng);
+        let before = key(r, cfg.objective);
         let old: Vec<Vec<u32>> = chosen.iter().map(|&i| r.paths[i].clone()).collect();
         // Out of the plan while they are planned again, one after another.
         for &i in &chosen {
@@ -425,7 +450,7 @@ pub(super) fn improve(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>, cfg: Refine) -> 
         let mut ok = true;
         for (&i, o) in chosen.iter().zip(&old) {
             r.paths[i] = vec![o[0]];
-            match (Agent { p, i }).plan(&r, cfg.expansions, &mut stats.work) {
+            match (Agent { p, i }).plan(r, cfg.expansions, line, &mut stats.work) {
                 Some(path) => r.paths[i] = path,
                 None => {
                     ok = false;
@@ -433,7 +458,7 @@ pub(super) fn improve(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>, cfg: Refine) -> 
                 }
             }
         }
-        if ok && key(&r, cfg.objective) < before {
+        if ok && key(r, cfg.objective) < before {
             stats.improved += 1;
         } else {
             for (&i, o) in chosen.iter().zip(old) {
@@ -441,10 +466,28 @@ pub(super) fn improve(p: &Problem<'_>, seq: &mut Vec<Vec<u32>>, cfg: Refine) -> 
             }
         }
     }
-    stats.makespan.1 = r.makespan();
-    stats.sum_of_times.1 = r.sum_of_times();
-    *seq = r.to_sequence();
-    stats
+}
+
+/// Every robot of `movable` in turn planned again against the others with the line
+/// preferred ([`Refine::straighten`]); its new route kept where it is out no later (so no
+/// other robot's time and neither objective gets worse).
+fn straighten(
+    p: &Problem<'_>,
+    r: &mut Routes,
+    movable: &[usize],
+    cfg: Refine,
+    stats: &mut RefineStats,
+) {
+    for &i in movable {
+        let old = std::mem::take(&mut r.paths[i]);
+        r.paths[i] = vec![old[0]];
+        match (Agent { p, i }).plan(r, cfg.expansions, true, &mut stats.work) {
+            Some(path) if path.len() <= old.len() => {
+                r.paths[i] = path;
+            }
+            _ => r.paths[i] = old,
+        }
+    }
 }
 
 /// The robots taken out at iteration `it`: on even iterations the most delayed robot (not

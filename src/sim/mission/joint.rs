@@ -221,6 +221,7 @@ pub fn plan_from_on(
                 crate::scenario::Objective::Makespan => crate::coord::lns::Objective::Makespan,
                 crate::scenario::Objective::SumOfTimes => crate::coord::lns::Objective::SumOfTimes,
             },
+            straighten: shortcuts.is_some(),
             ..crate::coord::lns::Refine::OFF
         },
     };
