@@ -386,3 +386,21 @@ fn repaired_routes_keep_to_the_line() {
         }
     }
 }
+
+/// Regression (session 12): under slip noise a robot on a 12 m drive was turned off the segment
+/// beside a robot standing in a passing niche, and, steering for the drive's far end, could
+/// only go on by coming nearer to it: the monitor held it there and the mission ended in a
+/// deadlock (golden `corridor-s11-n2`, seed 1, when straight drives became the default). A
+/// robot on a drive now steers for a point one edge ahead on the segment.
+#[test]
+fn a_robot_pushed_off_its_drive_steers_back_onto_it() {
+    let scn = Scenario::load(std::path::Path::new(
+        "tests/data/golden/corridor-s11-n2.toml",
+    ))
+    .expect("scenario");
+    assert!(scn.sim.shortcuts, "straight drives are on by default");
+    let plans = Plans::solve(&scn).expect("plans");
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    let r = run_seeds(&scn, &plans, &prepared, 1..=1, None).remove(0);
+    common::assert_clean(&r);
+}

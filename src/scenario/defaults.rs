@@ -112,7 +112,7 @@ impl Default for SimConfig {
             coord_margin: crate::coord::DEFAULT_MARGIN,
             coord_graph: super::CoordGraphKind::Centres,
             coord_refine: 200,
-            shortcuts: false,
+            shortcuts: true,
             coord_ties: super::CoordTies::Policy,
             safety: true,
             replan_deviation: 1.5,

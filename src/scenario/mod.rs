@@ -316,8 +316,8 @@ pub struct SimConfig {
     /// Planned coordination: neighbourhoods the search on each joint plan tries (0: none).
     pub coord_refine: u32,
     /// Planned coordination: a robot drives straight to a later stop of its route where the
-    /// walls and the schedule allow it (else, and by default, the graph's staircase, stop by
-    /// stop).
+    /// walls and the schedule allow it, and the plan's routes are straightened for it (the
+    /// default; else the graph's staircase, stop by stop).
     pub shortcuts: bool,
     /// Planned coordination: which of equally short moves the joint search prefers.
     pub coord_ties: CoordTies,

@@ -127,6 +127,23 @@ impl Execution {
         self.reached[i] = self.reached[i].max(at);
     }
 
+    /// Robot `i` at `pos` on a straight drive (not cut short): the point it steers for, one
+    /// edge ahead of its position's projection on the segment (so that a robot pushed off the
+    /// segment steers back onto it, where the drive's tests and releases hold, instead of
+    /// heading for the far end from where it was pushed to); `None` on a drive to the next stop.
+    fn pursuit_point(&self, i: usize, pos: [f64; 2]) -> Option<[f64; 2]> {
+        if self.release[i].len() < 3 {
+            return None;
+        }
+        let p = self.progress[i] as usize;
+        let (a, b) = (self.stop(i, p), self.stop(i, self.target[i] as usize));
+        let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
+        let len = ux.hypot(uy);
+        let along = ((pos[0] - a[0]) * ux + (pos[1] - a[1]) * uy) / len;
+        let t = ((along + self.coord.graph.cell) / len).clamp(0.0, 1.0);
+        Some([a[0] + t * ux, a[1] + t * uy])
+    }
+
     /// Arrival tolerance at a stop, metres.
     fn tolerance(&self) -> f64 {
         (0.6 * self.coord.graph.cell).min(0.3)
@@ -371,7 +388,12 @@ impl<T: Targets> Planned<T> {
         } else {
             speed.min(1.5 * d + 0.05)
         };
-        let u = unit([target[0] - r.pos[0], target[1] - r.pos[1]]);
+        let aim = if ex.going[i] {
+            ex.pursuit_point(i, r.pos).unwrap_or(target)
+        } else {
+            target
+        };
+        let u = unit([aim[0] - r.pos[0], aim[1] - r.pos[1]]);
         let c = if d > 0.02 {
             [u[0] * s, u[1] * s]
         } else {
