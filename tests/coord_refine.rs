@@ -18,6 +18,10 @@ fn family(kind: Family, seed: u64, robots: usize, refine: u32) -> Scenario {
     let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
     let mut scn = g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name));
     scn.sim.coord_refine = refine;
+    // Without the straightening pass of the straight drives (each robot planned again once,
+    // which is a search on the plan of its own): these tests compare the neighbourhoods' plan
+    // with LaCAM's.
+    scn.sim.shortcuts = false;
     scn
 }
 
@@ -135,4 +139,31 @@ fn the_one_after_another_plan_is_refined_too() {
         b.plan.makespan
     );
     assert_ordered(&b, &scn);
+}
+
+/// With straight drives on, the straightening pass (every robot planned again in turn,
+/// preferring the line; `Refine::straighten`) never makes a plan worse by either objective,
+/// with or without the neighbourhoods before it, and its plans keep the transition rule's
+/// order.
+#[test]
+fn straightened_plans_are_never_worse() {
+    let cases: Vec<(Family, usize, u32)> = Family::SOLVABLE
+        .into_iter()
+        .flat_map(|k| [(k, 8, 0), (k, 16, 200)])
+        .collect();
+    cases.par_iter().for_each(|&(kind, n, refine)| {
+        let plain = family(kind, 720 + n as u64, n, refine);
+        let mut straight = plain.clone();
+        straight.sim.shortcuts = true;
+        let plans = Plans::solve(&plain).expect("plans");
+        let a = plan_coordination(&plain, &plans).expect("a plan");
+        let b = plan_coordination(&straight, &plans).expect("a plan");
+        let (ka, kb) = (cost(&a), cost(&b));
+        assert!(
+            kb.0 <= ka.0 && kb.1 <= ka.1,
+            "{} (refine {refine}): {ka:?} -> {kb:?}",
+            plain.name
+        );
+        assert_ordered(&b, &straight);
+    });
 }

@@ -404,3 +404,18 @@ fn a_robot_pushed_off_its_drive_steers_back_onto_it() {
     let r = run_seeds(&scn, &plans, &prepared, 1..=1, None).remove(0);
     common::assert_clean(&r);
 }
+
+/// Straight drives are the default of known-map missions; under `[knowledge]` a team drives
+/// stop by stop unless its file asks for them (`docs/exploration.md`).
+#[test]
+fn straight_drives_are_the_known_map_default() {
+    let load = |p: &str| Scenario::load(std::path::Path::new(p)).expect("scenario");
+    assert!(load("maps/office.toml").sim.shortcuts);
+    assert!(!load("maps/office_explore.toml").sim.shortcuts);
+    let text = std::fs::read_to_string("maps/office_explore.toml").expect("file");
+    let map = std::fs::read_to_string("maps/office.txt").expect("map");
+    let asked = text.replacen("[sim]\n", "[sim]\nshortcuts = true\n", 1);
+    assert_ne!(asked, text);
+    let scn = Scenario::from_texts("office_explore", &asked, "office.txt", &map).expect("scenario");
+    assert!(scn.sim.shortcuts, "asked for in the file");
+}

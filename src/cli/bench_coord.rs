@@ -323,12 +323,12 @@ pub fn graphs_side_by_side(quick: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Straight drives past stops (`sim.shortcuts` with `sim.coord_ties = "line"`) against the
-/// defaults (stop by stop, the policy's ties), side by side: the same floors and seeds.
+/// Straight drives past stops (`sim.shortcuts`, the default) against the staircase, stop by
+/// stop, side by side: the same floors and seeds.
 pub fn shortcuts_side_by_side(quick: bool) -> anyhow::Result<()> {
     let (floors, seeds, counts): (u64, u64, &[usize]) =
         if quick { (2, 2, &[8]) } else { (5, 2, &[16]) };
-    println!("\n## Straight drives side by side: the defaults, and `sim.shortcuts = true` with `sim.coord_ties = \"line\"` ({floors} floors x {seeds} seeds per row)\n");
+    println!("\n## Straight drives side by side: `sim.shortcuts` false and true, the default ({floors} floors x {seeds} seeds per row)\n");
     let mut rows = Vec::new();
     for family in [Family::Crowd, Family::Rooms, Family::Warehouse] {
         for &n in counts {
@@ -336,14 +336,15 @@ pub fn shortcuts_side_by_side(quick: bool) -> anyhow::Result<()> {
                 let mut scenarios = family_floors(family, floors, n)?;
                 for s in &mut scenarios {
                     s.sim.shortcuts = on;
-                    if on {
-                        s.sim.coord_ties = rescue_sim::scenario::CoordTies::Line;
-                    }
                 }
                 let label = format!(
                     "{} ({})",
                     family.name(),
-                    if on { "shortcuts" } else { "stop by stop" }
+                    if on {
+                        "straight drives"
+                    } else {
+                        "stop by stop"
+                    }
                 );
                 rows.push((label, n, measure(&scenarios, seeds)?));
             }

@@ -317,7 +317,7 @@ pub struct SimConfig {
     pub coord_refine: u32,
     /// Planned coordination: a robot drives straight to a later stop of its route where the
     /// walls and the schedule allow it, and the plan's routes are straightened for it (the
-    /// default; else the graph's staircase, stop by stop).
+    /// default without `[knowledge]`; else the graph's staircase, stop by stop).
     pub shortcuts: bool,
     /// Planned coordination: which of equally short moves the joint search prefers.
     pub coord_ties: CoordTies,

@@ -220,7 +220,12 @@ pub(crate) fn validate_with_prior(
     }
     let (exits, exit_cells) = places.goals("exits", &exit_goals)?;
     let robots = places.robots(&raw, &tasks, &victims, &victim_cells, &exits, &exit_cells)?;
-    let sim = sim_section(&cx, &raw.sim, &robots)?;
+    let mut sim = sim_section(&cx, &raw.sim, &robots)?;
+    // Straight drives are the default of known-map missions only: an exploring team drives
+    // stop by stop unless its file asks for them (measured: docs/exploration.md).
+    if raw.knowledge.is_some() && raw.sim.shortcuts.is_none() {
+        sim.shortcuts = false;
+    }
     let events = events_section(&cx, &raw, &grid, &sim, &robots, &victims)?;
     check_reactive(&cx, &sim, &tasks, &robots, &victims, &events)?;
     let mut sensing = raw
