@@ -54,10 +54,9 @@ pub struct Scratch {
     now: u32,
     /// Per candidate stop, the wall clearance its segment must keep.
     need: Vec<f64>,
-    /// Per vertex, whether [`Scratch::last`] holds for this call (`now`).
-    last_epoch: Vec<u32>,
-    /// Per vertex, the last stop of the drive whose point it conflicts with.
-    last: Vec<u32>,
+    /// Per vertex, `now` once a later stop of the drive returned claimed it for its release
+    /// ([`Scratch::releases`] walks the stops backwards: the first claim is the last stop).
+    claimed: Vec<u32>,
     /// Per stop `p + k` of the drive returned, from which fraction of it the progress counts as
     /// `p + k`.
     release: Vec<f64>,
@@ -84,8 +83,7 @@ impl Scratch {
         if self.epoch.len() != vertices || self.now == u32::MAX {
             self.epoch = vec![0; vertices];
             self.first = vec![0; vertices];
-            self.last_epoch = vec![0; vertices];
-            self.last = vec![0; vertices];
+            self.claimed = vec![0; vertices];
             self.now = 0;
         }
         self.now += 1;
@@ -144,13 +142,12 @@ impl Scratch {
             let (bc, br) = g.block_xy(route[k].v);
             for &(dc, dr) in stencil {
                 let u = g.vertex_at_block(bc + dc, br + dr);
-                if u == NONE || self.last_epoch[u as usize] == self.now {
+                if u == NONE || self.claimed[u as usize] == self.now {
                     continue;
                 }
                 let pu = g.point(u);
                 if dist(pu, pk) < covers {
-                    self.last_epoch[u as usize] = self.now;
-                    self.last[u as usize] = k as u32;
+                    self.claimed[u as usize] = self.now;
                     if k < q {
                         let t = release_fraction(pu, a, b, bound);
                         let slot = &mut self.release[k + 1 - p];
@@ -171,7 +168,7 @@ impl Scratch {
 /// The least fraction `t` of the segment `a b` from which the rest of it, from
 /// `a + t (b - a)` to `b`, keeps `bound` from `u`: `0` when all of it does, infinite when not
 /// even `b` does.
-pub(crate) fn release_fraction(u: [f64; 2], a: [f64; 2], b: [f64; 2], bound: f64) -> f64 {
+fn release_fraction(u: [f64; 2], a: [f64; 2], b: [f64; 2], bound: f64) -> f64 {
     if dist(u, b) < bound {
         return f64::INFINITY;
     }

@@ -220,12 +220,7 @@ pub(crate) fn validate_with_prior(
     }
     let (exits, exit_cells) = places.goals("exits", &exit_goals)?;
     let robots = places.robots(&raw, &tasks, &victims, &victim_cells, &exits, &exit_cells)?;
-    let mut sim = sim_section(&cx, &raw.sim, &robots)?;
-    // Straight drives are the default of known-map missions only: an exploring team drives
-    // stop by stop unless its file asks for them (measured: docs/exploration.md).
-    if raw.knowledge.is_some() && raw.sim.shortcuts.is_none() {
-        sim.shortcuts = false;
-    }
+    let sim = sim_section(&cx, &raw.sim, &robots, raw.knowledge.is_some())?;
     let events = events_section(&cx, &raw, &grid, &sim, &robots, &victims)?;
     check_reactive(&cx, &sim, &tasks, &robots, &victims, &events)?;
     let mut sensing = raw
@@ -878,8 +873,14 @@ fn planner_section(
     })
 }
 
-/// `[sim]`: every key, defaults from [`SimConfig::default`]; `robots` for `sim.priority`.
-fn sim_section(cx: &Ctx<'_>, s: &RawSim, robots: &[RobotSpec]) -> Result<SimConfig, ScenarioError> {
+/// `[sim]`: every key, defaults from [`SimConfig::default`]; `robots` for `sim.priority`;
+/// `exploring`: the scenario has a `[knowledge]` section.
+fn sim_section(
+    cx: &Ctx<'_>,
+    s: &RawSim,
+    robots: &[RobotSpec],
+    exploring: bool,
+) -> Result<SimConfig, ScenarioError> {
     let d = SimConfig::default();
     let noise = match s.noise.as_deref().unwrap_or(d.noise.name()) {
         "none" => NoiseConfig::None,
@@ -1025,7 +1026,9 @@ fn sim_section(cx: &Ctx<'_>, s: &RawSim, robots: &[RobotSpec]) -> Result<SimConf
                 ))
             }
         },
-        shortcuts: s.shortcuts.unwrap_or(d.shortcuts),
+        // Straight drives are the default of known-map missions only: an exploring team
+        // drives stop by stop unless its file asks for them (measured: docs/exploration.md).
+        shortcuts: s.shortcuts.unwrap_or(d.shortcuts && !exploring),
         coord_ties: match s.coord_ties.as_deref() {
             None => d.coord_ties,
             Some("line") => super::CoordTies::Line,

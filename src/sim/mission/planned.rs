@@ -111,19 +111,30 @@ impl Execution {
         self.coord.graph.point(self.coord.schedule.routes[i][p].v)
     }
 
+    /// Robot `i` at `pos` on a straight drive not cut short: the drive's ends `a`, `b` and the
+    /// dot product of `pos - a` with `b - a`; `None` on a drive to the next stop.
+    fn on_drive(&self, i: usize, pos: [f64; 2]) -> Option<([f64; 2], [f64; 2], f64)> {
+        if !self.going[i] || self.release[i].len() < 3 {
+            return None;
+        }
+        let (a, b) = (
+            self.stop(i, self.progress[i] as usize),
+            self.stop(i, self.target[i] as usize),
+        );
+        let dot = (pos[0] - a[0]) * (b[0] - a[0]) + (pos[1] - a[1]) * (b[1] - a[1]);
+        Some((a, b, dot))
+    }
+
     /// Robot `i` on a straight drive at `pos`: the stops whose release fractions it has driven
     /// past count as reached to the others.
     fn pass_stops(&mut self, i: usize, pos: [f64; 2]) {
-        let p = self.progress[i] as usize;
-        let fractions = &self.release[i];
-        if !self.going[i] || fractions.len() < 3 {
+        let Some((a, b, dot)) = self.on_drive(i, pos) else {
             return;
-        }
-        let (a, b) = (self.stop(i, p), self.stop(i, self.target[i] as usize));
+        };
         let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
-        let along = ((pos[0] - a[0]) * ux + (pos[1] - a[1]) * uy) / (ux * ux + uy * uy);
-        let passed = fractions.iter().take_while(|&&f| f <= along).count();
-        let at = (p + passed.max(1) - 1) as u32;
+        let along = dot / (ux * ux + uy * uy);
+        let passed = self.release[i].iter().take_while(|&&f| f <= along).count();
+        let at = (self.progress[i] as usize + passed.max(1) - 1) as u32;
         self.reached[i] = self.reached[i].max(at);
     }
 
@@ -132,15 +143,10 @@ impl Execution {
     /// segment steers back onto it, where the drive's tests and releases hold, instead of
     /// heading for the far end from where it was pushed to); `None` on a drive to the next stop.
     fn pursuit_point(&self, i: usize, pos: [f64; 2]) -> Option<[f64; 2]> {
-        if self.release[i].len() < 3 {
-            return None;
-        }
-        let p = self.progress[i] as usize;
-        let (a, b) = (self.stop(i, p), self.stop(i, self.target[i] as usize));
+        let (a, b, dot) = self.on_drive(i, pos)?;
         let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
         let len = ux.hypot(uy);
-        let along = ((pos[0] - a[0]) * ux + (pos[1] - a[1]) * uy) / len;
-        let t = ((along + self.coord.graph.cell) / len).clamp(0.0, 1.0);
+        let t = ((dot / len + self.coord.graph.cell) / len).clamp(0.0, 1.0);
         Some([a[0] + t * ux, a[1] + t * uy])
     }
 
@@ -388,11 +394,7 @@ impl<T: Targets> Planned<T> {
         } else {
             speed.min(1.5 * d + 0.05)
         };
-        let aim = if ex.going[i] {
-            ex.pursuit_point(i, r.pos).unwrap_or(target)
-        } else {
-            target
-        };
+        let aim = ex.pursuit_point(i, r.pos).unwrap_or(target);
         let u = unit([aim[0] - r.pos[0], aim[1] - r.pos[1]]);
         let c = if d > 0.02 {
             [u[0] * s, u[1] * s]
