@@ -406,16 +406,22 @@ impl<'a> Mission<'a> {
             .or_else(|| outcome::watchdog(&self.st))
     }
 
-    /// Phase 8: the physics steps of one control tick, each measured.
+    /// Phase 8: the physics steps of one control tick, each measured (the last one whole, for
+    /// the coordinators and the frame; the others for the smallest clearances and separations).
     fn physics(&mut self, rec: &mut dyn Recorder, probe: &mut dyn Probe) {
         let dt = self.st.scn.sim.dt;
-        for _ in 0..self.st.clock.steps_per_control {
+        let steps = self.st.clock.steps_per_control;
+        for k in 0..steps {
             probe.rapier(true);
             let started = self.st.world.step();
             probe.rapier(false);
             self.st.clock.time += dt;
             measure::contacts(&mut self.st, rec, &started);
-            self.buf.broad.measure(&mut self.st);
+            if k + 1 == steps {
+                self.buf.broad.measure(&mut self.st);
+            } else {
+                self.buf.broad.measure_inner(&mut self.st);
+            }
         }
         self.st.clock.step += 1;
     }
