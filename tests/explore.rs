@@ -721,6 +721,21 @@ fn stress_floors_that_once_failed_now_succeed() {
     }
 }
 
+/// Regressions from a stress run with straight drives on (`sim.shortcuts = true`, not the
+/// default under `[knowledge]`) over generated floors:
+/// - warehouse-s32-n8 damaged: with jammed targets given their second chance (the first
+///   version of it), rounds whose targets admitted no joint plan backed off to 8 s each while
+///   they gave targets up, and the watchdog called a deadlock; a target given up now counts
+///   as progress and calls the next round in 2 s (`docs/exploration.md`, "Blacklist").
+#[test]
+fn rounds_that_give_targets_up_are_progress() {
+    let mut scn = family(Family::Warehouse, 32, 8, Explore::Damaged, "");
+    scn.sim.shortcuts = true;
+    let r = run(&scn);
+    assert_clean(&r, &scn.name);
+    assert!(r.success, "{}: {:?}", scn.name, r.failure);
+}
+
 /// `generate --damage`: the map has rubble the prior misses and free cells where the prior
 /// still shows a wall, the layout is the undamaged floor's, and every start, victim and exit is
 /// still reachable on the damaged floor (the scenario validates).

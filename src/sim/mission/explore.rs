@@ -66,6 +66,12 @@ pub(crate) struct Exploration {
     /// Targets whose round admitted no joint plan, with how many times; one is given up at
     /// [`MAX_PLAN_FAILURES`].
     failures: Vec<([f64; 2], u32)>,
+    /// Of the blacklist, the targets given up because their rounds admitted no joint plan
+    /// (a jam of the robots around them, not a frontier the robots cannot reach), not yet
+    /// given their second chance ([`Exploration::reprieve_jammed`]).
+    jammed: Vec<[f64; 2]>,
+    /// Targets given their second chance: a second jam gives them up for good.
+    reprieved: Vec<[f64; 2]>,
     /// A round is asked for again at this time (after a round whose targets admitted no plan).
     retry_at: Option<f64>,
     /// Rounds in a row whose targets admitted no plan as given: the retry waits
@@ -111,6 +117,8 @@ impl Exploration {
             unreachable: Vec::new(),
             over: false,
             failures: Vec::new(),
+            jammed: Vec::new(),
+            reprieved: Vec::new(),
             retry_at: None,
             stalls: 0,
             last_round: 0.0,
@@ -153,6 +161,63 @@ impl Exploration {
         self.blacklist
             .iter()
             .any(|&b| dist(b, p) < BLACKLIST_RADIUS)
+    }
+
+    /// A round with target `t` admitted no joint plan: at [`MAX_PLAN_FAILURES`] such rounds
+    /// it is given up. Returns whether it was.
+    fn count_failure(&mut self, t: [f64; 2]) -> bool {
+        match self
+            .failures
+            .iter_mut()
+            .find(|f| dist(f.0, t) < BLACKLIST_RADIUS)
+        {
+            Some(f) => {
+                f.1 += 1;
+                if f.1 == MAX_PLAN_FAILURES {
+                    self.give_up_jammed(t);
+                    return true;
+                }
+            }
+            None => self.failures.push((t, 1)),
+        }
+        false
+    }
+
+    /// Target `t`'s rounds admitted no joint plan [`MAX_PLAN_FAILURES`] times: it is given up,
+    /// for now if it has not had its second chance, else for good.
+    fn give_up_jammed(&mut self, t: [f64; 2]) {
+        self.blacklist.push(t);
+        if !self
+            .reprieved
+            .iter()
+            .any(|&b| dist(b, t) < BLACKLIST_RADIUS)
+        {
+            self.jammed.push(t);
+        }
+    }
+
+    /// When no other target is left, the targets given up for jams get their second chance:
+    /// the robots that jammed around them have mostly left or stand idle by then, so a joint
+    /// plan to them usually exists (a stress run over generated floors ended with a victim
+    /// not found beside a target given up for three jams early in the search). Each target
+    /// gets one, so the search still ends. Returns whether any target came back.
+    fn reprieve_jammed(&mut self) -> bool {
+        if self.jammed.is_empty() {
+            return false;
+        }
+        let back = std::mem::take(&mut self.jammed);
+        // The entry each gave up (the same target may also be there for reaching nothing).
+        for j in &back {
+            if let Some(at) = self.blacklist.iter().position(|b| b == j) {
+                self.blacklist.remove(at);
+            }
+        }
+        self.failures
+            .retain(|f| !back.iter().any(|&j| dist(f.0, j) < BLACKLIST_RADIUS));
+        self.reprieved.extend(back);
+        // Their rounds back off from the start again.
+        self.stalls = 0;
+        true
     }
 }
 
@@ -530,6 +595,85 @@ fn round_frontier(
     (all, owner)
 }
 
+/// A round's frontier targets (the blacklisted left out), what each explorer's way to each
+/// costs, and which the team can reach.
+struct RoundTargets {
+    frontier: Frontier,
+    candidates: Vec<Candidate>,
+    /// Per target: a robot of the team, or a robot coming in by an exit, can reach it.
+    reachable: Vec<bool>,
+    /// Frontier groups without a standing point, blacklisted targets and those no robot can
+    /// reach.
+    unreachable: Vec<[f64; 2]>,
+}
+
+fn round_targets(
+    st: &MissionState<'_>,
+    states: &[PlanState],
+    cells: &ViewCells<'_>,
+    explorers: &[usize],
+) -> RoundTargets {
+    let (frontier, owner, mut unreachable) = {
+        let x = st.explore.as_ref().expect("under [knowledge]");
+        let (mut f, owner) = round_frontier(st, cells, explorers);
+        let (kept, dropped): (Vec<_>, Vec<_>) = f
+            .targets
+            .into_iter()
+            .zip(owner)
+            .partition(|(t, _)| !x.blacklisted(t.point));
+        let (targets, owner): (Vec<_>, Vec<_>) = kept.into_iter().unzip();
+        f.targets = targets;
+        let mut u: Vec<[f64; 2]> = f.unreachable.iter().map(|u| u.at).collect();
+        u.extend(dropped.iter().map(|(t, _)| t.point));
+        (f, owner, u)
+    };
+    let view = cells.view(st);
+    let candidates: Vec<Candidate> = explorers
+        .iter()
+        .map(|&k| {
+            let p = states[k].position.expect("explorers stand in the building");
+            let d = explore::distances_from(&view, st.nav().cell_at(p));
+            Candidate {
+                robot: k,
+                cost: frontier
+                    .targets
+                    .iter()
+                    .zip(&owner)
+                    .map(|(t, o)| match o {
+                        Some(o) if !o.contains(&k) => f64::INFINITY,
+                        _ => d[t.stand],
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    // Targets that no robot of the team can reach, from where any stands or from any exit,
+    // count as unreachable frontier; those only the explorers of this round cannot reach
+    // wait for a robot that can (it is on a trip now).
+    let sources: Vec<usize> = states
+        .iter()
+        .filter_map(|s| s.position)
+        .chain(st.scn.exits.iter().map(|e| e.position))
+        .map(|p| st.nav().cell_at(p))
+        .collect();
+    let team = explore::reachable_from(&view, &sources);
+    let reachable: Vec<bool> = frontier.targets.iter().map(|t| team[t.stand]).collect();
+    unreachable.extend(
+        frontier
+            .targets
+            .iter()
+            .zip(&reachable)
+            .filter(|(_, r)| !**r)
+            .map(|(t, _)| t.point),
+    );
+    RoundTargets {
+        frontier,
+        candidates,
+        reachable,
+        unreachable,
+    }
+}
+
 /// The rounds under `[knowledge]`: found victims first ([`TaskRounds`]), then every free robot
 /// in the building without a trip gets a frontier target by the scenario's strategy, or waits
 /// where it stands when there are more such robots than targets; once no target is left (or
@@ -586,59 +730,27 @@ impl Targets for ExploreRounds {
             return reenter;
         }
         let cells = ViewCells::of(st);
-        let (frontier, owner, mut unreachable, see, strategy) = {
+        let mut r = round_targets(st, states, &cells, &explorers);
+        let reprieved = !explorers.is_empty()
+            && !r.reachable.iter().any(|&r| r)
+            && st.explore.as_mut().is_some_and(|x| x.reprieve_jammed());
+        if reprieved {
+            // A state the search had not been in: the watchdog waits again from here (each
+            // target comes back once, so this happens a bounded number of times).
+            st.last_progress = now;
+            r = round_targets(st, states, &cells, &explorers);
+        }
+        let RoundTargets {
+            frontier,
+            candidates,
+            reachable,
+            unreachable,
+        } = r;
+        let (see, strategy) = {
             let x = st.explore.as_ref().expect("under [knowledge]");
-            let (mut f, owner) = round_frontier(st, &cells, &explorers);
-            let (kept, dropped): (Vec<_>, Vec<_>) = f
-                .targets
-                .into_iter()
-                .zip(owner)
-                .partition(|(t, _)| !x.blacklisted(t.point));
-            let (targets, owner): (Vec<_>, Vec<_>) = kept.into_iter().unzip();
-            f.targets = targets;
-            let mut u: Vec<[f64; 2]> = f.unreachable.iter().map(|u| u.at).collect();
-            u.extend(dropped.iter().map(|(t, _)| t.point));
-            (f, owner, u, x.see, x.strategy)
+            (x.see, x.strategy)
         };
         let view = cells.view(st);
-        let candidates: Vec<Candidate> = explorers
-            .iter()
-            .map(|&k| {
-                let p = states[k].position.expect("explorers stand in the building");
-                let d = explore::distances_from(&view, st.nav().cell_at(p));
-                Candidate {
-                    robot: k,
-                    cost: frontier
-                        .targets
-                        .iter()
-                        .zip(&owner)
-                        .map(|(t, o)| match o {
-                            Some(o) if !o.contains(&k) => f64::INFINITY,
-                            _ => d[t.stand],
-                        })
-                        .collect(),
-                }
-            })
-            .collect();
-        // Targets that no robot of the team can reach, from where any stands or from any exit,
-        // count as unreachable frontier; those only the explorers of this round cannot reach
-        // wait for a robot that can (it is on a trip now).
-        let sources: Vec<usize> = states
-            .iter()
-            .filter_map(|s| s.position)
-            .chain(st.scn.exits.iter().map(|e| e.position))
-            .map(|p| st.nav().cell_at(p))
-            .collect();
-        let team = explore::reachable_from(&view, &sources);
-        let reachable: Vec<bool> = frontier.targets.iter().map(|t| team[t.stand]).collect();
-        unreachable.extend(
-            frontier
-                .targets
-                .iter()
-                .zip(&reachable)
-                .filter(|(_, r)| !**r)
-                .map(|(t, _)| t.point),
-        );
         if !reachable.iter().any(|&r| r) {
             if let Some(x) = &mut st.explore {
                 x.unreachable = unreachable;
@@ -689,10 +801,17 @@ impl Targets for ExploreRounds {
     /// The round's frontier targets admitted no joint plan (the explorers wait where they
     /// stand meanwhile): each counts a failure, is given up at [`MAX_PLAN_FAILURES`], and a
     /// round is asked for again after [`RETRY_AFTER`] (a crowd that jams one round often
-    /// clears by the next, as robots on trips move on).
+    /// clears by the next, as robots on trips move on), backing off. A target given up
+    /// changes what the next round does, so that round comes after [`RETRY_AFTER`] again,
+    /// and the watchdog counts it as progress: three rounds backed off to 8 s each, after a
+    /// round's own wait, came to more than the watchdog's 30 s, and a stress run (straight
+    /// drives on a damaged 8-robot warehouse floor, `generate warehouse --seed 32`) ended in
+    /// a "deadlock" while the rounds were giving targets up. Targets are given up a bounded
+    /// number of times (at most twice each), so the search still ends.
     fn failed(&mut self, st: &mut MissionState<'_>, states: &[PlanState]) {
         let now = st.time();
         let Some(x) = &mut st.explore else { return };
+        let mut gave_up = false;
         for (s, given) in states.iter().zip(&self.given) {
             let (Some(t), Some(g)) = (s.target, given) else {
                 continue;
@@ -700,22 +819,16 @@ impl Targets for ExploreRounds {
             if dist(t, *g) > 1e-9 || s.position.is_some_and(|p| dist(p, t) <= ARRIVED) {
                 continue;
             }
-            match x
-                .failures
-                .iter_mut()
-                .find(|f| dist(f.0, t) < BLACKLIST_RADIUS)
-            {
-                Some(f) => {
-                    f.1 += 1;
-                    if f.1 >= MAX_PLAN_FAILURES {
-                        x.blacklist.push(t);
-                    }
-                }
-                None => x.failures.push((t, 1)),
-            }
+            gave_up |= x.count_failure(t);
         }
         self.given.iter_mut().for_each(|g| *g = None);
+        if gave_up {
+            x.stalls = 0;
+        }
         x.stall(now);
+        if gave_up {
+            st.last_progress = now;
+        }
     }
 
     fn deferred(&mut self, st: &mut MissionState<'_>) {
@@ -924,4 +1037,47 @@ fn park(
         .into_iter()
         .map(|(k, p)| (k, p, targeted.contains(&k)))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Exploration, MAX_PLAN_FAILURES};
+    use crate::generate::family::{generate_exploring, Explore, Family};
+
+    fn exploration() -> Exploration {
+        let g = generate_exploring(Family::Rooms, 1, 2, Explore::Unknown).unwrap();
+        let scn = g.scenario().unwrap();
+        Exploration::new(&scn, scn.knowledge.as_ref().unwrap())
+    }
+
+    /// A jam: [`MAX_PLAN_FAILURES`] rounds with target `t` admitted no joint plan.
+    fn jam(x: &mut Exploration, t: [f64; 2]) {
+        for _ in 0..MAX_PLAN_FAILURES {
+            x.count_failure(t);
+        }
+    }
+
+    /// A target given up for jams comes back once, with its count of failures cleared; a
+    /// second jam gives it up for good; a target given up for reaching nothing never comes
+    /// back.
+    #[test]
+    fn a_jammed_target_gets_one_second_chance() {
+        let mut x = exploration();
+        let (jammed, fruitless) = ([4.5, 4.5], [9.5, 2.5]);
+        x.blacklist.push(fruitless);
+        assert!(!x.reprieve_jammed(), "nothing was jammed");
+        jam(&mut x, jammed);
+        assert!(x.blacklisted(jammed) && x.blacklisted([4.9, 4.5]));
+        assert!(x.reprieve_jammed());
+        assert!(!x.blacklisted(jammed), "it came back");
+        assert!(
+            x.blacklisted(fruitless),
+            "a fruitless target stays given up"
+        );
+        assert!(x.failures.is_empty(), "its failures start again from none");
+        jam(&mut x, jammed);
+        assert!(x.blacklisted(jammed));
+        assert!(!x.reprieve_jammed(), "one second chance only");
+        assert!(x.blacklisted(jammed));
+    }
 }
