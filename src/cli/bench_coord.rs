@@ -68,8 +68,10 @@ struct Row {
     rounds: Vec<f64>,
     wait_s: Vec<f64>,
     /// Per successful mission, the median robot's driven path over its any-angle reference
-    /// ([`path_over_reference`]); measured up to [`PATH_ROBOTS`] robots.
+    /// ([`path_over_reference`]), with the pick-up and exit radii taken off and through the
+    /// stops themselves; measured up to [`PATH_ROBOTS`] robots.
     path_ratio: Vec<f64>,
+    path_ratio_stops: Vec<f64>,
     /// Why missions failed: each reason once, with its count.
     failures: Vec<(String, usize)>,
 }
@@ -122,12 +124,13 @@ impl<'a> References<'a> {
         l
     }
 
-    /// The robot `k`'s reference in `r`, metres (`None` when a trip did not end at an exit).
-    fn robot(&self, r: &MissionReport, k: usize) -> Option<f64> {
+    /// The robot `k`'s references in `r`, metres: with each leg shortened by the radii, and
+    /// through the stops themselves (`None` when a trip did not end at an exit).
+    fn robot(&self, r: &MissionReport, k: usize) -> Option<(f64, f64)> {
         let scn = self.scn;
         let (pick, out) = (scn.sim.pickup_radius, scn.sim.exit_radius);
         let mut at = (scn.robots[k].start, 0.0);
-        let mut total = 0.0;
+        let (mut total, mut through) = (0.0, 0.0);
         for trip in &r.robots[k].trips {
             let exit = scn
                 .exits
@@ -145,24 +148,29 @@ impl<'a> References<'a> {
                 .chain(std::iter::once(Some((exit.position, out))));
             for stop in stops {
                 let stop = stop?;
-                total += (self.leg(at.0, stop.0)? - at.1 - stop.1).max(0.0);
+                let leg = self.leg(at.0, stop.0)?;
+                total += (leg - at.1 - stop.1).max(0.0);
+                through += leg;
                 at = stop;
             }
         }
-        Some(total)
+        Some((total, through))
     }
 }
 
-/// The median over the robots that drove of driven path over any-angle reference.
-fn path_over_reference(refs: &References<'_>, r: &MissionReport) -> Option<f64> {
-    let mut ratios: Vec<f64> = (0..r.robots.len())
+/// The medians over the robots that drove of driven path over each any-angle reference (the
+/// radii off, through the stops).
+fn path_over_reference(refs: &References<'_>, r: &MissionReport) -> Option<(f64, f64)> {
+    let ratios: Vec<(f64, f64)> = (0..r.robots.len())
         .into_par_iter()
         .filter_map(|k| {
-            let reference = refs.robot(r, k)?;
-            (reference > 1.0).then(|| r.robots[k].path_length_m / reference)
+            let (reference, through) = refs.robot(r, k)?;
+            let path = r.robots[k].path_length_m;
+            (reference > 1.0).then(|| (path / reference, path / through))
         })
         .collect();
-    (!ratios.is_empty()).then(|| median(&mut ratios))
+    let (mut a, mut b): (Vec<f64>, Vec<f64>) = ratios.into_iter().unzip();
+    (!a.is_empty()).then(|| (median(&mut a), median(&mut b)))
 }
 
 /// Runs `seeds` missions on each scenario; planning (MDPs and the joint plan) once per scenario.
@@ -178,7 +186,10 @@ fn measure(scenarios: &[Scenario], seeds: u64) -> anyhow::Result<Row> {
         let refs = References::new(scn);
         for r in &reports {
             if r.success && scn.robots.len() <= PATH_ROBOTS {
-                row.path_ratio.extend(path_over_reference(&refs, r));
+                if let Some((radii, stops)) = path_over_reference(&refs, r) {
+                    row.path_ratio.push(radii);
+                    row.path_ratio_stops.push(stops);
+                }
             }
             row.missions += 1;
             row.ok += r.success as usize;
@@ -275,7 +286,11 @@ fn print_row(label: &str, n: usize, mut r: Row) {
         if r.path_ratio.is_empty() {
             "-".to_string()
         } else {
-            format!("{:.3}", median(&mut r.path_ratio))
+            format!(
+                "{:.3} / {:.3}",
+                median(&mut r.path_ratio),
+                median(&mut r.path_ratio_stops)
+            )
         },
         median(&mut r.plan_ms),
         median(&mut r.rtf)
@@ -283,7 +298,7 @@ fn print_row(label: &str, n: usize, mut r: Row) {
 }
 
 fn header() {
-    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | plan / plan bound | critical / plan bound | executed / planned | executed / critical | replans / rounds (mean) | robot wait s (median) | path / any-angle (median) | joint planning ms | real-time factor |");
+    println!("| family | robots | missions | successes | deadlocks | robot contacts | wall contacts | makespan s (median) | lower bound s | makespan / bound | plan / plan bound | critical / plan bound | executed / planned | executed / critical | replans / rounds (mean) | robot wait s (median) | path / any-angle, radii off / through the stops (median) | joint planning ms | real-time factor |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
 }
 
