@@ -66,6 +66,18 @@ pub struct Scratch {
 }
 
 impl Scratch {
+    /// Buffers for drives on a graph of `vertices` vertices, allocated now (so that a steady
+    /// tick allocates nothing: `bench sim` counts), with the stencil of `reach` (a plan's
+    /// robots of one radius share it).
+    pub fn for_graph(g: &CoordGraph, reach: f64) -> Self {
+        let mut s = Self::default();
+        s.begin(g.len());
+        s.need.reserve(MAX_STOPS + 2);
+        s.release.reserve(MAX_STOPS + 2);
+        s.stencil = (reach, g.cell, g.stencil(reach));
+        s
+    }
+
     /// The stencil of `reach` on `g`, computed when the reach differs from the last call's
     /// (taken out of the scratch: give it back with [`Scratch::keep_stencil`]).
     fn take_stencil(&mut self, g: &CoordGraph, reach: f64) -> Vec<(i64, i64)> {
@@ -185,6 +197,13 @@ fn release_fraction(u: [f64; 2], a: [f64; 2], b: [f64; 2], bound: f64) -> f64 {
 }
 
 impl Coordination {
+    /// The buffers of [`Coordination::shortcut`] for this plan, allocated now.
+    pub fn shortcut_scratch(&self) -> Scratch {
+        let rmin = self.radii.iter().copied().fold(f64::INFINITY, f64::min);
+        let covers = self.radii.first().map_or(0.0, |r| r + rmin + self.margin);
+        Scratch::for_graph(&self.graph, covers)
+    }
+
     /// The stop robot `i`, which reached stop `p` and may head for `p + 1`, drives straight to:
     /// the farthest stop that passes the module's tests, `p + 1` when none does (or shortcuts
     /// are off). `grid` is the map as known now (the plan's, or one it has become: the walls

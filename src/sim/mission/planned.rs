@@ -83,14 +83,17 @@ impl Execution {
                 stops
             })
             .collect();
+        let scratch = coord.shortcut_scratch();
         Self {
             coord,
             progress: vec![0; n],
             going: vec![false; n],
             target: vec![0; n],
             reached: vec![0; n],
-            release: vec![Vec::new(); n],
-            scratch: shortcut::Scratch::default(),
+            release: (0..n)
+                .map(|_| Vec::with_capacity(shortcut::MAX_STOPS + 2))
+                .collect(),
+            scratch,
             off_route_since: vec![None; n],
             pickup_stops,
         }
