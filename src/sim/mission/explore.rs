@@ -44,6 +44,15 @@ pub(crate) struct Hidden {
     pub found: bool,
 }
 
+/// A standing point given up.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GivenUp {
+    pub at: [f64; 2],
+    /// Given up for a jam (its rounds admitted no joint plan: the robots around it, not the
+    /// building, kept the plan from it) and not given its second chance yet.
+    pub may_return: bool,
+}
+
 /// A round's frontier cells and each explorer's standing point (robot, point), for the viewer.
 type Shown = (Vec<[f64; 2]>, Vec<(usize, [f64; 2])>);
 
@@ -58,7 +67,7 @@ pub(crate) struct Exploration {
     pub see: f64,
     pub victims: Vec<Hidden>,
     /// Standing points given up (reached without gain, or admitting no joint plan).
-    pub blacklist: Vec<[f64; 2]>,
+    pub blacklist: Vec<GivenUp>,
     /// Frontier groups without a standing point, and blacklisted targets, at the last round.
     pub unreachable: Vec<[f64; 2]>,
     /// No target is left (or every expected victim is found): free robots head out.
@@ -66,11 +75,8 @@ pub(crate) struct Exploration {
     /// Targets whose round admitted no joint plan, with how many times; one is given up at
     /// [`MAX_PLAN_FAILURES`].
     failures: Vec<([f64; 2], u32)>,
-    /// Of the blacklist, the targets given up because their rounds admitted no joint plan
-    /// (a jam of the robots around them, not a frontier the robots cannot reach), not yet
-    /// given their second chance ([`Exploration::reprieve_jammed`]).
-    jammed: Vec<[f64; 2]>,
-    /// Targets given their second chance: a second jam gives them up for good.
+    /// Targets given their second chance ([`Exploration::reprieve_jammed`]): a second jam
+    /// gives them up for good.
     reprieved: Vec<[f64; 2]>,
     /// A round is asked for again at this time (after a round whose targets admitted no plan).
     retry_at: Option<f64>,
@@ -117,7 +123,6 @@ impl Exploration {
             unreachable: Vec::new(),
             over: false,
             failures: Vec::new(),
-            jammed: Vec::new(),
             reprieved: Vec::new(),
             retry_at: None,
             stalls: 0,
@@ -160,7 +165,7 @@ impl Exploration {
     fn blacklisted(&self, p: [f64; 2]) -> bool {
         self.blacklist
             .iter()
-            .any(|&b| dist(b, p) < BLACKLIST_RADIUS)
+            .any(|b| dist(b.at, p) < BLACKLIST_RADIUS)
     }
 
     /// A round with target `t` admitted no joint plan: at [`MAX_PLAN_FAILURES`] such rounds
@@ -184,16 +189,15 @@ impl Exploration {
     }
 
     /// Target `t`'s rounds admitted no joint plan [`MAX_PLAN_FAILURES`] times: it is given up,
-    /// for now if it has not had its second chance, else for good.
+    /// for now if it has not had its second chance, else for good; the rounds back off from
+    /// the start again (what the next round does has changed).
     fn give_up_jammed(&mut self, t: [f64; 2]) {
-        self.blacklist.push(t);
-        if !self
+        let may_return = !self
             .reprieved
             .iter()
-            .any(|&b| dist(b, t) < BLACKLIST_RADIUS)
-        {
-            self.jammed.push(t);
-        }
+            .any(|&b| dist(b, t) < BLACKLIST_RADIUS);
+        self.blacklist.push(GivenUp { at: t, may_return });
+        self.stalls = 0;
     }
 
     /// When no other target is left, the targets given up for jams get their second chance:
@@ -202,16 +206,16 @@ impl Exploration {
     /// not found beside a target given up for three jams early in the search). Each target
     /// gets one, so the search still ends. Returns whether any target came back.
     fn reprieve_jammed(&mut self) -> bool {
-        if self.jammed.is_empty() {
+        let back: Vec<[f64; 2]> = self
+            .blacklist
+            .iter()
+            .filter(|b| b.may_return)
+            .map(|b| b.at)
+            .collect();
+        if back.is_empty() {
             return false;
         }
-        let back = std::mem::take(&mut self.jammed);
-        // The entry each gave up (the same target may also be there for reaching nothing).
-        for j in &back {
-            if let Some(at) = self.blacklist.iter().position(|b| b == j) {
-                self.blacklist.remove(at);
-            }
-        }
+        self.blacklist.retain(|b| !b.may_return);
         self.failures
             .retain(|f| !back.iter().any(|&j| dist(f.0, j) < BLACKLIST_RADIUS));
         self.reprieved.extend(back);
@@ -822,9 +826,6 @@ impl Targets for ExploreRounds {
             gave_up |= x.count_failure(t);
         }
         self.given.iter_mut().for_each(|g| *g = None);
-        if gave_up {
-            x.stalls = 0;
-        }
         x.stall(now);
         if gave_up {
             st.last_progress = now;
@@ -854,7 +855,10 @@ impl ExploreRounds {
             let Some(t) = *g else { continue };
             if dist(st.robots[k].pos, t) <= ARRIVED {
                 if x.searched_by[k] == 0 {
-                    x.blacklist.push(t);
+                    x.blacklist.push(GivenUp {
+                        at: t,
+                        may_return: false,
+                    });
                 }
                 *g = None;
             }
@@ -1041,7 +1045,7 @@ fn park(
 
 #[cfg(test)]
 mod tests {
-    use super::{Exploration, MAX_PLAN_FAILURES};
+    use super::{Exploration, GivenUp, MAX_PLAN_FAILURES};
     use crate::generate::family::{generate_exploring, Explore, Family};
 
     fn exploration() -> Exploration {
@@ -1064,7 +1068,10 @@ mod tests {
     fn a_jammed_target_gets_one_second_chance() {
         let mut x = exploration();
         let (jammed, fruitless) = ([4.5, 4.5], [9.5, 2.5]);
-        x.blacklist.push(fruitless);
+        x.blacklist.push(GivenUp {
+            at: fruitless,
+            may_return: false,
+        });
         assert!(!x.reprieve_jammed(), "nothing was jammed");
         jam(&mut x, jammed);
         assert!(x.blacklisted(jammed) && x.blacklisted([4.9, 4.5]));

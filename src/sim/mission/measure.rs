@@ -90,8 +90,9 @@ impl BroadPhase {
     /// is queried exactly only where it could set a new smallest value: a disc that moved `d`
     /// since its clearance `c` was computed is at least `c - d` from the walls, and two discs
     /// that moved `d_i` and `d_j` since the last full measure are at least `s - d_i - d_j`
-    /// apart if they were `s` then, and at least `reach - d_i - d_j - r_i - r_j` if the broad
-    /// phase did not keep them. Each bound less [`BOUND_SLACK`] is compared, so the smallest
+    /// apart if they were `s` then, and at least the measuring range less `d_i + d_j` if the
+    /// broad phase did not keep them (their centres were `reach` apart, the range plus the two
+    /// largest radii). Each bound less [`BOUND_SLACK`] is compared, so the smallest
     /// values, and so the report, are the same bit for bit as with an exact query every step
     /// (and are: the golden missions).
     pub fn measure_inner(&mut self, st: &mut MissionState<'_>) {
@@ -122,10 +123,10 @@ impl BroadPhase {
         let Some(least) = st.measures.min_separation else {
             return self.measure_pairs(st);
         };
-        // Pairs the last full measure left out were `reach` apart, centre to centre.
+        // Pairs the last full measure left out were `reach` apart centre to centre, so at
+        // least the measuring range apart surface to surface.
         let farthest = moved.iter().fold(0.0, |a: f64, &b| a.max(b));
-        let rmax = st.robots.iter().map(|r| r.radius).fold(0.0, f64::max);
-        if reach(st) - 2.0 * farthest - 2.0 * rmax - BOUND_SLACK <= least {
+        if st.measure_range() - 2.0 * farthest - BOUND_SLACK <= least {
             return self.measure_pairs(st);
         }
         let mut least = least;
