@@ -104,11 +104,13 @@ fn refined_plans_are_deterministic() {
     assert!(a.plan.refined.improved > 0, "{:?}", a.plan.refined);
 }
 
-/// With a search budget too small for LaCAM, the robots are served one after another; the
-/// search on that plan shortens it (robots whose routes do not meet now drive at once in the
-/// plan too), and it still executes without contact.
+/// With a search budget too small for LaCAM, the robots are planned one after another, each
+/// against the routes before it (the prioritized fallback): robots whose routes do not meet
+/// drive at once in the plan, so it stays within twice the plan's bound (8 robots served one
+/// at a time would take about 8 times it); the search on the plan never makes it worse, and
+/// it executes in order.
 #[test]
-fn the_one_after_another_plan_is_refined_too() {
+fn the_fallback_plan_drives_robots_at_once_and_is_refined_too() {
     let scn = family(Family::Warehouse, 9, 8, 200);
     let plans = Plans::solve(&scn).expect("plans");
     let trips = rescue_sim::tasks::initial_trips(&scn, &plans);
@@ -131,12 +133,21 @@ fn the_one_after_another_plan_is_refined_too() {
     plain.sim.coord_refine = 0;
     let a = plan_from(&plain, &plans, &states, tiny).expect("the fallback plans");
     let b = plan_from(&scn, &plans, &states, tiny).expect("the fallback plans");
-    assert_eq!((a.plan.method, b.plan.method), ("sequential", "sequential"));
+    assert_eq!(
+        (a.plan.method, b.plan.method),
+        ("prioritized", "prioritized")
+    );
     assert!(
-        b.plan.makespan * 2 < a.plan.makespan,
+        b.plan.makespan <= a.plan.makespan,
         "{} -> {}",
         a.plan.makespan,
         b.plan.makespan
+    );
+    assert!(
+        a.plan.makespan < 2 * a.bound_steps,
+        "{} steps against a bound of {} steps",
+        a.plan.makespan,
+        a.bound_steps
     );
     assert_ordered(&b, &scn);
 }

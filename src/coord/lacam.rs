@@ -192,7 +192,8 @@ pub struct JointPlan {
     pub makespan: u32,
     /// High-level nodes the search created.
     pub nodes: usize,
-    /// How it was found: `"lacam"` or `"sequential"` (see [`sequential`]).
+    /// How it was found: `"lacam"`, `"prioritized"` (see [`prioritized`]) or `"sequential"`
+    /// (see [`sequential`]).
     pub method: &'static str,
     /// Per robot, the plan step at which it is out of the building (`None` when it started
     /// out): until then it stands at its last stop reached.
@@ -230,12 +231,9 @@ struct LNode {
     cons: Vec<(usize, u32)>,
 }
 
-/// Plans all robots together. Deterministic: the same problem gives the same plan.
-pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
-    let n = p.agents.len();
-    let mut gen = Generator::new(p);
-    let init: Vec<u32> = p
-        .agents
+/// Every robot's state at the start: its start vertex on its first leg (out when it has none).
+fn initial_states(p: &Problem<'_>) -> Vec<u32> {
+    p.agents
         .iter()
         .enumerate()
         .map(|(i, a)| {
@@ -245,7 +243,14 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
                 p.arrive(i, a.start, 0)
             }
         })
-        .collect();
+        .collect()
+}
+
+/// Plans all robots together. Deterministic: the same problem gives the same plan.
+pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
+    let n = p.agents.len();
+    let mut gen = Generator::new(p);
+    let init = initial_states(p);
     // The budget counts every node ever created, never live bytes (constraint nodes are freed
     // once used, and a count of live memory would make the search's end depend on how much was
     // freed when): a configuration node as 24 bytes a robot plus 200 (its configuration twice,
@@ -553,16 +558,7 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
     let g = p.graph;
     let n = p.agents.len();
     let mut pos: Vec<u32> = p.agents.iter().map(|a| a.start).collect();
-    let mut left: Vec<usize> = (0..n).filter(|&i| pos[i] != NONE).collect();
-    // Robots that leave first (each only frees space), then those that park (each takes its
-    // place for good), each group in priority order.
-    left.sort_by(|&a, &b| {
-        p.agents[a]
-            .parks
-            .cmp(&p.agents[b].parks)
-            .then(p.agents[b].priority.total_cmp(&p.agents[a].priority))
-            .then(a.cmp(&b))
-    });
+    let mut left = service_order(p);
     let mut parked: Vec<usize> = Vec::new();
     let mut routes: Vec<Vec<Step>> = pos
         .iter()
@@ -625,6 +621,55 @@ pub fn sequential(p: &Problem<'_>) -> Option<JointPlan> {
     debug_assert!(super::lns::valid_sequence(p, &seq));
     let refined = refine(p, &mut seq);
     Some(plan_of_sequence(&seq, 0, "sequential", refined))
+}
+
+/// Expansions one robot's route may take in the prioritized fallback ([`prioritized`]): ten
+/// times a repair's in the search on the plan, as a route here may wait for many routes
+/// planned before it.
+pub const PRIORITIZED_EXPANSIONS: usize = 200_000;
+
+/// Work the prioritized fallback may do in all (expansions and the vertices marked unsafe
+/// while the safe intervals are built, as [`Refine::work`](super::lns::Refine::work) counts
+/// them): a robot walled in by starts is tried again after every route planned, so without
+/// it the fallback could search quadratically long before it gives up. The plan of 256 robots
+/// on `generate warehouse --seed 1000` took 2.7 x 10^8.
+pub const PRIORITIZED_WORK: u64 = 4_000_000_000;
+
+/// The fallback when LaCAM's search runs out of budget, tried before [`sequential`]:
+/// prioritized planning ([`super::lns::prioritized`]) in the order of the one-after-another
+/// plan (leaving robots first, then parking ones, each group by priority), every robot the
+/// earliest route against those before it, the later ones waiting at their starts. Its
+/// plan is valid by construction (and checked); the search on the plan then improves it as
+/// it does LaCAM's. `None` when a robot finds no route: then robots are served one after
+/// another.
+pub fn prioritized(p: &Problem<'_>) -> Option<JointPlan> {
+    let init = initial_states(p);
+    let mut seq = super::lns::prioritized(
+        p,
+        &init,
+        &service_order(p),
+        PRIORITIZED_EXPANSIONS,
+        PRIORITIZED_WORK,
+    )?;
+    let refined = refine(p, &mut seq);
+    Some(plan_of_sequence(&seq, 0, "prioritized", refined))
+}
+
+/// The robots in the building in the fallbacks' order: those that leave first (each only
+/// frees space), then those that park (each takes its place for good), each group in priority
+/// order, ties by index.
+fn service_order(p: &Problem<'_>) -> Vec<usize> {
+    let mut left: Vec<usize> = (0..p.agents.len())
+        .filter(|&i| p.agents[i].start != NONE)
+        .collect();
+    left.sort_by(|&a, &b| {
+        p.agents[a]
+            .parks
+            .cmp(&p.agents[b].parks)
+            .then(p.agents[b].priority.total_cmp(&p.agents[a].priority))
+            .then(a.cmp(&b))
+    });
+    left
 }
 
 /// Breadth-first path from `s` to `goal` through vertices where `free` holds (`s` included).

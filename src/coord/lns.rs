@@ -360,6 +360,50 @@ impl Agent<'_, '_> {
     }
 }
 
+/// Prioritized planning (Silver, AIIDE 2005; Erdmann and Lozano-Pérez, 1987): the robots in
+/// `order`, each given the earliest route (safe interval path planning under the transition
+/// rule, as the neighbourhoods' repairs) against the routes of those planned before it and the
+/// start of every robot still to plan, where that one stands for good until its turn. So a
+/// robot's start is never crossed before it is planned, and each route found keeps the rule
+/// against every route planned and every start waiting; the sequence is checked whole all the
+/// same. `None` when no robot left finds a route within `expansions`, when the work of all the
+/// searches (expansions and unsafe marks, as [`Refine::work`] counts them) passes `work_budget`
+/// before the last route, or for an `order` that leaves robots of the building out.
+pub(super) fn prioritized(
+    p: &Problem<'_>,
+    init: &[u32],
+    order: &[usize],
+    expansions: usize,
+    work_budget: u64,
+) -> Option<Vec<Vec<u32>>> {
+    let mut r = Routes {
+        paths: init.iter().map(|&s| vec![s]).collect(),
+    };
+    let mut planned = vec![false; init.len()];
+    let line = p.ties == Ties::Line;
+    let mut work = 0u64;
+    // Greedy in `order`: the first robot still to plan that finds a route takes it; each
+    // route planned only frees its start, so a robot walled in by starts may find one later.
+    let mut left = order.to_vec();
+    while !left.is_empty() {
+        let (slot, path) = left.iter().enumerate().find_map(|(slot, &i)| {
+            if work > work_budget {
+                return None;
+            }
+            let path = (Agent { p, i }).plan(&r, expansions, line, &mut work)?;
+            Some((slot, path))
+        })?;
+        let i = left.remove(slot);
+        r.paths[i] = path;
+        planned[i] = true;
+    }
+    if (0..init.len()).any(|i| !planned[i] && init[i] != EXITED) {
+        return None;
+    }
+    let seq = r.to_sequence();
+    valid_sequence(p, &seq).then_some(seq)
+}
+
 /// Whether `seq` is a sequence of valid steps under the transition rule (each robot staying,
 /// moving to a neighbour, or leaving; every two robots' places, before and after each step, at
 /// least the coordination distance apart; no robot coming back in).

@@ -376,9 +376,9 @@ impl Coordination {
         let plan = match (plan, failure) {
             (Some(p), _) => p,
             (None, Some(f)) if f.exhausted => return Err(infeasible(&f, robots, &graph)),
-            (None, Some(f)) => {
-                lacam::sequential(&problem).ok_or_else(|| infeasible(&f, robots, &graph))?
-            }
+            (None, Some(f)) => lacam::prioritized(&problem)
+                .or_else(|| lacam::sequential(&problem))
+                .ok_or_else(|| infeasible(&f, robots, &graph))?,
             (None, None) => unreachable!("at least one search ran"),
         };
         let radii: Vec<f64> = robots.iter().map(|r| r.radius).collect();
