@@ -2,9 +2,9 @@
 //! (`docs/coordination.md`): prioritized planning, then the one-after-another plan. On random
 //! small rooms with random starts, victims and exits, packed so that both fallbacks fail
 //! sometimes:
-//! - the prioritized plan exists exactly where the one-after-another plan does (the argument in
-//!   the docs: each asks of the robot served next a route clear of the starts still waiting),
-//!   and on these rooms it is never longer;
+//! - without parking robots, the prioritized plan exists exactly where the one-after-another
+//!   plan does (the argument in the docs: each asks of the robot served next a route clear of
+//!   the starts still waiting), and on these rooms it is never longer;
 //! - every plan either gives keeps the transition rule, checked here from its routes alone (an
 //!   oracle independent of the planner's own check): moves to neighbours only, every two robots
 //!   in the building at least the coordination distance apart at each step and across it, the

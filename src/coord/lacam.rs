@@ -632,8 +632,9 @@ pub const PRIORITIZED_EXPANSIONS: usize = 200_000;
 /// while the safe intervals are built, as [`Refine::work`](super::lns::Refine::work) counts
 /// them): a robot walled in by starts is tried again after every route planned, so without
 /// it the fallback could search quadratically long before it gives up. The plan of 256 robots
-/// on `generate warehouse --seed 1000` took 2.7 x 10^8.
-pub const PRIORITIZED_WORK: u64 = 4_000_000_000;
+/// on `generate warehouse --seed 1000` took 2.7 x 10^8 (expansions and unsafe marks); ten times
+/// the search on the plan's budget.
+pub const PRIORITIZED_WORK: u64 = 1_000_000_000;
 
 /// The fallback when LaCAM's search runs out of budget, tried before [`sequential`]:
 /// prioritized planning ([`super::lns::prioritized`]) in the order of the one-after-another

@@ -366,9 +366,11 @@ impl Agent<'_, '_> {
 /// start of every robot still to plan, where that one stands for good until its turn. So a
 /// robot's start is never crossed before it is planned, and each route found keeps the rule
 /// against every route planned and every start waiting; the sequence is checked whole all the
-/// same. `None` when no robot left finds a route within `expansions`, when the work of all the
-/// searches (expansions and unsafe marks, as [`Refine::work`] counts them) passes `work_budget`
-/// before the last route, or for an `order` that leaves robots of the building out.
+/// same. A robot whose search takes more than `expansions` is passed over for now, as one
+/// without a route. `None` when no robot left finds a route, when the work of all the
+/// attempts (expansions and unsafe marks, as [`Refine::work`] counts them, and a vertex count
+/// an attempt) passes `work_budget` before the last route, or for an `order` that leaves robots
+/// of the building out.
 pub(super) fn prioritized(
     p: &Problem<'_>,
     init: &[u32],
@@ -390,6 +392,9 @@ pub(super) fn prioritized(
             if work > work_budget {
                 return None;
             }
+            // An attempt also sets up and scans the safe intervals of every vertex, which the
+            // search's own count leaves out (it is the same for every repair there).
+            work += p.graph.len() as u64;
             let path = (Agent { p, i }).plan(&r, expansions, line, &mut work)?;
             Some((slot, path))
         })?;

@@ -342,8 +342,9 @@ impl Coordination {
             ties: cfg.ties,
         };
         // LaCAM with each generator heuristic in turn; when neither finds a plan within the
-        // budget, serve the robots one after another. An exhausted search is a proof that no
-        // plan exists, and ends the attempts.
+        // budget, plan the robots one after another (prioritized), and failing that serve them
+        // one after another. An exhausted search is a proof that no plan exists, and ends the
+        // attempts.
         let mut failure = None;
         let mut plan = None;
         let forward: Vec<f64> = problem.agents.iter().map(|a| a.priority).collect();
