@@ -369,8 +369,8 @@ impl Agent<'_, '_> {
 /// same. A robot whose search takes more than `expansions` is passed over for now, as one
 /// without a route. `None` when no robot left finds a route, when the work of all the
 /// attempts (expansions and unsafe marks, as [`Refine::work`] counts them, and a vertex count
-/// an attempt) passes `work_budget` before the last route, or for an `order` that leaves robots
-/// of the building out.
+/// an attempt) passes `work_budget` before the last route. `order` lists every robot in the
+/// building (the caller's service order).
 pub(super) fn prioritized(
     p: &Problem<'_>,
     init: &[u32],
@@ -381,7 +381,6 @@ pub(super) fn prioritized(
     let mut r = Routes {
         paths: init.iter().map(|&s| vec![s]).collect(),
     };
-    let mut planned = vec![false; init.len()];
     let line = p.ties == Ties::Line;
     let mut work = 0u64;
     // Greedy in `order`: the first robot still to plan that finds a route takes it; each
@@ -400,10 +399,6 @@ pub(super) fn prioritized(
         })?;
         let i = left.remove(slot);
         r.paths[i] = path;
-        planned[i] = true;
-    }
-    if (0..init.len()).any(|i| !planned[i] && init[i] != EXITED) {
-        return None;
     }
     let seq = r.to_sequence();
     valid_sequence(p, &seq).then_some(seq)
