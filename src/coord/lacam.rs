@@ -220,15 +220,117 @@ struct HNode {
     config: Vec<u32>,
     prio: Vec<f64>,
     order: Vec<u32>,
-    /// Its constraint nodes still to try, breadth first; each is dropped (freed) once used.
-    tree: VecDeque<LNode>,
+    /// Its constraint nodes still to try, breadth first: a queue linked through [`LNodes`].
+    tree: Queue,
     parent: u32,
 }
 
-/// A low-level (constraint) node, as lacam3 keeps them: the constraints from the root, in
-/// order (robot, where it must go), owned by the node and freed with it.
-struct LNode {
-    cons: Vec<(usize, u32)>,
+/// A first-in first-out queue of constraint nodes, linked through their `next` fields.
+#[derive(Clone, Copy)]
+struct Queue {
+    head: u32,
+    tail: u32,
+}
+
+/// One constraint node: its parent and the one constraint it adds (robot `who` must go to
+/// `at`), its depth, and the node after it in its owner's queue.
+#[derive(Clone, Copy)]
+struct LRec {
+    parent: u32,
+    who: u32,
+    at: u32,
+    depth: u32,
+    next: u32,
+}
+
+/// The low-level (constraint) nodes of one search, as a tree in an arena; a node's constraints
+/// are those on the way from the root. lacam3 gives every constraint node a copy of all its
+/// constraints instead: at 256 robots, with millions of nodes up to 256 deep, those copies
+/// were most of a 2 GB peak (`tests/coord_memory.rs`). Here a node takes 20 bytes, nodes are
+/// never freed, and the arena grows by fixed chunks, never by doubling, so the budget's count
+/// of 20 bytes a node is their memory, to within one chunk.
+#[derive(Default)]
+struct LNodes {
+    chunks: Vec<Vec<LRec>>,
+    len: usize,
+}
+
+impl LNodes {
+    /// Bytes a node takes.
+    const BYTES: usize = std::mem::size_of::<LRec>();
+    /// Nodes a chunk holds (80 kB).
+    const CHUNK: usize = 1 << 12;
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn get(&self, x: u32) -> &LRec {
+        &self.chunks[x as usize / Self::CHUNK][x as usize % Self::CHUNK]
+    }
+
+    fn get_mut(&mut self, x: u32) -> &mut LRec {
+        &mut self.chunks[x as usize / Self::CHUNK][x as usize % Self::CHUNK]
+    }
+
+    /// A new node below `parent` (`NONE`: a root, without constraints).
+    fn push(&mut self, parent: u32, who: usize, at: u32) -> u32 {
+        let depth = if parent == NONE {
+            0
+        } else {
+            self.get(parent).depth + 1
+        };
+        if self.len.is_multiple_of(Self::CHUNK) {
+            self.chunks.push(Vec::with_capacity(Self::CHUNK));
+        }
+        let chunk = self.chunks.last_mut().expect("a chunk was just ensured");
+        chunk.push(LRec {
+            parent,
+            who: who as u32,
+            at,
+            depth,
+            next: NONE,
+        });
+        self.len += 1;
+        (self.len - 1) as u32
+    }
+
+    /// A queue of the one node `x`.
+    fn queue_of(x: u32) -> Queue {
+        Queue { head: x, tail: x }
+    }
+
+    fn push_back(&mut self, q: &mut Queue, x: u32) {
+        if q.tail == NONE {
+            q.head = x;
+        } else {
+            self.get_mut(q.tail).next = x;
+        }
+        q.tail = x;
+    }
+
+    fn pop_front(&self, q: &mut Queue) -> Option<u32> {
+        let x = q.head;
+        if x == NONE {
+            return None;
+        }
+        q.head = self.get(x).next;
+        if q.head == NONE {
+            q.tail = NONE;
+        }
+        Some(x)
+    }
+
+    /// Constraints of node `x` from the root down, into `out`.
+    fn constraints(&self, x: u32, out: &mut Vec<(usize, u32)>) {
+        out.clear();
+        let mut r = self.get(x);
+        while r.depth > 0 {
+            out.push((r.who as usize, r.at));
+            r = self.get(r.parent);
+        }
+        out.reverse();
+    }
 }
 
 /// Every robot's state at the start: its start vertex on its first leg (out when it has none).
@@ -251,18 +353,19 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
     let n = p.agents.len();
     let mut gen = Generator::new(p);
     let init = initial_states(p);
-    // The budget counts every node ever created, never live bytes (constraint nodes are freed
-    // once used, and a count of live memory would make the search's end depend on how much was
-    // freed when): a configuration node as 24 bytes a robot plus 200 (its configuration twice,
-    // in the node and the explored set, its priorities and order), a constraint node as 20.
-    // The same problem so stops at the same node on every machine.
+    // The budget counts every node ever created: a configuration node as 24 bytes a robot plus
+    // 200 (its configuration twice, in the node and the explored set, its priorities and
+    // order), a constraint node as the 20 bytes it takes (`LNodes`). Nothing the search creates
+    // is freed before it ends, so the count bounds its memory (up to the slack of the growing
+    // node vector and explored set), and the same problem stops at the same node on every
+    // machine.
     let node_bytes = 24 * n + 200;
-    let lnode_bytes = 20;
-    let over_budget =
-        |nodes: usize, lnodes: usize| nodes * node_bytes + lnodes * lnode_bytes >= p.memory_budget;
+    let over_budget = |nodes: usize, lnodes: &LNodes| {
+        nodes * node_bytes + lnodes.len() * LNodes::BYTES >= p.memory_budget
+    };
     let mut nodes: Vec<HNode> = Vec::new();
-    // Constraint nodes created so far (the budget's count; they themselves are freed).
-    let mut lnodes = 0usize;
+    let mut lnodes = LNodes::default();
+    let mut cons: Vec<(usize, u32)> = Vec::with_capacity(n);
     let mut explored: HashMap<Vec<u32>, u32> = HashMap::new();
     let mut open: Vec<u32> = Vec::new();
     let prio0: Vec<f64> = p.agents.iter().map(|a| a.priority).collect();
@@ -272,7 +375,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
     let mut best = (gen.remaining(&nodes[0].config), root);
     let mut exhausted = true;
     while let Some(&top) = open.last() {
-        if over_budget(nodes.len(), lnodes) {
+        if over_budget(nodes.len(), &lnodes) {
             exhausted = false;
             break;
         }
@@ -285,24 +388,21 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
         {
             return Ok(backtrack(p, &nodes, ni, nodes.len()));
         }
-        let Some(c) = nodes[ni].tree.pop_front() else {
+        let Some(c) = lnodes.pop_front(&mut nodes[ni].tree) else {
             open.pop();
             continue;
         };
-        let depth = c.cons.len();
+        lnodes.constraints(c, &mut cons);
+        let depth = cons.len();
         if depth < n {
             let i = nodes[ni].order[depth] as usize;
             let s = nodes[ni].config[i];
             for at in gen.successors(i, s) {
-                let mut cons = Vec::with_capacity(depth + 1);
-                cons.extend_from_slice(&c.cons);
-                cons.push((i, at));
-                nodes[ni].tree.push_back(LNode { cons });
-                lnodes += 1;
+                let child = lnodes.push(c, i, at);
+                lnodes.push_back(&mut nodes[ni].tree, child);
             }
         }
-        // `c` is used here for the last time and freed at the end of this pass.
-        let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &c.cons) else {
+        let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &cons) else {
             continue;
         };
         // The rule is checked on every step the search keeps, whatever the heuristics did.
@@ -334,7 +434,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
 
 fn new_node(
     nodes: &mut Vec<HNode>,
-    lnodes: &mut usize,
+    lnodes: &mut LNodes,
     config: Vec<u32>,
     prio: Vec<f64>,
     parent: u32,
@@ -345,12 +445,12 @@ fn new_node(
             .total_cmp(&prio[a as usize])
             .then(a.cmp(&b))
     });
-    *lnodes += 1;
+    let root = lnodes.push(NONE, 0, NONE);
     nodes.push(HNode {
         config,
         prio,
         order,
-        tree: VecDeque::from([LNode { cons: Vec::new() }]),
+        tree: LNodes::queue_of(root),
         parent,
     });
     (nodes.len() - 1) as u32
@@ -1086,5 +1186,44 @@ impl<'p, 'a> Generator<'p, 'a> {
         }
         self.in_push[j] = false;
         moved
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{LNodes, NONE};
+
+    #[test]
+    fn constraint_nodes_keep_their_constraints_and_queues_across_chunks() {
+        let mut l = LNodes::default();
+        let root = l.push(NONE, 0, NONE);
+        let mut q = LNodes::queue_of(root);
+        // A chain three deep below the root, then enough siblings to fill several chunks.
+        let a = l.push(root, 5, 50);
+        let b = l.push(a, 2, 20);
+        let c = l.push(b, 7, 70);
+        let mut out = Vec::new();
+        l.constraints(c, &mut out);
+        assert_eq!(out, vec![(5, 50), (2, 20), (7, 70)]);
+        l.constraints(root, &mut out);
+        assert!(out.is_empty());
+        let n = 3 * LNodes::CHUNK + 17;
+        let mut pushed = Vec::new();
+        for k in 0..n {
+            let x = l.push(b, k % 11, k as u32);
+            l.push_back(&mut q, x);
+            pushed.push(x);
+        }
+        assert_eq!(l.len(), n + 4);
+        assert_eq!(l.pop_front(&mut q), Some(root));
+        for &x in &pushed {
+            assert_eq!(l.pop_front(&mut q), Some(x));
+        }
+        assert_eq!(l.pop_front(&mut q), None);
+        l.constraints(pushed[n - 1], &mut out);
+        assert_eq!(out, vec![(5, 50), (2, 20), ((n - 1) % 11, (n - 1) as u32)]);
+        // An emptied queue takes nodes again.
+        l.push_back(&mut q, c);
+        assert_eq!(l.pop_front(&mut q), Some(c));
     }
 }
