@@ -11,7 +11,9 @@
 //! cells by more than the corner cut of a straight segment between neighbouring cells.
 
 use std::collections::VecDeque;
+use std::sync::{Arc, OnceLock};
 
+use crate::geom::dist;
 use crate::map::OccupancyGrid;
 
 use super::lanes::{self, Lanes};
@@ -43,6 +45,27 @@ pub struct CoordGraph {
     fine: Vec<usize>,
     /// Vertex -> up to four neighbours (right, left, up, down), [`NONE`] where absent.
     adj: Vec<[u32; 4]>,
+    /// The first [`Near`] lists asked for ([`CoordGraph::near`]).
+    near: OnceLock<Arc<Near>>,
+}
+
+/// Per vertex, the vertices whose points are nearer to its point than a distance (itself
+/// included), in the order of the block stencil of that distance ([`CoordGraph::stencil`]):
+/// the places where a robot standing there can conflict with another. Precomputed because the
+/// joint search and the route search ask this of the same vertices millions of times.
+#[derive(Debug)]
+pub struct Near {
+    /// The distance.
+    pub reach: f64,
+    start: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl Near {
+    /// The vertices nearer than `reach` to `v`.
+    pub fn of(&self, v: u32) -> &[u32] {
+        &self.list[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
 }
 
 impl CoordGraph {
@@ -125,6 +148,7 @@ impl CoordGraph {
             points,
             fine,
             adj: Vec::new(),
+            near: OnceLock::new(),
         };
         g.adj = (0..g.len())
             .map(|v| {
@@ -201,6 +225,7 @@ impl CoordGraph {
     /// Moves vertex `v`'s point (within its block: [`lanes::spread`]).
     pub(super) fn set_point(&mut self, v: u32, p: [f64; 2]) {
         self.points[v as usize] = p;
+        self.near = OnceLock::new();
     }
 
     /// The fine cell under vertex `v`'s point.
@@ -237,6 +262,36 @@ impl CoordGraph {
     /// Whether `u` and `v` are neighbours.
     pub fn adjacent(&self, u: u32, v: u32) -> bool {
         self.adj[u as usize].contains(&v)
+    }
+
+    /// The [`Near`] lists of `reach`: built once and kept for the first `reach` asked (a
+    /// problem's robots share one), built anew for any other.
+    pub fn near(&self, reach: f64) -> Arc<Near> {
+        let cached = self.near.get_or_init(|| Arc::new(self.near_lists(reach)));
+        if cached.reach == reach {
+            Arc::clone(cached)
+        } else {
+            Arc::new(self.near_lists(reach))
+        }
+    }
+
+    fn near_lists(&self, reach: f64) -> Near {
+        let stencil = self.stencil(reach);
+        let mut start = Vec::with_capacity(self.len() + 1);
+        let mut list = Vec::new();
+        for v in 0..self.len() as u32 {
+            start.push(list.len() as u32);
+            let (bc, br) = self.block_xy(v);
+            let pv = self.point(v);
+            for &(dc, dr) in &stencil {
+                let u = self.vertex_at_block(bc + dc, br + dr);
+                if u != NONE && dist(self.point(u), pv) < reach {
+                    list.push(u);
+                }
+            }
+        }
+        start.push(list.len() as u32);
+        Near { reach, start, list }
     }
 
     /// Block offsets `(dc, dr)` whose points can lie closer than `reach` metres to a point of

@@ -13,8 +13,9 @@
 
 use crate::geom::dist;
 use std::collections::{HashMap, VecDeque};
+use std::sync::Arc;
 
-use super::graph::{CoordGraph, NONE};
+use super::graph::{CoordGraph, Near, NONE};
 use super::lns::{Refine, RefineStats};
 
 /// A state is a vertex in the low bits and the leg (victims picked up so far) above them.
@@ -402,7 +403,7 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
                 lnodes.push_back(&mut nodes[ni].tree, child);
             }
         }
-        let Some(q) = gen.generate(&nodes[ni].config, &nodes[ni].order, &cons) else {
+        let Some(q) = gen.generate(top, &nodes[ni].config, &nodes[ni].order, &cons) else {
             continue;
         };
         // The rule is checked on every step the search keeps, whatever the heuristics did.
@@ -802,11 +803,14 @@ fn bfs_path(g: &CoordGraph, s: u32, goal: u32, free: &impl Fn(u32) -> bool) -> O
 /// The configuration generator and its scratch space.
 struct Generator<'p, 'a> {
     p: &'p Problem<'a>,
-    stencil: Vec<(i64, i64)>,
+    /// Per vertex, the vertices nearer to it than any two robots may stand.
+    near: Arc<Near>,
     /// Block -> robot standing there in the current configuration.
     occ_cur: Vec<u32>,
     /// Block -> robot that will stand there in the next configuration.
     occ_next: Vec<u32>,
+    /// The high-level node whose configuration `cur` and `occ_cur` hold (`NONE`: none yet).
+    loaded: u32,
     cur: Vec<u32>,
     next: Vec<u32>,
     in_push: Vec<bool>,
@@ -819,9 +823,10 @@ impl<'p, 'a> Generator<'p, 'a> {
         let n = p.agents.len();
         Self {
             p,
-            stencil: g.stencil(2.0 * rmax + p.margin),
+            near: g.near(2.0 * rmax + p.margin),
             occ_cur: vec![NONE; g.cols * g.rows],
             occ_next: vec![NONE; g.cols * g.rows],
+            loaded: NONE,
             cur: vec![EXITED; n],
             next: vec![NONE; n],
             in_push: vec![false; n],
@@ -876,19 +881,13 @@ impl<'p, 'a> Generator<'p, 'a> {
     fn conflicts(&self, occ: &[u32], i: usize, v: u32, out: &mut Vec<usize>) {
         out.clear();
         let g = self.p.graph;
-        let (bc, br) = g.block_xy(v);
         let pv = g.point(v);
-        for &(dc, dr) in &self.stencil {
-            let u = g.vertex_at_block(bc + dc, br + dr);
-            if u == NONE {
-                continue;
-            }
+        for &u in self.near.of(v) {
             let j = occ[g.block(u)];
             if j == NONE || j as usize == i {
                 continue;
             }
-            let pu = g.point(u);
-            let d = dist(pu, pv);
+            let d = dist(g.point(u), pv);
             if d < self.d_min(i, j as usize) {
                 out.push(j as usize);
             }
@@ -949,27 +948,20 @@ impl<'p, 'a> Generator<'p, 'a> {
         }
     }
 
-    /// The next configuration from `config`, with the robots of `cons` fixed to their vertices
-    /// and the others chosen by PIBT in `order`; `None` when the constraints are invalid.
+    /// The next configuration from `config` (of high-level node `id`), with the robots of
+    /// `cons` fixed to their vertices and the others chosen by PIBT in `order`; `None` when the
+    /// constraints are invalid.
     fn generate(
         &mut self,
+        id: u32,
         config: &[u32],
         order: &[u32],
         cons: &[(usize, u32)],
     ) -> Option<Vec<u32>> {
         let n = config.len();
         let g = self.p.graph;
-        for i in 0..n {
-            self.cur[i] = if config[i] == EXITED {
-                EXITED
-            } else {
-                vert(config[i])
-            };
-            self.next[i] = NONE;
-            if self.cur[i] != EXITED {
-                self.occ_cur[g.block(self.cur[i])] = i as u32;
-            }
-        }
+        self.load(id, config);
+        self.next.fill(NONE);
         let ok = self.fill(config, order, cons);
         let out = ok.then(|| {
             (0..n)
@@ -983,15 +975,38 @@ impl<'p, 'a> Generator<'p, 'a> {
                 })
                 .collect()
         });
-        for i in 0..n {
-            if self.cur[i] != EXITED {
-                self.occ_cur[g.block(self.cur[i])] = NONE;
-            }
-            if self.next[i] != NONE && self.next[i] != EXITED {
-                self.occ_next[g.block(self.next[i])] = NONE;
+        for &v in &self.next {
+            if v != NONE && v != EXITED {
+                self.occ_next[g.block(v)] = NONE;
             }
         }
         out
+    }
+
+    /// Makes `config` (of node `id`) the current configuration, in `cur` and `occ_cur`. The
+    /// search expands the same node many times in a row (one constraint node each), so the
+    /// occupancy is kept from one call to the next and rebuilt only when the node changes.
+    fn load(&mut self, id: u32, config: &[u32]) {
+        if self.loaded == id {
+            return;
+        }
+        let g = self.p.graph;
+        for i in 0..config.len() {
+            if self.cur[i] != EXITED {
+                self.occ_cur[g.block(self.cur[i])] = NONE;
+            }
+            self.cur[i] = if config[i] == EXITED {
+                EXITED
+            } else {
+                vert(config[i])
+            };
+        }
+        for (i, &c) in self.cur.iter().enumerate() {
+            if c != EXITED {
+                self.occ_cur[g.block(c)] = i as u32;
+            }
+        }
+        self.loaded = id;
     }
 
     fn fill(&mut self, config: &[u32], order: &[u32], cons: &[(usize, u32)]) -> bool {

@@ -182,7 +182,13 @@ impl Agent<'_, '_> {
     fn safe_intervals(&self, r: &Routes, work: &mut u64) -> Vec<Vec<(u32, u32)>> {
         let g = self.p.graph;
         let rmax = self.p.agents.iter().map(|a| a.radius).fold(0.0, f64::max);
-        let stencil = g.stencil(self.p.agents[self.i].radius + rmax + self.p.margin);
+        // The work counted is the stencil's blocks a run (so that budgets end where they always
+        // have); the look-ups are the precomputed near vertices, a subset holding every vertex
+        // nearer than `d`.
+        let looked = g
+            .stencil(self.p.agents[self.i].radius + rmax + self.p.margin)
+            .len() as u64;
+        let near = g.near(2.0 * rmax + self.p.margin);
         let mut unsafe_runs: Vec<Vec<(u32, u32)>> = vec![Vec::new(); g.len()];
         for (j, path) in r.paths.iter().enumerate() {
             if j == self.i {
@@ -204,15 +210,13 @@ impl Agent<'_, '_> {
                         t1 as u32
                     };
                     let v = vert(s);
-                    let (bc, br) = g.block_xy(v);
                     let pv = g.point(v);
-                    for &(dc, dr) in &stencil {
-                        let u = g.vertex_at_block(bc + dc, br + dr);
-                        if u != NONE && dist(g.point(u), pv) < d {
+                    for &u in near.of(v) {
+                        if dist(g.point(u), pv) < d {
                             unsafe_runs[u as usize].push((t0 as u32, end));
                         }
-                        *work += 1;
                     }
+                    *work += looked;
                 }
                 t0 = t1 + 1;
             }
