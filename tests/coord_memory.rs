@@ -120,7 +120,8 @@ fn the_search_stays_within_its_memory_budget() {
     let (graph, goals, agents) = problem_parts(64);
     let n = agents.len();
     // The search's own working memory beside its nodes (the generator's per-robot and
-    // per-vertex arrays, a few kilobytes here) and one chunk of constraint nodes (80 kB).
+    // per-vertex arrays and, on the first search, the graph's near lists: a few kilobytes
+    // here) and one chunk of constraint nodes (80 kB).
     let slack = 192 * 1024;
     for budget in [1usize << 20, 4 << 20] {
         for push in [PushMode::StepAside, PushMode::Strict] {

@@ -53,12 +53,21 @@ pub struct CoordGraph {
 /// included), in the order of the block stencil of that distance ([`CoordGraph::stencil`]):
 /// the places where a robot standing there can conflict with another. Precomputed because the
 /// joint search and the route search ask this of the same vertices millions of times.
-#[derive(Debug)]
 pub struct Near {
     /// The distance.
     pub reach: f64,
     start: Vec<u32>,
     list: Vec<u32>,
+}
+
+impl std::fmt::Debug for Near {
+    // The lists themselves would fill a graph's debug print.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Near")
+            .field("reach", &self.reach)
+            .field("entries", &self.list.len())
+            .finish()
+    }
 }
 
 impl Near {
@@ -265,7 +274,8 @@ impl CoordGraph {
     }
 
     /// The [`Near`] lists of `reach`: built once and kept for the first `reach` asked (a
-    /// problem's robots share one), built anew for any other.
+    /// problem's robots share one), built anew for any other (O(vertices) each time: a caller
+    /// that shares one graph between problems of different reaches should keep its own).
     pub fn near(&self, reach: f64) -> Arc<Near> {
         let cached = self.near.get_or_init(|| Arc::new(self.near_lists(reach)));
         if cached.reach == reach {

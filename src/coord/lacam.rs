@@ -357,8 +357,9 @@ pub fn solve(p: &Problem<'_>) -> Result<JointPlan, SearchFailure> {
     // The budget counts every node ever created: a configuration node as 24 bytes a robot plus
     // 200 (its configuration twice, in the node and the explored set, its priorities and
     // order), a constraint node as the 20 bytes it takes (`LNodes`). Nothing the search creates
-    // is freed before it ends, so the count bounds its memory (up to the slack of the growing
-    // node vector and explored set), and the same problem stops at the same node on every
+    // is freed before it ends, so the count bounds its memory up to what it does not count:
+    // the slack of the growing node vector and explored set, and the open stack (4 bytes a
+    // revisit of a known configuration). The same problem stops at the same node on every
     // machine.
     let node_bytes = 24 * n + 200;
     let over_budget = |nodes: usize, lnodes: &LNodes| {
@@ -911,7 +912,7 @@ impl<'p, 'a> Generator<'p, 'a> {
             }
         }
         // Occupancy of the next configuration, then each robot's current and next place
-        // against it (the stencil covers every conflicting block).
+        // against it (the near lists cover every conflicting place).
         for i in 0..n {
             let b = pos(to[i]);
             if b != EXITED {

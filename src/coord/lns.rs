@@ -183,8 +183,8 @@ impl Agent<'_, '_> {
         let g = self.p.graph;
         let rmax = self.p.agents.iter().map(|a| a.radius).fold(0.0, f64::max);
         // The work counted is the stencil's blocks a run (so that budgets end where they always
-        // have); the look-ups are the precomputed near vertices, a subset holding every vertex
-        // nearer than `d`.
+        // have); the look-ups are the precomputed near vertices of the largest coordination
+        // distance, which hold every vertex nearer than `d`.
         let looked = g
             .stencil(self.p.agents[self.i].radius + rmax + self.p.margin)
             .len() as u64;
