@@ -208,8 +208,15 @@ pub fn explore(quick: bool, maps: Option<&std::path::Path>) -> anyhow::Result<()
     );
     println!("| row | ok (oracle / nearest / coord) | contacts | oracle makespan s | nearest makespan s | coord makespan s | nearest t90 s | coord t90 s | coord / nearest t90 | coord / oracle makespan | RTF coord |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    let mut rows: Vec<String> = outcomes.iter().map(|o| o.row.clone()).collect();
-    rows.dedup();
+    // Each row once, in the order of its first mission: a row's seeds are not adjacent in
+    // `cases` (seed 31 from nothing, damaged, then seed 32), so a `dedup` printed every row
+    // of the full suite, and its failures, twice.
+    let mut rows: Vec<String> = Vec::new();
+    for o in &outcomes {
+        if !rows.contains(&o.row) {
+            rows.push(o.row.clone());
+        }
+    }
     let mut failures = Vec::new();
     let mut ratios: Vec<(String, Option<f64>, Option<f64>)> = Vec::new();
     for row in &rows {

@@ -122,7 +122,9 @@ pub struct Frontier {
 
 /// The frontier of `view`: its groups of at least `min_cells` cells, each with its target
 /// (the admissible cell nearest to it within `reach` metres over free cells) and its gain
-/// within `see` metres. Deterministic: groups in order of their first cell.
+/// within `see` metres. Deterministic: groups in order of their first cell. A mission passes
+/// as `admissible` the cells its robots can get to ([`stands_reachable_from`]), so that no
+/// group's stand is a pocket no robot reaches.
 pub fn frontier_targets(view: &View<'_>, min_cells: usize, reach: f64, see: f64) -> Frontier {
     let n = view.width * view.height;
     let mut group = vec![u32::MAX; n];
@@ -240,6 +242,22 @@ pub fn distances_from(view: &View<'_>, from: usize) -> Vec<f64> {
     d
 }
 
+/// The cells where a robot coming from any of `sources` can stand: admissible and reachable
+/// from one, 4-connected (a source that is not admissible itself is not one). Passed to
+/// [`frontier_targets`] as the view's `admissible` cells, it keeps every standing point one
+/// the team can get to: the admissible cell nearest to a frontier group may be a pocket cut
+/// off by the inflation of the unknown cells beyond it (a passage seen from afar), while a
+/// reachable one lies a few cells along the same group. Found on den520d: groups whose
+/// stand was such a pocket counted as unreachable, and the search ended with victims not
+/// found that the known-map mission rescued.
+pub fn stands_reachable_from(view: &View<'_>, sources: &[usize]) -> Vec<bool> {
+    let mut reach = reachable_from(view, sources);
+    for (r, &a) in reach.iter_mut().zip(view.admissible) {
+        *r &= a;
+    }
+    reach
+}
+
 /// The admissible cells reachable, 4-connected, from any of `sources` (which need not be
 /// admissible themselves).
 pub fn reachable_from(view: &View<'_>, sources: &[usize]) -> Vec<bool> {
@@ -300,6 +318,69 @@ mod tests {
         let f = frontier_targets(&view, 1, 3.0, 10.0);
         assert!(f.targets.is_empty());
         assert_eq!(f.unreachable.len(), 1);
+    }
+
+    /// Regression (den520d, `bench explore`): a frontier group's nearest admissible cell is a
+    /// pocket cut off from the robots; the stand must be the reachable one along the group.
+    #[test]
+    fn a_frontier_group_stands_where_the_team_can_get_to() {
+        let (w, h) = (9, 3);
+        let at = |c: usize, r: usize| r * w + c;
+        // Searched and free up to column 5, unknown beyond: the frontier is column 5.
+        let searched: Vec<bool> = (0..w * h).map(|i| i % w <= 5).collect();
+        let free = searched.clone();
+        let occupied = vec![false; w * h];
+        // Admissible: columns 0-2 and (3, 2), reachable from the robot at (0, 1); and a pocket
+        // at (4, 0), one hop from the frontier, joined to nothing.
+        let mut admissible = vec![false; w * h];
+        for r in 0..h {
+            for c in 0..3 {
+                admissible[at(c, r)] = true;
+            }
+        }
+        admissible[at(3, 2)] = true;
+        admissible[at(4, 0)] = true;
+        let view = View {
+            width: w,
+            height: h,
+            resolution: 1.0,
+            origin: [0.0, 0.0],
+            searched: &searched,
+            occupied: &occupied,
+            free: &free,
+            admissible: &admissible,
+        };
+        let plain = frontier_targets(&view, 1, 4.0, 10.0);
+        assert_eq!(plain.targets.len(), 1);
+        assert_eq!(
+            plain.targets[0].stand,
+            at(4, 0),
+            "the fixture's trap: the pocket is nearest"
+        );
+        let stands = stands_reachable_from(&view, &[at(0, 1)]);
+        assert!(!stands[at(4, 0)] && stands[at(3, 2)] && stands[at(0, 1)]);
+        let f = frontier_targets(
+            &View {
+                admissible: &stands,
+                ..view
+            },
+            1,
+            4.0,
+            10.0,
+        );
+        assert_eq!(f.targets.len(), 1);
+        assert_eq!(
+            f.targets[0].stand,
+            at(3, 2),
+            "the reachable stand along the group"
+        );
+        assert_eq!(f.targets[0].cells, plain.targets[0].cells);
+        // A source that is not admissible is no stand.
+        let stands = stands_reachable_from(&view, &[at(7, 1)]);
+        assert!(
+            stands.iter().all(|&s| !s),
+            "(7, 1) joins no admissible cell"
+        );
     }
 
     #[test]

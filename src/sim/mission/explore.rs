@@ -552,11 +552,16 @@ type Owners = Option<Vec<usize>>;
 fn round_frontier(
     st: &MissionState<'_>,
     team: &ViewCells<'_>,
+    stands: &[bool],
     explorers: &[usize],
 ) -> (Frontier, Vec<Owners>) {
     let x = st.explore.as_ref().expect("under [knowledge]");
     let team_frontier = || {
-        let f = explore::frontier_targets(&team.view(st), x.min_cells, STAND_REACH, x.see);
+        let view = View {
+            admissible: stands,
+            ..team.view(st)
+        };
+        let f = explore::frontier_targets(&view, x.min_cells, STAND_REACH, x.see);
         let n = f.targets.len();
         (f, vec![None; n])
     };
@@ -567,12 +572,11 @@ fn round_frontier(
     let mut owner: Vec<Owners> = Vec::new();
     for &k in explorers {
         let cells = ViewCells::of_map(&own.maps[k], &team.admissible);
-        let f = explore::frontier_targets(
-            &cells.view_with(st, &own.searched[k]),
-            x.min_cells,
-            STAND_REACH,
-            x.see,
-        );
+        let view = View {
+            admissible: stands,
+            ..cells.view_with(st, &own.searched[k])
+        };
+        let f = explore::frontier_targets(&view, x.min_cells, STAND_REACH, x.see);
         for t in f.targets {
             match all.targets.iter().position(|u| u.stand == t.stand) {
                 Some(j) => {
@@ -604,11 +608,21 @@ fn round_frontier(
 struct RoundTargets {
     frontier: Frontier,
     candidates: Vec<Candidate>,
-    /// Per target: a robot of the team, or a robot coming in by an exit, can reach it.
-    reachable: Vec<bool>,
-    /// Frontier groups without a standing point, blacklisted targets and those no robot can
-    /// reach.
+    /// Frontier groups without a standing point the team can get to, and blacklisted targets.
     unreachable: Vec<[f64; 2]>,
+}
+
+/// The admissible cells a robot of the team can get to, from where any robot stands or from
+/// an exit (a robot coming in): frontier groups get their standing points among these only
+/// ([`explore::stands_reachable_from`]).
+fn team_stands(st: &MissionState<'_>, states: &[PlanState], view: &View<'_>) -> Vec<bool> {
+    let sources: Vec<usize> = states
+        .iter()
+        .filter_map(|s| s.position)
+        .chain(st.scn.exits.iter().map(|e| e.position))
+        .map(|p| st.nav().cell_at(p))
+        .collect();
+    explore::stands_reachable_from(view, &sources)
 }
 
 fn round_targets(
@@ -617,9 +631,11 @@ fn round_targets(
     cells: &ViewCells<'_>,
     explorers: &[usize],
 ) -> RoundTargets {
-    let (frontier, owner, mut unreachable) = {
+    let view = cells.view(st);
+    let stands = team_stands(st, states, &view);
+    let (frontier, owner, unreachable) = {
         let x = st.explore.as_ref().expect("under [knowledge]");
-        let (mut f, owner) = round_frontier(st, cells, explorers);
+        let (mut f, owner) = round_frontier(st, cells, &stands, explorers);
         let (kept, dropped): (Vec<_>, Vec<_>) = f
             .targets
             .into_iter()
@@ -631,7 +647,9 @@ fn round_targets(
         u.extend(dropped.iter().map(|(t, _)| t.point));
         (f, owner, u)
     };
-    let view = cells.view(st);
+    // Every target's stand is one the team can get to; those only the explorers of this round
+    // cannot reach (another robot's trip is in the way) wait for a robot that can: one on a
+    // trip now may be free later.
     let candidates: Vec<Candidate> = explorers
         .iter()
         .map(|&k| {
@@ -651,29 +669,9 @@ fn round_targets(
             }
         })
         .collect();
-    // Targets that no robot of the team can reach, from where any stands or from any exit,
-    // count as unreachable frontier; those only the explorers of this round cannot reach
-    // wait for a robot that can (it is on a trip now).
-    let sources: Vec<usize> = states
-        .iter()
-        .filter_map(|s| s.position)
-        .chain(st.scn.exits.iter().map(|e| e.position))
-        .map(|p| st.nav().cell_at(p))
-        .collect();
-    let team = explore::reachable_from(&view, &sources);
-    let reachable: Vec<bool> = frontier.targets.iter().map(|t| team[t.stand]).collect();
-    unreachable.extend(
-        frontier
-            .targets
-            .iter()
-            .zip(&reachable)
-            .filter(|(_, r)| !**r)
-            .map(|(t, _)| t.point),
-    );
     RoundTargets {
         frontier,
         candidates,
-        reachable,
         unreachable,
     }
 }
@@ -736,7 +734,7 @@ impl Targets for ExploreRounds {
         let cells = ViewCells::of(st);
         let mut r = round_targets(st, states, &cells, &explorers);
         let reprieved = !explorers.is_empty()
-            && !r.reachable.iter().any(|&r| r)
+            && r.frontier.targets.is_empty()
             && st.explore.as_mut().is_some_and(|x| x.reprieve_jammed());
         if reprieved {
             // A state the search had not been in: the watchdog waits again from here (each
@@ -747,7 +745,6 @@ impl Targets for ExploreRounds {
         let RoundTargets {
             frontier,
             candidates,
-            reachable,
             unreachable,
         } = r;
         let (see, strategy) = {
@@ -755,7 +752,7 @@ impl Targets for ExploreRounds {
             (x.see, x.strategy)
         };
         let view = cells.view(st);
-        if !reachable.iter().any(|&r| r) {
+        if frontier.targets.is_empty() {
             if let Some(x) = &mut st.explore {
                 x.unreachable = unreachable;
             }
