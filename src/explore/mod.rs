@@ -282,6 +282,27 @@ pub fn reachable_from(view: &View<'_>, sources: &[usize]) -> Vec<bool> {
 mod tests {
     use super::*;
 
+    /// A view of a `w` x `h` grid of 1 m cells at the origin.
+    fn unit_view<'a>(
+        w: usize,
+        h: usize,
+        searched: &'a [bool],
+        occupied: &'a [bool],
+        free: &'a [bool],
+        admissible: &'a [bool],
+    ) -> View<'a> {
+        View {
+            width: w,
+            height: h,
+            resolution: 1.0,
+            origin: [0.0, 0.0],
+            searched,
+            occupied,
+            free,
+            admissible,
+        }
+    }
+
     /// A 6x3 floor searched on its left half, free everywhere, admissible everywhere.
     #[test]
     fn the_frontier_is_the_edge_of_the_searched_part_and_its_target_stands_on_it() {
@@ -290,16 +311,7 @@ mod tests {
         let occupied = vec![false; w * h];
         let free = vec![true; w * h];
         let admissible = vec![true; w * h];
-        let view = View {
-            width: w,
-            height: h,
-            resolution: 1.0,
-            origin: [0.0, 0.0],
-            searched: &searched,
-            occupied: &occupied,
-            free: &free,
-            admissible: &admissible,
-        };
+        let view = unit_view(w, h, &searched, &occupied, &free, &admissible);
         let f = frontier_targets(&view, 1, 3.0, 10.0);
         assert_eq!(f.targets.len(), 1);
         let t = &f.targets[0];
@@ -340,16 +352,7 @@ mod tests {
         }
         admissible[at(3, 2)] = true;
         admissible[at(4, 0)] = true;
-        let view = View {
-            width: w,
-            height: h,
-            resolution: 1.0,
-            origin: [0.0, 0.0],
-            searched: &searched,
-            occupied: &occupied,
-            free: &free,
-            admissible: &admissible,
-        };
+        let view = unit_view(w, h, &searched, &occupied, &free, &admissible);
         let plain = frontier_targets(&view, 1, 4.0, 10.0);
         assert_eq!(plain.targets.len(), 1);
         assert_eq!(
@@ -390,16 +393,7 @@ mod tests {
         let occupied = vec![false, true, false];
         let free = vec![true, false, true];
         let admissible = vec![true, false, false];
-        let view = View {
-            width: w,
-            height: h,
-            resolution: 1.0,
-            origin: [0.0, 0.0],
-            searched: &searched,
-            occupied: &occupied,
-            free: &free,
-            admissible: &admissible,
-        };
+        let view = unit_view(w, h, &searched, &occupied, &free, &admissible);
         assert!(!view.is_frontier(0));
         assert!(frontier_targets(&view, 1, 3.0, 10.0).targets.is_empty());
     }

@@ -603,8 +603,8 @@ fn round_frontier(
     (all, owner)
 }
 
-/// A round's frontier targets (the blacklisted left out), what each explorer's way to each
-/// costs, and which the team can reach.
+/// A round's frontier targets (the blacklisted left out; each stands where the team can get
+/// to) and what each explorer's way to each costs.
 struct RoundTargets {
     frontier: Frontier,
     candidates: Vec<Candidate>,
