@@ -6,10 +6,11 @@
 mod common;
 
 use rescue_sim::coord::{CoordConfig, Coordination, GoalInput, RobotInput};
+use rescue_sim::generate::auto::{auto_scenario_toml, AutoLayout};
 use rescue_sim::generate::family::{generate, generate_exploring, Explore, Family};
 use rescue_sim::map::{Cell, OccupancyGrid};
 use rescue_sim::plans::Plans;
-use rescue_sim::scenario::Scenario;
+use rescue_sim::scenario::{ExploreStrategy, Scenario};
 use rescue_sim::sim::{Mission, MissionOptions, MissionReport, NoopRecorder};
 
 fn run(scn: &Scenario) -> MissionReport {
@@ -734,6 +735,76 @@ fn rounds_that_give_targets_up_are_progress() {
     let r = run(&scn);
     assert_clean(&r, &scn.name);
     assert!(r.success, "{}: {:?}", scn.name, r.failure);
+}
+
+/// Regression (the full `bench explore`: warehouse-s32-n16-unknown, nearest strategy). A round
+/// whose targets admitted no joint plan even with all but one explorer waiting counted a
+/// failure against every target of the round: eleven were given up at once, all of them again
+/// after their second chance, and four victims deep in the aisles were never found. Now only
+/// the target shown to admit no plan by itself counts (`docs/exploration.md`, "Blacklist"); the
+/// events name every target given up and why.
+#[test]
+fn a_jammed_round_blames_only_the_target_tried_alone() {
+    let scn = family(
+        Family::Warehouse,
+        32,
+        16,
+        Explore::Unknown,
+        "strategy = \"nearest\"",
+    );
+    let r = run(&scn);
+    assert_clean(&r, &scn.name);
+    assert!(r.success, "{}: {:?}", scn.name, r.failure);
+    let given_up: Vec<&String> = r.events.iter().filter(|e| e.contains("given up")).collect();
+    assert!(
+        !given_up.is_empty() && given_up.len() < 8,
+        "{}: the jams give targets up one at a time: {given_up:?}",
+        scn.name
+    );
+}
+
+/// The edge of the rule above: the first mover of a jammed round may be a robot coming back
+/// in by an exit, with no frontier target, and fail alone. Blaming nothing then, the same round
+/// failed every 9 s until the watchdog called a deadlock (this floor, coordinated, found by the
+/// full `bench explore` while the rule was made); now the smallest set tried that holds a
+/// frontier target is blamed.
+#[test]
+fn a_jammed_round_led_by_a_robot_coming_in_still_gives_a_target_up() {
+    let scn = family(Family::Warehouse, 32, 16, Explore::Damaged, "");
+    let r = run(&scn);
+    assert_clean(&r, &scn.name);
+    assert!(r.success, "{}: {:?}", scn.name, r.failure);
+}
+
+/// Regression (the full `bench explore`, its willow_full case: 0.1 m cells, the auto layout
+/// with 4 robots, 4 victims and 2 exits, from nothing). The last frontier target stood on an
+/// exit, where no explorer parks: its robot parked 2 m away, saw nothing new from there and
+/// blacklisted its parking point only, so every round gave it the same target again and both
+/// exploring arms ended in the watchdog's deadlock after every victim was out. Now a robot
+/// parked away from its target gives the target up (`docs/exploration.md`, "Blacklist").
+#[test]
+fn a_target_standing_on_an_exit_is_given_up_not_asked_for_again() {
+    let map = common::maps_dir().join("ros/willow_full_navigation_stage/willow-full.yaml");
+    let layout = AutoLayout {
+        robots: 4,
+        victims: Some(4),
+        exits: 2,
+        ..Default::default()
+    };
+    let toml = auto_scenario_toml(&map, &map.display().to_string(), &layout).expect("a layout");
+    let dir = common::tempdir().expect("a temporary folder");
+    let file = dir.path().join("willow.toml");
+    std::fs::write(&file, format!("{toml}\n[knowledge]\nprior = \"none\"\n")).unwrap();
+    for strategy in [ExploreStrategy::Coordinated, ExploreStrategy::Nearest] {
+        let mut scn = Scenario::load(&file).expect("the willow scenario");
+        // As the bench has it: searching takes longer than driving to known victims.
+        scn.sim.time_limit *= 4.0;
+        scn.knowledge.as_mut().expect("[knowledge]").strategy = strategy;
+        let what = format!("willow_full, {}", strategy.name());
+        let r = run(&scn);
+        assert_clean(&r, &what);
+        assert!(r.success, "{what}: {:?}", r.failure);
+    }
 }
 
 /// `generate --damage`: the map has rubble the prior misses and free cells where the prior

@@ -682,8 +682,11 @@ fn round_targets(
 /// every expected victim is found) they head out.
 #[derive(Debug, Default)]
 pub(crate) struct ExploreRounds {
-    /// Per robot, the target it was given last.
+    /// Per robot, the standing point it was given last for a frontier target.
     given: Vec<Option<[f64; 2]>>,
+    /// Per robot, that frontier target's own standing point (where its group is looked at
+    /// from): the point given, or one it was parked away from ([`park`]).
+    aimed: Vec<Option<[f64; 2]>>,
 }
 
 impl Targets for ExploreRounds {
@@ -700,6 +703,7 @@ impl Targets for ExploreRounds {
             x.last_round = now;
         }
         self.given.resize(st.robots.len(), None);
+        self.aimed.resize(st.robots.len(), None);
         self.blacklist_fruitless(st);
         let searching = st.explore.as_ref().is_some_and(|x| !x.over);
         let going_in: Vec<usize> = if searching {
@@ -784,10 +788,12 @@ impl Targets for ExploreRounds {
         if let Some(x) = &mut st.explore {
             x.heading_to.iter_mut().for_each(|w| *w = None);
         }
-        for (k, p, frontier_target) in parks {
+        for (k, p, aimed) in parks {
+            let frontier_target = aimed.is_some();
             states[k].target = Some(p);
             // A robot told to wait where it stands was given no target: nothing to give up.
             self.given[k] = frontier_target.then_some(p);
+            self.aimed[k] = aimed;
             if let Some(x) = &mut st.explore {
                 x.searched_by[k] = 0;
                 // A frontier target where the robot already stands calls no round when
@@ -809,23 +815,47 @@ impl Targets for ExploreRounds {
     /// drives on a damaged 8-robot warehouse floor, `generate warehouse --seed 32`) ended in
     /// a "deadlock" while the rounds were giving targets up. Targets are given up a bounded
     /// number of times (at most twice each), so the search still ends.
-    fn failed(&mut self, st: &mut MissionState<'_>, states: &[PlanState]) {
+    fn failed(&mut self, st: &mut MissionState<'_>, tried: &[Vec<PlanState>]) {
         let now = st.time();
         let Some(x) = &mut st.explore else { return };
-        let mut gave_up = false;
-        for (s, given) in states.iter().zip(&self.given) {
-            let (Some(t), Some(g)) = (s.target, given) else {
-                continue;
-            };
-            if dist(t, *g) > 1e-9 || s.position.is_some_and(|p| dist(p, t) <= ARRIVED) {
-                continue;
+        // The frontier targets a set of targets tried holds: those its robots were given and
+        // still head for. The smallest set tried with one is blamed: a robot coming in by an
+        // exit, with no frontier target, may be the first mover and fail alone (found on
+        // `generate warehouse --seed 32 --robots 16 --damage`: blaming nothing then, the same
+        // round failed every 9 s until the watchdog called a deadlock).
+        let blamed = |states: &[PlanState]| -> Vec<[f64; 2]> {
+            let mut at = Vec::new();
+            for ((s, given), aimed) in states.iter().zip(&self.given).zip(&self.aimed) {
+                let (Some(t), Some(g)) = (s.target, given) else {
+                    continue;
+                };
+                if dist(t, *g) > 1e-9 || s.position.is_some_and(|p| dist(p, t) <= ARRIVED) {
+                    continue;
+                }
+                // The failure counts at the target's own standing point, the point rounds
+                // leave blacklisted targets out by (a robot parked away from it stands
+                // elsewhere).
+                at.push(aimed.unwrap_or(t));
             }
-            gave_up |= x.count_failure(t);
-        }
+            at
+        };
+        let blame = tried
+            .iter()
+            .map(|s| blamed(s))
+            .find(|b| !b.is_empty())
+            .unwrap_or_default();
+        let gave_up: Vec<[f64; 2]> = blame.into_iter().filter(|&t| x.count_failure(t)).collect();
         self.given.iter_mut().for_each(|g| *g = None);
+        self.aimed.iter_mut().for_each(|a| *a = None);
         x.stall(now);
-        if gave_up {
+        if !gave_up.is_empty() {
             st.last_progress = now;
+        }
+        for t in gave_up {
+            st.log(format_args!(
+                "frontier target at [{:.1}, {:.1}] given up: {MAX_PLAN_FAILURES} rounds admitted no joint plan to it",
+                t[0], t[1]
+            ));
         }
     }
 
@@ -844,20 +874,59 @@ impl Targets for ExploreRounds {
 }
 
 impl ExploreRounds {
-    /// A robot that reached the target it was given and searched nothing new on the way
-    /// blacklists it (a frontier it cannot see past).
+    /// A robot that reached the standing point it was given and searched nothing new on the
+    /// way blacklists it (a frontier it cannot see past). A robot parked away from its
+    /// target's own standing point (that point lies too near an exit or another robot's goal:
+    /// [`park`]) may not see the group from where it stands, so the target itself is given up
+    /// too, as a jam is (it comes back once when nothing else is left: the robots or the exit
+    /// in the way, not the building, kept the robot from it), unless another robot is still
+    /// on its way to it (the nearest strategy parks two robots with one target side by side,
+    /// and the one parked away may arrive first). Blacklisting the parking point only, rounds
+    /// gave the same target again and again: on willow_full with 4 robots from nothing the
+    /// last target stood on an exit, and the mission ended in the watchdog's deadlock.
     fn blacklist_fruitless(&mut self, st: &mut MissionState<'_>) {
+        let mut log = Vec::new();
         let Some(x) = &mut st.explore else { return };
-        for (k, g) in self.given.iter_mut().enumerate() {
-            let Some(t) = *g else { continue };
-            if dist(st.robots[k].pos, t) <= ARRIVED {
-                if x.searched_by[k] == 0 {
-                    x.blacklist.push(GivenUp {
-                        at: t,
-                        may_return: false,
-                    });
+        let robots = &st.robots;
+        let arrived = |k: usize, g: [f64; 2]| dist(robots[k].pos, g) <= ARRIVED;
+        let on_the_way: Vec<[f64; 2]> = (0..self.given.len())
+            .filter_map(|k| match (self.given[k], self.aimed[k]) {
+                (Some(g), Some(a)) if !arrived(k, g) => Some(a),
+                _ => None,
+            })
+            .collect();
+        for k in 0..self.given.len() {
+            let Some(t) = self.given[k] else { continue };
+            if !arrived(k, t) {
+                continue;
+            }
+            if x.searched_by[k] == 0 {
+                x.blacklist.push(GivenUp {
+                    at: t,
+                    may_return: false,
+                });
+                let parked_away = self.aimed[k].filter(|&a| {
+                    dist(a, t) >= BLACKLIST_RADIUS && !on_the_way.iter().any(|&b| dist(a, b) < 1e-9)
+                });
+                if let Some(a) = parked_away {
+                    x.give_up_jammed(a);
                 }
-                *g = None;
+                log.push((k, t, parked_away));
+            }
+            self.given[k] = None;
+            self.aimed[k] = None;
+        }
+        for (k, t, parked_away) in log {
+            let name = st.robots[k].name.clone();
+            match parked_away {
+                None => st.log(format_args!(
+                    "frontier target at [{:.1}, {:.1}] given up: {name} reached it and saw nothing new",
+                    t[0], t[1]
+                )),
+                Some(a) => st.log(format_args!(
+                    "frontier target at [{:.1}, {:.1}] given up: {name}, parked at [{:.1}, {:.1}] beside it, saw nothing new",
+                    a[0], a[1], t[0], t[1]
+                )),
             }
         }
     }
@@ -871,6 +940,7 @@ impl ExploreRounds {
             }
         }
         self.given.iter_mut().for_each(|g| *g = None);
+        self.aimed.iter_mut().for_each(|a| *a = None);
     }
 }
 
@@ -963,7 +1033,8 @@ fn send_back_in(
 /// to it clear of the points taken before and of every goal of the robots on trips), and for
 /// the explorers without a target their own stop when it is clear; an explorer with neither
 /// heads out. Points are at least the coordination distance apart, so the joint plan's end
-/// configuration is valid.
+/// configuration is valid. Each comes with its frontier target's own standing point (`None`:
+/// the explorer waits, with no target).
 fn park(
     st: &MissionState<'_>,
     states: &[PlanState],
@@ -972,9 +1043,9 @@ fn park(
     frontier: &Frontier,
     margin: f64,
     view: &View<'_>,
-) -> Vec<(usize, [f64; 2], bool)> {
+) -> Vec<(usize, [f64; 2], Option<[f64; 2]>)> {
     let mut taken: Vec<(usize, [f64; 2])> = Vec::new();
-    let mut targeted: Vec<usize> = Vec::new();
+    let mut targeted: Vec<(usize, [f64; 2])> = Vec::new();
     // The goals of robots on trips, and every exit: no explorer parks on them.
     let mut fixed: Vec<[f64; 2]> = st.scn.exits.iter().map(|e| e.position).collect();
     for (k, s) in states.iter().enumerate() {
@@ -1018,7 +1089,7 @@ fn park(
         let t = &frontier.targets[a.target];
         if let Some(p) = nearest_clear(t.stand, &taken) {
             taken.push((a.robot, p));
-            targeted.push(a.robot);
+            targeted.push((a.robot, t.point));
         }
     }
     for &k in explorers {
@@ -1036,7 +1107,10 @@ fn park(
     }
     taken
         .into_iter()
-        .map(|(k, p)| (k, p, targeted.contains(&k)))
+        .map(|(k, p)| {
+            let aimed = targeted.iter().find(|&&(j, _)| j == k).map(|&(_, a)| a);
+            (k, p, aimed)
+        })
         .collect()
 }
 

@@ -599,7 +599,15 @@ impl<T: Targets> Planned<T> {
             // crowd, mostly). Fewer of them move: the first half keep their targets and the
             // others wait where they stand, halving until a plan comes out or every explorer
             // waits (where it stands is always a place of its in a valid plan's end).
+            // The sets of targets tried that admitted no plan, smallest first (the first
+            // mover's alone, when every explorer ends up waiting): the exploration blames the
+            // smallest with a frontier target in it. Blaming every target of the round gave up
+            // eleven at once on a 16-robot warehouse floor (`generate warehouse --seed 32
+            // --robots 16 --explore`, nearest strategy), three rounds later every one of them,
+            // and the mission ended with four victims not found in aisles no robot was sent
+            // into again.
             let full = states.clone();
+            let mut failing = vec![full.clone()];
             let mut keep = movers.len() / 2;
             loop {
                 let mut trial = full.clone();
@@ -611,10 +619,12 @@ impl<T: Targets> Planned<T> {
                     states = trial;
                     break;
                 }
+                failing.push(trial);
                 keep /= 2;
             }
             if keep == 0 {
-                self.targets.failed(st, &full);
+                failing.reverse();
+                self.targets.failed(st, &failing);
             } else {
                 self.targets.deferred(st);
             }

@@ -139,9 +139,11 @@ pub(crate) trait Targets {
         margin: f64,
     ) -> Vec<(usize, usize)>;
 
-    /// The round's targets in `states` admitted no joint plan (a hook for targets that can be
-    /// given up: exploration blacklists them).
-    fn failed(&mut self, _st: &mut MissionState<'_>, _states: &[PlanState]) {}
+    /// The round's targets admitted no joint plan, even with every other explorer waiting
+    /// where it stands: `tried` holds the sets of targets tried that admitted none, smallest
+    /// first, each a prefix of the next (a hook for targets that can be given up:
+    /// exploration blacklists them).
+    fn failed(&mut self, _st: &mut MissionState<'_>, _tried: &[Vec<PlanState>]) {}
 
     /// Some of the round's targets in `states` were held back so that a joint plan came out:
     /// the round is to be tried again soon.
