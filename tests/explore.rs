@@ -755,12 +755,22 @@ fn a_jammed_round_blames_only_the_target_tried_alone() {
     let r = run(&scn);
     assert_clean(&r, &scn.name);
     assert!(r.success, "{}: {:?}", scn.name, r.failure);
-    let given_up: Vec<&String> = r.events.iter().filter(|e| e.contains("given up")).collect();
+    let jams = jam_give_ups(&r);
+    let mut times: Vec<&str> = jams.iter().map(|e| e.split(':').next().unwrap()).collect();
+    times.dedup();
     assert!(
-        !given_up.is_empty() && given_up.len() < 8,
-        "{}: the jams give targets up one at a time: {given_up:?}",
+        !jams.is_empty() && times.len() == jams.len(),
+        "{}: the jams give targets up one at a time: {jams:?}",
         scn.name
     );
+}
+
+/// The report's events of frontier targets given up for jams.
+fn jam_give_ups(r: &MissionReport) -> Vec<&String> {
+    r.events
+        .iter()
+        .filter(|e| e.contains("given up: 3 rounds admitted no joint plan"))
+        .collect()
 }
 
 /// The edge of the rule above: the first mover of a jammed round may be a robot coming back
@@ -774,6 +784,7 @@ fn a_jammed_round_led_by_a_robot_coming_in_still_gives_a_target_up() {
     let r = run(&scn);
     assert_clean(&r, &scn.name);
     assert!(r.success, "{}: {:?}", scn.name, r.failure);
+    assert!(!jam_give_ups(&r).is_empty(), "{}: the floor jams", scn.name);
 }
 
 /// Regression (the full `bench explore`, its willow_full case: 0.1 m cells, the auto layout
@@ -804,6 +815,13 @@ fn a_target_standing_on_an_exit_is_given_up_not_asked_for_again() {
         let r = run(&scn);
         assert_clean(&r, &what);
         assert!(r.success, "{what}: {:?}", r.failure);
+        assert!(
+            r.events
+                .iter()
+                .any(|e| e.contains("beside it, saw nothing new")),
+            "{what}: a robot parked away from its target gave it up: {:?}",
+            r.events
+        );
     }
 }
 

@@ -806,7 +806,8 @@ impl Targets for ExploreRounds {
     }
 
     /// The round's frontier targets admitted no joint plan (the explorers wait where they
-    /// stand meanwhile): each counts a failure, is given up at [`MAX_PLAN_FAILURES`], and a
+    /// stand meanwhile): the targets of the smallest set tried that holds one each count a
+    /// failure, each is given up at [`MAX_PLAN_FAILURES`], and a
     /// round is asked for again after [`RETRY_AFTER`] (a crowd that jams one round often
     /// clears by the next, as robots on trips move on), backing off. A target given up
     /// changes what the next round does, so that round comes after [`RETRY_AFTER`] again,
@@ -889,9 +890,17 @@ impl ExploreRounds {
         let Some(x) = &mut st.explore else { return };
         let robots = &st.robots;
         let arrived = |k: usize, g: [f64; 2]| dist(robots[k].pos, g) <= ARRIVED;
+        // Robots still exploring (a robot on a trip since, failed or outside keeps the entry
+        // of its last target until it explores again) that have not reached their points.
         let on_the_way: Vec<[f64; 2]> = (0..self.given.len())
             .filter_map(|k| match (self.given[k], self.aimed[k]) {
-                (Some(g), Some(a)) if !arrived(k, g) => Some(a),
+                (Some(g), Some(a))
+                    if robots[k].active()
+                        && robots[k].explore_target.is_some()
+                        && !arrived(k, g) =>
+                {
+                    Some(a)
+                }
                 _ => None,
             })
             .collect();
@@ -905,23 +914,26 @@ impl ExploreRounds {
                     at: t,
                     may_return: false,
                 });
-                let parked_away = self.aimed[k].filter(|&a| {
-                    dist(a, t) >= BLACKLIST_RADIUS && !on_the_way.iter().any(|&b| dist(a, b) < 1e-9)
-                });
-                if let Some(a) = parked_away {
+                let away = self.aimed[k].filter(|&a| dist(a, t) >= BLACKLIST_RADIUS);
+                let others = away.is_some_and(|a| on_the_way.iter().any(|&b| dist(a, b) < 1e-9));
+                if let (Some(a), false) = (away, others) {
                     x.give_up_jammed(a);
                 }
-                log.push((k, t, parked_away));
+                log.push((k, t, away, others));
             }
             self.given[k] = None;
             self.aimed[k] = None;
         }
-        for (k, t, parked_away) in log {
+        for (k, t, away, others) in log {
             let name = st.robots[k].name.clone();
-            match parked_away {
+            match away {
                 None => st.log(format_args!(
                     "frontier target at [{:.1}, {:.1}] given up: {name} reached it and saw nothing new",
                     t[0], t[1]
+                )),
+                Some(a) if others => st.log(format_args!(
+                    "parking point [{:.1}, {:.1}] given up: {name} saw nothing new there; its frontier target at [{:.1}, {:.1}] is kept, another robot is on its way to it",
+                    t[0], t[1], a[0], a[1]
                 )),
                 Some(a) => st.log(format_args!(
                     "frontier target at [{:.1}, {:.1}] given up: {name}, parked at [{:.1}, {:.1}] beside it, saw nothing new",

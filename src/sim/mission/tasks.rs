@@ -141,7 +141,7 @@ pub(crate) trait Targets {
 
     /// The round's targets admitted no joint plan, even with every other explorer waiting
     /// where it stands: `tried` holds the sets of targets tried that admitted none, smallest
-    /// first, each a prefix of the next (a hook for targets that can be given up:
+    /// first, each within the next (a hook for targets that can be given up:
     /// exploration blacklists them).
     fn failed(&mut self, _st: &mut MissionState<'_>, _tried: &[Vec<PlanState>]) {}
 
