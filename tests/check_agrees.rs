@@ -99,7 +99,8 @@ fn auto_layouts(dir: &std::path::Path, family: Family, seed: u64, robots: usize)
 /// The dead-end floor of `tasks_stress`'s case of seed 1012 (its events left out: they come
 /// later), whose first trips admit no joint plan: everyone goes out first. The floor is the
 /// family's as it was until session 10, with a 4 m corridor (`tests/data/floors`), since the
-/// family's 3 m corridor gives this layout no such trips.
+/// family's 3 m corridor gives this layout no such trips; on the cell centres (pinned), where
+/// that corridor is one lane (two with lanes).
 fn stress_dead_ends(dir: &std::path::Path) -> Vec<(String, Scenario)> {
     use rand::{RngExt, SeedableRng};
     let k = Family::ALL
@@ -118,7 +119,8 @@ fn stress_dead_ends(dir: &std::path::Path) -> Vec<(String, Scenario)> {
             let toml = common::stress_case_toml(&map, &mut rng, robots, seed)?;
             let path = dir.join(format!("stress-{seed}.toml"));
             std::fs::write(&path, toml).unwrap();
-            let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let mut scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            scn.sim.coord_graph = rescue_sim::scenario::CoordGraphKind::Centres;
             Some((format!("stress dead end {seed}, {robots} robots"), scn))
         })
         .collect()

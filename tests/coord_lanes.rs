@@ -7,9 +7,11 @@ mod common;
 
 use rayon::prelude::*;
 
-use rescue_sim::coord::{CoordError, CoordGraph, Lanes};
+use rescue_sim::coord::{
+    CoordConfig, CoordError, CoordGraph, Coordination, GoalInput, Lanes, RobotInput,
+};
 use rescue_sim::generate::family::{generate, Family};
-use rescue_sim::map::OccupancyGrid;
+use rescue_sim::map::{Cell, OccupancyGrid};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{CoordGraphKind, Scenario};
 use rescue_sim::sim::{plan_coordination, run_seeds, Prepared};
@@ -111,7 +113,8 @@ fn assert_lanes_safe(scn: &Scenario) {
 fn a_four_metre_corridor_is_one_lane_on_centres_and_two_with_lanes() {
     let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/golden/dead-end-s51-n2.toml");
-    let scn = Scenario::load(&file).expect("golden scenario");
+    let mut scn = Scenario::load(&file).expect("golden scenario");
+    scn.sim.coord_graph = CoordGraphKind::Centres;
     let plans = Plans::solve(&scn).expect("plans");
     match plan_coordination(&scn, &plans) {
         Err(CoordError::Infeasible { exhausted, .. }) => assert!(exhausted),
@@ -214,4 +217,124 @@ fn families_with_lanes_complete_without_contact() {
         })
         .collect();
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// `sim.coord_graph = "auto"` plans on lanes where the
+/// joint search finds a plan there: the 4 m closed corridor, which has no plan on the cell
+/// centres, gets the lanes graph's plan, and the report says which graph it stands on.
+#[test]
+fn auto_plans_on_lanes_where_the_search_finds_a_plan_there() {
+    let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/golden/dead-end-s51-n2.toml");
+    let mut scn = Scenario::load(&file).expect("golden scenario");
+    scn.sim.coord_graph = CoordGraphKind::Auto;
+    let plans = Plans::solve(&scn).expect("plans");
+    let auto = plan_coordination(&scn, &plans).expect("a plan on lanes");
+    assert!(auto.on_lanes && !auto.lanes_failed);
+    let lanes = plan_coordination(&with_lanes(scn.clone()), &plans).expect("lanes");
+    assert_eq!(auto.plan.routes, lanes.plan.routes);
+    assert_eq!(auto.margin, lanes.margin);
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    for r in run_seeds(&scn, &plans, &prepared, 1..=2, None) {
+        common::assert_clean(&r);
+        assert_eq!(r.plan_graph.as_deref(), Some("lanes"));
+    }
+}
+
+/// Where two-way traffic fills both lanes of the rooms family's corridor, LaCAM finds no plan
+/// on lanes within its budget (`generate rooms --seed 1000 --robots 32`, BENCHMARKS.md); "auto"
+/// then plans on the cell centres, and the mission gets every victim out without contact.
+#[test]
+fn auto_falls_back_to_the_cell_centres_where_lanes_jam() {
+    let mut scn = family(Family::Rooms, 1000, 32);
+    scn.sim.coord_graph = CoordGraphKind::Auto;
+    let plans = Plans::solve(&scn).expect("plans");
+    match plan_coordination(&with_lanes(scn.clone()), &plans) {
+        Err(CoordError::Infeasible { exhausted, .. }) => assert!(!exhausted),
+        other => panic!("lanes were expected to run out of budget here: {other:?}"),
+    }
+    let c = plan_coordination(&scn, &plans).expect("a plan on the cell centres");
+    assert!(!c.on_lanes && c.lanes_failed);
+    let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
+    assert_eq!(c.schedule.check_pairwise(&c.graph, &radii, c.margin), None);
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    let r = &run_seeds(&scn, &plans, &prepared, 1..=1, None)[0];
+    common::assert_clean(r);
+    assert_eq!(r.plan_graph.as_deref(), Some("centres"));
+}
+
+/// The edge of the fallback: robots standing 1.99 m apart, as two lanes of a corridor hold
+/// them (closer than the 2.0 m the cell centres keep, farther than the 1.98 m of lanes). A plan
+/// made on the centres because the search on lanes failed keeps the lanes graph's margin, so
+/// the same robots are not "too close" for it; asked for the centres alone, they are.
+#[test]
+fn a_fallback_to_the_centres_keeps_the_lanes_margin() {
+    let (w, h) = (16usize, 16usize);
+    let cells: Vec<Cell> = (0..w * h)
+        .map(|i| {
+            let (c, r) = (i % w, i / w);
+            if c == 0 || r == 0 || c == w - 1 || r == h - 1 {
+                Cell::Occupied
+            } else {
+                Cell::Free
+            }
+        })
+        .collect();
+    let grid = OccupancyGrid::new(w, h, 1.0, [0.0, 0.0], cells).expect("grid");
+    // Centres at least 1 m (radius 0.8 + inflation 0.2) from every wall square.
+    let admissible: Vec<bool> = (0..w * h)
+        .map(|i| (2..w - 2).contains(&(i % w)) && (2..h - 2).contains(&(i / w)))
+        .collect();
+    let cost = vec![0.0; w * h];
+    let goals = [
+        GoalInput {
+            name: "west",
+            position: [2.5, 7.5],
+            cost: &cost,
+        },
+        GoalInput {
+            name: "east",
+            position: [13.5, 7.5],
+            cost: &cost,
+        },
+    ];
+    let robot = |name: &str, p: [f64; 2], exit: usize| RobotInput {
+        name: name.to_string(),
+        position: Some(p),
+        radius: 0.8,
+        victims: Vec::new(),
+        exit,
+        rank: usize::MAX,
+        parks: false,
+    };
+    let robots = [robot("r1", [7.5, 6.5], 0), robot("r2", [7.5, 8.49], 1)];
+    let lanes = Lanes {
+        clearance: 1.0,
+        unknown_is_free: false,
+    };
+    // A budget too small for any LaCAM search: the plan comes from the fallbacks.
+    let cfg = CoordConfig {
+        memory_budget: 1,
+        lanes: Some(lanes),
+        centres_fallback: true,
+        ..CoordConfig::default()
+    };
+    let c = Coordination::plan(&grid, &admissible, &goals, &robots, cfg).expect("a plan");
+    assert!(!c.on_lanes && c.lanes_failed);
+    assert!((c.margin - (0.4 - rescue_sim::coord::lanes::LANE_SLACK)).abs() < 1e-12);
+    assert_eq!(
+        c.schedule.check_pairwise(&c.graph, &[0.8, 0.8], c.margin),
+        None
+    );
+    let centres = CoordConfig {
+        lanes: None,
+        centres_fallback: false,
+        ..cfg
+    };
+    match Coordination::plan(&grid, &admissible, &goals, &robots, centres) {
+        Err(CoordError::StartsTooClose { distance, .. }) => {
+            assert!((distance - 1.99).abs() < 1e-9)
+        }
+        other => panic!("1.99 m apart is too close on the centres alone: {other:?}"),
+    }
 }

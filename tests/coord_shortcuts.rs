@@ -419,3 +419,21 @@ fn straight_drives_are_the_known_map_default() {
     let scn = Scenario::from_texts("office_explore", &asked, "office.txt", &map).expect("scenario");
     assert!(scn.sim.shortcuts, "asked for in the file");
 }
+
+/// Regression (session 18): a robot whose straight drive was found but whose way was not clear
+/// at that moment heads for its next stop only, yet kept the drive's release fractions; measured
+/// along the one edge, they released stops it had not passed, the robots waiting for those
+/// drove into its way, and the monitor held both for good (`generate warehouse --seed 1003
+/// --robots 16`, lanes, seeds 2, 6, 7 and 9 of 50 in deadlock; on the cell centres the same
+/// bug had not shown). Now only a drive past stops has fractions.
+#[test]
+fn a_drive_cut_to_the_next_stop_releases_no_stop_beyond_it() {
+    let g = generate(Family::Warehouse, 1003, 16).expect("floor");
+    let mut scn = g.scenario().expect("scenario");
+    scn.sim.coord_graph = rescue_sim::scenario::CoordGraphKind::Lanes;
+    let plans = Plans::solve(&scn).expect("plans");
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    for r in run_seeds(&scn, &plans, &prepared, [2, 6, 7, 9], None) {
+        common::assert_clean(&r);
+    }
+}

@@ -317,9 +317,12 @@ fn planned_mission_rrd_has_routes_and_hold_lines() {
 #[test]
 fn changing_building_rrd_relogs_the_map_and_adds_late_victims() {
     let rerun = rerun_cli();
-    let scn =
+    let mut scn =
         Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml"))
             .expect("rescue");
+    // On the cell centres (pinned, in case the default changes), where seed 1 gets every
+    // victim out: on lanes r3 breaks down on its way to v3 and v3 stays in (README, "rescue").
+    scn.sim.coord_graph = rescue_sim::scenario::CoordGraphKind::Centres;
     let plans = Plans::solve(&scn).expect("plans");
     let dir = common::tempdir().expect("tempdir");
     let file = dir.path().join("rescue.rrd");

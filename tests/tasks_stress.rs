@@ -99,7 +99,17 @@ fn run_case(seed: u64, k: usize, most: usize) -> Option<(MissionReport, Option<S
         robots.max(4)
     };
     let g = generate(family, seed, floor_robots).ok()?;
-    run_case_on(seed, k, most, &g.map_file, &g.map_text)
+    // Extra `[sim]` lines (e.g. `coord_graph = "centres"`) to run the cases another way.
+    let sim_keys = std::env::var("RESCUE_SIM_STRESS_SIM").unwrap_or_default();
+    let sim_keys = sim_keys.replace("\\n", "\n");
+    run_case_on(
+        seed,
+        k,
+        most,
+        &g.map_file,
+        &g.map_text,
+        &format!("{sim_keys}\n"),
+    )
 }
 
 /// [`run_case`] on the floor `map_text` (its file name `map_file`) instead of the family's.
@@ -109,6 +119,7 @@ fn run_case_on(
     most: usize,
     map_file: &str,
     map_text: &str,
+    sim_keys: &str,
 ) -> Option<(MissionReport, Option<String>)> {
     let family = Family::ALL[k];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed * 31 + k as u64);
@@ -116,7 +127,11 @@ fn run_case_on(
     let dir = common::tempdir().unwrap();
     let map = dir.path().join(map_file);
     std::fs::write(&map, map_text).unwrap();
-    let toml = common::stress_case_toml(&map, &mut rng, robots, seed)?;
+    let toml = common::stress_case_toml(&map, &mut rng, robots, seed)?.replacen(
+        "[sim]\n",
+        &format!("[sim]\n{sim_keys}"),
+        1,
+    );
     let base_path = dir.path().join("base.toml");
     std::fs::write(&base_path, &toml).unwrap();
     let base = Scenario::load(&base_path).unwrap_or_else(|e| panic!("{e}"));
@@ -174,7 +189,9 @@ fn random_tasks_and_events_on_generated_floors_end_cleanly() {
 /// The case that found the first-trips fallback: on the dead-end floor of seed 1012 (at most 16
 /// robots) the first trips of the three robots admit no joint plan, and the mission ended at
 /// time 0 with `infeasible`. Now every robot goes out first and the rounds send them back in.
-/// The floor is the family's until session 10 (a 4 m corridor, `tests/data/floors`).
+/// The floor is the family's until session 10 (a 4 m corridor, `tests/data/floors`), on the
+/// cell centres (pinned, in case the default changes), where that corridor is one lane (two
+/// with lanes, and then the first trips have a plan).
 #[test]
 fn first_trips_without_a_joint_plan_send_everyone_out_first() {
     let dead_end = Family::ALL
@@ -185,7 +202,8 @@ fn first_trips_without_a_joint_plan_send_everyone_out_first() {
         .join("tests/data/floors/dead-end-s1012-4m.txt");
     let text =
         std::fs::read_to_string(&floor).unwrap_or_else(|e| panic!("{}: {e}", floor.display()));
-    let (r, broke) = run_case_on(1012, dead_end, 16, "dead-end-s1012-n2.txt", &text)
+    let centres = "coord_graph = \"centres\"\n";
+    let (r, broke) = run_case_on(1012, dead_end, 16, "dead-end-s1012-n2.txt", &text, centres)
         .expect("the floor takes a layout");
     assert_eq!(broke, None);
     assert!(

@@ -345,6 +345,15 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
                 c.graph.cell,
                 c.plan.nodes
             );
+            println!(
+                "  coordination graph (sim.coord_graph = \"{}\"): {}",
+                scn.sim.coord_graph.name(),
+                match (c.on_lanes, c.lanes_failed) {
+                    (true, _) => "lanes",
+                    (false, true) => "cell centres (no joint plan found on lanes)",
+                    (false, false) => "cell centres",
+                }
+            );
             let f = &c.plan.refined;
             if f.iterations > 0 {
                 println!(

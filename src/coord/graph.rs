@@ -84,6 +84,12 @@ impl CoordGraph {
         Self::with_lanes(grid, admissible, anchors, None)
     }
 
+    /// Fine cells along a block's side on a map of `resolution` metres a cell: a block is about
+    /// [`TARGET_CELL_M`] wide, one cell on maps of cells that size or larger.
+    pub fn block_cells(resolution: f64) -> usize {
+        ((TARGET_CELL_M / resolution).floor() as usize).max(1)
+    }
+
     /// [`CoordGraph::new`], with the standing points beside walls moved off their cell centres
     /// toward the walls when `lanes` is given ([`Lanes`]).
     pub fn with_lanes(
@@ -93,7 +99,7 @@ impl CoordGraph {
         lanes: Option<Lanes>,
     ) -> Self {
         let res = grid.resolution();
-        let k = ((TARGET_CELL_M / res).floor() as usize).max(1);
+        let k = Self::block_cells(res);
         let (w, h) = (grid.width(), grid.height());
         let (cols, rows) = (w.div_ceil(k), h.div_ceil(k));
         let mut anchor_of_block: Vec<Option<(usize, [f64; 2])>> = vec![None; cols * rows];

@@ -73,6 +73,10 @@ pub struct CoordConfig {
     /// Standing points moved toward the walls, lanes as wide as the building allows
     /// (`sim.coord_graph = "lanes"`, [`lanes`]); `None`: cell centres.
     pub lanes: Option<Lanes>,
+    /// With `lanes`: when LaCAM finds no plan on the lanes graph, plan on the cell centres
+    /// instead (`sim.coord_graph = "auto"`), with every fallback of the search there; `false`:
+    /// the lanes graph's own fallbacks.
+    pub centres_fallback: bool,
     /// The search on the first plan found (`sim.coord_refine`, [`lns`]).
     pub refine: lns::Refine,
     /// Straight drives past stops where the walls allow (`sim.shortcuts`, [`shortcut`]);
@@ -88,6 +92,7 @@ impl Default for CoordConfig {
             margin: DEFAULT_MARGIN,
             memory_budget: DEFAULT_MEMORY_BUDGET,
             lanes: None,
+            centres_fallback: false,
             refine: lns::Refine::OFF,
             shortcuts: None,
             ties: lacam::Ties::Policy,
@@ -227,17 +232,71 @@ pub struct Coordination {
     pub bound_steps: u32,
     /// The wall clearance straight drives past stops keep (`None`: none are driven).
     pub shortcuts: Option<WallClearance>,
+    /// Whether the plan stands on the lanes graph (`false`: on the cell centres, also where
+    /// lanes were asked for on a map whose blocks are several cells).
+    pub on_lanes: bool,
+    /// Whether the joint search ran on the lanes graph first and found no plan there (so this
+    /// one is on the cell centres: `CoordConfig::centres_fallback`).
+    pub lanes_failed: bool,
+}
+
+/// Which searches a plan on one graph may fall back to when LaCAM finds no plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fallbacks {
+    /// Prioritized planning, then serving the robots one after another.
+    All,
+    /// None: LaCAM's failure is the answer (another graph is tried next).
+    None,
 }
 
 impl Coordination {
     /// Plans `robots` to their victims and exits on `grid`, where robot centres may stand on
     /// the cells `admissible` marks.
+    ///
+    /// With `cfg.lanes` and `cfg.centres_fallback`, on the lanes graph first; when LaCAM finds
+    /// no plan there, on the cell centres (with every fallback). Only a failed search falls
+    /// back: the other errors (a robot or goal off the graph, a goal it cannot reach, starts
+    /// too close) are the same on both graphs, whose vertices and edges are the same (lanes
+    /// move points, never add or drop an edge, and never move a start or a goal).
     pub fn plan(
         grid: &OccupancyGrid,
         admissible: &[bool],
         goals: &[GoalInput<'_>],
         robots: &[RobotInput],
         cfg: CoordConfig,
+    ) -> Result<Self, CoordError> {
+        let lanes_apply = cfg.lanes.is_some() && CoordGraph::block_cells(grid.resolution()) == 1;
+        if lanes_apply && cfg.centres_fallback {
+            match Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::None) {
+                Err(CoordError::Infeasible { .. }) => {}
+                done => return done,
+            }
+            // The margin stays the lanes graph's: robots that stood in two lanes of the last
+            // plan (`margin - LANE_SLACK` apart) are not too close for this one.
+            let centres = CoordConfig {
+                lanes: None,
+                margin: cfg.margin - lanes::LANE_SLACK,
+                ..cfg
+            };
+            return Self::plan_on(grid, admissible, goals, robots, centres, Fallbacks::All).map(
+                |c| Self {
+                    lanes_failed: true,
+                    ..c
+                },
+            );
+        }
+        Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::All)
+    }
+
+    /// [`Coordination::plan`] on the one graph `cfg.lanes` says, falling back as `fallbacks`
+    /// says when LaCAM finds no plan.
+    fn plan_on(
+        grid: &OccupancyGrid,
+        admissible: &[bool],
+        goals: &[GoalInput<'_>],
+        robots: &[RobotInput],
+        cfg: CoordConfig,
+        fallbacks: Fallbacks,
     ) -> Result<Self, CoordError> {
         let anchors: Vec<[f64; 2]> = goals
             .iter()
@@ -246,7 +305,8 @@ impl Coordination {
             .collect();
         let graph = CoordGraph::with_lanes(grid, admissible, &anchors, cfg.lanes);
         // Moved points give up a little of the margin (`lanes::LANE_SLACK`).
-        let margin = if cfg.lanes.is_some() && graph.k == 1 {
+        let on_lanes = cfg.lanes.is_some() && graph.k == 1;
+        let margin = if on_lanes {
             cfg.margin - lanes::LANE_SLACK
         } else {
             cfg.margin
@@ -376,7 +436,9 @@ impl Coordination {
         }
         let plan = match (plan, failure) {
             (Some(p), _) => p,
-            (None, Some(f)) if f.exhausted => return Err(infeasible(&f, robots, &graph)),
+            (None, Some(f)) if f.exhausted || fallbacks == Fallbacks::None => {
+                return Err(infeasible(&f, robots, &graph))
+            }
             (None, Some(f)) => lacam::prioritized(&problem)
                 .or_else(|| lacam::sequential(&problem))
                 .ok_or_else(|| infeasible(&f, robots, &graph))?,
@@ -398,6 +460,8 @@ impl Coordination {
             victim_vertices,
             bound_steps,
             shortcuts: cfg.shortcuts,
+            on_lanes,
+            lanes_failed: false,
             graph,
             plan,
             schedule,

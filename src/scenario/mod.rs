@@ -123,14 +123,19 @@ pub enum CoordGraphKind {
     /// Beside walls, moved off the centres toward them as far as the clearance allows, so that a
     /// corridor holds as many lanes as discs fit side by side in it (`coord::lanes`).
     Lanes,
+    /// The lanes graph, and the cell centres for a plan the joint search does not find on
+    /// lanes (two-way traffic filling both lanes of a corridor can jam it where one lane
+    /// serialises it: `docs/coordination.md`, "Lanes").
+    Auto,
 }
 
 impl CoordGraphKind {
-    /// `"centres"` or `"lanes"`.
+    /// `"centres"`, `"lanes"` or `"auto"`.
     pub fn name(self) -> &'static str {
         match self {
             CoordGraphKind::Centres => "centres",
             CoordGraphKind::Lanes => "lanes",
+            CoordGraphKind::Auto => "auto",
         }
     }
 }

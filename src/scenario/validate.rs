@@ -1002,12 +1002,13 @@ fn sim_section(
             None => d.coord_graph,
             Some("centres") => super::CoordGraphKind::Centres,
             Some("lanes") => super::CoordGraphKind::Lanes,
+            Some("auto") => super::CoordGraphKind::Auto,
             Some(other) => {
                 return Err(cx.err(
                     None,
                     "sim.coord_graph",
                     format!(
-                        "unknown coordination graph '{other}' (expected \"centres\" or \"lanes\")"
+                        "unknown coordination graph '{other}' (expected \"auto\", \"lanes\" or \"centres\")"
                     ),
                 ))
             }

@@ -147,6 +147,11 @@ pub struct MissionReport {
     /// finer than 1 m) it can exceed them by up to `exit_radius / edge` steps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bound_s: Option<f64>,
+    /// Planned coordination: the graph the first joint plan stands on, `"lanes"` or
+    /// `"centres"` (`sim.coord_graph`; with `"auto"`, centres where the joint search found no
+    /// plan on lanes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_graph: Option<String>,
     /// Planned coordination: the first joint plan's makespan, seconds (its steps until the
     /// last robot has left, at `sim.max_speed` a graph edge). Over `bound_s`: what planning
     /// the robots together costs.

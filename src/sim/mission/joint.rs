@@ -200,12 +200,14 @@ pub fn plan_from_on(
         clearance: floor.inflated.radius + floor.inflated.margin,
         unknown_is_free: floor.unknown_is_free,
     });
-    let lanes = walls.filter(|_| scn.sim.coord_graph == crate::scenario::CoordGraphKind::Lanes);
+    use crate::scenario::CoordGraphKind;
+    let lanes = walls.filter(|_| scn.sim.coord_graph != CoordGraphKind::Centres);
     let shortcuts = walls.filter(|_| scn.sim.shortcuts);
     let cfg = crate::coord::CoordConfig {
         margin: scn.sim.coord_margin,
         memory_budget,
         lanes,
+        centres_fallback: scn.sim.coord_graph == CoordGraphKind::Auto,
         shortcuts,
         ties: match scn.sim.coord_ties {
             crate::scenario::CoordTies::Line => crate::coord::lacam::Ties::Line,

@@ -195,6 +195,8 @@ struct Stats {
     makespan_steps: u32,
     critical_steps: Option<u32>,
     edge_m: f64,
+    /// The first plan's graph: `"lanes"` or `"centres"`.
+    graph: &'static str,
     /// Whether the first plan's steps were measured (at the first tick: where each robot
     /// leaves needs the exits).
     measured: bool,
@@ -210,6 +212,7 @@ impl<T: Targets> Planned<T> {
         let stats = Stats {
             bound_steps: coord.bound_steps,
             edge_m: coord.graph.cell,
+            graph: if coord.on_lanes { "lanes" } else { "centres" },
             wait_s: vec![0.0; coord.schedule.routes.len()],
             ..Stats::default()
         };
@@ -283,6 +286,7 @@ impl<T: Targets> Coordinator for Planned<T> {
         let step_s = s.edge_m / st.scn.sim.max_speed;
         let planned = s.makespan_steps as f64 * step_s;
         report.bound_s = Some(s.bound_steps as f64 * step_s);
+        report.plan_graph = Some(s.graph.to_string());
         report.plan_makespan_s = Some(planned);
         report.plan_critical_s = s.critical_steps.map(|c| c as f64 * step_s);
         report.executed_over_planned = report
@@ -357,10 +361,19 @@ impl<T: Targets> Planned<T> {
                     Some(j) => return Some(j),
                     None => {
                         ex.going[i] = true;
-                        ex.target[i] = straight_to(st, ex, i, p) as u32;
-                        let fractions = ex.scratch.release_fractions();
+                        let q = straight_to(st, ex, i, p);
+                        ex.target[i] = q as u32;
                         ex.release[i].clear();
-                        ex.release[i].extend_from_slice(fractions);
+                        // The fractions are those of the drive `shortcut` found, which
+                        // `straight_to` does not take when its way is not clear now: only a
+                        // drive past stops has any. (Taken for a drive to `p + 1`, they
+                        // released stops it had not passed, and the robots waiting for those
+                        // drove into its way: the lanes deadlock of warehouse-s1003-n16.)
+                        if q > p + 1 {
+                            let fractions = ex.scratch.release_fractions();
+                            debug_assert_eq!(fractions.len(), q - p + 1);
+                            ex.release[i].extend_from_slice(fractions);
+                        }
                     }
                 }
             }
