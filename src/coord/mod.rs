@@ -245,8 +245,8 @@ pub struct Coordination {
 enum Fallbacks {
     /// Prioritized planning, then serving the robots one after another.
     All,
-    /// None: LaCAM's failure is the answer (another graph is tried next).
-    None,
+    /// LaCAM only: its failure is the answer (another graph is tried next).
+    LacamOnly,
 }
 
 impl Coordination {
@@ -267,7 +267,7 @@ impl Coordination {
     ) -> Result<Self, CoordError> {
         let lanes_apply = cfg.lanes.is_some() && CoordGraph::block_cells(grid.resolution()) == 1;
         if lanes_apply && cfg.centres_fallback {
-            match Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::None) {
+            match Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::LacamOnly) {
                 Err(CoordError::Infeasible { .. }) => {}
                 done => return done,
             }
@@ -436,7 +436,7 @@ impl Coordination {
         }
         let plan = match (plan, failure) {
             (Some(p), _) => p,
-            (None, Some(f)) if f.exhausted || fallbacks == Fallbacks::None => {
+            (None, Some(f)) if f.exhausted || fallbacks == Fallbacks::LacamOnly => {
                 return Err(infeasible(&f, robots, &graph))
             }
             (None, Some(f)) => lacam::prioritized(&problem)
