@@ -154,3 +154,163 @@ fn walls_rebuilt_mid_mission_stay_untouched() {
     assert!(!r.deadlock);
     assert!(r.success, "{:?} {:?}", r.failure, r.events);
 }
+
+/// A disc standing within rounding of the buffer from a wall, commanded into it (a slip's
+/// turn), is held off it whatever the exact gap: parry's shape cast with a target distance
+/// reports no hit at 0.07999 m against the 0.08 m buffer, so the monitor also asks a proximity
+/// query (the cause of warehouse-1088-centres.toml below). The walls of that mission's floor,
+/// its robot's position and command at 53.1 s, every gap in 0.0790..0.0810 m.
+#[test]
+fn a_disc_at_the_buffer_from_a_wall_is_held_off_it() {
+    use rescue_sim::sim::safety::{self, BUFFER};
+    use rescue_sim::sim::world::World;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/regressions/warehouse-1088-centres.toml");
+    let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let w = World::new(&scn.grid, &scn.grid.blocked_mask(false), 0.1);
+    let tick = 0.1;
+    let x = 47.965911865234375;
+    let top = 37.0;
+    let mut held = 0;
+    for k in 0..=2000 {
+        let gap = 0.079 + k as f64 * 1e-6;
+        let p = [x, top - 0.8 - gap];
+        let v = safety::limit(
+            &w,
+            p,
+            0.8,
+            [0.7436570723286109, 0.6685612603012826],
+            tick,
+            &[],
+        );
+        // Closer than half the buffer never; within the buffer, nothing into the wall.
+        let after = gap - v[1] * tick;
+        assert!(
+            after >= BUFFER / 2.0 - 1e-6,
+            "gap {gap}: {v:?} leaves {after}"
+        );
+        if gap <= BUFFER - 1e-6 {
+            assert!(v[1] <= 1e-3, "gap {gap}: {v:?} drives into the wall");
+            held += 1;
+        }
+        // Along the wall it still drives.
+        assert!(v[0] > 0.7, "gap {gap}: {v:?}");
+    }
+    assert!(held > 900);
+    // The mission's own position: the disc's top 0.07999 m below the wall.
+    let v = safety::limit(
+        &w,
+        [x, 36.12001037597656],
+        0.8,
+        [0.7436570723286109, 0.6685612603012826],
+        tick,
+        &[],
+    );
+    assert!(v[1] <= 1e-3, "{v:?}");
+}
+
+/// A disc within the buffer of another disc, commanded slightly toward it, slides along it
+/// (the gap never shrinks) instead of freezing; straight at it, it stops. Frozen, two robots
+/// that each steered back to their own routes slightly toward the other stood face to face
+/// until the watchdog ended the mission (the three lanes missions below).
+#[test]
+fn a_disc_within_the_buffer_of_another_slides_along_it() {
+    use rescue_sim::sim::safety::{self, Obstacle};
+    use rescue_sim::sim::world::World;
+    let w = World::with_walls(vec![[0.0, 0.0, 30.0, 1.0], [0.0, 29.0, 30.0, 30.0]], 0.1);
+    let tick = 0.1;
+    let p = [10.0, 10.0];
+    // The other disc up and to the right, 0.03 m away (its radius grown by nothing: it stands).
+    let d = 1.6 + 0.03;
+    let (ux, uy) = (0.7f64, 0.71f64);
+    let n = ux.hypot(uy);
+    let other = Obstacle {
+        centre: [p[0] + d * ux / n, p[1] + d * uy / n],
+        radius: 0.8,
+    };
+    // Toward its own route, down and to the right, with a small component toward the other.
+    let v = safety::limit(&w, p, 0.8, [0.76, -0.65], tick, &[other]);
+    assert!(v[0].hypot(v[1]) > 0.5, "frozen: {v:?}");
+    let q = [p[0] + v[0] * tick, p[1] + v[1] * tick];
+    let gap = |a: [f64; 2]| (a[0] - other.centre[0]).hypot(a[1] - other.centre[1]) - 1.6;
+    assert!(gap(q) >= gap(p) - 1e-9, "{} -> {}", gap(p), gap(q));
+    // Straight at it: nothing is left of the command.
+    let v = safety::limit(&w, p, 0.8, [0.7, 0.71], tick, &[other]);
+    assert!(v[0].hypot(v[1]) < 1e-6, "{v:?}");
+}
+
+/// Runs a regression mission of `tests/data/regressions`.
+fn regression(name: &str) -> rescue_sim::sim::MissionReport {
+    use rescue_sim::sim::{Mission, MissionOptions, NoopRecorder};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/regressions")
+        .join(name);
+    let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let plans = Plans::solve(&scn).expect("plans");
+    Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder)
+}
+
+/// The mission that found the wall case above: r3 touched the top wall of a warehouse floor
+/// at 53.22 s (tests/data/regressions/warehouse-1088-centres.toml).
+#[test]
+fn a_slip_at_the_buffer_from_a_wall_touches_nothing() {
+    let r = regression("warehouse-1088-centres.toml");
+    assert_eq!(
+        (r.wall_contacts(), r.robot_contacts),
+        (0, 0),
+        "{:?}",
+        r.events
+    );
+    assert!(r.success, "{:?} {:?}", r.failure, r.events);
+}
+
+/// A slip pushed a robot 0.9 m off its straight drive beside a robot standing at its stop;
+/// both were frozen by the monitor and the mission ended in a deadlock at 86.8 s
+/// (tests/data/regressions/rooms-1001-lanes.toml).
+#[test]
+fn slip_off_a_straight_drive_steers_back_without_a_deadlock() {
+    let r = regression("rooms-1001-lanes.toml");
+    assert!(!r.deadlock, "{:?}", r.failure);
+    assert_eq!((r.wall_contacts(), r.robot_contacts), (0, 0));
+    assert!(r.success, "{:?}", r.failure);
+}
+
+/// Two robots passing on rows 2 m apart, one slipped toward the other's row: frozen face to
+/// face before the monitor slid discs along each other (crowd-1006-lanes.toml,
+/// corridor-1052-lanes.toml).
+#[test]
+fn slip_into_a_passing_lane_slides_along_the_other_disc() {
+    for name in ["crowd-1006-lanes.toml", "corridor-1052-lanes.toml"] {
+        let r = regression(name);
+        assert!(!r.deadlock, "{name}: {:?}", r.failure);
+        assert_eq!((r.wall_contacts(), r.robot_contacts), (0, 0), "{name}");
+        // crowd-1006's v15 lies where a collapse cut it off (as on the cell centres).
+        let ok = r.success
+            || r.failure
+                .as_deref()
+                .is_some_and(|f| f.starts_with("unreachable: v15 ("));
+        assert!(ok, "{name}: {:?}", r.failure);
+    }
+}
+
+/// A robot trapped 0.03 m off its stop, its centre in the inflated zone, is freed by the clear
+/// that opens its way out (judged from its stop), so the others' plans never drive into its
+/// disc (tests/data/regressions/rooms-1082-lanes.toml).
+#[test]
+fn a_trapped_robot_off_its_stop_is_freed_when_a_clear_opens_its_way() {
+    let r = regression("rooms-1082-lanes.toml");
+    assert_eq!(
+        (r.wall_contacts(), r.robot_contacts),
+        (0, 0),
+        "{:?}",
+        r.events
+    );
+    assert!(
+        r.events
+            .iter()
+            .any(|e| e.contains("r4 can reach an exit again")),
+        "{:?}",
+        r.events
+    );
+    assert!(r.success, "{:?}", r.failure);
+}

@@ -58,7 +58,9 @@ pub fn limit(
         pose: Pose::from_translation(Vector::new(pos[0] as Real, pos[1] as Real)),
         tick,
     };
+    let v = slide_near_walls(world, &disc, v);
     let v = slide(world, &disc, v);
+    let v = slide_discs(pos, radius, v, others);
     let frac = wall_fraction(world, &disc, v, speed).min(disc_fraction(&disc, v, others));
     [v[0] * frac, v[1] * frac]
 }
@@ -68,6 +70,36 @@ struct Disc {
     ball: Ball,
     pose: Pose,
     tick: f64,
+}
+
+/// Walls already within [`BUFFER`]: drops the velocity component into each (a proximity query,
+/// not a cast). Parry's shape cast with a target distance misses a wall the disc stands at
+/// that distance to within rounding (0.07999 m against the buffer's 0.08: no hit, so neither
+/// [`slide`] nor [`wall_fraction`] held the command, and a slip drove the disc into the wall:
+/// warehouse-s1088-n4 on the cell centres, `tests/data/regressions`).
+fn slide_near_walls(world: &World, d: &Disc, mut v: [f64; 2]) -> [f64; 2] {
+    let grown = Ball::new(d.ball.radius + BUFFER as Real);
+    let pipeline = world
+        .monitor_physics()
+        .query_pipeline_with_filter(QueryFilter::only_fixed());
+    for (_, collider) in pipeline.intersect_shape(d.pose, &grown) {
+        let Ok(Some(c)) = query::contact(
+            &d.pose,
+            &d.ball,
+            collider.position(),
+            collider.shape(),
+            BUFFER as Real,
+        ) else {
+            continue;
+        };
+        // `normal1` points from the robot toward the wall.
+        let n = c.normal1;
+        let into = v[0] * n.x as f64 + v[1] * n.y as f64;
+        if into > 0.0 {
+            v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
+        }
+    }
+    v
 }
 
 /// Walls: slides `v` along the first wall met (drops the velocity component into it), twice at
@@ -91,6 +123,30 @@ fn slide(world: &World, d: &Disc, mut v: [f64; 2]) -> [f64; 2] {
             break;
         }
         v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
+    }
+    v
+}
+
+/// Other discs: drops the velocity component toward each grown disc already within [`BUFFER`]
+/// (it slides along it, as along a wall: moving square to the line between the centres only
+/// ever widens the gap). Without this, a disc pushed within the buffer (by noise, or because
+/// the other is grown by its travel) froze whenever its command had the smallest component
+/// toward the other; two robots that stood so, each steering back to its own route slightly
+/// toward the other, were held face to face until the watchdog ended the mission (the lanes
+/// deadlocks of rooms-s1001-n9, crowd-s1006-n12 and corridor-s1052-n9,
+/// `tests/data/regressions`).
+fn slide_discs(pos: [f64; 2], radius: f64, mut v: [f64; 2], others: &[Obstacle]) -> [f64; 2] {
+    for o in others {
+        let (dx, dy) = (o.centre[0] - pos[0], o.centre[1] - pos[1]);
+        let d = dx.hypot(dy);
+        if d <= 1e-9 || d - radius - o.radius >= BUFFER {
+            continue;
+        }
+        let (nx, ny) = (dx / d, dy / d);
+        let toward = v[0] * nx + v[1] * ny;
+        if toward > 0.0 {
+            v = [v[0] - toward * nx, v[1] - toward * ny];
+        }
     }
     v
 }

@@ -42,7 +42,9 @@ pub(crate) fn contacts(
     started: &[(ColliderHandle, ColliderHandle)],
 ) {
     for &(a, b) in started {
-        let of = |c: ColliderHandle| st.robots.iter().position(|r| r.collider == c && r.active());
+        // A trapped robot keeps its disc (a contact with it is one between robots); a failed
+        // robot's body is gone, its disc rubble.
+        let of = |c: ColliderHandle| st.robots.iter().position(|r| r.collider == c && r.inside());
         match (of(a), of(b)) {
             (Some(i), Some(j)) => {
                 st.measures.robot_contacts += 1;

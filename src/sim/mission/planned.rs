@@ -141,15 +141,26 @@ impl Execution {
         self.reached[i] = self.reached[i].max(at);
     }
 
-    /// Robot `i` at `pos` on a straight drive (not cut short): the point it steers for, one
-    /// edge ahead of its position's projection on the segment (so that a robot pushed off the
+    /// Robot `i` at `pos` on a straight drive (not cut short): the point it steers for, pure
+    /// pursuit of the segment with a lookahead of one edge (so that a robot pushed off the
     /// segment steers back onto it, where the drive's tests and releases hold, instead of
     /// heading for the far end from where it was pushed to); `None` on a drive to the next stop.
+    ///
+    /// The point is where the lookahead circle around the robot meets the segment ahead, or,
+    /// when the robot is farther off than the lookahead, its foot on the segment: it heads back
+    /// across before along. (Aiming one edge ahead of the foot whatever the offset, a robot
+    /// pushed 0.9 m off by a slip steered diagonally, with a component toward a robot standing
+    /// beside the segment; the collision monitor held both face to face and the watchdog ended
+    /// the mission: the lanes deadlock of rooms-s1001-n9, `tests/data/regressions`.)
     fn pursuit_point(&self, i: usize, pos: [f64; 2]) -> Option<[f64; 2]> {
         let (a, b, dot) = self.on_drive(i, pos)?;
         let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
         let len = ux.hypot(uy);
-        let t = ((dot / len + self.coord.graph.cell) / len).clamp(0.0, 1.0);
+        let foot = dot / len;
+        let off = ((pos[0] - a[0]) * uy - (pos[1] - a[1]) * ux).abs() / len;
+        let look = self.coord.graph.cell;
+        let ahead = (look * look - off * off).max(0.0).sqrt();
+        let t = ((foot + ahead) / len).clamp(0.0, 1.0);
         Some([a[0] + t * ux, a[1] + t * uy])
     }
 

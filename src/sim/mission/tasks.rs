@@ -352,11 +352,19 @@ fn reroute_kept_trips(
 
 /// The trapped robots that can reach a usable exit again from where they stand, with that exit:
 /// a round may free them ([`free_robots_trapped`] once a joint plan takes them).
+///
+/// Where a robot stands is judged as [`check_reachability`] judged it when it trapped the
+/// robot: from the stop it was planned from (an admissible cell), its centre only when it
+/// stood at none. (Judged from its centre, a robot that stood 0.03 m off a stop of a lane
+/// 0.2 m from a wall, in the inflated zone, was never freed once a clear opened its way out;
+/// the plans of the others, which leave a trapped robot out, drove them into its disc:
+/// rooms-s1082-n4, `tests/data/regressions`.)
 pub(crate) fn freeable(st: &MissionState<'_>) -> Vec<(usize, usize)> {
     (0..st.robots.len())
         .filter(|&k| matches!(st.robots[k].state, RobotState::Trapped { .. }))
         .filter_map(|k| {
-            let cell = st.nav().cell_at(st.robots[k].pos);
+            let r = &st.robots[k];
+            let cell = st.nav().cell_at(r.trapped_at().unwrap_or(r.pos));
             st.best_exit_from(cell).map(|e| (k, e))
         })
         .collect()
