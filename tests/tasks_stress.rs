@@ -8,7 +8,9 @@
 //!
 //! CI runs 12 seeds; `RESCUE_SIM_STRESS_SEEDS=440..700` (and `RESCUE_SIM_STRESS_ROBOTS=16`)
 //! runs a wider study. Seven bugs were found this way, each with its mission in
-//! `tests/data/regressions` (the first-trips fallback: the test at the end of this file).
+//! `tests/data/regressions` (the first-trips fallback: the test at the end of this file), and
+//! four more in session 19 on the lanes graph (`RESCUE_SIM_STRESS_SIM='coord_graph = "lanes"'`
+//! puts extra `[sim]` lines into every case): their tests are in `tests/sim_safety.rs`.
 
 mod common;
 
