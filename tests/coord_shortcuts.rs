@@ -391,7 +391,7 @@ fn repaired_routes_keep_to_the_line() {
 /// beside a robot standing in a passing niche, and, steering for the drive's far end, could
 /// only go on by coming nearer to it: the monitor held it there and the mission ended in a
 /// deadlock (golden `corridor-s11-n2`, seed 1, when straight drives became the default). A
-/// robot on a drive now steers for a point one edge ahead on the segment.
+/// robot on a drive now pursues its segment (`Execution::pursuit_point`).
 #[test]
 fn a_robot_pushed_off_its_drive_steers_back_onto_it() {
     let scn = Scenario::load(std::path::Path::new(
