@@ -143,12 +143,7 @@ fn wall_queries_see_rebuilt_walls_before_the_next_step() {
 /// way and succeeds; the test above pins the cause itself.
 #[test]
 fn walls_rebuilt_mid_mission_stay_untouched() {
-    use rescue_sim::sim::{Mission, MissionOptions, NoopRecorder};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/regressions/dead-end-403-events.toml");
-    let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
-    let plans = Plans::solve(&scn).expect("plans");
-    let r = Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder);
+    let r = regression("dead-end-403-events.toml");
     assert_eq!(r.wall_contacts(), 0, "{:?}", r.events);
     assert_eq!(r.robot_contacts, 0);
     assert!(!r.deadlock);
@@ -164,9 +159,7 @@ fn walls_rebuilt_mid_mission_stay_untouched() {
 fn a_disc_at_the_buffer_from_a_wall_is_held_off_it() {
     use rescue_sim::sim::safety::{self, BUFFER};
     use rescue_sim::sim::world::World;
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/regressions/warehouse-1088-centres.toml");
-    let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let scn = regression_scenario("warehouse-1088-centres.toml");
     let w = World::new(&scn.grid, &scn.grid.blocked_mask(false), 0.1);
     let tick = 0.1;
     let x = 47.965911865234375;
@@ -239,13 +232,18 @@ fn a_disc_within_the_buffer_of_another_slides_along_it() {
     assert!(v[0].hypot(v[1]) < 1e-6, "{v:?}");
 }
 
-/// Runs a regression mission of `tests/data/regressions`.
-fn regression(name: &str) -> rescue_sim::sim::MissionReport {
-    use rescue_sim::sim::{Mission, MissionOptions, NoopRecorder};
+/// A regression scenario of `tests/data/regressions`.
+fn regression_scenario(name: &str) -> Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/regressions")
         .join(name);
-    let scn = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs a regression mission of `tests/data/regressions`.
+fn regression(name: &str) -> rescue_sim::sim::MissionReport {
+    use rescue_sim::sim::{Mission, MissionOptions, NoopRecorder};
+    let scn = regression_scenario(name);
     let plans = Plans::solve(&scn).expect("plans");
     Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder)
 }
