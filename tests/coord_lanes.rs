@@ -8,7 +8,8 @@ mod common;
 use rayon::prelude::*;
 
 use rescue_sim::coord::{
-    CoordConfig, CoordError, CoordGraph, Coordination, GoalInput, Lanes, RobotInput,
+    lanes_better, lanes_worth_trying, CoordConfig, CoordError, CoordGraph, Coordination, GoalInput,
+    GraphChoice, Lanes, RobotInput,
 };
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::map::{Cell, OccupancyGrid};
@@ -219,18 +220,19 @@ fn families_with_lanes_complete_without_contact() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// `sim.coord_graph = "auto"` plans on lanes where the
-/// joint search finds a plan there: the 4 m closed corridor, which has no plan on the cell
-/// centres, gets the lanes graph's plan, and the report says which graph it stands on.
+/// `sim.coord_graph = "auto"` plans on lanes where the cell centres have no plan: the 4 m
+/// closed corridor, one lane on the centres (two robots cannot pass), gets the lanes graph's
+/// plan, and the report says which graph it stands on.
 #[test]
-fn auto_plans_on_lanes_where_the_search_finds_a_plan_there() {
+fn auto_plans_on_lanes_where_the_centres_have_no_plan() {
     let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/golden/dead-end-s51-n2.toml");
     let mut scn = Scenario::load(&file).expect("golden scenario");
     scn.sim.coord_graph = CoordGraphKind::Auto;
     let plans = Plans::solve(&scn).expect("plans");
     let auto = plan_coordination(&scn, &plans).expect("a plan on lanes");
-    assert!(auto.on_lanes && !auto.lanes_failed);
+    assert!(auto.on_lanes);
+    assert_eq!(auto.choice, GraphChoice::CentresInfeasible);
     let lanes = plan_coordination(&with_lanes(scn.clone()), &plans).expect("lanes");
     assert_eq!(auto.plan.routes, lanes.plan.routes);
     assert_eq!(auto.margin, lanes.margin);
@@ -239,6 +241,76 @@ fn auto_plans_on_lanes_where_the_search_finds_a_plan_there() {
         common::assert_clean(&r);
         assert_eq!(r.plan_graph.as_deref(), Some("lanes"));
     }
+}
+
+/// "auto" (the default): a small team whose plan on the cell centres is near its bound keeps
+/// it and never searches lanes; `maps/rescue.toml`, 3 robots (on lanes first, as "auto" was in
+/// sessions 18 and 19, 23 of its 100 seeds lost a victim: docs/coordination.md, "Auto").
+#[test]
+fn auto_keeps_the_cell_centres_for_a_plan_near_its_bound() {
+    let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("maps/rescue.toml");
+    let scn = Scenario::load(&file).expect("maps/rescue.toml");
+    assert_eq!(scn.sim.coord_graph, CoordGraphKind::Auto, "the default");
+    let plans = Plans::solve(&scn).expect("plans");
+    let auto = plan_coordination(&scn, &plans).expect("a plan");
+    assert!(!auto.on_lanes);
+    assert_eq!(auto.choice, GraphChoice::NearBound);
+    assert!(!lanes_worth_trying(auto.plan.makespan, auto.bound_steps));
+    let mut centres = scn.clone();
+    centres.sim.coord_graph = CoordGraphKind::Centres;
+    let alone = plan_coordination(&centres, &plans).expect("a plan on the centres");
+    assert_eq!(auto.plan.routes, alone.plan.routes);
+}
+
+/// "auto" on a crowded floor: 16 robots on the corridor family (seed 3), whose plan on the
+/// centres is far above its bound, get the lanes graph's plan, the very plan "lanes" makes,
+/// because it is shorter by more than the gain asked; the mission is clean.
+#[test]
+fn auto_takes_the_lanes_plan_where_it_is_shorter() {
+    let scn = family(Family::Corridor, 3, 16);
+    assert_eq!(scn.sim.coord_graph, CoordGraphKind::Auto, "the default");
+    let plans = Plans::solve(&scn).expect("plans");
+    let auto = plan_coordination(&scn, &plans).expect("a plan");
+    let GraphChoice::Compared { centres, lanes } = auto.choice else {
+        panic!("both graphs were to be planned: {:?}", auto.choice);
+    };
+    assert!(
+        auto.on_lanes && lanes_better(centres, lanes),
+        "{centres} {lanes}"
+    );
+    assert_eq!(lanes, u64::from(auto.plan.makespan));
+    let mut on_centres = scn.clone();
+    on_centres.sim.coord_graph = CoordGraphKind::Centres;
+    let c = plan_coordination(&on_centres, &plans).expect("centres");
+    assert_eq!(centres, u64::from(c.plan.makespan));
+    assert!(lanes_worth_trying(c.plan.makespan, c.bound_steps));
+    let l = plan_coordination(&with_lanes(scn.clone()), &plans).expect("lanes");
+    assert_eq!(auto.plan.routes, l.plan.routes);
+    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
+    let r = &run_seeds(&scn, &plans, &prepared, 1..=1, None)[0];
+    common::assert_clean(r);
+    assert_eq!(r.plan_graph.as_deref(), Some("lanes"));
+}
+
+/// The two thresholds of "auto" at their edges, in exact integer arithmetic: lanes are tried
+/// above 1.2 times the bound, not at it; a lanes plan is taken at 0.9 of the centres' objective,
+/// not above it; a zero bound (every robot at its exit) never tries lanes.
+#[test]
+fn the_auto_thresholds_hold_at_their_edges() {
+    assert!(!lanes_worth_trying(120, 100));
+    assert!(lanes_worth_trying(121, 100));
+    assert!(!lanes_worth_trying(6, 5));
+    assert!(lanes_worth_trying(7, 5));
+    assert!(!lanes_worth_trying(0, 0));
+    assert!(lanes_worth_trying(1, 0));
+    assert!(lanes_better(100, 90));
+    assert!(!lanes_better(100, 91));
+    assert!(!lanes_better(10, 10));
+    assert!(lanes_worth_trying(u32::MAX, u32::MAX / 2));
+    assert!(!lanes_better(
+        u64::from(u32::MAX) * 1000,
+        u64::from(u32::MAX) * 1000
+    ));
 }
 
 /// Where two-way traffic fills both lanes of the rooms family's corridor, LaCAM finds no plan
@@ -254,7 +326,8 @@ fn auto_falls_back_to_the_cell_centres_where_lanes_jam() {
         other => panic!("lanes were expected to run out of budget here: {other:?}"),
     }
     let c = plan_coordination(&scn, &plans).expect("a plan on the cell centres");
-    assert!(!c.on_lanes && c.lanes_failed);
+    assert!(!c.on_lanes);
+    assert_eq!(c.choice, GraphChoice::LanesFailed);
     let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
     assert_eq!(c.schedule.check_pairwise(&c.graph, &radii, c.margin), None);
     let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
@@ -263,12 +336,12 @@ fn auto_falls_back_to_the_cell_centres_where_lanes_jam() {
     assert_eq!(r.plan_graph.as_deref(), Some("centres"));
 }
 
-/// The edge of the fallback: robots standing 1.99 m apart, as two lanes of a corridor hold
-/// them (closer than the 2.0 m the cell centres keep, farther than the 1.98 m of lanes). A plan
-/// made on the centres because the search on lanes failed keeps the lanes graph's margin, so
-/// the same robots are not "too close" for it; asked for the centres alone, they are.
+/// The edge of the margin: robots standing 1.99 m apart, as two lanes of a corridor hold them
+/// (closer than the 2.0 m the cell centres keep, farther than the 1.98 m of lanes). A plan
+/// "auto" makes on the centres keeps the lanes graph's margin, so the same robots are not "too
+/// close" for it; asked for the centres alone, they are.
 #[test]
-fn a_fallback_to_the_centres_keeps_the_lanes_margin() {
+fn auto_on_the_centres_keeps_the_lanes_margin() {
     let (w, h) = (16usize, 16usize);
     let cells: Vec<Cell> = (0..w * h)
         .map(|i| {
@@ -312,7 +385,7 @@ fn a_fallback_to_the_centres_keeps_the_lanes_margin() {
         clearance: 1.0,
         unknown_is_free: false,
     };
-    // A budget too small for any LaCAM search: the plan comes from the fallbacks.
+    // A budget too small for any LaCAM search: the plan comes from the centres' fallbacks.
     let cfg = CoordConfig {
         memory_budget: 1,
         lanes: Some(lanes),
@@ -320,7 +393,7 @@ fn a_fallback_to_the_centres_keeps_the_lanes_margin() {
         ..CoordConfig::default()
     };
     let c = Coordination::plan(&grid, &admissible, &goals, &robots, cfg).expect("a plan");
-    assert!(!c.on_lanes && c.lanes_failed);
+    assert!(!c.on_lanes);
     assert!((c.margin - (0.4 - rescue_sim::coord::lanes::LANE_SLACK)).abs() < 1e-12);
     assert_eq!(
         c.schedule.check_pairwise(&c.graph, &[0.8, 0.8], c.margin),

@@ -22,6 +22,9 @@ fn family(kind: Family, seed: u64, robots: usize, refine: u32) -> Scenario {
     // which is a search on the plan of its own): these tests compare the neighbourhoods' plan
     // with LaCAM's.
     scn.sim.shortcuts = false;
+    // On one graph: "auto" (the default) may choose the other graph for the plain and the
+    // refined plan of the same problem, and these tests compare two plans of one search.
+    scn.sim.coord_graph = rescue_sim::scenario::CoordGraphKind::Centres;
     scn
 }
 

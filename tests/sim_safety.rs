@@ -1,6 +1,8 @@
 //! The collision monitor: with it on (the default), actuation noise at the paper's slip figure
 //! doubled and heading noise of 90 degrees touch no wall and no robot on the paper map.
 
+mod common;
+
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{NoiseConfig, Scenario};
 use rescue_sim::sim::{run_seeds, Prepared};
@@ -159,7 +161,7 @@ fn walls_rebuilt_mid_mission_stay_untouched() {
 fn a_disc_at_the_buffer_from_a_wall_is_held_off_it() {
     use rescue_sim::sim::safety::{self, BUFFER};
     use rescue_sim::sim::world::World;
-    let scn = regression_scenario("warehouse-1088-centres.toml");
+    let scn = common::regression_scenario("warehouse-1088-centres.toml");
     let w = World::new(&scn.grid, &scn.grid.blocked_mask(false), 0.1);
     let tick = 0.1;
     let x = 47.965911865234375;
@@ -232,18 +234,101 @@ fn a_disc_within_the_buffer_of_another_slides_along_it() {
     assert!(v[0].hypot(v[1]) < 1e-6, "{v:?}");
 }
 
-/// A regression scenario of `tests/data/regressions`.
-fn regression_scenario(name: &str) -> Scenario {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/regressions")
-        .join(name);
-    Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
+/// Within the buffer of a wall and of another disc at once (a corner the two make), the
+/// command moves into neither: the one allowed nearest it, zero when it points out of the
+/// wedge they leave, a slide along the wall when it points into the wall only. Dropping the
+/// components one after the other (wall, then disc: session 19) put a component back into the
+/// wall, held then only by a cast that misses at the buffer's exact distance. The walls and
+/// command of `a_disc_at_the_buffer_from_a_wall_is_held_off_it`, another disc below and to the
+/// right, 0.03 m off; every wall gap within the buffer from 0.079 m, in 1e-6 m steps.
+#[test]
+fn a_disc_in_the_buffer_of_a_wall_and_a_disc_moves_into_neither() {
+    use rescue_sim::sim::safety::{self, Obstacle};
+    use rescue_sim::sim::world::World;
+    let scn = common::regression_scenario("warehouse-1088-centres.toml");
+    let w = World::new(&scn.grid, &scn.grid.blocked_mask(false), 0.1);
+    let tick = 0.1;
+    let (x, top) = (47.965911865234375, 37.0);
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    for k in 0..1000 {
+        let gap = 0.079 + k as f64 * 1e-6;
+        let p = [x, top - 0.8 - gap];
+        let d = 1.6 + 0.03;
+        let other = Obstacle {
+            centre: [p[0] + d * s, p[1] - d * s],
+            radius: 0.8,
+        };
+        let toward_other = |v: [f64; 2]| (v[0] - v[1]) * s;
+        // Up and to the right: the wall takes the up, the disc the right; nothing is left.
+        let v = safety::limit(
+            &w,
+            p,
+            0.8,
+            [0.7436570723286109, 0.6685612603012826],
+            tick,
+            &[other],
+        );
+        assert!(v[1] <= 1e-9, "gap {gap}: {v:?} drives into the wall");
+        assert!(
+            toward_other(v) <= 1e-9,
+            "gap {gap}: {v:?} drives into the disc"
+        );
+        assert!(v[0].hypot(v[1]) < 1e-9, "gap {gap}: {v:?}");
+        // Up and to the left: it slides left along the wall, away from the disc.
+        let v = safety::limit(
+            &w,
+            p,
+            0.8,
+            [-0.7436570723286109, 0.6685612603012826],
+            tick,
+            &[other],
+        );
+        // (Off the wall by parry's f32 normals' rounding at most.)
+        assert!(v[1] <= 1e-9 && v[1] > -1e-4, "gap {gap}: {v:?}");
+        assert!(toward_other(v) <= 0.0, "gap {gap}: {v:?}");
+        assert!(v[0] < -0.7, "gap {gap}: {v:?}");
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+    /// `safety::project_onto_cone` against brute force: of every vector on a fine grid over the
+    /// square around the command that moves into no half-plane (the origin included), none is
+    /// nearer the command than the projection, which itself moves into none.
+    #[test]
+    fn the_command_kept_off_near_obstacles_is_the_nearest_allowed(
+        vx in -1.0f64..1.0,
+        vy in -1.0f64..1.0,
+        angles in proptest::collection::vec(0.0f64..std::f64::consts::TAU, 1..5),
+    ) {
+        let v = [vx, vy];
+        let normals: Vec<[f64; 2]> = angles.iter().map(|a| [a.cos(), a.sin()]).collect();
+        let p = rescue_sim::sim::safety::project_onto_cone(v, &normals);
+        let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
+        let speed = vx.hypot(vy);
+        for n in &normals {
+            proptest::prop_assert!(dot(p, *n) <= 1e-9 * speed.max(1e-300), "{p:?} into {n:?}");
+        }
+        let dist = (p[0] - vx).hypot(p[1] - vy);
+        let steps = 400;
+        let h = 2.0 * speed / steps as f64;
+        let mut best = speed; // the origin
+        for i in 0..=steps {
+            for j in 0..=steps {
+                let w = [vx - speed + i as f64 * h, vy - speed + j as f64 * h];
+                if normals.iter().all(|n| dot(w, *n) <= 0.0) {
+                    best = best.min((w[0] - vx).hypot(w[1] - vy));
+                }
+            }
+        }
+        proptest::prop_assert!(dist <= best + 1e-12, "{p:?} at {dist}, a grid point at {best}");
+    }
 }
 
 /// Runs a regression mission of `tests/data/regressions`.
 fn regression(name: &str) -> rescue_sim::sim::MissionReport {
     use rescue_sim::sim::{Mission, MissionOptions, NoopRecorder};
-    let scn = regression_scenario(name);
+    let scn = common::regression_scenario(name);
     let plans = Plans::solve(&scn).expect("plans");
     Mission::new(&scn, &plans, MissionOptions::default()).run(&mut NoopRecorder)
 }

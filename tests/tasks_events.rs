@@ -546,10 +546,7 @@ fn victims_found_beside_walls_and_the_border_are_rescued() {
 }
 
 fn regression(name: &str) -> (MissionReport, MemoryRecorder) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/regressions")
-        .join(name);
-    run(&load(&path))
+    run(&common::regression_scenario(name))
 }
 
 /// A robot that carries a victim (it takes no part in rounds) and whose next victim a failed

@@ -348,11 +348,7 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
             println!(
                 "  coordination graph (sim.coord_graph = \"{}\"): {}",
                 scn.sim.coord_graph.name(),
-                match (c.on_lanes, c.lanes_failed) {
-                    (true, _) => "lanes",
-                    (false, true) => "cell centres (no joint plan found on lanes)",
-                    (false, false) => "cell centres",
-                }
+                graph_choice(c)
             );
             let f = &c.plan.refined;
             if f.iterations > 0 {
@@ -375,6 +371,25 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// Each robot's first trip, as the mission starts it.
+/// Which graph the joint plan stands on, and why (`sim.coord_graph = "auto"` chooses).
+fn graph_choice(c: &rescue_sim::coord::Coordination) -> String {
+    use rescue_sim::coord::GraphChoice;
+    let graph = if c.on_lanes { "lanes" } else { "cell centres" };
+    match c.choice {
+        GraphChoice::Asked => graph.to_string(),
+        GraphChoice::NearBound => format!(
+            "{graph} (the plan is within {:.1}x of its bound; lanes not tried)",
+            rescue_sim::coord::AUTO_LANES_ABOVE.0 as f64
+                / rescue_sim::coord::AUTO_LANES_ABOVE.1 as f64
+        ),
+        GraphChoice::LanesFailed => format!("{graph} (no joint plan found on lanes)"),
+        GraphChoice::Compared { centres, lanes } => {
+            format!("{graph} (plan steps: {centres} on the cell centres, {lanes} on lanes)")
+        }
+        GraphChoice::CentresInfeasible => format!("{graph} (no joint plan on the cell centres)"),
+    }
+}
+
 fn print_first_trips(scn: &Scenario, prep: &Prepared) {
     if prep.everyone_out_first() {
         println!("  the first trips admit no joint plan: every robot goes out first by its best exit, and the rounds after the exits send robots back in");

@@ -203,6 +203,22 @@ pub struct JointPlan {
     pub refined: RefineStats,
 }
 
+impl JointPlan {
+    /// The plan's value under `objective`, in plan steps: its makespan, or the sum of the
+    /// steps at which the robots are out (a robot that parks: its route's last arrival).
+    pub fn cost(&self, objective: super::lns::Objective) -> u64 {
+        match objective {
+            super::lns::Objective::Makespan => u64::from(self.makespan),
+            super::lns::Objective::SumOfTimes => self
+                .routes
+                .iter()
+                .zip(&self.exits)
+                .map(|(r, e)| u64::from(e.or(r.last().map(|s| s.t)).unwrap_or(0)))
+                .sum(),
+        }
+    }
+}
+
 /// Why no joint plan came out.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchFailure {

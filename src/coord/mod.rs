@@ -73,9 +73,8 @@ pub struct CoordConfig {
     /// Standing points moved toward the walls, lanes as wide as the building allows
     /// (`sim.coord_graph = "lanes"`, [`lanes`]); `None`: cell centres.
     pub lanes: Option<Lanes>,
-    /// With `lanes`: when LaCAM finds no plan on the lanes graph, plan on the cell centres
-    /// instead (`sim.coord_graph = "auto"`), with every fallback of the search there; `false`:
-    /// the lanes graph's own fallbacks.
+    /// With `lanes`: plan on the cell centres and on lanes, and take the better plan
+    /// (`sim.coord_graph = "auto"`, [`Coordination::plan`]); `false`: on lanes only.
     pub centres_fallback: bool,
     /// The search on the first plan found (`sim.coord_refine`, [`lns`]).
     pub refine: lns::Refine,
@@ -235,9 +234,51 @@ pub struct Coordination {
     /// Whether the plan stands on the lanes graph (`false`: on the cell centres, also where
     /// lanes were asked for on a map whose blocks are several cells).
     pub on_lanes: bool,
-    /// Whether the joint search ran on the lanes graph first and found no plan there (so this
-    /// one is on the cell centres: `CoordConfig::centres_fallback`).
-    pub lanes_failed: bool,
+    /// How the graph was chosen (`sim.coord_graph = "auto"`: `CoordConfig::centres_fallback`).
+    pub choice: GraphChoice,
+}
+
+/// "auto" plans on the lanes graph too when the centres' plan is more than this above its
+/// bound (numerator, denominator: 6/5, the makespan more than 1.2 times the bound). Small teams'
+/// plans are near their bounds, and lanes, whose points are moved toward the walls, bend their
+/// routes (`docs/coordination.md`, "Lanes").
+pub const AUTO_LANES_ABOVE: (u64, u64) = (6, 5);
+
+/// "auto" takes the lanes graph's plan when its objective (makespan or sum of times, plan steps)
+/// is at most this fraction of the centres' (9/10): a lanes step is as long as a centres' one or,
+/// where a route turns between lanes, longer.
+pub const AUTO_LANES_GAIN: (u64, u64) = (9, 10);
+
+/// "auto": whether a plan on the cell centres of `makespan` steps, with a bound of `bound`,
+/// is far enough above its bound to search the lanes graph too ([`AUTO_LANES_ABOVE`]).
+pub fn lanes_worth_trying(makespan: u32, bound: u32) -> bool {
+    u64::from(makespan) * AUTO_LANES_ABOVE.1 > u64::from(bound) * AUTO_LANES_ABOVE.0
+}
+
+/// "auto": whether a lanes plan of objective `lanes` beats one of `centres` on the cell centres
+/// ([`AUTO_LANES_GAIN`]).
+pub fn lanes_better(centres: u64, lanes: u64) -> bool {
+    lanes * AUTO_LANES_GAIN.1 <= centres * AUTO_LANES_GAIN.0
+}
+
+/// How [`Coordination::plan`] chose the graph its plan stands on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraphChoice {
+    /// The one graph asked for (centres, lanes, or a map whose blocks are several cells).
+    Asked,
+    /// "auto": the centres' plan is near its bound ([`AUTO_LANES_ABOVE`]); lanes not tried.
+    NearBound,
+    /// "auto": the joint search found no plan on lanes; the centres' plan.
+    LanesFailed,
+    /// "auto": planned on both; the objective of each plan, in plan steps.
+    Compared {
+        /// The centres' plan.
+        centres: u64,
+        /// The lanes' plan.
+        lanes: u64,
+    },
+    /// "auto": no plan on the cell centres; the lanes graph's.
+    CentresInfeasible,
 }
 
 /// Which searches a plan on one graph may fall back to when LaCAM finds no plan.
@@ -253,11 +294,17 @@ impl Coordination {
     /// Plans `robots` to their victims and exits on `grid`, where robot centres may stand on
     /// the cells `admissible` marks.
     ///
-    /// With `cfg.lanes` and `cfg.centres_fallback`, on the lanes graph first; when LaCAM finds
-    /// no plan there, on the cell centres (with every fallback). Only a failed search falls
-    /// back: the other errors (a robot or goal off the graph, a goal it cannot reach, starts
-    /// too close) are the same on both graphs, whose vertices and edges are the same (lanes
-    /// move points, never add or drop an edge, and never move a start or a goal).
+    /// With `cfg.lanes` and `cfg.centres_fallback` ("auto"), on the cell centres first (with
+    /// every fallback, and the lanes graph's margin); when that plan's makespan is more than
+    /// [`AUTO_LANES_ABOVE`] times its bound, on the lanes graph too (LaCAM's four attempts,
+    /// no other fallback), whose plan is taken when its objective is at most
+    /// [`AUTO_LANES_GAIN`] of the centres'; when no plan
+    /// exists on the centres, on lanes (every fallback). Either plan is one the search made on
+    /// one graph, so everything `docs/coordination.md` argues of a plan holds of the one taken.
+    /// Only a failed search moves to the other graph: the other errors (a robot or goal off
+    /// the graph, a goal it cannot reach, starts too close) are the same on both graphs, whose
+    /// vertices and edges are the same (lanes move points, never add or drop an edge, and
+    /// never move a start or a goal). The choice is made on plan steps only: deterministic.
     pub fn plan(
         grid: &OccupancyGrid,
         admissible: &[bool],
@@ -266,26 +313,56 @@ impl Coordination {
         cfg: CoordConfig,
     ) -> Result<Self, CoordError> {
         let lanes_apply = cfg.lanes.is_some() && CoordGraph::block_cells(grid.resolution()) == 1;
-        if lanes_apply && cfg.centres_fallback {
-            match Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::LacamOnly) {
-                Err(CoordError::Infeasible { .. }) => {}
-                done => return done,
-            }
-            // The margin stays the lanes graph's: robots that stood in two lanes of the last
-            // plan (`margin - LANE_SLACK` apart) are not too close for this one.
-            let centres = CoordConfig {
-                lanes: None,
-                margin: cfg.margin - lanes::LANE_SLACK,
-                ..cfg
-            };
-            return Self::plan_on(grid, admissible, goals, robots, centres, Fallbacks::All).map(
-                |c| Self {
-                    lanes_failed: true,
-                    ..c
-                },
-            );
+        if !(lanes_apply && cfg.centres_fallback) {
+            return Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::All);
         }
-        Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::All)
+        // "auto": the cell centres first. Their margin is the lanes graph's: robots that stood
+        // in two lanes of the last plan (`margin - LANE_SLACK` apart) are not too close for it.
+        let centres_cfg = CoordConfig {
+            lanes: None,
+            margin: cfg.margin - lanes::LANE_SLACK,
+            ..cfg
+        };
+        let centres =
+            match Self::plan_on(grid, admissible, goals, robots, centres_cfg, Fallbacks::All) {
+                // No plan on the centres (a one-lane corridor two robots must pass in): lanes, with
+                // every fallback there.
+                Err(CoordError::Infeasible { .. }) => {
+                    return Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::All).map(
+                        |c| Self {
+                            choice: GraphChoice::CentresInfeasible,
+                            ..c
+                        },
+                    )
+                }
+                other => other?,
+            };
+        if !lanes_worth_trying(centres.plan.makespan, centres.bound_steps) {
+            return Ok(Self {
+                choice: GraphChoice::NearBound,
+                ..centres
+            });
+        }
+        let objective = cfg.refine.objective;
+        match Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::LacamOnly) {
+            Ok(on_lanes) => {
+                let (c, l) = (centres.plan.cost(objective), on_lanes.plan.cost(objective));
+                let choice = GraphChoice::Compared {
+                    centres: c,
+                    lanes: l,
+                };
+                if lanes_better(c, l) {
+                    Ok(Self { choice, ..on_lanes })
+                } else {
+                    Ok(Self { choice, ..centres })
+                }
+            }
+            Err(CoordError::Infeasible { .. }) => Ok(Self {
+                choice: GraphChoice::LanesFailed,
+                ..centres
+            }),
+            Err(e) => Err(e),
+        }
     }
 
     /// [`Coordination::plan`] on the one graph `cfg.lanes` says, falling back as `fallbacks`
@@ -461,7 +538,7 @@ impl Coordination {
             bound_steps,
             shortcuts: cfg.shortcuts,
             on_lanes,
-            lanes_failed: false,
+            choice: GraphChoice::Asked,
             graph,
             plan,
             schedule,

@@ -110,7 +110,7 @@ impl Default for SimConfig {
             watchdog: 30.0,
             coordination: super::CoordinationMode::Planned,
             coord_margin: crate::coord::DEFAULT_MARGIN,
-            coord_graph: super::CoordGraphKind::Centres,
+            coord_graph: super::CoordGraphKind::Auto,
             coord_refine: 200,
             shortcuts: true,
             coord_ties: super::CoordTies::Policy,

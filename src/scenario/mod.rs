@@ -118,14 +118,15 @@ impl NoiseConfig {
 #[serde(rename_all = "lowercase")]
 pub enum CoordGraphKind {
     /// On the cell centres (the blocks' on fine maps): the graph of every release before
-    /// issue 21, the default.
+    /// issue 21, the default under `[knowledge]`.
     Centres,
     /// Beside walls, moved off the centres toward them as far as the clearance allows, so that a
     /// corridor holds as many lanes as discs fit side by side in it (`coord::lanes`).
     Lanes,
-    /// The lanes graph, and the cell centres for a plan the joint search does not find on
-    /// lanes (two-way traffic filling both lanes of a corridor can jam it where one lane
-    /// serialises it: `docs/coordination.md`, "Lanes").
+    /// The default of known-map missions: each joint plan on the cell centres, and on lanes too
+    /// where the centres' plan is well above its bound; the better plan is taken
+    /// (`coord::Coordination::plan`, `docs/coordination.md`, "Lanes"). Small teams keep the
+    /// centres' straighter routes; crowded ones get the lanes.
     Auto,
 }
 

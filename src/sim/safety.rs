@@ -58,9 +58,8 @@ pub fn limit(
         pose: Pose::from_translation(Vector::new(pos[0] as Real, pos[1] as Real)),
         tick,
     };
-    let v = slide_near_walls(world, &disc, v);
     let v = slide(world, &disc, v);
-    let v = slide_discs(pos, radius, v, others);
+    let v = keep_off_near(world, &disc, pos, radius, v, others);
     let frac = wall_fraction(world, &disc, v, speed).min(disc_fraction(&disc, v, others));
     [v[0] * frac, v[1] * frac]
 }
@@ -70,36 +69,6 @@ struct Disc {
     ball: Ball,
     pose: Pose,
     tick: f64,
-}
-
-/// Walls already within [`BUFFER`]: drops the velocity component into each (a proximity query,
-/// not a cast). Parry's shape cast with a target distance misses a wall the disc stands at
-/// that distance to within rounding (0.07999 m against the buffer's 0.08: no hit, so neither
-/// [`slide`] nor [`wall_fraction`] held the command, and a slip drove the disc into the wall:
-/// warehouse-s1088-n4 on the cell centres, `tests/data/regressions`).
-fn slide_near_walls(world: &World, d: &Disc, mut v: [f64; 2]) -> [f64; 2] {
-    let grown = Ball::new(d.ball.radius + BUFFER as Real);
-    let pipeline = world
-        .monitor_physics()
-        .query_pipeline_with_filter(QueryFilter::only_fixed());
-    for (_, collider) in pipeline.intersect_shape(d.pose, &grown) {
-        let Ok(Some(c)) = query::contact(
-            &d.pose,
-            &d.ball,
-            collider.position(),
-            collider.shape(),
-            BUFFER as Real,
-        ) else {
-            continue;
-        };
-        // `normal1` points from the robot toward the wall.
-        let n = c.normal1;
-        let into = v[0] * n.x as f64 + v[1] * n.y as f64;
-        if into > 0.0 {
-            v = [v[0] - into * n.x as f64, v[1] - into * n.y as f64];
-        }
-    }
-    v
 }
 
 /// Walls: slides `v` along the first wall met (drops the velocity component into it), twice at
@@ -127,28 +96,105 @@ fn slide(world: &World, d: &Disc, mut v: [f64; 2]) -> [f64; 2] {
     v
 }
 
-/// Other discs: drops the velocity component toward each grown disc already within [`BUFFER`]
-/// (it slides along it, as along a wall: moving square to the line between the centres only
-/// ever widens the gap). Without this, a disc pushed within the buffer (by noise, or because
-/// the other is grown by its travel) froze whenever its command had the smallest component
-/// toward the other; two robots that stood so, each steering back to its own route slightly
-/// toward the other, were held face to face until the watchdog ended the mission (the lanes
-/// deadlocks of rooms-s1001-n9, crowd-s1006-n12 and corridor-s1052-n9,
-/// `tests/data/regressions`).
-fn slide_discs(pos: [f64; 2], radius: f64, mut v: [f64; 2], others: &[Obstacle]) -> [f64; 2] {
-    for o in others {
-        let (dx, dy) = (o.centre[0] - pos[0], o.centre[1] - pos[1]);
-        let d = dx.hypot(dy);
-        if d <= 1e-9 || d - radius - o.radius >= BUFFER {
-            continue;
+/// At most this many walls and discs within [`BUFFER`] of one robot are kept apart exactly
+/// (a fixed array: the monitor allocates nothing); with more, the robot stops for the tick.
+const MAX_NEAR: usize = 32;
+
+/// Walls and other discs already within [`BUFFER`]: the command nearest `v` that moves into
+/// none of them (its component toward each is at most zero): the projection of `v` onto the
+/// cone those half-planes leave ([`project_onto_cone`]). The disc slides along them; moving
+/// square to the line toward one only ever widens the gap.
+///
+/// - Walls by a proximity query, not a cast: parry's shape cast with a target distance misses a
+///   wall the disc stands at that distance to within rounding (0.07999 m against the buffer's
+///   0.08: no hit, so neither [`slide`] nor [`wall_fraction`] held the command, and a slip
+///   drove the disc into the wall: warehouse-s1088-n4 on the cell centres,
+///   `tests/data/regressions`).
+/// - Discs: without this, a disc pushed within the buffer (by noise, or because the other is
+///   grown by its travel) froze whenever its command had the smallest component toward the
+///   other; two robots that stood so, each steering back to its own route slightly toward the
+///   other, were held face to face until the watchdog ended the mission (the lanes deadlocks of
+///   rooms-s1001-n9, crowd-s1006-n12 and corridor-s1052-n9, `tests/data/regressions`).
+/// - All at once: dropping the components one after another (walls, then discs: session 19)
+///   can put back a component toward a wall already handled, which then only a cast at the
+///   buffer's exact distance would catch.
+fn keep_off_near(
+    world: &World,
+    d: &Disc,
+    pos: [f64; 2],
+    radius: f64,
+    v: [f64; 2],
+    others: &[Obstacle],
+) -> [f64; 2] {
+    let mut normals = [[0.0f64; 2]; MAX_NEAR];
+    let mut k = 0usize;
+    let mut overflow = false;
+    // Unit length in f64 (parry's normals are f32): a projection then leaves no component.
+    let mut push = |n: [f64; 2]| {
+        let len = n[0].hypot(n[1]);
+        if len < 1e-9 {
+            return;
         }
-        let (nx, ny) = (dx / d, dy / d);
-        let toward = v[0] * nx + v[1] * ny;
-        if toward > 0.0 {
-            v = [v[0] - toward * nx, v[1] - toward * ny];
+        if k < MAX_NEAR {
+            normals[k] = [n[0] / len, n[1] / len];
+            k += 1;
+        } else {
+            overflow = true;
+        }
+    };
+    let grown = Ball::new(d.ball.radius + BUFFER as Real);
+    let pipeline = world
+        .monitor_physics()
+        .query_pipeline_with_filter(QueryFilter::only_fixed());
+    for (_, collider) in pipeline.intersect_shape(d.pose, &grown) {
+        if let Ok(Some(c)) = query::contact(
+            &d.pose,
+            &d.ball,
+            collider.position(),
+            collider.shape(),
+            BUFFER as Real,
+        ) {
+            // `normal1` points from the robot toward the wall.
+            push([c.normal1.x as f64, c.normal1.y as f64]);
         }
     }
-    v
+    for o in others {
+        let (dx, dy) = (o.centre[0] - pos[0], o.centre[1] - pos[1]);
+        let dist = dx.hypot(dy);
+        if dist > 1e-9 && dist - radius - o.radius < BUFFER {
+            push([dx / dist, dy / dist]);
+        }
+    }
+    if overflow {
+        return [0.0, 0.0];
+    }
+    project_onto_cone(v, &normals[..k])
+}
+
+/// The nearest vector to `v` whose component along each unit normal of `normals` is at most
+/// zero (to rounding): `v` itself when it is such a vector, else the nearest of its projections
+/// onto one normal's line that is, else zero. In the plane the set is a cone whose faces are
+/// those lines, so its nearest point to `v` lies on one face or at the apex.
+pub fn project_onto_cone(v: [f64; 2], normals: &[[f64; 2]]) -> [f64; 2] {
+    let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
+    let tol = 1e-9 * v[0].hypot(v[1]);
+    let allowed = |w: [f64; 2]| normals.iter().all(|&n| dot(w, n) <= tol);
+    if allowed(v) {
+        return v;
+    }
+    let mut best: Option<([f64; 2], f64)> = None;
+    for &n in normals {
+        let into = dot(v, n);
+        if into <= 0.0 {
+            continue;
+        }
+        let w = [v[0] - into * n[0], v[1] - into * n[1]];
+        let len2 = dot(w, w);
+        if allowed(w) && best.is_none_or(|(_, b)| len2 > b) {
+            best = Some((w, len2));
+        }
+    }
+    best.map_or([0.0, 0.0], |(w, _)| w)
 }
 
 /// The fraction of the slid command `v` that stops the disc short of the next wall.

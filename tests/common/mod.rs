@@ -3,6 +3,15 @@
 
 use std::path::PathBuf;
 
+/// A regression mission of `tests/data/regressions` (each the floor and events of a bug a
+/// stress run found), loaded.
+pub fn regression_scenario(name: &str) -> rescue_sim::scenario::Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/regressions")
+        .join(name);
+    rescue_sim::scenario::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// The vendored public test maps (`tests/data/maps`, see its PROVENANCE.md).
 ///
 /// Always the repository's own copy: no environment variable changes it, and a missing folder
