@@ -370,7 +370,6 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
-/// Each robot's first trip, as the mission starts it.
 /// Which graph the joint plan stands on, and why (`sim.coord_graph = "auto"` chooses).
 fn graph_choice(c: &rescue_sim::coord::Coordination) -> String {
     use rescue_sim::coord::GraphChoice;
@@ -390,6 +389,7 @@ fn graph_choice(c: &rescue_sim::coord::Coordination) -> String {
     }
 }
 
+/// Each robot's first trip, as the mission starts it.
 fn print_first_trips(scn: &Scenario, prep: &Prepared) {
     if prep.everyone_out_first() {
         println!("  the first trips admit no joint plan: every robot goes out first by its best exit, and the rounds after the exits send robots back in");

@@ -298,9 +298,9 @@ impl Coordination {
     /// every fallback, and the lanes graph's margin); when that plan's makespan is more than
     /// [`AUTO_LANES_ABOVE`] times its bound, on the lanes graph too (LaCAM's four attempts,
     /// no other fallback), whose plan is taken when its objective is at most
-    /// [`AUTO_LANES_GAIN`] of the centres'; when no plan
-    /// exists on the centres, on lanes (every fallback). Either plan is one the search made on
-    /// one graph, so everything `docs/coordination.md` argues of a plan holds of the one taken.
+    /// [`AUTO_LANES_GAIN`] of the centres'; when no plan exists on the centres, on lanes (every
+    /// fallback). Either plan is one the search made on one graph, so everything
+    /// `docs/coordination.md` argues of a plan holds of the one taken.
     /// Only a failed search moves to the other graph: the other errors (a robot or goal off
     /// the graph, a goal it cannot reach, starts too close) are the same on both graphs, whose
     /// vertices and edges are the same (lanes move points, never add or drop an edge, and
