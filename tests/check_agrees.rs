@@ -260,12 +260,12 @@ fn check_exits_as_run_would_start() {
     std::fs::write(&optimal, to_optimal(&text)).unwrap();
     let (code, text) = cli(&["check".as_ref(), optimal.as_os_str()]);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("joint plan (lacam)"), "{text}");
+    assert!(text.contains("joint plan (lacam, attempt "), "{text}");
 
     // A corridor with passing places: a joint plan, exit 0.
     let (code, text) = cli(&["check".as_ref(), open.as_os_str()]);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("joint plan (lacam)"), "{text}");
+    assert!(text.contains("joint plan (lacam, attempt "), "{text}");
 
     // The paper scenario runs the reactive rule: no joint plan to make, exit 0.
     let (code, text) = cli(&["check".as_ref()]);
@@ -305,7 +305,7 @@ fn check_takes_saved_plans_as_run_does() {
         saved.as_os_str(),
     ]);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("joint plan (lacam)"), "{text}");
+    assert!(text.contains("joint plan (lacam, attempt "), "{text}");
     // The paper scenario with the corridor's plans: refused, naming the file.
     let (code, text) = cli(&["check".as_ref(), "--plans".as_ref(), saved.as_os_str()]);
     assert_eq!(code, 2, "{text}");

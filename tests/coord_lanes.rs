@@ -9,13 +9,13 @@ use rayon::prelude::*;
 
 use rescue_sim::coord::{
     lanes_better, lanes_worth_trying, CoordConfig, CoordError, CoordGraph, Coordination, GoalInput,
-    GraphChoice, Lanes, RobotInput,
+    GraphChoice, Lanes, RobotInput, AUTO_LANES_BUDGET, DEFAULT_MEMORY_BUDGET,
 };
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::map::{Cell, OccupancyGrid};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{CoordGraphKind, Scenario};
-use rescue_sim::sim::{plan_coordination, run_seeds, Prepared};
+use rescue_sim::sim::{plan_coordination, plan_from, run_seeds, Prepared};
 
 fn with_lanes(mut scn: Scenario) -> Scenario {
     scn.sim.coord_graph = CoordGraphKind::Lanes;
@@ -290,6 +290,46 @@ fn auto_takes_the_lanes_plan_where_it_is_shorter() {
     let r = &run_seeds(&scn, &plans, &prepared, 1..=1, None)[0];
     common::assert_clean(r);
     assert_eq!(r.plan_graph.as_deref(), Some("lanes"));
+}
+
+/// "auto" searches lanes, its second opinion, on a quarter of the memory budget
+/// (`AUTO_LANES_BUDGET`), at the edge where that matters: 16 robots on the rooms family's floor
+/// of seed 1001, whose lanes plan comes from LaCAM's third attempt after two that run out of
+/// budget, and takes about 54 MiB. With the default budget (64 MiB for lanes) "auto" gets the
+/// very plan "lanes" makes with 64 MiB; with half the default, "lanes" alone still finds a
+/// plan shorter by more than the gain, but "auto", whose second search has 32 MiB, finds none
+/// there and keeps the centres' plan.
+#[test]
+fn auto_searches_lanes_on_a_quarter_of_the_budget() {
+    let scn = family(Family::Rooms, 1001, 16);
+    let plans = Plans::solve(&scn).expect("plans");
+    let states = common::first_states(&scn, &plans);
+    let lanes = with_lanes(scn.clone());
+    let full = plan_from(&scn, &plans, &states, DEFAULT_MEMORY_BUDGET).expect("auto");
+    assert!(
+        matches!(full.choice, GraphChoice::Compared { .. }) && full.on_lanes,
+        "{:?}",
+        full.choice
+    );
+    assert_eq!(full.attempt, Some(2));
+    let quarter = plan_from(
+        &lanes,
+        &plans,
+        &states,
+        DEFAULT_MEMORY_BUDGET / AUTO_LANES_BUDGET,
+    )
+    .expect("lanes on a quarter");
+    assert_eq!(full.plan.routes, quarter.plan.routes);
+
+    let half = DEFAULT_MEMORY_BUDGET / 2;
+    let alone = plan_from(&lanes, &plans, &states, half).expect("lanes on half");
+    let auto = plan_from(&scn, &plans, &states, half).expect("auto on half");
+    assert_eq!(auto.choice, GraphChoice::LanesFailed, "{:?}", auto.choice);
+    assert!(!auto.on_lanes);
+    assert!(lanes_better(
+        u64::from(auto.plan.makespan),
+        u64::from(alone.plan.makespan)
+    ));
 }
 
 /// The two thresholds of "auto" at their edges, in exact integer arithmetic: lanes are tried

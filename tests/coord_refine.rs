@@ -12,7 +12,7 @@ use rescue_sim::coord::Coordination;
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{Objective, Scenario};
-use rescue_sim::sim::{plan_coordination, plan_from, run_seeds, PlanState, Prepared};
+use rescue_sim::sim::{plan_coordination, plan_from, run_seeds, Prepared};
 
 fn family(kind: Family, seed: u64, robots: usize, refine: u32) -> Scenario {
     let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
@@ -116,21 +116,7 @@ fn refined_plans_are_deterministic() {
 fn the_fallback_plan_drives_robots_at_once_and_is_refined_too() {
     let scn = family(Family::Warehouse, 9, 8, 200);
     let plans = Plans::solve(&scn).expect("plans");
-    let trips = rescue_sim::tasks::initial_trips(&scn, &plans);
-    let states: Vec<PlanState> = scn
-        .robots
-        .iter()
-        .zip(&trips)
-        .map(|(r, t)| {
-            let t = t.as_ref().expect("a trip each");
-            PlanState {
-                position: Some(r.start),
-                trip: t.victims.clone(),
-                exit: t.exit,
-                target: None,
-            }
-        })
-        .collect();
+    let states = common::first_states(&scn, &plans);
     let tiny = 4 << 10;
     let mut plain = scn.clone();
     plain.sim.coord_refine = 0;

@@ -337,9 +337,17 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
         Start::Planned {
             coordination: c, ..
         } => {
+            let method = match c.attempt {
+                Some(a) => format!(
+                    "{}, attempt {} of {}",
+                    c.plan.method,
+                    a + 1,
+                    rescue_sim::coord::LACAM_ATTEMPTS.len()
+                ),
+                None => format!("{}: every LaCAM attempt ran out of budget", c.plan.method),
+            };
             println!(
-                "  joint plan ({}): {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
-                c.plan.method,
+                "  joint plan ({method}): {} robots, makespan {} steps of {:.2} m, {} joint configurations searched",
                 c.plan.routes.len(),
                 c.plan.makespan,
                 c.graph.cell,

@@ -236,7 +236,19 @@ pub struct Coordination {
     pub on_lanes: bool,
     /// How the graph was chosen (`sim.coord_graph = "auto"`: `CoordConfig::centres_fallback`).
     pub choice: GraphChoice,
+    /// The LaCAM attempt that found the plan (its index in [`LACAM_ATTEMPTS`]); `None` when
+    /// every attempt ran out of budget and a fallback made it (`plan.method` says which).
+    pub attempt: Option<usize>,
 }
+
+/// LaCAM's attempts on one graph, in order: the generator's push heuristic, and whether the
+/// priorities are reversed (the robots with the least to do give way first).
+pub const LACAM_ATTEMPTS: [(lacam::PushMode, bool); 4] = [
+    (lacam::PushMode::StepAside, false),
+    (lacam::PushMode::Strict, false),
+    (lacam::PushMode::StepAside, true),
+    (lacam::PushMode::Strict, true),
+];
 
 /// "auto" plans on the lanes graph too when the centres' plan is more than this above its
 /// bound (numerator, denominator: 6/5, the makespan more than 1.2 times the bound). Small teams'
@@ -248,6 +260,18 @@ pub const AUTO_LANES_ABOVE: (u64, u64) = (6, 5);
 /// is at most this fraction of the centres' (9/10): a lanes step is as long as a centres' one or,
 /// where a route turns between lanes, longer.
 pub const AUTO_LANES_GAIN: (u64, u64) = (9, 10);
+
+/// "auto" searches the lanes graph, its second opinion, with this fraction of the memory budget
+/// (1/4: 64 MiB of the default 256). LaCAM either finds a plan early or thrashes among explored
+/// configurations until the budget is gone: on the generated corridor, rooms, crowd and
+/// warehouse floors of `bench coord` (2 to 32 robots, seeds 1000 to 1004) every lanes plan
+/// took at most 54 MiB of its search's budget (all but two at most 4 MiB), and every attempt
+/// that found none took all of it. A failed second search, four such attempts, was two thirds
+/// of the planning of the 128-robot warehouse floors (`check` on `generate warehouse --seed
+/// 1000 --robots 128`: 4.0 s on the centres alone, 7.2 s with the whole budget for lanes, 5.4 s
+/// with the quarter). A lanes plan that needs more than the quarter is not found, and "auto"
+/// keeps the centres' plan.
+pub const AUTO_LANES_BUDGET: usize = 4;
 
 /// "auto": whether a plan on the cell centres of `makespan` steps, with a bound of `bound`,
 /// is far enough above its bound to search the lanes graph too ([`AUTO_LANES_ABOVE`]).
@@ -344,7 +368,19 @@ impl Coordination {
             });
         }
         let objective = cfg.refine.objective;
-        match Self::plan_on(grid, admissible, goals, robots, cfg, Fallbacks::LacamOnly) {
+        // The second opinion gets a fraction of the budget (`AUTO_LANES_BUDGET`).
+        let lanes_cfg = CoordConfig {
+            memory_budget: cfg.memory_budget / AUTO_LANES_BUDGET,
+            ..cfg
+        };
+        match Self::plan_on(
+            grid,
+            admissible,
+            goals,
+            robots,
+            lanes_cfg,
+            Fallbacks::LacamOnly,
+        ) {
             Ok(on_lanes) => {
                 let (c, l) = (centres.plan.cost(objective), on_lanes.plan.cost(objective));
                 let choice = GraphChoice::Compared {
@@ -485,13 +521,7 @@ impl Coordination {
         let mut failure = None;
         let mut plan = None;
         let forward: Vec<f64> = problem.agents.iter().map(|a| a.priority).collect();
-        let attempts = [
-            (lacam::PushMode::StepAside, false),
-            (lacam::PushMode::Strict, false),
-            (lacam::PushMode::StepAside, true),
-            (lacam::PushMode::Strict, true),
-        ];
-        for (push, reversed) in attempts {
+        for (attempt, (push, reversed)) in LACAM_ATTEMPTS.into_iter().enumerate() {
             problem.push = push;
             // The reversed attempts give way to the robots with the least to do first.
             for (a, &p) in problem.agents.iter_mut().zip(&forward) {
@@ -499,7 +529,7 @@ impl Coordination {
             }
             match lacam::solve(&problem) {
                 Ok(p) => {
-                    plan = Some(p);
+                    plan = Some((p, Some(attempt)));
                     break;
                 }
                 Err(f) => {
@@ -511,13 +541,14 @@ impl Coordination {
                 }
             }
         }
-        let plan = match (plan, failure) {
+        let (plan, attempt) = match (plan, failure) {
             (Some(p), _) => p,
             (None, Some(f)) if f.exhausted || fallbacks == Fallbacks::LacamOnly => {
                 return Err(infeasible(&f, robots, &graph))
             }
             (None, Some(f)) => lacam::prioritized(&problem)
                 .or_else(|| lacam::sequential(&problem))
+                .map(|p| (p, None))
                 .ok_or_else(|| infeasible(&f, robots, &graph))?,
             (None, None) => unreachable!("at least one search ran"),
         };
@@ -539,6 +570,7 @@ impl Coordination {
             shortcuts: cfg.shortcuts,
             on_lanes,
             choice: GraphChoice::Asked,
+            attempt,
             graph,
             plan,
             schedule,

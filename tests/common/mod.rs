@@ -229,3 +229,25 @@ pub fn assert_clean(r: &rescue_sim::sim::MissionReport) {
         r.failure
     );
 }
+
+/// The robots of `scn` at their starts on their first trips (`tasks::initial_trips`), as a
+/// mission plans them first.
+pub fn first_states(
+    scn: &rescue_sim::scenario::Scenario,
+    plans: &rescue_sim::plans::Plans,
+) -> Vec<rescue_sim::sim::PlanState> {
+    let trips = rescue_sim::tasks::initial_trips(scn, plans);
+    scn.robots
+        .iter()
+        .zip(&trips)
+        .map(|(r, t)| {
+            let t = t.as_ref().expect("every robot has a trip here");
+            rescue_sim::sim::PlanState {
+                position: Some(r.start),
+                trip: t.victims.clone(),
+                exit: t.exit,
+                target: None,
+            }
+        })
+        .collect()
+}
