@@ -155,6 +155,60 @@ impl Rng {
     }
 }
 
+/// The safe intervals of every vertex, flat: vertex `v`'s are `runs[start[v]..start[v + 1]]`,
+/// in increasing order, disjoint and not adjacent.
+struct SafeIntervals {
+    start: Vec<u32>,
+    runs: Vec<(u32, u32)>,
+}
+
+impl SafeIntervals {
+    /// The complement on each of `n` vertices of the unsafe runs `(vertex, first, last)`
+    /// (in any order): bucketed by vertex (a counting sort), each bucket sorted.
+    fn from_unsafe(n: usize, unsafe_runs: &[(u32, u32, u32)]) -> Self {
+        let mut first = vec![0u32; n + 1];
+        for &(u, _, _) in unsafe_runs {
+            first[u as usize + 1] += 1;
+        }
+        for v in 0..n {
+            first[v + 1] += first[v];
+        }
+        let mut fill = first.clone();
+        let mut bucketed = vec![(0u32, 0u32); unsafe_runs.len()];
+        for &(u, a, b) in unsafe_runs {
+            bucketed[fill[u as usize] as usize] = (a, b);
+            fill[u as usize] += 1;
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        let mut runs = Vec::with_capacity(n + unsafe_runs.len());
+        for v in 0..n {
+            start.push(runs.len() as u32);
+            let here = &mut bucketed[first[v] as usize..first[v + 1] as usize];
+            here.sort_unstable();
+            let mut next = 0u32; // the first step not known unsafe
+            for &(a, b) in here.iter() {
+                if a > next {
+                    runs.push((next, a - 1));
+                }
+                if b == u32::MAX {
+                    next = u32::MAX;
+                    break;
+                }
+                next = next.max(b + 1);
+            }
+            if next != u32::MAX {
+                runs.push((next, u32::MAX));
+            }
+        }
+        start.push(runs.len() as u32);
+        Self { start, runs }
+    }
+
+    fn of(&self, v: u32) -> &[(u32, u32)] {
+        &self.runs[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+}
+
 /// One robot's view of the problem: its distance to its goals, the rule against others.
 struct Agent<'p, 'a> {
     p: &'p Problem<'a>,
@@ -179,7 +233,7 @@ impl Agent<'_, '_> {
     /// The safe intervals of every vertex for robot `i` against the other routes in `r`:
     /// per vertex, the maximal runs of steps `[a, b]` (inclusive, `b == u32::MAX`: for good)
     /// at which no other robot stands closer than the coordination distance.
-    fn safe_intervals(&self, r: &Routes, work: &mut u64) -> Vec<Vec<(u32, u32)>> {
+    fn safe_intervals(&self, r: &Routes, work: &mut u64) -> SafeIntervals {
         let g = self.p.graph;
         let rmax = self.p.agents.iter().map(|a| a.radius).fold(0.0, f64::max);
         // The work counted is the stencil's blocks a run (so that budgets end where they always
@@ -189,7 +243,10 @@ impl Agent<'_, '_> {
             .stencil(self.p.agents[self.i].radius + rmax + self.p.margin)
             .len() as u64;
         let near = g.near(2.0 * rmax + self.p.margin);
-        let mut unsafe_runs: Vec<Vec<(u32, u32)>> = vec![Vec::new(); g.len()];
+        // Every unsafe run as (vertex, first step, last step), in one vector: a vector per
+        // vertex cost one allocation per vertex and call, most of the fallback's time with 256
+        // robots (session 21).
+        let mut unsafe_runs: Vec<(u32, u32, u32)> = Vec::new();
         for (j, path) in r.paths.iter().enumerate() {
             if j == self.i {
                 continue;
@@ -213,7 +270,7 @@ impl Agent<'_, '_> {
                     let pv = g.point(v);
                     for &u in near.of(v) {
                         if dist(g.point(u), pv) < d {
-                            unsafe_runs[u as usize].push((t0 as u32, end));
+                            unsafe_runs.push((u, t0 as u32, end));
                         }
                     }
                     *work += looked;
@@ -221,28 +278,7 @@ impl Agent<'_, '_> {
                 t0 = t1 + 1;
             }
         }
-        unsafe_runs
-            .into_iter()
-            .map(|mut runs| {
-                runs.sort_unstable();
-                let mut safe = Vec::new();
-                let mut next = 0u32; // the first step not known unsafe
-                for (a, b) in runs {
-                    if a > next {
-                        safe.push((next, a - 1));
-                    }
-                    if b == u32::MAX {
-                        next = u32::MAX;
-                        break;
-                    }
-                    next = next.max(b + 1);
-                }
-                if next != u32::MAX {
-                    safe.push((next, u32::MAX));
-                }
-                safe
-            })
-            .collect()
+        SafeIntervals::from_unsafe(g.len(), &unsafe_runs)
     }
 
     /// The earliest route of robot `i` from its start against the others' routes in `r` (its
@@ -262,8 +298,7 @@ impl Agent<'_, '_> {
         let safe = self.safe_intervals(r, work);
         let parks = self.p.agents[self.i].parks;
         let g = self.p.graph;
-        let interval_of =
-            |v: u32, t: u32| safe[v as usize].iter().position(|&(a, b)| a <= t && t <= b);
+        let interval_of = |v: u32, t: u32| safe.of(v).iter().position(|&(a, b)| a <= t && t <= b);
         let k0 = interval_of(vert(s0), 0)?;
         // Nodes: (state, interval, arrival, parent).
         let mut nodes: Vec<(u32, u32, u32, u32)> = vec![(s0, k0 as u32, 0, NONE)];
@@ -295,7 +330,7 @@ impl Agent<'_, '_> {
                 return None;
             }
             let v = vert(s);
-            let (_, end) = safe[v as usize][k as usize];
+            let (_, end) = safe.of(v)[k as usize];
             if self.p.at_last_goal(self.i, s) {
                 if parks {
                     if end == u32::MAX {
@@ -313,7 +348,7 @@ impl Agent<'_, '_> {
                 if h == NONE {
                     continue;
                 }
-                for (k2, &(c, f)) in safe[w as usize].iter().enumerate() {
+                for (k2, &(c, f)) in safe.of(w).iter().enumerate() {
                     let t = a.max(c);
                     if t == u32::MAX || t >= end.min(f) {
                         if c > end {
@@ -590,4 +625,54 @@ fn neighbourhood(
         out.swap(a, rng.below(a + 1));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Rng, SafeIntervals};
+
+    /// The safe intervals, flat, against brute force: random unsafe runs (some for good) on
+    /// a few vertices, every step up to past the last run checked one by one, and each
+    /// vertex's intervals sorted, disjoint, not adjacent, the last one for good unless a run
+    /// is.
+    #[test]
+    fn safe_intervals_are_the_complement_of_the_unsafe_runs() {
+        let mut rng = Rng(7);
+        for _ in 0..300 {
+            let n = 1 + rng.below(6);
+            let runs: Vec<(u32, u32, u32)> = (0..rng.below(12))
+                .map(|_| {
+                    let u = rng.below(n) as u32;
+                    let a = rng.below(30) as u32;
+                    let b = if rng.below(8) == 0 {
+                        u32::MAX
+                    } else {
+                        a + rng.below(6) as u32
+                    };
+                    (u, a, b)
+                })
+                .collect();
+            let safe = SafeIntervals::from_unsafe(n, &runs);
+            for v in 0..n as u32 {
+                let of = safe.of(v);
+                for t in 0..60u32 {
+                    let unsafe_here = runs.iter().any(|&(u, a, b)| u == v && a <= t && t <= b);
+                    let in_safe = of.iter().any(|&(a, b)| a <= t && t <= b);
+                    assert_eq!(
+                        in_safe, !unsafe_here,
+                        "vertex {v} step {t}: {runs:?} -> {of:?}"
+                    );
+                }
+                for w in of.windows(2) {
+                    assert!(w[0].1 != u32::MAX && w[0].1 + 1 < w[1].0, "{of:?}");
+                }
+                let for_good = runs.iter().any(|&(u, _, b)| u == v && b == u32::MAX);
+                assert_eq!(
+                    of.last().is_some_and(|&(_, b)| b == u32::MAX),
+                    !for_good,
+                    "{runs:?} -> {of:?}"
+                );
+            }
+        }
+    }
 }
