@@ -8,8 +8,9 @@ mod common;
 use rayon::prelude::*;
 
 use rescue_sim::coord::{
-    lanes_better, lanes_worth_trying, CoordConfig, CoordError, CoordGraph, Coordination, GoalInput,
-    GraphChoice, Lanes, RobotInput, AUTO_LANES_BUDGET, DEFAULT_MEMORY_BUDGET,
+    lanes_better, lanes_budget, lanes_worth_trying, CoordConfig, CoordError, CoordGraph,
+    Coordination, GoalInput, GraphChoice, Lanes, RobotInput, AUTO_LANES_MIN_MEMORY,
+    DEFAULT_MEMORY_BUDGET,
 };
 use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::map::{Cell, OccupancyGrid};
@@ -293,11 +294,11 @@ fn auto_takes_the_lanes_plan_where_it_is_shorter() {
 }
 
 /// "auto" searches lanes, its second opinion, on a quarter of the memory budget
-/// (`AUTO_LANES_BUDGET`), at the edge where that matters: 16 robots on the rooms family's floor
+/// (`lanes_budget`), at the edge where that matters: 16 robots on the rooms family's floor
 /// of seed 1001, whose lanes plan comes from LaCAM's third attempt after two that run out of
 /// budget, and takes about 54 MiB. With the default budget (64 MiB for lanes) "auto" gets the
 /// very plan "lanes" makes with 64 MiB; with half the default, "lanes" alone still finds a
-/// plan shorter by more than the gain, but "auto", whose second search has 32 MiB, finds none
+/// plan shorter by at least the gain, but "auto", whose second search has 32 MiB, finds none
 /// there and keeps the centres' plan.
 #[test]
 fn auto_searches_lanes_on_a_quarter_of_the_budget() {
@@ -312,13 +313,8 @@ fn auto_searches_lanes_on_a_quarter_of_the_budget() {
         full.choice
     );
     assert_eq!(full.attempt, Some(2));
-    let quarter = plan_from(
-        &lanes,
-        &plans,
-        &states,
-        DEFAULT_MEMORY_BUDGET / AUTO_LANES_BUDGET,
-    )
-    .expect("lanes on a quarter");
+    let quarter = plan_from(&lanes, &plans, &states, lanes_budget(DEFAULT_MEMORY_BUDGET))
+        .expect("lanes on a quarter");
     assert_eq!(full.plan.routes, quarter.plan.routes);
 
     let half = DEFAULT_MEMORY_BUDGET / 2;
@@ -334,7 +330,8 @@ fn auto_searches_lanes_on_a_quarter_of_the_budget() {
 
 /// The two thresholds of "auto" at their edges, in exact integer arithmetic: lanes are tried
 /// above 1.2 times the bound, not at it; a lanes plan is taken at 0.9 of the centres' objective,
-/// not above it; a zero bound (every robot at its exit) never tries lanes.
+/// not above it; a zero bound (every robot at its exit) never tries lanes; the lanes search's
+/// budget is a quarter of the whole, at least 32 MiB, at most the whole.
 #[test]
 fn the_auto_thresholds_hold_at_their_edges() {
     assert!(!lanes_worth_trying(120, 100));
@@ -347,6 +344,19 @@ fn the_auto_thresholds_hold_at_their_edges() {
     assert!(!lanes_better(100, 91));
     assert!(!lanes_better(10, 10));
     assert!(lanes_worth_trying(u32::MAX, u32::MAX / 2));
+    // The lanes search's budget: a quarter, never below the replans' 32 MiB, never above the
+    // whole.
+    assert_eq!(
+        lanes_budget(DEFAULT_MEMORY_BUDGET),
+        DEFAULT_MEMORY_BUDGET / 4
+    );
+    assert_eq!(lanes_budget(256 << 20), 64 << 20);
+    assert_eq!(lanes_budget(128 << 20), AUTO_LANES_MIN_MEMORY);
+    assert_eq!(lanes_budget(129 << 20), (129 << 20) / 4);
+    assert_eq!(lanes_budget(32 << 20), 32 << 20);
+    assert_eq!(lanes_budget(8 << 20), 8 << 20);
+    assert_eq!(lanes_budget(0), 0);
+    assert_eq!(lanes_budget(usize::MAX), usize::MAX / 4);
     assert!(!lanes_better(
         u64::from(u32::MAX) * 1000,
         u64::from(u32::MAX) * 1000

@@ -262,16 +262,31 @@ pub const AUTO_LANES_ABOVE: (u64, u64) = (6, 5);
 pub const AUTO_LANES_GAIN: (u64, u64) = (9, 10);
 
 /// "auto" searches the lanes graph, its second opinion, with this fraction of the memory budget
-/// (1/4: 64 MiB of the default 256). LaCAM either finds a plan early or thrashes among explored
+/// (1/4: 64 MiB of the default 256), never less than [`AUTO_LANES_MIN_MEMORY`]
+/// ([`lanes_budget`]). LaCAM either finds a plan early or thrashes among explored
 /// configurations until the budget is gone: on the generated corridor, rooms, crowd and
 /// warehouse floors of `bench coord` (2 to 32 robots, seeds 1000 to 1004) every lanes plan
 /// took at most 54 MiB of its search's budget (all but two at most 4 MiB), and every attempt
 /// that found none took all of it. A failed second search, four such attempts, was two thirds
 /// of the planning of the 128-robot warehouse floors (`check` on `generate warehouse --seed
 /// 1000 --robots 128`: 4.0 s on the centres alone, 7.2 s with the whole budget for lanes, 5.4 s
-/// with the quarter). A lanes plan that needs more than the quarter is not found, and "auto"
+/// with the quarter). A lanes plan that needs more than its budget is not found, and "auto"
 /// keeps the centres' plan.
 pub const AUTO_LANES_BUDGET: usize = 4;
+
+/// The least memory budget of "auto"'s lanes search (32 MiB) unless the whole budget is
+/// smaller: the budget replans and task rounds have (`sim::REPLAN_MEMORY`) for each graph, as
+/// they had before the fraction, so the fraction shortens only the first plans' second search,
+/// the one measured.
+pub const AUTO_LANES_MIN_MEMORY: usize = 32 << 20;
+
+/// "auto": the memory budget of the lanes search when the whole is `budget`: a quarter of it
+/// ([`AUTO_LANES_BUDGET`]), at least [`AUTO_LANES_MIN_MEMORY`], at most `budget`.
+pub fn lanes_budget(budget: usize) -> usize {
+    (budget / AUTO_LANES_BUDGET)
+        .max(AUTO_LANES_MIN_MEMORY)
+        .min(budget)
+}
 
 /// "auto": whether a plan on the cell centres of `makespan` steps, with a bound of `bound`,
 /// is far enough above its bound to search the lanes graph too ([`AUTO_LANES_ABOVE`]).
@@ -320,8 +335,9 @@ impl Coordination {
     ///
     /// With `cfg.lanes` and `cfg.centres_fallback` ("auto"), on the cell centres first (with
     /// every fallback, and the lanes graph's margin); when that plan's makespan is more than
-    /// [`AUTO_LANES_ABOVE`] times its bound, on the lanes graph too (LaCAM's four attempts,
-    /// no other fallback), whose plan is taken when its objective is at most
+    /// [`AUTO_LANES_ABOVE`] times its bound, on the lanes graph too (LaCAM's four attempts
+    /// on [`lanes_budget`] of the memory budget, no other fallback), whose plan is taken when
+    /// its objective is at most
     /// [`AUTO_LANES_GAIN`] of the centres'; when no plan exists on the centres, on lanes (every
     /// fallback). Either plan is one the search made on one graph, so everything
     /// `docs/coordination.md` argues of a plan holds of the one taken.
@@ -368,9 +384,9 @@ impl Coordination {
             });
         }
         let objective = cfg.refine.objective;
-        // The second opinion gets a fraction of the budget (`AUTO_LANES_BUDGET`).
+        // The second opinion gets a fraction of the budget (`lanes_budget`).
         let lanes_cfg = CoordConfig {
-            memory_budget: cfg.memory_budget / AUTO_LANES_BUDGET,
+            memory_budget: lanes_budget(cfg.memory_budget),
             ..cfg
         };
         match Self::plan_on(
