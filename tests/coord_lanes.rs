@@ -16,7 +16,7 @@ use rescue_sim::generate::family::{generate, Family};
 use rescue_sim::map::{Cell, OccupancyGrid};
 use rescue_sim::plans::Plans;
 use rescue_sim::scenario::{CoordGraphKind, Scenario};
-use rescue_sim::sim::{plan_coordination, plan_from, run_seeds, Prepared};
+use rescue_sim::sim::{plan_coordination, plan_from, run_seeds, MissionReport, Prepared};
 
 fn with_lanes(mut scn: Scenario) -> Scenario {
     scn.sim.coord_graph = CoordGraphKind::Lanes;
@@ -26,6 +26,14 @@ fn with_lanes(mut scn: Scenario) -> Scenario {
 fn family(kind: Family, seed: u64, robots: usize) -> Scenario {
     let g = generate(kind, seed, robots).unwrap_or_else(|e| panic!("{e}"));
     g.scenario().unwrap_or_else(|e| panic!("{}: {e}", g.name))
+}
+
+/// The mission of `scn` with seed 1, asserted clean (every victim out, no contact); its report.
+fn run_clean(scn: &Scenario, plans: &Plans) -> MissionReport {
+    let prepared = std::sync::Arc::new(Prepared::new(scn, plans));
+    let r = run_seeds(scn, plans, &prepared, 1..=1, None).remove(0);
+    common::assert_clean(&r);
+    r
 }
 
 /// The distance from `p` to the nearest wall square (the map's border counts), brute force.
@@ -287,9 +295,7 @@ fn auto_takes_the_lanes_plan_where_it_is_shorter() {
     assert!(lanes_worth_trying(c.plan.makespan, c.bound_steps));
     let l = plan_coordination(&with_lanes(scn.clone()), &plans).expect("lanes");
     assert_eq!(auto.plan.routes, l.plan.routes);
-    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
-    let r = &run_seeds(&scn, &plans, &prepared, 1..=1, None)[0];
-    common::assert_clean(r);
+    let r = &run_clean(&scn, &plans);
     assert_eq!(r.plan_graph.as_deref(), Some("lanes"));
 }
 
@@ -380,9 +386,7 @@ fn auto_falls_back_to_the_cell_centres_where_lanes_jam() {
     assert_eq!(c.choice, GraphChoice::LanesFailed);
     let radii: Vec<f64> = scn.robots.iter().map(|r| r.radius).collect();
     assert_eq!(c.schedule.check_pairwise(&c.graph, &radii, c.margin), None);
-    let prepared = std::sync::Arc::new(Prepared::new(&scn, &plans));
-    let r = &run_seeds(&scn, &plans, &prepared, 1..=1, None)[0];
-    common::assert_clean(r);
+    let r = &run_clean(&scn, &plans);
     assert_eq!(r.plan_graph.as_deref(), Some("centres"));
 }
 

@@ -3,9 +3,16 @@
 //! The validator (`validate.rs`), the bare-map scenario of `plan --map`, the automatic layouts
 //! (`auto.rs`), the command line and the benchmarks all take their defaults from here.
 
-use super::{LogOdds, ModelKind, NoiseConfig, PlannerConfig, SensingConfig, SimConfig};
+use super::{
+    CoordGraphKind, LogOdds, ModelKind, NoiseConfig, PlannerConfig, SensingConfig, SimConfig,
+};
 use crate::map::OccupancyGrid;
 use crate::mdp::{ActionSet, StopRule, Sweep};
+
+/// `sim.coord_graph` under `[knowledge]` (known-map missions take `SimConfig`'s, "auto"): an
+/// exploring team plans on the cell centres, where its measurements were made
+/// (docs/exploration.md).
+pub const EXPLORING_COORD_GRAPH: CoordGraphKind = CoordGraphKind::Centres;
 
 /// Robot disc radius, metres (the paper's robots).
 pub const ROBOT_RADIUS: f64 = 0.8;

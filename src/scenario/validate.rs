@@ -999,9 +999,7 @@ fn sim_section(
             5.0,
         )?,
         coord_graph: match s.coord_graph.as_deref() {
-            // "auto" is the default of known-map missions only: an exploring team plans on
-            // the cell centres, where its measurements were made (docs/exploration.md).
-            None if exploring => super::CoordGraphKind::Centres,
+            None if exploring => defaults::EXPLORING_COORD_GRAPH,
             None => d.coord_graph,
             Some("centres") => super::CoordGraphKind::Centres,
             Some("lanes") => super::CoordGraphKind::Lanes,
